@@ -1,0 +1,78 @@
+/*
+ * sr_config.h - the one place for scanray's compile-time knobs.
+ *
+ * Define SR_CONFIG to the name of a header (e.g. -DSR_CONFIG='"my_sr.h"') to
+ * override any default below before it is read; every default is wrapped in
+ * #ifndef so -D on the command line works too. tests/c/test_config.c proves
+ * that each knob's spelling here is the one the code reads.
+ */
+#ifndef SR_CONFIG_H
+#define SR_CONFIG_H
+
+#ifdef SR_CONFIG
+#include SR_CONFIG
+#endif
+
+/* Largest number of objects of each kind a scene may hold. The per-line cull
+ * list stores object indices in uint8_t, so the sum must stay below 256. */
+#ifndef SR_MAX_LIGHTS
+#define SR_MAX_LIGHTS 8
+#endif
+#ifndef SR_MAX_MATERIALS
+#define SR_MAX_MATERIALS 64
+#endif
+#ifndef SR_MAX_SPHERES
+#define SR_MAX_SPHERES 64
+#endif
+#ifndef SR_MAX_PLANES
+#define SR_MAX_PLANES 16
+#endif
+#ifndef SR_MAX_TRIANGLES
+#define SR_MAX_TRIANGLES 128
+#endif
+
+/* Largest image width and height sr_render_begin() accepts. */
+#ifndef SR_MAX_SIZE
+#define SR_MAX_SIZE 4096
+#endif
+
+/* 1: primary rays test only the objects whose bounds cover the scanline
+ * (per-scanline culling; the image is bit-identical either way). 0: test
+ * every object. sr_render_set_culling() switches it at run time. */
+#ifndef SR_CULLING
+#define SR_CULLING 1
+#endif
+
+/* 1: SR_ASSERT checks its condition and calls sr_assert_fail() (which the
+ * port provides); 0: asserts compile to nothing. */
+#ifndef SR_ASSERTS
+#define SR_ASSERTS 0
+#endif
+
+#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES) > 255
+#error "SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES must be <= 255 (cull list is uint8_t); lower one of them"
+#endif
+#if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 255
+#error "SR_MAX_LIGHTS must be 0..255"
+#endif
+#if SR_MAX_MATERIALS < 1 || SR_MAX_MATERIALS > 65535
+#error "SR_MAX_MATERIALS must be 1..65535"
+#endif
+#if SR_MAX_SIZE < 1 || SR_MAX_SIZE > 4096
+#error "SR_MAX_SIZE must be 1..4096 (primary-ray coefficients are sized for it)"
+#endif
+#if SR_CULLING != 0 && SR_CULLING != 1
+#error "SR_CULLING must be 0 or 1"
+#endif
+#if SR_ASSERTS != 0 && SR_ASSERTS != 1
+#error "SR_ASSERTS must be 0 or 1"
+#endif
+
+#if SR_ASSERTS
+void sr_assert_fail(const char *file, int line);
+#define SR_ASSERT(c) do { if (!(c)) { sr_assert_fail(__FILE__, __LINE__); } } while (0)
+#else
+#define SR_ASSERT(c) do { } while (0)
+#endif
+
+#endif /* SR_CONFIG_H */

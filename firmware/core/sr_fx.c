@@ -1,0 +1,202 @@
+/*
+ * sr_fx.c - fixed-point primitives: reciprocal, reciprocal square root,
+ * square root, normalisation.
+ *
+ * Both 1/x and 1/sqrt(x) follow one plan: shift x left until its top bit
+ * (or, for the square root, its top bit pair) is set, so that the top 32
+ * bits form a mantissa m with mu = m / 2^32 in [0.5, 1) (reciprocal) or
+ * [0.25, 1) (rsqrt); take a Q1.15 seed from a table indexed by the top
+ * 8 bits (error below 2^-8), then refine with two Newton-Raphson steps that
+ * use only multiplies:
+ *     reciprocal   r' = r (2 - mu r)
+ *     rsqrt        r' = r (3 - mu r^2) / 2
+ * Each step squares the relative error (times 1 or 1.5), so two steps take
+ * 2^-8 to below 2^-30, where the 32-bit truncations dominate. No division
+ * instruction is used, so Cortex-M0 (no divider) runs the same code.
+ * Intermediates: m < 2^32 and r in Q2.30 <= 2^31, so every product fits
+ * 64 bits unsigned; the bounds are noted where they are tight.
+ */
+#include <limits.h>
+#include "sr_fx.h"
+#include "sr_fx_tables.h"
+
+int32_t sr_clz32(uint32_t x)
+{
+    if (x == 0) {
+        return 32;
+    }
+#if defined(__GNUC__) && UINT_MAX >= 0xFFFFFFFFu
+    return (int32_t)__builtin_clz(x);
+#elif defined(__GNUC__)
+    return (int32_t)__builtin_clzl(x);
+#else
+    {
+        int32_t n = 0;
+        if (x <= 0x0000FFFFu) { n += 16; x <<= 16; }
+        if (x <= 0x00FFFFFFu) { n += 8; x <<= 8; }
+        if (x <= 0x0FFFFFFFu) { n += 4; x <<= 4; }
+        if (x <= 0x3FFFFFFFu) { n += 2; x <<= 2; }
+        if (x <= 0x7FFFFFFFu) { n += 1; }
+        return n;
+    }
+#endif
+}
+
+int32_t sr_clz64(uint64_t x)
+{
+    uint32_t hi = (uint32_t)(x >> 32);
+    return hi ? sr_clz32(hi) : 32 + sr_clz32((uint32_t)x);
+}
+
+sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
+{
+    int64_t p = ((int64_t)a * b) >> SR_FX_SHIFT;
+    if (p > INT32_MAX) {
+        return INT32_MAX;
+    }
+    if (p < INT32_MIN) {
+        return INT32_MIN;
+    }
+    return (sr_fx_t)p;
+}
+
+sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b)
+{
+    int64_t s = (int64_t)a + b;
+    if (s > INT32_MAX) {
+        return INT32_MAX;
+    }
+    if (s < INT32_MIN) {
+        return INT32_MIN;
+    }
+    return (sr_fx_t)s;
+}
+
+/* rsqrt of mu = m / 2^32 in [0.25, 1): R = 2^30 / sqrt(mu), in [2^30, 2^31]. */
+static uint32_t rsqrt_mantissa(uint32_t m)
+{
+    uint32_t r = (uint32_t)sr_rsqrt_seed[(m >> 24) - 64u] << 15;
+    int32_t i;
+    for (i = 0; i < 2; i++) {
+        uint32_t t = (uint32_t)(((uint64_t)m * r) >> 32);   /* mu r, Q2.30 */
+        uint32_t y = (uint32_t)(((uint64_t)t * r) >> 30);   /* mu r^2 ~ 1 */
+        r = (uint32_t)(((uint64_t)r * (3221225472u - y)) >> 31);
+    }
+    return r;
+}
+
+/* Normalise x (> 0) by an even left shift e into [2^62, 2^64); returns the
+ * top 32 bits, sets *half = e / 2. */
+static uint32_t rsqrt_normalise(uint64_t x, int32_t *half)
+{
+    int32_t e = sr_clz64(x) & ~1;
+    *half = e >> 1;
+    return (uint32_t)((x << e) >> 32);
+}
+
+uint32_t sr_rsqrt_u64(uint64_t x, int32_t *half_shift)
+{
+    uint32_t m;
+    if (x == 0) {
+        *half_shift = 0;
+        return 0;
+    }
+    m = rsqrt_normalise(x, half_shift);
+    return rsqrt_mantissa(m);
+}
+
+uint32_t sr_sqrt_u64(uint64_t x)
+{
+    int32_t h;
+    uint32_t m, r;
+    uint64_t s;
+    if (x == 0) {
+        return 0;
+    }
+    m = rsqrt_normalise(x, &h);
+    r = rsqrt_mantissa(m);
+    /* sqrt(x) = x / sqrt(x) = m * r * 2^-(30 + h); m * r < 2^63. */
+    s = ((uint64_t)m * r) >> (30 + h);
+    if (s > 0xFFFFFFFFu) {
+        s = 0xFFFFFFFFu;
+    }
+    /* The estimate is within a few units; settle on floor(sqrt(x)). */
+    while (s * s > x) {
+        s--;
+    }
+    while (s < 0xFFFFFFFFu && (s + 1) * (s + 1) <= x) {
+        s++;
+    }
+    return (uint32_t)s;
+}
+
+int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
+{
+    uint32_t an, ad, m, r;
+    int32_t c, sh, i;
+    uint64_t p;
+    int neg = (num < 0) != (den < 0);
+    if (num == 0) {
+        return 0;
+    }
+    if (den == 0) {
+        return num < 0 ? INT32_MIN : INT32_MAX;
+    }
+    an = num < 0 ? 0u - (uint32_t)num : (uint32_t)num;
+    ad = den < 0 ? 0u - (uint32_t)den : (uint32_t)den;
+    c = sr_clz32(ad);
+    m = ad << c; /* mu = m / 2^32 in [0.5, 1); ad = mu * 2^(32 - c) */
+    r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
+    for (i = 0; i < 2; i++) {
+        uint32_t t = (uint32_t)(((uint64_t)m * r) >> 32); /* mu r, Q2.30 */
+        r = (uint32_t)(((uint64_t)r * (2147483648u - t)) >> 30);
+    }
+    /* num 2^q / ad = an * r * 2^(q + c - 62); an * r < 2^31 * 2^31. */
+    p = (uint64_t)an * r;
+    sh = 62 - q - c;
+    if (sh > 0) {
+        p = (p + ((uint64_t)1 << (sh - 1))) >> sh;
+    } else if (sh < 0) {
+        if (sh < -32 || p > (UINT64_MAX >> -sh)) {
+            return neg ? INT32_MIN : INT32_MAX;
+        }
+        p <<= -sh;
+    }
+    if (neg) {
+        return p >= (uint64_t)1 << 31 ? INT32_MIN : -(int32_t)p;
+    }
+    return p > INT32_MAX ? INT32_MAX : (int32_t)p;
+}
+
+int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
+{
+    uint64_t s = (uint64_t)((int64_t)v->x * v->x) + (uint64_t)((int64_t)v->y * v->y) +
+                 (uint64_t)((int64_t)v->z * v->z);
+    int32_t h, sh;
+    uint32_t m, r;
+    uint64_t len;
+    int64_t half;
+    if (s == 0) {
+        out->x = out->y = out->z = 0;
+        return 0;
+    }
+    m = rsqrt_normalise(s, &h);
+    r = rsqrt_mantissa(m);
+    /* v_i / |v| in Q2.30 = v_i * r * 2^(h - 32); |v_i| * r < 2^62. */
+    sh = 32 - h;
+    half = (int64_t)1 << (sh - 1);
+    out->x = (int32_t)(((int64_t)v->x * r + half) >> sh);
+    out->y = (int32_t)(((int64_t)v->y * r + half) >> sh);
+    out->z = (int32_t)(((int64_t)v->z * r + half) >> sh);
+    len = ((uint64_t)m * r) >> (30 + h);
+    return len > INT32_MAX ? INT32_MAX : (int32_t)len;
+}
+
+void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b)
+{
+    sr_vec3_t o;
+    o.x = (int32_t)(((int64_t)a->y * b->z - (int64_t)a->z * b->y) >> SR_UNIT_SHIFT);
+    o.y = (int32_t)(((int64_t)a->z * b->x - (int64_t)a->x * b->z) >> SR_UNIT_SHIFT);
+    o.z = (int32_t)(((int64_t)a->x * b->y - (int64_t)a->y * b->x) >> SR_UNIT_SHIFT);
+    *out = o;
+}

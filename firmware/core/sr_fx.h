@@ -1,0 +1,100 @@
+/*
+ * sr_fx.h - fixed-point scalars and vectors for scanray.
+ *
+ * Formats (all two's complement, all in int32_t unless stated):
+ *   sr_fx_t    Q16.16: geometry (scene space, see SCENE_BLOB.md), ray
+ *              parameters t, colours. Range [-32768, 32768), LSB 2^-16.
+ *   sr_unit_t  Q2.30: unit vectors (ray directions, normals) and cosines.
+ *              Range [-2, 2), LSB 2^-30.
+ * 64-bit intermediates are used for products; every function below states
+ * its input range, inside which nothing overflows.
+ *
+ * Measured accuracy (tests/c/test_fx.c checks each bound against double
+ * over the whole documented range, edges included):
+ *   sr_rsqrt_u64    relative error <= 2^-28
+ *   sr_sqrt_u64     exact: floor(sqrt(x))
+ *   sr_div_q        |error| <= 1 LSB + 2^-29 x |result| (before saturation)
+ *   sr_unit_normalize  each component within 3 LSB (Q2.30) of the exact
+ *                   unit vector; the length within 1 LSB + 2^-28 relative
+ */
+#ifndef SR_FX_H
+#define SR_FX_H
+
+#include <stdint.h>
+
+typedef int32_t sr_fx_t;   /* Q16.16 */
+typedef int32_t sr_unit_t; /* Q2.30  */
+
+#define SR_FX_SHIFT   16
+#define SR_FX_ONE     ((sr_fx_t)65536)
+#define SR_UNIT_SHIFT 30
+#define SR_UNIT_ONE   ((sr_unit_t)1073741824L)
+
+/* Constant makers for compile-time constants only (they fold at compile
+ * time; never pass a run-time value). */
+#define SR_FX(v)   ((sr_fx_t)((v) * 65536.0 + ((v) >= 0 ? 0.5 : -0.5)))
+#define SR_UNIT(v) ((sr_unit_t)((v) * 1073741824.0 + ((v) >= 0 ? 0.5 : -0.5)))
+
+/* A 3-vector. Which format (Q16.16 or Q2.30) it holds is named where used. */
+typedef struct {
+    int32_t x, y, z;
+} sr_vec3_t;
+
+/* a*b for two Q16.16 values, truncated toward minus infinity. The result
+ * must fit Q16.16 (caller's range); sr_fx_smul saturates instead. */
+static inline sr_fx_t sr_fx_mul(sr_fx_t a, sr_fx_t b)
+{
+    return (sr_fx_t)(((int64_t)a * b) >> SR_FX_SHIFT);
+}
+sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b);
+
+/* Saturating add of two Q16.16 values. */
+sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b);
+
+/* a (any Q format) times u (Q2.30): result in a's format. */
+static inline int32_t sr_mul_unit(int32_t a, sr_unit_t u)
+{
+    return (int32_t)(((int64_t)a * u) >> SR_UNIT_SHIFT);
+}
+
+/* Dot product of v (any Q format Qm.n, |components| < 2^31) and unit u
+ * (Q2.30, |u| <= 1 + 2^-20): result in v's format. */
+static inline int32_t sr_dot_unit(const sr_vec3_t *v, const sr_vec3_t *u)
+{
+    int64_t s = (int64_t)v->x * u->x + (int64_t)v->y * u->y + (int64_t)v->z * u->z;
+    return (int32_t)(s >> SR_UNIT_SHIFT);
+}
+
+/* Dot product of two Q16.16 vectors whose components are below 2^30 raw
+ * (|value| < 16384): exact, in Q32.32. */
+static inline int64_t sr_dot_fx64(const sr_vec3_t *a, const sr_vec3_t *b)
+{
+    return (int64_t)a->x * b->x + (int64_t)a->y * b->y + (int64_t)a->z * b->z;
+}
+
+/* Reciprocal square root of x > 0. Returns R in [2^30, 2^31] and sets
+ * *half_shift = e/2, where e is the even left shift that brought x into
+ * [2^62, 2^64); then 1/sqrt(x) = R * 2^(e/2 - 62). x = 0 returns 0. */
+uint32_t sr_rsqrt_u64(uint64_t x, int32_t *half_shift);
+
+/* floor(sqrt(x)) of a 64-bit integer, exact. Used as Q32.32 -> Q16.16 (or Q4.60 -> Q2.30) square root. */
+uint32_t sr_sqrt_u64(uint64_t x);
+
+/* num * 2^q / den, within 1 LSB + 2^-29 relative, saturated to int32.
+ * den != 0 (den == 0 returns INT32_MAX or INT32_MIN by num's sign),
+ * 0 <= q <= 62. */
+int32_t sr_div_q(int32_t num, int32_t den, int32_t q);
+
+/* Normalise v (any common Q format; |components| < 2^31, not all 0) into
+ * a Q2.30 unit vector *out. Returns |v| in v's own format (saturated to
+ * INT32_MAX), or 0 for the zero vector (then *out is zero too). */
+int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v);
+
+/* Cross product of two Q2.30 vectors, Q2.30 result (|a|,|b| <= 1). */
+void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b);
+
+/* Count of leading zero bits; x = 0 gives 32 (64). */
+int32_t sr_clz32(uint32_t x);
+int32_t sr_clz64(uint64_t x);
+
+#endif /* SR_FX_H */

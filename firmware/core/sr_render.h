@@ -1,0 +1,58 @@
+/*
+ * sr_render.h - the scanline renderer.
+ *
+ * sr_render_begin() prepares a frame (camera basis, per-frame constants);
+ * sr_render_line() then renders any row y, in any order, into a caller's
+ * buffer. There is no frame buffer; the context below is all the RAM the
+ * renderer uses besides the scene and the line buffer (and its stack).
+ * The image follows the Render spec of DESIGN.md; see sr_render.c for the
+ * readings of the spec this implementation chose.
+ */
+#ifndef SR_RENDER_H
+#define SR_RENDER_H
+
+#include <stdint.h>
+#include "sr_config.h"
+#include "sr_fx.h"
+#include "sr_scene.h"
+
+enum sr_render_error {
+    SR_ERENDER_NULL = -40,   /* NULL scene, context or buffer */
+    SR_ERENDER_SIZE = -41,   /* width/height 0 or > SR_MAX_SIZE */
+    SR_ERENDER_LINE = -42,   /* y >= height */
+    SR_ERENDER_CAMERA = -43, /* camera at its target, up parallel to view */
+    SR_ERENDER_FOV = -44     /* field of view x aspect out of range */
+};
+
+#define SR_MAX_OBJECTS (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES)
+
+typedef struct {
+    const sr_scene_t *scene;
+    uint16_t width, height;
+    uint8_t culling;          /* 1: per-scanline culling on */
+    sr_vec3_t f, r, u;        /* camera basis, Q2.30 */
+    sr_vec3_t dx;             /* primary direction step per pixel, Q2.30 */
+    int64_t tan_over_h;       /* t / H, Q4.60 */
+    uint8_t active[SR_MAX_OBJECTS]; /* objects the current line tests */
+    uint8_t n_active;
+    uint32_t rays;            /* rays cast since sr_render_begin */
+    uint32_t tests;           /* ray-object tests since sr_render_begin */
+} sr_render_t;
+
+/* Start a frame of width x height (1..SR_MAX_SIZE) for scene. Culling is on
+ * (if SR_CULLING) after this call. Returns 0 or SR_ERENDER_*. */
+int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height);
+
+/* Switch per-scanline culling (on != 0) for the lines rendered next. */
+void sr_render_set_culling(sr_render_t *rc, int on);
+
+/* Render row y (0 = top) into out: width pixels of 3 bytes R, G, B
+ * (sr_render_line_rgb888) or width native uint16_t RGB565 values, red in
+ * bits 15..11 (sr_render_line_rgb565). Returns 0 or SR_ERENDER_*. */
+int sr_render_line_rgb888(sr_render_t *rc, uint16_t y, uint8_t *out);
+int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out);
+
+/* RGB565 from 8-bit channels per the Render spec: r5 = (r8*31+127)/255. */
+uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b);
+
+#endif /* SR_RENDER_H */

@@ -1,0 +1,132 @@
+/*
+ * sr_scene.h - the scene as the renderer sees it, and the blob loader.
+ *
+ * All geometry is in scene space (SCENE_BLOB.md): Q16.16, |coordinate| <=
+ * SR_COORD_MAX, unit vectors Q2.30. Colours are decoded (linear) Q16.16.
+ * The loader fills an sr_scene_t whose object arrays live in a caller's
+ * arena; nothing is allocated and the blob is not referenced afterwards.
+ */
+#ifndef SR_SCENE_H
+#define SR_SCENE_H
+
+#include <stdint.h>
+#include "sr_config.h"
+#include "sr_fx.h"
+
+#define SR_BLOB_VERSION 1u
+#define SR_BLOB_HEADER_SIZE 16u
+#define SR_COORD_MAX 64 /* scene-space bound on every finite coordinate */
+
+enum sr_blob_error {
+    SR_EBLOB_NULL = -1,        /* a NULL pointer argument */
+    SR_EBLOB_SHORT = -2,       /* fewer bytes than a header */
+    SR_EBLOB_MAGIC = -3,       /* magic is not "SRAY" */
+    SR_EBLOB_VERSION = -4,     /* unsupported version */
+    SR_EBLOB_FLAGS = -5,       /* reserved header flags set */
+    SR_EBLOB_LENGTH = -6,      /* header length != bytes given */
+    SR_EBLOB_CRC = -7,         /* CRC-32 mismatch */
+    SR_EBLOB_SECTION = -8,     /* section header truncated or past the end */
+    SR_EBLOB_TAG = -9,         /* unknown section tag */
+    SR_EBLOB_DUPLICATE = -10,  /* a tag appears twice */
+    SR_EBLOB_SIZE = -11,       /* body size != count x record size */
+    SR_EBLOB_COUNT = -12,      /* count over the limit (SR_MAX_*) or 0/1 rule */
+    SR_EBLOB_MISSING = -13,    /* RENDER or CAMERA section absent */
+    SR_EBLOB_ARENA = -14,      /* caller's arena too small */
+    SR_EBLOB_RESERVED = -15,   /* a reserved field or flag bit is not 0 */
+    SR_EBLOB_RANGE = -16,      /* a value outside its documented range */
+    SR_EBLOB_INDEX = -17,      /* material index out of range */
+    SR_EBLOB_NORMAL = -18,     /* a unit vector that is not unit length */
+    SR_EBLOB_CAMERA = -19      /* camera at its target or up parallel to view */
+};
+
+typedef struct {
+    sr_vec3_t position;      /* Q16.16 */
+    sr_vec3_t look_at;       /* Q16.16 */
+    sr_vec3_t up;            /* Q2.30, unit */
+    sr_fx_t tan_half_fov;    /* Q16.16, (0, 8] */
+} sr_camera_t;
+
+typedef struct {
+    sr_vec3_t position;      /* Q16.16 */
+    sr_vec3_t color;         /* decoded colour x intensity, Q16.16, 0..64 */
+} sr_light_t;
+
+#define SR_MAT_CHECKER 0x01u
+typedef struct {
+    sr_vec3_t color[2];      /* decoded, Q16.16 0..1; [1] only with checker */
+    sr_fx_t kd, ks, kr;      /* Q16.16 */
+    sr_fx_t checker_inv;     /* 1/checker_size in scene space, Q16.16 */
+    uint16_t shininess;
+    uint8_t flags;
+} sr_material_t;
+
+typedef struct {
+    sr_vec3_t center;        /* Q16.16 */
+    sr_fx_t radius;          /* Q16.16, [2^-12, 64] */
+    sr_fx_t inv_radius;      /* Q16.16, derived by the loader */
+    uint16_t material;
+} sr_sphere_t;
+
+typedef struct {
+    sr_vec3_t n;             /* Q2.30 unit */
+    sr_fx_t k;               /* Q16.16: the plane is n.p = k */
+    uint16_t material;
+} sr_plane_t;
+
+#define SR_TRI_DOUBLE_SIDED 0x01u
+typedef struct {
+    sr_vec3_t v[3];          /* Q16.16 */
+    sr_vec3_t n;             /* Q2.30 unit geometric normal */
+    sr_fx_t k;               /* Q16.16, n.v0 */
+    sr_vec3_t e[3];          /* Q16.16, n x (v[i+1] - v[i]) */
+    sr_vec3_t bound_center;  /* Q16.16 */
+    sr_fx_t bound_radius;    /* Q16.16 */
+    uint16_t material;
+    uint8_t flags;
+} sr_triangle_t;
+
+#define SR_SCENE_SHADOWS 0x01u
+typedef struct {
+    uint16_t width, height;  /* default image size */
+    uint8_t max_bounces;     /* 0..8 */
+    uint8_t flags;           /* SR_SCENE_SHADOWS */
+    int8_t scale_log2;       /* scene space = user units x 2^scale_log2 */
+    sr_fx_t ambient;         /* Q16.16 */
+    sr_fx_t bias;            /* Q16.16 scene space */
+    sr_camera_t camera;
+    sr_vec3_t horizon, zenith; /* decoded Q16.16 */
+    uint16_t n_lights, n_materials, n_spheres, n_planes, n_triangles;
+    const sr_light_t *lights;
+    const sr_material_t *materials;
+    const sr_sphere_t *spheres;
+    const sr_plane_t *planes;
+    const sr_triangle_t *triangles;
+} sr_scene_t;
+
+/* Bytes of arena the loader needs for the counts in a blob; computed from
+ * the section headers without validating anything else. Returns a negative
+ * SR_EBLOB_* code when the headers cannot be read. */
+int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
+
+/* Largest arena any valid blob can need (the SR_MAX_* limits). */
+#define SR_SCENE_ARENA_MAX \
+    ((uint32_t)(SR_MAX_LIGHTS * sizeof(sr_light_t) + SR_MAX_MATERIALS * sizeof(sr_material_t) + \
+                SR_MAX_SPHERES * sizeof(sr_sphere_t) + SR_MAX_PLANES * sizeof(sr_plane_t) + \
+                SR_MAX_TRIANGLES * sizeof(sr_triangle_t) + 5u * sizeof(int32_t)))
+
+/* Validate blob[0..len) and build *scene with its arrays in arena (any
+ * alignment; arena_size bytes). Returns 0, or a negative SR_EBLOB_* code;
+ * on error *scene is left unchanged (so a running scene survives a bad
+ * upload as long as the arena is not the one in use). Reads no byte
+ * outside blob[0..len) and writes none outside arena[0..arena_size). */
+int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len,
+                  void *arena, uint32_t arena_size);
+
+/* Short English text for an SR_EBLOB_* code ("bad CRC"). */
+const char *sr_scene_strerror(int err);
+
+/* CRC-32 (IEEE 802.3, reflected, init and final xor 0xFFFFFFFF, as zlib)
+ * of data[0..len), continuing from crc (start with 0). */
+uint32_t sr_crc32(uint32_t crc, const uint8_t *data, uint32_t len);
+
+#endif /* SR_SCENE_H */

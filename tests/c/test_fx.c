@@ -1,0 +1,183 @@
+/*
+ * test_fx.c - the fixed-point primitives against double, over their whole
+ * documented input range including the edges: each bound stated in sr_fx.h
+ * is asserted here, and the worst error seen is printed.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include "sr_fx.h"
+#include "sr_test.h"
+
+static uint64_t rng = 0x9E3779B97F4A7C15u;
+static uint64_t next64(void)
+{
+    rng ^= rng << 13;
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return rng;
+}
+/* A random 64-bit value with a random number of significant bits. */
+static uint64_t rand_bits(int max_bits)
+{
+    int b = (int)(next64() % (uint64_t)max_bits) + 1;
+    uint64_t v = next64();
+    return b >= 64 ? v : v & (((uint64_t)1 << b) - 1);
+}
+
+static void test_rsqrt(void)
+{
+    static const uint64_t edges[] = {1, 2, 3, 4, 5, 255, 256, 65535, 65536,
+        0xFFFFFFFFu, 0x100000000u, 0x3FFFFFFFFFFFFFFFu, 0x4000000000000000u,
+        0xFFFFFFFFFFFFFFFFu, 0xFFFFFFFFFFFFFFFEu, 0x8000000000000000u};
+    double worst = 0;
+    int i;
+    for (i = 0; i < 200000 + (int)(sizeof edges / sizeof edges[0]); i++) {
+        uint64_t x = i < (int)(sizeof edges / sizeof edges[0]) ? edges[i] : rand_bits(64);
+        int32_t h;
+        uint32_t r;
+        double exact, got, rel;
+        if (x == 0) {
+            continue;
+        }
+        r = sr_rsqrt_u64(x, &h);
+        exact = 1.0 / sqrt((double)x);
+        got = ldexp((double)r, h - 62);
+        rel = fabs(got - exact) / exact;
+        if (rel > worst) {
+            worst = rel;
+        }
+        CHECK(r >= (1u << 30) && r <= (1u << 31), "x=%llu r=%u", (unsigned long long)x, r);
+    }
+    printf("rsqrt_u64: worst relative error %.3g (2^%.1f), bound 2^-28\n", worst, log2(worst));
+    CHECK(worst <= ldexp(1, -28), "rsqrt worst %g", worst);
+}
+
+static void test_sqrt(void)
+{
+    uint32_t worst = 0;
+    int i;
+    for (i = 0; i < 300000; i++) {
+        uint64_t x = i < 70000 ? (uint64_t)i : (i & 1 ? rand_bits(64) : 0xFFFFFFFFFFFFFFFFu - (uint64_t)i);
+        uint32_t s = sr_sqrt_u64(x);
+        /* exact floor: s^2 <= x < (s+1)^2, computed without double */
+        int ok = (uint64_t)s * s <= x && (s == 0xFFFFFFFFu || ((uint64_t)s + 1) * ((uint64_t)s + 1) > x);
+        CHECK(ok, "sqrt(%llu) = %u is not the floor", (unsigned long long)x, s);
+        if (!ok) {
+            worst = 1;
+        }
+    }
+    printf("sqrt_u64: exact floor on all %d inputs (bound: exact)\n", i);
+    CHECK(worst == 0, "sqrt");
+}
+
+static void test_div(void)
+{
+    double worst = 0;
+    int i, q;
+    static const int32_t edges[] = {1, -1, 2, 3, 0x7FFFFFFF, -0x7FFFFFFF - 1, 65536, -65536, 12345678};
+    for (q = 0; q <= 62; q += 2) {
+        for (i = 0; i < 20000; i++) {
+            int32_t n = i < 9 ? edges[i] : (int32_t)(uint32_t)rand_bits(32);
+            int32_t d = i < 81 ? edges[i % 9] : (int32_t)(uint32_t)rand_bits(32);
+            double exact, err;
+            int32_t got;
+            if (d == 0) {
+                continue;
+            }
+            got = sr_div_q(n, d, q);
+            exact = ldexp((double)n, q) / (double)d;
+            if (exact >= 2147483647.0 || exact <= -2147483648.0) {
+                CHECK(got == (exact > 0 ? INT32_MAX : INT32_MIN), "saturate %d/%d q%d", n, d, q);
+                continue;
+            }
+            /* bound: 1 LSB + 2^-29 of the result */
+            err = fabs((double)got - exact) / (1.0 + fabs(exact) * ldexp(1, -29));
+            if (err > worst) {
+                worst = err;
+            }
+            CHECK(err <= 1.0, "div %d/%d q%d = %d, exact %.3f", n, d, q, got, exact);
+        }
+    }
+    printf("div_q: worst error %.3f of the bound (1 LSB + 2^-29 relative)\n", worst);
+    CHECK(sr_div_q(5, 0, 16) == INT32_MAX && sr_div_q(-5, 0, 16) == INT32_MIN, "div by 0");
+    CHECK(sr_div_q(0, 7, 30) == 0, "0/x");
+}
+
+static void test_normalize(void)
+{
+    double worst = 0, worst_len = 0;
+    int i;
+    for (i = 0; i < 200000; i++) {
+        sr_vec3_t v, u;
+        double n, e;
+        int32_t len;
+        int bits = 1 + (int)(next64() % 31);
+        uint32_t mask = bits >= 31 ? 0x7FFFFFFFu : ((1u << bits) - 1);
+        v.x = (int32_t)(next64() & mask) * (next64() & 1 ? -1 : 1);
+        v.y = (int32_t)(next64() & mask) * (next64() & 1 ? -1 : 1);
+        v.z = (int32_t)(next64() & mask) * (next64() & 1 ? -1 : 1);
+        if (i == 0) { v.x = INT32_MIN + 1; v.y = INT32_MIN + 1; v.z = INT32_MIN + 1; }
+        if (i == 1) { v.x = 1; v.y = 0; v.z = 0; }
+        if (i == 2) { v.x = 0x7FFFFFFF; v.y = 0; v.z = 0; }
+        len = sr_unit_normalize(&u, &v);
+        n = sqrt((double)v.x * v.x + (double)v.y * v.y + (double)v.z * v.z);
+        if (n == 0) {
+            CHECK(len == 0 && u.x == 0 && u.y == 0 && u.z == 0, "zero vector");
+            continue;
+        }
+        e = fabs(u.x - v.x / n * 1073741824.0);
+        e = fmax(e, fabs(u.y - v.y / n * 1073741824.0));
+        e = fmax(e, fabs(u.z - v.z / n * 1073741824.0));
+        if (e > worst) {
+            worst = e;
+        }
+        CHECK(e <= 3.0, "normalize (%d,%d,%d) error %.2f LSB", v.x, v.y, v.z, e);
+        e = fabs((double)len - (n > 2147483647.0 ? 2147483647.0 : n));
+        if (n <= 2147483647.0) {
+            double bound = 1.0 + n * ldexp(1, -28);
+            if (e / bound > worst_len) {
+                worst_len = e / bound;
+            }
+            CHECK(e <= bound, "length of (%d,%d,%d): %d vs %.3f", v.x, v.y, v.z, len, n);
+        } else {
+            CHECK(len == INT32_MAX, "length saturates");
+        }
+    }
+    printf("unit_normalize: worst component error %.2f LSB (bound 3), length within %.2f of its bound\n",
+           worst, worst_len);
+}
+
+static void test_clz(void)
+{
+    int i;
+    CHECK(sr_clz32(0) == 32 && sr_clz64(0) == 64, "clz 0");
+    for (i = 0; i < 32; i++) {
+        CHECK(sr_clz32(1u << i) == 31 - i, "clz32 bit %d", i);
+        CHECK(sr_clz32((1u << i) | 1u) == 31 - i, "clz32 bit %d|1", i);
+    }
+    for (i = 0; i < 64; i++) {
+        CHECK(sr_clz64((uint64_t)1 << i) == 63 - i, "clz64 bit %d", i);
+    }
+}
+
+static void test_sat(void)
+{
+    CHECK(sr_fx_sadd(INT32_MAX, 1) == INT32_MAX, "sadd hi");
+    CHECK(sr_fx_sadd(INT32_MIN, -1) == INT32_MIN, "sadd lo");
+    CHECK(sr_fx_smul(SR_FX(30000), SR_FX(30000)) == INT32_MAX, "smul hi");
+    CHECK(sr_fx_smul(SR_FX(-30000), SR_FX(30000)) == INT32_MIN, "smul lo");
+    CHECK(sr_fx_mul(SR_FX(1.5), SR_FX(-2)) == SR_FX(-3), "mul");
+    CHECK(SR_FX(1.5) == 98304 && SR_FX(-0.5) == -32768 && SR_UNIT(1) == SR_UNIT_ONE, "makers");
+}
+
+int main(void)
+{
+    test_clz();
+    test_sat();
+    test_rsqrt();
+    test_sqrt();
+    test_div();
+    test_normalize();
+    return sr_test_done("test_fx");
+}
