@@ -1,0 +1,170 @@
+/*
+ * sr_app.h - the device program: boot scene, command loop over the serial
+ * link, rendering to the panel and frame streaming.
+ *
+ * Portable: a board (or the simulator) fills the three seams below and
+ * calls sr_app_init() then sr_app_run() (or sr_app_poll() from its own
+ * loop). The protocol spoken on the transport is firmware/core/
+ * LINK_PROTOCOL.md. All memory is inside sr_app_t, sized by the knobs
+ * below; put it in static storage (it is large: two scene arenas and an
+ * upload staging buffer).
+ */
+#ifndef SR_APP_H
+#define SR_APP_H
+
+#include <stdint.h>
+#include "sr_config.h"
+#include "sr_scene.h"
+#include "sr_render.h"
+#include "sr_link.h"
+
+/* ---- knobs (override with -D or through SR_CONFIG) ---- */
+
+/* Largest scene blob an upload may carry, in bytes (the "scene capacity"
+ * HELLO reports). */
+#ifndef SR_APP_SCENE_CAPACITY
+#define SR_APP_SCENE_CAPACITY 16384
+#endif
+/* Bytes of each of the two scene arenas. The in-memory records are at most
+ * 6/5 of the blob's (spheres: 24 bytes for 20), hence the default. */
+#ifndef SR_APP_ARENA_SIZE
+#define SR_APP_ARENA_SIZE (SR_APP_SCENE_CAPACITY + SR_APP_SCENE_CAPACITY / 4 + 64)
+#endif
+/* Widest line the app renders (the two line buffers hold this many pixels). */
+#ifndef SR_APP_MAX_WIDTH
+#define SR_APP_MAX_WIDTH 320
+#endif
+/* Tallest frame the app renders. */
+#ifndef SR_APP_MAX_HEIGHT
+#define SR_APP_MAX_HEIGHT SR_MAX_SIZE
+#endif
+/* Largest request payload the device accepts (its receive buffer is this
+ * plus SR_LINK_OVERHEAD); HELLO reports it and the host sizes upload
+ * chunks from it. */
+#ifndef SR_APP_MAX_PAYLOAD
+#define SR_APP_MAX_PAYLOAD 512
+#endif
+/* Bytes read from the transport per call (stack buffer in sr_app_poll). */
+#ifndef SR_APP_READ_CHUNK
+#define SR_APP_READ_CHUNK 64
+#endif
+
+#if SR_APP_SCENE_CAPACITY < 64 || SR_APP_SCENE_CAPACITY > 16777215
+#error "SR_APP_SCENE_CAPACITY must be 64..16777215 bytes"
+#endif
+#if SR_APP_MAX_WIDTH < 1 || SR_APP_MAX_WIDTH > SR_MAX_SIZE
+#error "SR_APP_MAX_WIDTH must be 1..SR_MAX_SIZE"
+#endif
+#if SR_APP_MAX_HEIGHT < 1 || SR_APP_MAX_HEIGHT > SR_MAX_SIZE
+#error "SR_APP_MAX_HEIGHT must be 1..SR_MAX_SIZE"
+#endif
+#if SR_APP_MAX_PAYLOAD < 64 || SR_APP_MAX_PAYLOAD > 65535
+#error "SR_APP_MAX_PAYLOAD must be 64..65535 (upload chunks and CAMERA need 64)"
+#endif
+#if SR_APP_READ_CHUNK < 1 || SR_APP_READ_CHUNK > 1024
+#error "SR_APP_READ_CHUNK must be 1..1024"
+#endif
+
+/* ---- seams ---- */
+
+/* The link. */
+typedef struct {
+    void *ctx;
+    /* Read up to n bytes into buf, waiting at most timeout_ms for the first.
+     * Returns bytes read, 0 on timeout, < 0 when the link is closed/failed. */
+    int32_t (*read)(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms);
+    /* Write all n bytes. Returns bytes written or < 0. */
+    int32_t (*write)(void *ctx, const uint8_t *buf, uint32_t n);
+} sr_transport_t;
+
+/* The panel, implemented by firmware/drivers (the app accepts NULL: no
+ * panel). */
+typedef struct {
+    void *ctx;
+    uint16_t width, height;  /* in the current rotation */
+    /* Set the window (w x h at the origin) once per frame, RAMWR. */
+    int (*begin)(void *ctx, uint16_t w, uint16_t h);
+    /* Start sending line y: w pixels of native uint16 RGB565 (red in bits
+     * 15..11). px stays valid until the next line()/end(): the app renders
+     * line y+1 into its other buffer meanwhile. */
+    int (*line)(void *ctx, uint16_t y, const uint16_t *px, uint16_t w);
+    /* Wait until the bus is idle. */
+    int (*end)(void *ctx);
+    /* Optional (NULL): read back what the glass shows in row y (first w
+     * pixels), for boards whose panel is a virtual-panel decoder (QEMU);
+     * CAPTURE then streams the glass instead of the render. */
+    int (*glass_line)(void *ctx, uint16_t y, uint16_t *px, uint16_t w);
+} sr_panel_t;
+
+typedef struct {
+    const char *board;              /* "sim", "mps2-an385", ... (<= 32 chars) */
+    uint32_t (*counter)(void);      /* free-running counter for STATS (may be NULL) */
+    uint8_t counter_is_instructions;/* 1: counts instructions (QEMU icount); 0: microseconds */
+    uint32_t counter_scale;         /* instructions (or us) per counter tick */
+} sr_board_info_t;
+
+/* ---- errors (app-level; the wire codes are in LINK_PROTOCOL.md) ---- */
+enum sr_app_error {
+    SR_EAPP_NULL = -80,      /* NULL app, transport or board */
+    SR_EAPP_BOOT = -81,      /* the built-in demo blob does not load */
+    SR_EAPP_CLOSED = -82     /* the transport reported closed */
+};
+
+/* The built-in boot scene (generated from scenes/demo.toml by the build). */
+extern const uint8_t sr_demo_blob[];
+extern const uint32_t sr_demo_blob_len;
+
+/* ---- state ---- */
+typedef struct {
+    const sr_transport_t *link;
+    sr_panel_t *panel;
+    const sr_board_info_t *board;
+
+    sr_link_rx_t rx;
+    sr_link_tx_t tx;
+    uint8_t rx_buf[SR_APP_MAX_PAYLOAD + SR_LINK_OVERHEAD];
+
+    /* The running scene lives in arena[active]; an upload is staged, then
+     * loaded into arena[!active] and swapped in only if it is valid. */
+    sr_scene_t scene;
+    uint32_t scene_crc;            /* blob CRC of the running scene */
+    uint32_t scene_len;            /* blob length of the running scene */
+    uint8_t active;
+    union { uint32_t align; uint8_t bytes[SR_APP_ARENA_SIZE]; } arena[2];
+
+    /* Upload in progress. */
+    uint8_t staging[SR_APP_SCENE_CAPACITY];
+    uint32_t up_total, up_crc, up_received;
+    uint8_t up_open;
+
+    /* Rendering. */
+    sr_render_t rc;
+    uint16_t line[2][SR_APP_MAX_WIDTH];
+
+    /* The last frame (STATS). */
+    uint32_t st_ticks, st_rays, st_tests;
+    uint16_t st_width, st_height, st_lines;
+    uint8_t st_valid, st_kind;
+
+    /* Link health counters (reported in STATS). */
+    uint32_t bad_frames, packets;
+} sr_app_t;
+
+/* Set up app over the seams (panel may be NULL) and load the boot scene.
+ * Returns 0, SR_EAPP_NULL or SR_EAPP_BOOT. The seams must outlive app. */
+int sr_app_init(sr_app_t *app, const sr_transport_t *link, sr_panel_t *panel,
+                const sr_board_info_t *board);
+
+/* Forget any partial frame and abort an upload in progress (the running
+ * scene stays); call when the transport is re-opened (a new connection). */
+void sr_app_reset_link(sr_app_t *app);
+
+/* Read what the transport has (waiting at most timeout_ms) and handle every
+ * complete packet. Returns 0, or SR_EAPP_CLOSED when the transport is
+ * closed. */
+int sr_app_poll(sr_app_t *app, uint32_t timeout_ms);
+
+/* sr_app_poll() until the transport is closed; returns SR_EAPP_CLOSED. */
+int sr_app_run(sr_app_t *app);
+
+#endif /* SR_APP_H */

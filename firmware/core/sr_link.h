@@ -1,0 +1,125 @@
+/*
+ * sr_link.h - the packet codec of the scanray serial link.
+ *
+ * A packet is   type u8 | seq u16 | len u16 | payload[len] | crc32 u32
+ * (little-endian; the CRC-32 is zlib's, over type..payload), COBS-encoded
+ * and followed by one 0x00 delimiter. LINK_PROTOCOL.md beside this file is
+ * the full protocol (packet types, payloads, error codes, handshake); this
+ * header is only the codec: a byte-at-a-time decoder into a caller's
+ * bounded buffer and a streaming encoder that hands COBS blocks to a sink,
+ * so a packet longer than any RAM buffer (a run of scanlines) can be sent
+ * while it is produced. Nothing is allocated; no I/O happens here.
+ */
+#ifndef SR_LINK_H
+#define SR_LINK_H
+
+#include <stdint.h>
+
+#define SR_LINK_HEADER_SIZE 5u   /* type, seq, len */
+#define SR_LINK_CRC_SIZE 4u
+#define SR_LINK_OVERHEAD (SR_LINK_HEADER_SIZE + SR_LINK_CRC_SIZE)
+#define SR_LINK_MAX_LEN 65535u   /* largest payload the header can state */
+
+/* Bytes on the wire for a packet with a payload of n bytes, worst case
+ * (COBS adds one byte per 254, plus one, plus the delimiter). */
+#define SR_LINK_WIRE_MAX(n) ((uint32_t)(n) + SR_LINK_OVERHEAD + ((uint32_t)(n) + SR_LINK_OVERHEAD) / 254u + 2u)
+
+enum sr_link_error {
+    SR_ELINK_NULL = -60,     /* a NULL argument */
+    SR_ELINK_COBS = -61,     /* the frame is not valid COBS (a block runs past the delimiter) */
+    SR_ELINK_OVERSIZE = -62, /* the frame did not fit the receive buffer; it was skipped */
+    SR_ELINK_SHORT = -63,    /* fewer bytes than a header and a CRC */
+    SR_ELINK_LENGTH = -64,   /* the len field disagrees with the frame's size */
+    SR_ELINK_CRC = -65,      /* CRC-32 mismatch */
+    SR_ELINK_STATE = -66,    /* encoder used out of order (data past len, end too early) */
+    SR_ELINK_SINK = -67      /* the sink reported an error */
+};
+
+/* A decoded packet; payload points into the decoder's buffer and is valid
+ * until the next byte is fed. */
+typedef struct {
+    uint8_t type;
+    uint16_t seq;
+    uint16_t len;
+    const uint8_t *payload;
+} sr_link_packet_t;
+
+/* Decoder state. buf/cap are the caller's: a frame whose decoded size
+ * exceeds cap is skipped up to its delimiter and reported as
+ * SR_ELINK_OVERSIZE. cap >= SR_LINK_OVERHEAD + the largest payload wanted. */
+typedef struct {
+    uint8_t *buf;
+    uint32_t cap;
+    uint32_t n;        /* decoded bytes so far in this frame */
+    uint8_t left;      /* bytes left in the current COBS block */
+    uint8_t zero;      /* 1: a zero is owed before the next block */
+    uint8_t skip;      /* 1: this frame overflowed, skip to the delimiter */
+    uint8_t started;   /* 1: at least one byte of this frame seen */
+} sr_link_rx_t;
+
+/* Set up a decoder over buf[0..cap). */
+void sr_link_rx_init(sr_link_rx_t *rx, uint8_t *buf, uint32_t cap);
+
+/* Forget any partial frame (resynchronise: wait for the next delimiter's
+ * successor). */
+void sr_link_rx_reset(sr_link_rx_t *rx);
+
+/* Feed one byte from the wire. Returns 0 while a frame is in progress (or
+ * for an empty frame, which is ignored), 1 when a delimiter completed a
+ * valid packet (then *pkt is filled), or a negative SR_ELINK_* code when a
+ * delimiter ended a bad frame; in every case the decoder is ready for the
+ * next frame. Never reads or writes outside rx->buf[0..cap). */
+int sr_link_rx_feed(sr_link_rx_t *rx, uint8_t byte, sr_link_packet_t *pkt);
+
+/* Where encoded bytes go: return n (or any value >= 0) on success, < 0 on
+ * failure (the encoder then stops and reports SR_ELINK_SINK). */
+typedef int32_t (*sr_link_sink_fn)(void *ctx, const uint8_t *buf, uint32_t n);
+
+/* Streaming encoder. */
+typedef struct {
+    sr_link_sink_fn sink;
+    void *ctx;
+    uint8_t block[255]; /* block[0] is the COBS code, block[1..] its data */
+    uint8_t n;          /* data bytes in block */
+    uint8_t open;       /* 1 between begin and end */
+    uint8_t after_full; /* 1: the last block sent was a full (0xFF) one */
+    uint32_t crc;
+    uint32_t remaining; /* payload bytes still expected */
+    int err;
+} sr_link_tx_t;
+
+void sr_link_tx_init(sr_link_tx_t *tx, sr_link_sink_fn sink, void *ctx);
+
+/* Start a packet whose payload will be exactly len bytes. Returns 0 or
+ * SR_ELINK_STATE (a packet is already open) / SR_ELINK_SINK. */
+int sr_link_tx_begin(sr_link_tx_t *tx, uint8_t type, uint16_t seq, uint16_t len);
+
+/* Append n payload bytes (may be called any number of times). Returns 0 or
+ * SR_ELINK_STATE (more than len in total) / SR_ELINK_SINK. */
+int sr_link_tx_data(sr_link_tx_t *tx, const uint8_t *data, uint32_t n);
+
+/* Append the CRC and the delimiter and flush. Returns 0, SR_ELINK_STATE
+ * (fewer than len bytes were given; the frame is ended without a valid CRC
+ * so the receiver drops it) or SR_ELINK_SINK. */
+int sr_link_tx_end(sr_link_tx_t *tx);
+
+/* One call: begin, data, end. */
+int sr_link_tx_packet(sr_link_tx_t *tx, uint8_t type, uint16_t seq,
+                      const uint8_t *payload, uint16_t len);
+
+/* Encode one packet into out[0..cap), delimiter included. Returns the
+ * number of bytes written, or SR_ELINK_OVERSIZE when cap is too small
+ * (SR_LINK_WIRE_MAX(len) is always enough). */
+int32_t sr_link_encode(uint8_t type, uint16_t seq, const uint8_t *payload, uint16_t len,
+                       uint8_t *out, uint32_t cap);
+
+/* Little-endian helpers for payload fields. */
+uint16_t sr_link_get16(const uint8_t *p);
+uint32_t sr_link_get32(const uint8_t *p);
+void sr_link_put16(uint8_t *p, uint16_t v);
+void sr_link_put32(uint8_t *p, uint32_t v);
+
+/* Short English text for an SR_ELINK_* code. */
+const char *sr_link_strerror(int err);
+
+#endif /* SR_LINK_H */
