@@ -1,0 +1,395 @@
+"""Scene compiler: a validated Scene to the binary blob of SCENE_BLOB.md.
+
+Steps, all in double precision until the last one:
+
+1. Scale. Collect every finite coordinate (camera position and look_at,
+   lights, sphere centres and centre +- radius, triangle vertices, plane
+   offsets k after normalising the normal) and pick the integer scale_log2
+   that is the largest with max|coordinate| * 2^scale_log2 <= 16 (0 when all
+   are 0). Multiplying by a power of two is exact, so a scene in millimetres
+   and the same scene in metres x 1024 give the same blob except for
+   scale_log2. Every length (bias, radius, checker_size) scales the same way.
+2. Decode colours: sRGB-encoded c becomes c^2 (gamma 2.0); a light stores
+   decoded colour x intensity.
+3. Resolve materials: each object's resolved material becomes one MATERIAL
+   record; identical records are emitted once (dedupe), in order of first
+   use (spheres, then planes, then triangles). Unused named materials are
+   not emitted.
+4. Precompute: unit plane normals and k, triangle normal, k and edge normals
+   (from the quantised vertices, so the blob is self-consistent), triangle
+   bounding spheres (centroid, max distance to a quantised vertex, rounded
+   up by 2 LSB), unit camera up, tan(fov/2).
+5. Quantise: Q16.16 (`fx`) and Q2.30 (`unit`) by rounding to nearest, ties
+   away from zero (so mirror-symmetric scenes stay symmetric). Values that
+   cannot be represented within the ranges of SCENE_BLOB.md are refused with
+   the key path that caused them.
+6. Write the 16-byte header and the sections in tag order; CRC-32 by zlib.
+
+The output is deterministic: the same scene gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import struct
+import zlib
+from dataclasses import dataclass
+
+from .errors import SceneError
+from .scene import (
+    MAX_MATERIALS,
+    RGB,
+    Material,
+    Scene,
+    Vec3,
+)
+
+MAGIC = b"SRAY"
+VERSION = 1
+HEADER_SIZE = 16
+
+TAG_RENDER = 1
+TAG_CAMERA = 2
+TAG_BACKGROUND = 3
+TAG_LIGHT = 4
+TAG_MATERIAL = 5
+TAG_SPHERE = 6
+TAG_PLANE = 7
+TAG_TRIANGLE = 8
+
+RECORD_SIZE = {
+    TAG_RENDER: 16,
+    TAG_CAMERA: 40,
+    TAG_BACKGROUND: 24,
+    TAG_LIGHT: 24,
+    TAG_MATERIAL: 44,
+    TAG_SPHERE: 20,
+    TAG_PLANE: 20,
+    TAG_TRIANGLE: 108,
+}
+
+FX_ONE = 1 << 16
+UNIT_ONE = 1 << 30
+TARGET_COORD = 16.0  # the compiler's bound on |coordinate| in scene space
+SCALE_MIN, SCALE_MAX = -64, 64
+BIAS_MAX = 4.0
+RADIUS_MIN_RAW = FX_ONE >> 12  # 2^-12
+CHECKER_INV_MAX = 32767.0
+TAN_MAX = 8.0
+#: LSBs added to a triangle's bounding radius beyond the exact distance.
+BOUND_SLACK_RAW = 2
+
+RENDER_SHADOWS = 0x01
+MAT_CHECKER = 0x01
+TRI_DOUBLE_SIDED = 0x01
+
+
+def rnd(x: float) -> int:
+    """Round to nearest, ties away from zero."""
+    return int(math.copysign(math.floor(abs(x) + 0.5), x))
+
+
+def fx(x: float) -> int:
+    """Q16.16 raw value of x."""
+    return rnd(x * FX_ONE)
+
+
+def unit(x: float) -> int:
+    """Q2.30 raw value of x."""
+    return rnd(x * UNIT_ONE)
+
+
+def decode(c: RGB) -> RGB:
+    """sRGB-encoded (gamma 2.0) to linear: c^2."""
+    return (c[0] * c[0], c[1] * c[1], c[2] * c[2])
+
+
+def _sub(a: Vec3, b: Vec3) -> Vec3:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _dot(a: Vec3, b: Vec3) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a: Vec3, b: Vec3) -> Vec3:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _normalize(v: Vec3) -> Vec3:
+    m = max(abs(c) for c in v)
+    w = (v[0] / m, v[1] / m, v[2] / m)
+    n = math.hypot(*w)
+    return (w[0] / n, w[1] / n, w[2] / n)
+
+
+def _scale(v: Vec3, s: float) -> Vec3:
+    return (v[0] * s, v[1] * s, v[2] * s)
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """The blob and what `scanray check` reports about it."""
+
+    blob: bytes
+    scale_log2: int
+    n_lights: int
+    n_materials: int
+    n_spheres: int
+    n_planes: int
+    n_triangles: int
+    width: int
+    height: int
+    max_bounces: int
+    shadows: bool
+
+
+def plane_k(normal: Vec3, offset: float | None, point: Vec3 | None) -> float:
+    """k of the plane n^.p = k in the user's units (n^ the unit normal)."""
+    if point is not None:
+        return _dot(_normalize(normal), point)
+    assert offset is not None
+    m = max(abs(c) for c in normal)
+    return (offset / m) / math.hypot(*(c / m for c in normal))
+
+
+def coordinates(scene: Scene) -> list[tuple[float, str]]:
+    """Every finite coordinate the scale must fit, with the key path it comes from."""
+    out: list[tuple[float, str]] = []
+    cam = scene.camera
+    out += [(c, "camera.position") for c in cam.position]
+    out += [(c, "camera.look_at") for c in cam.look_at]
+    for light in scene.lights:
+        out += [(c, f"{light.path}.position") for c in light.position]
+    for s in scene.spheres:
+        out += [(abs(c) + s.radius, f"{s.path}.center" if abs(c) >= s.radius
+                 else f"{s.path}.radius") for c in s.center]
+    for p in scene.planes:
+        where = f"{p.path}.point" if p.point is not None else f"{p.path}.offset"
+        out.append((plane_k(p.normal, p.offset, p.point), where))
+    for t in scene.triangles:
+        for i, v in enumerate(t.vertices):
+            out += [(c, f"{t.path}.vertices[{i}]") for c in v]
+    return out
+
+
+def choose_scale(scene: Scene) -> int:
+    """The largest integer s with max|coordinate| * 2^s <= 16 (0 if all are 0)."""
+    coords = coordinates(scene)
+    big, where = max(((abs(c), p) for c, p in coords), default=(0.0, ""))
+    if big == 0.0:
+        return 0
+    # frexp: big = m * 2^e, 0.5 <= m < 1; 16 = 2^4. Start near, then adjust exactly.
+    _, e = math.frexp(big)
+    s = 4 - e
+    while big * 2.0 ** (s + 1) <= TARGET_COORD:
+        s += 1
+    while big * 2.0 ** s > TARGET_COORD:
+        s -= 1
+    if s < SCALE_MIN:
+        raise scene.error(where, f"out of range: coordinate {big:g} is too large to represent "
+                          f"(the scene must fit in +-{TARGET_COORD:g} x 2^{-SCALE_MIN} units)")
+    return min(s, SCALE_MAX)
+
+
+class _Writer:
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.s = choose_scale(scene)
+        self.k = 2.0 ** self.s  # user units -> scene space
+        self.materials: list[bytes] = []
+        self.material_index: dict[bytes, int] = {}
+
+    def err(self, path: str, reason: str) -> SceneError:
+        return self.scene.error(path, reason)
+
+    def pos(self, v: Vec3) -> list[int]:
+        return [fx(c * self.k) for c in v]
+
+    # ---- records
+
+    def render(self) -> bytes:
+        r = self.scene.render
+        bias = r.bias * self.k
+        if fx(bias) < 1:
+            raise self.err("render.bias", f"out of range: {r.bias:g} is {bias:.3g} in scene "
+                           f"space (scale 2^{self.s}), below one Q16.16 step (2^-16); "
+                           f"raise render.bias")
+        if bias > BIAS_MAX:
+            raise self.err("render.bias", f"out of range: {r.bias:g} is {bias:.3g} in scene "
+                           f"space (scale 2^{self.s}), more than {BIAS_MAX:g}; lower render.bias "
+                           f"to suit the scene's size")
+        flags = RENDER_SHADOWS if r.shadows else 0
+        return struct.pack("<HHBBbBii", r.width, r.height, r.max_bounces, flags, self.s, 0,
+                           fx(r.ambient), fx(bias))
+
+    def camera(self) -> bytes:
+        c = self.scene.camera
+        pos = self.pos(c.position)
+        look = self.pos(c.look_at)
+        if pos == look:
+            raise self.err("camera.look_at", "degenerate camera: look_at and position are "
+                           "equal at the fixed-point scale (the camera is at its target)")
+        f = _normalize(_sub(tuple(look), tuple(pos)))  # type: ignore[arg-type]
+        up = _normalize(c.up)
+        if math.hypot(*_cross(f, up)) < 1e-3:
+            raise self.err("camera.up", "degenerate camera: up is parallel to the view "
+                           "direction at the fixed-point scale")
+        t = math.tan(math.radians(c.fov) / 2)
+        traw = fx(t)
+        if traw < 1:
+            raise self.err("camera.fov", f"out of range: {c.fov:g} degrees is too small "
+                           f"(tan(fov/2) rounds to 0 in Q16.16)")
+        if t > TAN_MAX:
+            raise self.err("camera.fov", f"out of range: tan(fov/2) = {t:g} > {TAN_MAX:g}")
+        return struct.pack("<3i3i3ii", *pos, *look, *(unit(x) for x in up), traw)
+
+    def background(self) -> bytes:
+        b = self.scene.background
+        return struct.pack("<3i3i", *(fx(x) for x in decode(b.horizon)),
+                           *(fx(x) for x in decode(b.zenith)))
+
+    def light(self, i: int) -> bytes:
+        light = self.scene.lights[i]
+        col = [fx(x * light.intensity) for x in decode(light.color)]
+        return struct.pack("<3i3i", *self.pos(light.position), *col)
+
+    def material(self, m: Material, obj_path: str) -> int:
+        """Index of m's record, adding it if new."""
+        if m.checker is not None:
+            a, b = (decode(c) for c in m.checker)
+            size = m.checker_size * self.k
+            inv = 1.0 / size
+            where = m.paths.get("checker_size") or m.paths.get("checker", obj_path)
+            if inv > CHECKER_INV_MAX:
+                raise self.err(where, f"out of range: checker_size {m.checker_size:g} is "
+                               f"{size:.3g} in scene space (scale 2^{self.s}); 1/checker_size "
+                               f"must be <= {CHECKER_INV_MAX:g}; use larger squares")
+            # A square larger than 65536 scene units is one colour per sign of the
+            # coordinate anyway (|p| <= 64), so the smallest raw step gives the same image.
+            inv_raw = max(1, fx(inv))
+            flags = MAT_CHECKER
+        else:
+            a, b = decode(m.color), (0.0, 0.0, 0.0)
+            inv_raw = 0
+            flags = 0
+        rec = struct.pack("<3i3iiiiiHBB", *(fx(x) for x in a), *(fx(x) for x in b),
+                          fx(m.diffuse), fx(m.specular), fx(m.reflect), inv_raw, m.shininess,
+                          flags, 0)
+        idx = self.material_index.get(rec)
+        if idx is None:
+            if len(self.materials) >= MAX_MATERIALS:
+                raise self.err(obj_path, f"too many materials: this object needs material "
+                               f"number {MAX_MATERIALS + 1} after expanding inline overrides, "
+                               f"at most {MAX_MATERIALS} (SR_MAX_MATERIALS)")
+            idx = len(self.materials)
+            self.materials.append(rec)
+            self.material_index[rec] = idx
+        return idx
+
+    def sphere(self, i: int) -> bytes:
+        s = self.scene.spheres[i]
+        r = fx(s.radius * self.k)
+        if r < RADIUS_MIN_RAW:
+            raise self.err(f"{s.path}.radius", f"out of range: radius {s.radius:g} is "
+                           f"{s.radius * self.k:.3g} in scene space (scale 2^{self.s}), below "
+                           f"2^-12; the sphere is too small next to the rest of the scene")
+        m = self.material(s.material, s.path)
+        return struct.pack("<3iiHH", *self.pos(s.center), r, m, 0)
+
+    def plane(self, i: int) -> bytes:
+        p = self.scene.planes[i]
+        n = _normalize(p.normal)
+        k = plane_k(p.normal, p.offset, p.point) * self.k
+        m = self.material(p.material, p.path)
+        return struct.pack("<3iiHH", *(unit(x) for x in n), fx(k), m, 0)
+
+    def triangle(self, i: int) -> bytes:
+        t = self.scene.triangles[i]
+        raw = [self.pos(v) for v in t.vertices]
+        v = [tuple(c / FX_ONE for c in r) for r in raw]
+        v0, v1, v2 = v  # type: ignore[misc]
+        c = _cross(_sub(v1, v0), _sub(v2, v0))
+        if c == (0.0, 0.0, 0.0):
+            raise self.err(f"{t.path}.vertices", "degenerate triangle: zero area at the "
+                           f"fixed-point scale (scale 2^{self.s}); the triangle is too small "
+                           "next to the rest of the scene")
+        n = _normalize(c)
+        k = _dot(n, v0)
+        e = [_cross(n, _sub(v1, v0)), _cross(n, _sub(v2, v1)), _cross(n, _sub(v0, v2))]
+        if any(max(abs(fx(x)) for x in ei) == 0 for ei in e):
+            raise self.err(f"{t.path}.vertices", "degenerate triangle: an edge vanishes at "
+                           f"the fixed-point scale (scale 2^{self.s})")
+        cen = [rnd(sum(r[j] for r in raw) / 3) for j in range(3)]
+        dist = max(math.sqrt(sum((r[j] - cen[j]) ** 2 for j in range(3))) for r in raw)
+        brad = math.ceil(dist) + BOUND_SLACK_RAW
+        m = self.material(t.material, t.path)
+        flags = TRI_DOUBLE_SIDED if t.double_sided else 0
+        return struct.pack("<9i3ii9i3iiHBB", *raw[0], *raw[1], *raw[2],
+                           *(unit(x) for x in n), fx(k),
+                           *(fx(x) for ei in e for x in ei),
+                           *cen, brad, m, flags, 0)
+
+    # ---- assembly
+
+    def build(self) -> bytes:
+        sc = self.scene
+        sections: list[tuple[int, list[bytes]]] = [
+            (TAG_RENDER, [self.render()]),
+            (TAG_CAMERA, [self.camera()]),
+            (TAG_BACKGROUND, [self.background()]),
+            (TAG_LIGHT, [self.light(i) for i in range(len(sc.lights))]),
+        ]
+        # Objects first: they fill self.materials; MATERIAL still goes in tag order.
+        spheres = [self.sphere(i) for i in range(len(sc.spheres))]
+        planes = [self.plane(i) for i in range(len(sc.planes))]
+        triangles = [self.triangle(i) for i in range(len(sc.triangles))]
+        sections += [(TAG_MATERIAL, self.materials), (TAG_SPHERE, spheres),
+                     (TAG_PLANE, planes), (TAG_TRIANGLE, triangles)]
+        body = bytearray()
+        for tag, recs in sections:
+            if not recs:
+                continue
+            size = RECORD_SIZE[tag]
+            assert all(len(r) == size for r in recs), tag
+            body += struct.pack("<BBHI", tag, 0, len(recs), size * len(recs))
+            for r in recs:
+                body += r
+        length = HEADER_SIZE + len(body)
+        header = MAGIC + struct.pack("<HHII", VERSION, 0, length, zlib.crc32(body))
+        return bytes(header + body)
+
+
+def compile_scene(scene: Scene) -> Compiled:
+    """Compile a validated scene; raises SceneError for what cannot be represented."""
+    w = _Writer(scene)
+    blob = w.build()
+    r = scene.render
+    return Compiled(blob, w.s, len(scene.lights), len(w.materials), len(scene.spheres),
+                    len(scene.planes), len(scene.triangles), r.width, r.height,
+                    r.max_bounces, r.shadows)
+
+
+_C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def is_c_identifier(name: str) -> bool:
+    return bool(_C_IDENT.fullmatch(name))
+
+
+def c_array(blob: bytes, name: str, source: str = "") -> str:
+    """C source defining `const uint8_t NAME[]` and `const uint32_t NAME_len`."""
+    if not is_c_identifier(name):
+        raise ValueError(f"not a C identifier: {name!r}")
+    lines = [
+        f"/* Scene blob{' compiled from ' + source if source else ''} by the scanray host "
+        "tool. Generated: do not edit. */",
+        "#include <stdint.h>",
+        "",
+        f"const uint8_t {name}[] = {{",
+    ]
+    for i in range(0, len(blob), 12):
+        lines.append("    " + " ".join(f"0x{b:02x}," for b in blob[i:i + 12]))
+    lines += ["};", f"const uint32_t {name}_len = {len(blob)}u;", ""]
+    return "\n".join(lines)

@@ -1,0 +1,575 @@
+"""Scene files: load TOML or JSON, validate, fill in defaults.
+
+The format is the one in DESIGN.md "Scene format". `load_scene(path)` returns
+a `Scene` whose every value has been type- and range-checked and whose
+objects carry fully resolved materials (defaults, then the named material,
+then the object's inline keys). Anything wrong raises `SceneError` naming
+the file, the key path (``sphere[2].radius``) and the reason; the first
+error found is reported.
+
+Values stay in the user's units and sRGB encoding here; mapping into fixed
+point (scale, decoding, quantisation) is `scanray.blob`'s job. The checks
+here are the ones that do not depend on that mapping; blob.py refuses what
+cannot be represented at the chosen scale.
+"""
+
+from __future__ import annotations
+
+import datetime
+import difflib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import SceneError
+
+Vec3 = tuple[float, float, float]
+RGB = tuple[float, float, float]  # sRGB-encoded, each 0..1
+
+# Limits mirrored from firmware/core/sr_config.h (SR_MAX_*); a test checks
+# that they agree with the header.
+MAX_LIGHTS = 8
+MAX_MATERIALS = 64
+MAX_SPHERES = 64
+MAX_PLANES = 16
+MAX_TRIANGLES = 128
+MAX_SIZE = 4096
+MAX_BOUNCES = 8
+MAX_FOV = 165.0  # degrees; tan(82.5 deg) = 7.6 <= 8, the blob's limit
+MAX_AMBIENT = 16.0
+MAX_K = 16.0  # diffuse, specular
+MAX_LIGHT = 64.0  # decoded colour x intensity, per channel
+MAX_SHININESS = 1024
+
+#: `up` closer than this (sine of the angle) to the view direction is refused.
+PARALLEL_EPS = 1e-3
+#: A triangle whose |(v1-v0)x(v2-v0)| is below this times its squared size
+#: (after dividing by its largest coordinate) is degenerate.
+AREA_EPS = 1e-12
+
+_COLOR_RE = re.compile(r"#[0-9a-fA-F]{6}")
+
+
+@dataclass(frozen=True)
+class Material:
+    """A fully resolved material (sRGB colours as written in the scene)."""
+
+    color: RGB = (0.8, 0.8, 0.8)
+    diffuse: float = 1.0
+    specular: float = 0.0
+    shininess: int = 32
+    reflect: float = 0.0
+    checker: tuple[RGB, RGB] | None = None
+    checker_size: float = 1.0
+    #: where each field came from (key path), for error messages
+    paths: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+
+
+DEFAULT_MATERIAL = Material(color=(0xCC / 255, 0xCC / 255, 0xCC / 255))
+
+
+@dataclass(frozen=True)
+class Render:
+    width: int = 240
+    height: int = 240
+    max_bounces: int = 1
+    shadows: bool = True
+    ambient: float = 0.1
+    bias: float = 0.01
+
+
+@dataclass(frozen=True)
+class Camera:
+    position: Vec3
+    look_at: Vec3
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov: float = 60.0
+
+
+@dataclass(frozen=True)
+class Background:
+    horizon: RGB = (0.0, 0.0, 0.0)
+    zenith: RGB = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Light:
+    path: str
+    position: Vec3
+    color: RGB = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Sphere:
+    path: str
+    center: Vec3
+    radius: float
+    material: Material
+
+
+@dataclass(frozen=True)
+class Plane:
+    """n.p = offset, or the plane through `point` (exactly one is set)."""
+
+    path: str
+    normal: Vec3
+    offset: float | None
+    point: Vec3 | None
+    material: Material
+
+
+@dataclass(frozen=True)
+class Triangle:
+    path: str
+    vertices: tuple[Vec3, Vec3, Vec3]
+    double_sided: bool
+    material: Material
+
+
+@dataclass(frozen=True)
+class Scene:
+    source: str  # the file name, as given, for messages
+    render: Render
+    camera: Camera
+    background: Background
+    lights: tuple[Light, ...]
+    materials: dict[str, Material]  # the named [[material]] tables
+    spheres: tuple[Sphere, ...]
+    planes: tuple[Plane, ...]
+    triangles: tuple[Triangle, ...]
+
+    def error(self, path: str, reason: str) -> SceneError:
+        return SceneError(self.source, path, reason)
+
+
+# ---------------------------------------------------------------- loading
+
+
+def _syntax_position(message: str) -> tuple[str, str]:
+    """Split tomllib's "... (at line 3, column 7)" into (position, text)."""
+    m = re.search(r"\s*\(at line (\d+), column (\d+)\)\s*$", message)
+    if m:
+        return f"line {m.group(1)}, column {m.group(2)}", message[: m.start()]
+    m = re.search(r"\s*\(at end of document\)\s*$", message)
+    if m:
+        return "end of file", message[: m.start()]
+    return "", message
+
+
+def parse_text(text: str, source: str, fmt: str) -> dict[str, Any]:
+    """Parse scene text in `fmt` ("toml" or "json") into raw tables."""
+    if fmt == "json":
+        try:
+            data = json.loads(text, parse_constant=_json_constant)
+        except json.JSONDecodeError as e:
+            raise SceneError(source, f"line {e.lineno}, column {e.colno}",
+                             f"invalid JSON: {e.msg}") from None
+        except ValueError as e:
+            raise SceneError(source, "", f"invalid JSON: {e}") from None
+        if not isinstance(data, dict):
+            raise SceneError(source, "", f"invalid scene: the top level must be an object, "
+                             f"got {_kind(data)}")
+        return data
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        where, text_ = _syntax_position(str(e))
+        raise SceneError(source, where, f"invalid TOML: {text_}") from None
+
+
+def _json_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed (numbers must be finite)")
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read, parse and validate the scene file at `path` (.json is JSON, else TOML)."""
+    source = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise SceneError(source, "", f"cannot read: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(source, "", f"not UTF-8 text (byte {e.start})") from None
+    fmt = "json" if str(path).lower().endswith(".json") else "toml"
+    return validate(parse_text(text, source, fmt), source)
+
+
+def load_text(text: str, source: str = "<string>", fmt: str = "toml") -> Scene:
+    """Parse and validate scene text (for tests and tools)."""
+    return validate(parse_text(text, source, fmt), source)
+
+
+# ------------------------------------------------------------- validation
+
+
+def _kind(v: object) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, int):
+        return "an integer"
+    if isinstance(v, float):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "an array"
+    if isinstance(v, dict):
+        return "a table"
+    if isinstance(v, (datetime.date, datetime.time)):
+        return "a date/time"
+    if v is None:
+        return "null"
+    return type(v).__name__
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+_MAT_KEYS = ("color", "diffuse", "specular", "shininess", "reflect", "checker", "checker_size")
+_TOP_KEYS = ("render", "camera", "background", "light", "material", "sphere", "plane",
+             "triangle")
+
+
+class _Validator:
+    """Turns the raw parsed tables into a Scene, raising on the first error."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def err(self, path: str, reason: str) -> SceneError:
+        return SceneError(self.source, path, reason)
+
+    # ---- primitive checks
+
+    def table(self, raw: object, path: str, allowed: tuple[str, ...],
+              required: tuple[str, ...] = ()) -> dict[str, Any]:
+        if not isinstance(raw, dict):
+            raise self.err(path, f"expected a table, got {_kind(raw)}")
+        for key in raw:
+            if key not in allowed:
+                hint = difflib.get_close_matches(str(key), allowed, n=1)
+                more = f" (did you mean '{hint[0]}'?)" if hint else \
+                    f" (allowed: {', '.join(allowed)})"
+                raise self.err(_join(path, str(key)), "unknown key" + more)
+        for key in required:
+            if key not in raw:
+                raise self.err(_join(path, key), "missing required key")
+        return raw
+
+    def array_of_tables(self, raw: object, path: str) -> list[Any]:
+        if not isinstance(raw, list):
+            raise self.err(path, f"expected an array of tables ([[{path}]]), got {_kind(raw)}")
+        return raw
+
+    def number(self, v: object, path: str) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.err(path, f"expected a number, got {_kind(v)}")
+        try:
+            f = float(v)
+        except OverflowError:
+            raise self.err(path, "number too large") from None
+        if not math.isfinite(f):
+            raise self.err(path, f"must be a finite number, got {v}")
+        return f
+
+    def integer(self, v: object, path: str, lo: int, hi: int) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.err(path, f"expected an integer, got {_kind(v)}")
+        if not lo <= v <= hi:
+            raise self.err(path, f"out of range: must be {lo}..{hi}, got {v}")
+        return v
+
+    def ranged(self, v: object, path: str, lo: float | None = None, hi: float | None = None,
+               lo_open: bool = False) -> float:
+        f = self.number(v, path)
+        if lo is not None and (f < lo or (lo_open and f == lo)):
+            if hi is None:
+                rel = ">" if lo_open else ">="
+                raise self.err(path, f"out of range: must be {rel} {_fmt(lo)}, got {_fmt(f)}")
+            left = "(" if lo_open else "["
+            raise self.err(path, f"out of range: must be in {left}{_fmt(lo)}, {_fmt(hi)}], "
+                           f"got {_fmt(f)}")
+        if hi is not None and f > hi:
+            left = "(" if lo_open else "["
+            lo_s = _fmt(lo) if lo is not None else "-inf"
+            raise self.err(path, f"out of range: must be in {left}{lo_s}, {_fmt(hi)}], "
+                           f"got {_fmt(f)}")
+        return f
+
+    def boolean(self, v: object, path: str) -> bool:
+        if not isinstance(v, bool):
+            raise self.err(path, f"expected true or false, got {_kind(v)}")
+        return v
+
+    def string(self, v: object, path: str) -> str:
+        if not isinstance(v, str):
+            raise self.err(path, f"expected a string, got {_kind(v)}")
+        if not v:
+            raise self.err(path, "must not be empty")
+        return v
+
+    def vec3(self, v: object, path: str) -> Vec3:
+        if not isinstance(v, list) or len(v) != 3:
+            got = f"{len(v)} elements" if isinstance(v, list) else _kind(v)
+            raise self.err(path, f"expected [x, y, z] (3 numbers), got {got}")
+        x, y, z = (self.number(c, f"{path}[{i}]") for i, c in enumerate(v))
+        return (x, y, z)
+
+    def color(self, v: object, path: str) -> RGB:
+        if isinstance(v, str):
+            if not _COLOR_RE.fullmatch(v):
+                raise self.err(path, f"expected a colour \"#rrggbb\" or [r, g, b], got '{v}'")
+            return (int(v[1:3], 16) / 255, int(v[3:5], 16) / 255, int(v[5:7], 16) / 255)
+        if not isinstance(v, list) or len(v) != 3:
+            got = f"{len(v)} elements" if isinstance(v, list) else _kind(v)
+            raise self.err(path, f"expected a colour \"#rrggbb\" or [r, g, b] (0..1), got {got}")
+        r, g, b = (self.ranged(c, f"{path}[{i}]", 0.0, 1.0) for i, c in enumerate(v))
+        return (r, g, b)
+
+    # ---- sections
+
+    def render(self, raw: object) -> Render:
+        t = self.table(raw, "render", ("width", "height", "max_bounces", "shadows", "ambient",
+                                       "bias"))
+        d = Render()
+        return Render(
+            width=self.integer(t["width"], "render.width", 1, MAX_SIZE)
+            if "width" in t else d.width,
+            height=self.integer(t["height"], "render.height", 1, MAX_SIZE)
+            if "height" in t else d.height,
+            max_bounces=self.integer(t["max_bounces"], "render.max_bounces", 0, MAX_BOUNCES)
+            if "max_bounces" in t else d.max_bounces,
+            shadows=self.boolean(t["shadows"], "render.shadows")
+            if "shadows" in t else d.shadows,
+            ambient=self.ranged(t["ambient"], "render.ambient", 0.0, MAX_AMBIENT)
+            if "ambient" in t else d.ambient,
+            bias=self.ranged(t["bias"], "render.bias", 0.0, lo_open=True)
+            if "bias" in t else d.bias,
+        )
+
+    def camera(self, raw: object) -> Camera:
+        t = self.table(raw, "camera", ("position", "look_at", "up", "fov"),
+                       ("position", "look_at"))
+        pos = self.vec3(t["position"], "camera.position")
+        look = self.vec3(t["look_at"], "camera.look_at")
+        up = self.vec3(t["up"], "camera.up") if "up" in t else (0.0, 1.0, 0.0)
+        fov = self.ranged(t["fov"], "camera.fov", 0.0, MAX_FOV, lo_open=True) \
+            if "fov" in t else 60.0
+        f = _sub(look, pos)
+        if f == (0.0, 0.0, 0.0):
+            raise self.err("camera.look_at", "degenerate camera: look_at equals position "
+                           "(the camera is at its target)")
+        if math.hypot(*up) == 0.0:
+            raise self.err("camera.up", "zero vector: up must have a direction")
+        if _sin_angle(f, up) < PARALLEL_EPS:
+            raise self.err("camera.up", "degenerate camera: up is parallel to the view "
+                           "direction (look_at - position)")
+        return Camera(pos, look, up, fov)
+
+    def background(self, raw: object) -> Background:
+        t = self.table(raw, "background", ("color", "horizon", "zenith"))
+        if "color" in t:
+            if "horizon" in t or "zenith" in t:
+                other = "horizon" if "horizon" in t else "zenith"
+                raise self.err(f"background.{other}",
+                               "conflicting keys: give either color or horizon/zenith, not both")
+            c = self.color(t["color"], "background.color")
+            return Background(c, c)
+        black = (0.0, 0.0, 0.0)
+        return Background(
+            self.color(t["horizon"], "background.horizon") if "horizon" in t else black,
+            self.color(t["zenith"], "background.zenith") if "zenith" in t else black,
+        )
+
+    def light(self, raw: object, path: str) -> Light:
+        t = self.table(raw, path, ("position", "color", "intensity"), ("position",))
+        pos = self.vec3(t["position"], _join(path, "position"))
+        color = self.color(t["color"], _join(path, "color")) if "color" in t else (1.0, 1.0, 1.0)
+        inten = self.ranged(t["intensity"], _join(path, "intensity"), 0.0) \
+            if "intensity" in t else 1.0
+        peak = max(color) ** 2 * inten
+        if peak > MAX_LIGHT:
+            where = _join(path, "intensity" if "intensity" in t else "color")
+            raise self.err(where, f"out of range: decoded colour x intensity is {_fmt(peak)}, "
+                           f"must be <= {_fmt(MAX_LIGHT)}")
+        return Light(path, pos, color, inten)
+
+    def material_keys(self, t: dict[str, Any], path: str) -> dict[str, tuple[Any, str]]:
+        """The inline material keys present in table t, checked: {key: (value, path)}."""
+        out: dict[str, tuple[Any, str]] = {}
+        for key in _MAT_KEYS:
+            if key not in t:
+                continue
+            p = _join(path, key)
+            v = t[key]
+            if key == "color":
+                val: Any = self.color(v, p)
+            elif key in ("diffuse", "specular"):
+                val = self.ranged(v, p, 0.0, MAX_K)
+            elif key == "reflect":
+                val = self.ranged(v, p, 0.0, 1.0)
+            elif key == "shininess":
+                val = self.integer(v, p, 0, MAX_SHININESS)
+            elif key == "checker":
+                if not isinstance(v, list) or len(v) != 2:
+                    got = f"{len(v)} elements" if isinstance(v, list) else _kind(v)
+                    raise self.err(p, f"expected two colours [A, B], got {got}")
+                val = (self.color(v[0], f"{p}[0]"), self.color(v[1], f"{p}[1]"))
+            else:  # checker_size
+                val = self.ranged(v, p, 0.0, lo_open=True)
+            out[key] = (val, p)
+        return out
+
+    def resolve(self, base: Material, over: dict[str, tuple[Any, str]]) -> Material:
+        if not over:
+            return base
+        vals = {k: getattr(base, k) for k in _MAT_KEYS}
+        paths = dict(base.paths)
+        for k, (v, p) in over.items():
+            vals[k] = v
+            paths[k] = p
+        return Material(paths=paths, **vals)
+
+    def object_material(self, t: dict[str, Any], path: str,
+                        named: dict[str, Material]) -> Material:
+        base = DEFAULT_MATERIAL
+        if "material" in t:
+            p = _join(path, "material")
+            name = self.string(t["material"], p)
+            if name not in named:
+                known = ", ".join(sorted(named)) or "none defined"
+                raise self.err(p, f"unknown material '{name}' (known: {known})")
+            base = named[name]
+        return self.resolve(base, self.material_keys(t, path))
+
+    def sphere(self, raw: object, path: str, named: dict[str, Material]) -> Sphere:
+        t = self.table(raw, path, ("center", "radius", "material", *_MAT_KEYS),
+                       ("center", "radius"))
+        c = self.vec3(t["center"], _join(path, "center"))
+        r = self.number(t["radius"], _join(path, "radius"))
+        if r <= 0:
+            raise self.err(_join(path, "radius"), f"degenerate sphere: radius must be > 0, "
+                           f"got {_fmt(r)}")
+        return Sphere(path, c, r, self.object_material(t, path, named))
+
+    def plane(self, raw: object, path: str, named: dict[str, Material]) -> Plane:
+        t = self.table(raw, path, ("normal", "offset", "point", "material", *_MAT_KEYS),
+                       ("normal",))
+        n = self.vec3(t["normal"], _join(path, "normal"))
+        if math.hypot(*n) == 0.0:
+            raise self.err(_join(path, "normal"), "degenerate plane: zero normal")
+        if "offset" in t and "point" in t:
+            raise self.err(_join(path, "point"),
+                           "conflicting keys: give either offset or point, not both")
+        offset = self.number(t["offset"], _join(path, "offset")) if "offset" in t else None
+        point = self.vec3(t["point"], _join(path, "point")) if "point" in t else None
+        if offset is None and point is None:
+            offset = 0.0
+        return Plane(path, n, offset, point, self.object_material(t, path, named))
+
+    def triangle(self, raw: object, path: str, named: dict[str, Material]) -> Triangle:
+        t = self.table(raw, path, ("vertices", "double_sided", "material", *_MAT_KEYS),
+                       ("vertices",))
+        p = _join(path, "vertices")
+        v = t["vertices"]
+        if not isinstance(v, list) or len(v) != 3:
+            got = f"{len(v)} elements" if isinstance(v, list) else _kind(v)
+            raise self.err(p, f"expected three vertices [[x,y,z],[x,y,z],[x,y,z]], got {got}")
+        v0, v1, v2 = (self.vec3(x, f"{p}[{i}]") for i, x in enumerate(v))
+        if triangle_degenerate(v0, v1, v2):
+            raise self.err(p, "degenerate triangle: zero area (the vertices coincide or "
+                           "are collinear)")
+        ds = self.boolean(t["double_sided"], _join(path, "double_sided")) \
+            if "double_sided" in t else True
+        return Triangle(path, (v0, v1, v2), ds, self.object_material(t, path, named))
+
+    def scene(self, raw: dict[str, Any]) -> Scene:
+        t = self.table(raw, "", _TOP_KEYS, ("camera",))
+        render = self.render(t["render"]) if "render" in t else Render()
+        camera = self.camera(t["camera"])
+        background = self.background(t["background"]) if "background" in t else Background()
+
+        named: dict[str, Material] = {}
+        first: dict[str, str] = {}
+        for i, m in enumerate(self.array_of_tables(t.get("material", []), "material")):
+            path = f"material[{i}]"
+            mt = self.table(m, path, ("name", *_MAT_KEYS), ("name",))
+            name = self.string(mt["name"], f"{path}.name")
+            if name in named:
+                raise self.err(f"{path}.name", f"duplicate material name '{name}' "
+                               f"(first defined in {first[name]})")
+            named[name] = self.resolve(DEFAULT_MATERIAL, self.material_keys(mt, path))
+            first[name] = path
+
+        def objects(key: str, limit: int) -> list[Any]:
+            items = self.array_of_tables(t.get(key, []), key)
+            if len(items) > limit:
+                raise self.err(key, f"too many: {len(items)} given, at most {limit} "
+                               f"(SR_MAX_{key.upper()}S in firmware/core/sr_config.h)")
+            return items
+
+        lights = tuple(self.light(x, f"light[{i}]")
+                       for i, x in enumerate(objects("light", MAX_LIGHTS)))
+        spheres = tuple(self.sphere(x, f"sphere[{i}]", named)
+                        for i, x in enumerate(objects("sphere", MAX_SPHERES)))
+        planes = tuple(self.plane(x, f"plane[{i}]", named)
+                       for i, x in enumerate(objects("plane", MAX_PLANES)))
+        triangles = tuple(self.triangle(x, f"triangle[{i}]", named)
+                          for i, x in enumerate(objects("triangle", MAX_TRIANGLES)))
+        return Scene(self.source, render, camera, background, lights, named, spheres, planes,
+                     triangles)
+
+
+def validate(raw: dict[str, Any], source: str) -> Scene:
+    """Check raw parsed tables against the scene format; return the Scene."""
+    return _Validator(source).scene(raw)
+
+
+# ----------------------------------------------------------- vector helpers
+
+
+def _sub(a: Vec3, b: Vec3) -> Vec3:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _cross(a: Vec3, b: Vec3) -> Vec3:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _scaled_unit(v: Vec3) -> Vec3:
+    """v divided by its largest |component| (no overflow or underflow later)."""
+    m = max(abs(c) for c in v)
+    return (v[0] / m, v[1] / m, v[2] / m)
+
+
+def _sin_angle(a: Vec3, b: Vec3) -> float:
+    """|sin| of the angle between two non-zero vectors."""
+    a = _scaled_unit(a)
+    b = _scaled_unit(b)
+    return math.hypot(*_cross(a, b)) / (math.hypot(*a) * math.hypot(*b))
+
+
+def triangle_degenerate(v0: Vec3, v1: Vec3, v2: Vec3) -> bool:
+    """True when the triangle has (numerically) zero area, at any scale."""
+    m = max(abs(c) for v in (v0, v1, v2) for c in v)
+    if m == 0.0:
+        return True
+    a = tuple(c / m for c in _sub(v1, v0))
+    b = tuple(c / m for c in _sub(v2, v0))
+    e = tuple(c / m for c in _sub(v2, v1))
+    size = max(math.hypot(*a), math.hypot(*b), math.hypot(*e))
+    if size == 0.0:
+        return True
+    return math.hypot(*_cross(a, b)) <= AREA_EPS * size * size  # type: ignore[arg-type]
