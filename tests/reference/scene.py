@@ -1,0 +1,323 @@
+"""Scene loading for the reference renderer, written from DESIGN.md "Scene format".
+
+This module deliberately shares nothing with the host package (host/scanray):
+it parses TOML/JSON itself, applies the documented defaults itself and decodes
+colours itself, so that a mistake in the host compiler cannot hide by being
+made twice. It checks key names and types strictly (unknown keys are errors, as
+the format says) so that a typo in an example scene cannot silently change the
+reference picture; it does not try to replicate every range check of the host.
+All numbers become Python floats / numpy float64 arrays in the user's units.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+# Documented defaults (DESIGN.md, "Scene format").
+RENDER_DEFAULTS = {
+    "width": 240,
+    "height": 240,
+    "max_bounces": 1,
+    "shadows": True,
+    "ambient": 0.1,
+    "bias": 0.01,
+}
+CAMERA_DEFAULTS = {"up": [0.0, 1.0, 0.0], "fov": 60.0}
+LIGHT_DEFAULTS = {"color": "#ffffff", "intensity": 1.0}
+MATERIAL_DEFAULTS = {
+    "color": "#cccccc",
+    "diffuse": 1.0,
+    "specular": 0.0,
+    "shininess": 32,
+    "reflect": 0.0,
+    "checker": None,
+    "checker_size": 1.0,
+}
+MATERIAL_KEYS = set(MATERIAL_DEFAULTS)
+
+
+class SceneError(ValueError):
+    """A scene the reference cannot read; the message names the key path."""
+
+
+def decode_color(value: Any, where: str) -> np.ndarray:
+    """A colour C ("#rrggbb" or [r, g, b] in 0..1, sRGB-encoded) as linear RGB.
+
+    Decoding is squaring (gamma 2.0), per the Render spec.
+    """
+    if isinstance(value, str):
+        s = value
+        if len(s) != 7 or s[0] != "#":
+            raise SceneError(f"{where}: colour string must be '#rrggbb', got {value!r}")
+        try:
+            comps = [int(s[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
+        except ValueError as exc:
+            raise SceneError(f"{where}: bad hex colour {value!r}") from exc
+    elif isinstance(value, list) and len(value) == 3:
+        comps = [_num(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        for i, c in enumerate(comps):
+            if not 0.0 <= c <= 1.0:
+                raise SceneError(f"{where}[{i}]: colour component {c} outside 0..1")
+    else:
+        raise SceneError(f"{where}: colour must be '#rrggbb' or [r, g, b], got {value!r}")
+    return np.array(comps, dtype=np.float64) ** 2
+
+
+def _num(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SceneError(f"{where}: expected a number, got {v!r}")
+    if not math.isfinite(v):
+        raise SceneError(f"{where}: not finite")
+    return float(v)
+
+
+def _int(v: Any, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise SceneError(f"{where}: expected an integer, got {v!r}")
+    return int(v)
+
+
+def _bool(v: Any, where: str) -> bool:
+    if not isinstance(v, bool):
+        raise SceneError(f"{where}: expected true or false, got {v!r}")
+    return v
+
+
+def _vec3(v: Any, where: str) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != 3:
+        raise SceneError(f"{where}: expected [x, y, z], got {v!r}")
+    return np.array([_num(c, f"{where}[{i}]") for i, c in enumerate(v)], dtype=np.float64)
+
+
+def _table(doc: dict, key: str) -> dict:
+    t = doc.get(key, {})
+    if not isinstance(t, dict):
+        raise SceneError(f"{key}: expected a table")
+    return t
+
+
+def _array_of_tables(doc: dict, key: str) -> list[dict]:
+    a = doc.get(key, [])
+    if not isinstance(a, list) or not all(isinstance(x, dict) for x in a):
+        raise SceneError(f"{key}: expected an array of tables ([[{key}]])")
+    return a
+
+
+def _check_keys(t: dict, allowed: set[str], where: str) -> None:
+    for k in t:
+        if k not in allowed:
+            raise SceneError(f"{where}.{k}: unknown key")
+
+
+@dataclass
+class Material:
+    color: np.ndarray  # decoded base colour
+    diffuse: float
+    specular: float
+    shininess: int
+    reflect: float
+    checker: tuple[np.ndarray, np.ndarray] | None  # decoded A, B or None
+    checker_size: float
+
+
+@dataclass
+class Light:
+    position: np.ndarray
+    color: np.ndarray  # decoded colour times intensity (I·Lc)
+
+
+@dataclass
+class Scene:
+    width: int
+    height: int
+    max_bounces: int
+    shadows: bool
+    ambient: float
+    bias: float
+    cam_pos: np.ndarray
+    cam_look: np.ndarray
+    cam_up: np.ndarray
+    fov: float
+    horizon: np.ndarray
+    zenith: np.ndarray
+    lights: list[Light] = field(default_factory=list)
+    # Objects: parallel lists; "mat" is a Material per object.
+    spheres: list[tuple[np.ndarray, float, Material]] = field(default_factory=list)
+    planes: list[tuple[np.ndarray, float, Material]] = field(default_factory=list)  # unit n, k
+    triangles: list[tuple[np.ndarray, bool, Material]] = field(default_factory=list)  # (3,3) verts
+
+
+def _material_fields(t: dict, where: str, base: dict) -> dict:
+    """Merge the material keys present in `t` over `base` (raw, undecoded values)."""
+    out = dict(base)
+    for k in MATERIAL_KEYS:
+        if k in t:
+            out[k] = t[k]
+            out[k + "@"] = f"{where}.{k}"
+    return out
+
+
+def _make_material(raw: dict, where: str) -> Material:
+    def at(k: str) -> str:
+        return raw.get(k + "@", f"{where}.{k}")
+
+    checker = raw["checker"]
+    if checker is not None:
+        if not isinstance(checker, list) or len(checker) != 2:
+            raise SceneError(f"{at('checker')}: expected [C, C]")
+        checker = (
+            decode_color(checker[0], at("checker") + "[0]"),
+            decode_color(checker[1], at("checker") + "[1]"),
+        )
+    size = _num(raw["checker_size"], at("checker_size"))
+    if size <= 0:
+        raise SceneError(f"{at('checker_size')}: must be > 0")
+    return Material(
+        color=decode_color(raw["color"], at("color")),
+        diffuse=_num(raw["diffuse"], at("diffuse")),
+        specular=_num(raw["specular"], at("specular")),
+        shininess=_int(raw["shininess"], at("shininess")),
+        reflect=_num(raw["reflect"], at("reflect")),
+        checker=checker,
+        checker_size=size,
+    )
+
+
+def load_document(source: str | Path | dict) -> dict:
+    """The raw document: a dict, or a .toml / .json file path."""
+    if isinstance(source, dict):
+        return source
+    path = Path(source)
+    data = path.read_bytes()
+    if path.suffix.lower() == ".json":
+        return json.loads(data.decode("utf-8"))
+    return tomllib.loads(data.decode("utf-8"))
+
+
+def load_scene(source: str | Path | dict) -> Scene:
+    """Parse a scene (path to .toml/.json, or an already-parsed dict)."""
+    doc = load_document(source)
+    _check_keys(
+        doc,
+        {"render", "camera", "background", "light", "material", "sphere", "plane", "triangle"},
+        "<top>",
+    )
+
+    r = _table(doc, "render")
+    _check_keys(r, set(RENDER_DEFAULTS), "render")
+    rv = {**RENDER_DEFAULTS, **r}
+
+    c = _table(doc, "camera")
+    _check_keys(c, {"position", "look_at", "up", "fov"}, "camera")
+    for req in ("position", "look_at"):
+        if req not in c:
+            raise SceneError(f"camera.{req}: required")
+    cv = {**CAMERA_DEFAULTS, **c}
+
+    b = _table(doc, "background")
+    _check_keys(b, {"color", "horizon", "zenith"}, "background")
+    black = np.zeros(3)
+    if "color" in b:
+        if "horizon" in b or "zenith" in b:
+            raise SceneError("background: give either color or horizon/zenith, not both")
+        horizon = zenith = decode_color(b["color"], "background.color")
+    else:
+        # Reading: a missing half of the gradient is black, like the default.
+        horizon = decode_color(b["horizon"], "background.horizon") if "horizon" in b else black
+        zenith = decode_color(b["zenith"], "background.zenith") if "zenith" in b else black
+
+    scene = Scene(
+        width=_int(rv["width"], "render.width"),
+        height=_int(rv["height"], "render.height"),
+        max_bounces=_int(rv["max_bounces"], "render.max_bounces"),
+        shadows=_bool(rv["shadows"], "render.shadows"),
+        ambient=_num(rv["ambient"], "render.ambient"),
+        bias=_num(rv["bias"], "render.bias"),
+        cam_pos=_vec3(cv["position"], "camera.position"),
+        cam_look=_vec3(cv["look_at"], "camera.look_at"),
+        cam_up=_vec3(cv["up"], "camera.up"),
+        fov=_num(cv["fov"], "camera.fov"),
+        horizon=horizon,
+        zenith=zenith,
+    )
+
+    for i, lt in enumerate(_array_of_tables(doc, "light")):
+        w = f"light[{i}]"
+        _check_keys(lt, {"position", "color", "intensity"}, w)
+        if "position" not in lt:
+            raise SceneError(f"{w}.position: required")
+        lv = {**LIGHT_DEFAULTS, **lt}
+        col = decode_color(lv["color"], f"{w}.color") * _num(lv["intensity"], f"{w}.intensity")
+        scene.lights.append(Light(_vec3(lv["position"], f"{w}.position"), col))
+
+    named: dict[str, dict] = {}
+    for i, mt in enumerate(_array_of_tables(doc, "material")):
+        w = f"material[{i}]"
+        _check_keys(mt, MATERIAL_KEYS | {"name"}, w)
+        if "name" not in mt or not isinstance(mt["name"], str):
+            raise SceneError(f"{w}.name: required string")
+        if mt["name"] in named:
+            raise SceneError(f"{w}.name: duplicate material {mt['name']!r}")
+        raw = _material_fields(mt, w, MATERIAL_DEFAULTS)
+        _make_material(raw, w)  # validate now, so the error names the material
+        named[mt["name"]] = raw
+
+    def object_material(t: dict, w: str) -> Material:
+        base = MATERIAL_DEFAULTS
+        if "material" in t:
+            name = t["material"]
+            if not isinstance(name, str) or name not in named:
+                raise SceneError(f"{w}.material: no material named {name!r}")
+            base = named[name]
+        return _make_material(_material_fields(t, w, base), w)
+
+    for i, st in enumerate(_array_of_tables(doc, "sphere")):
+        w = f"sphere[{i}]"
+        _check_keys(st, {"center", "radius", "material"} | MATERIAL_KEYS, w)
+        for req in ("center", "radius"):
+            if req not in st:
+                raise SceneError(f"{w}.{req}: required")
+        rad = _num(st["radius"], f"{w}.radius")
+        if rad <= 0:
+            raise SceneError(f"{w}.radius: must be > 0")
+        scene.spheres.append((_vec3(st["center"], f"{w}.center"), rad, object_material(st, w)))
+
+    for i, pt in enumerate(_array_of_tables(doc, "plane")):
+        w = f"plane[{i}]"
+        _check_keys(pt, {"normal", "offset", "point", "material"} | MATERIAL_KEYS, w)
+        if "normal" not in pt:
+            raise SceneError(f"{w}.normal: required")
+        n = _vec3(pt["normal"], f"{w}.normal")
+        ln = float(np.linalg.norm(n))
+        if ln == 0:
+            raise SceneError(f"{w}.normal: zero vector")
+        if "point" in pt:
+            if "offset" in pt:
+                raise SceneError(f"{w}: give offset or point, not both")
+            nu = n / ln
+            k = float(nu @ _vec3(pt["point"], f"{w}.point"))
+        else:
+            # n·p = offset with n not unit: normal and offset scale together.
+            nu = n / ln
+            k = _num(pt.get("offset", 0.0), f"{w}.offset") / ln
+        scene.planes.append((nu, k, object_material(pt, w)))
+
+    for i, tt in enumerate(_array_of_tables(doc, "triangle")):
+        w = f"triangle[{i}]"
+        _check_keys(tt, {"vertices", "double_sided", "material"} | MATERIAL_KEYS, w)
+        if "vertices" not in tt:
+            raise SceneError(f"{w}.vertices: required")
+        vs = tt["vertices"]
+        if not isinstance(vs, list) or len(vs) != 3:
+            raise SceneError(f"{w}.vertices: expected three [x, y, z]")
+        verts = np.array([_vec3(v, f"{w}.vertices[{j}]") for j, v in enumerate(vs)])
+        ds = _bool(tt.get("double_sided", True), f"{w}.double_sided")
+        scene.triangles.append((verts, ds, object_material(tt, w)))
+
+    return scene
