@@ -263,7 +263,8 @@ class _Writer:
             inv = 1.0 / size
             where = m.paths.get("checker_size") or m.paths.get("checker", obj_path)
             if inv > CHECKER_INV_MAX:
-                raise self.err(where, f"out of range: checker_size {m.checker_size:g} is "
+                dflt = "" if "checker_size" in m.paths else " (the default)"
+                raise self.err(where, f"out of range: checker_size {m.checker_size:g}{dflt} is "
                                f"{size:.3g} in scene space (scale 2^{self.s}); 1/checker_size "
                                f"must be <= {CHECKER_INV_MAX:g}; use larger squares")
             # A square larger than 65536 scene units is one colour per sign of the

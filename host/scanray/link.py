@@ -1,0 +1,206 @@
+"""The scanray serial-link packet codec: the Python twin of firmware/core/sr_link.c.
+
+A packet is ``type u8 | seq u16 | len u16 | payload | crc32 u32`` (little-endian,
+CRC-32 as zlib's over type..payload), COBS-encoded and followed by one 0x00
+delimiter. firmware/core/LINK_PROTOCOL.md is the full protocol; both codecs
+check tests/vectors/link_vectors.json.
+
+This module knows bytes and packets only: no ports, no timing (client.py).
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from enum import IntEnum
+
+from cobs import cobs
+
+#: Protocol version this host speaks (HELLO reports the device's).
+VERSION = 1
+
+HEADER = struct.Struct("<BHH")
+HEADER_SIZE = HEADER.size  # 5
+CRC_SIZE = 4
+OVERHEAD = HEADER_SIZE + CRC_SIZE
+MAX_LEN = 0xFFFF
+#: seq a device uses for an error about a frame it could not read.
+SEQ_UNKNOWN = 0xFFFF
+
+
+class T(IntEnum):
+    """Packet types. A response is the request type | RESPONSE."""
+
+    HELLO = 0x01
+    PING = 0x02
+    STATS = 0x04
+    UPLOAD_BEGIN = 0x10
+    UPLOAD_CHUNK = 0x11
+    UPLOAD_COMMIT = 0x12
+    UPLOAD_ABORT = 0x13
+    RENDER = 0x20
+    CAPTURE = 0x21
+    CAMERA = 0x22
+    RESPONSE = 0x80
+    LINES = 0xC0
+    PROGRESS = 0xC1
+    ERROR = 0xFF
+
+
+class Code(IntEnum):
+    """Codes an ERROR packet carries."""
+
+    FRAME = 1
+    OVERSIZE = 2
+    TYPE = 3
+    PAYLOAD = 4
+    NO_UPLOAD = 5
+    OFFSET = 6
+    TOO_BIG = 7
+    INCOMPLETE = 8
+    UPLOAD_CRC = 9
+    SCENE = 10
+    RANGE = 11
+    CAMERA = 12
+    SIZE = 13
+    PANEL = 14
+    RENDER = 15
+    ARENA = 16
+
+
+#: What each code means, for messages to the user.
+CODE_TEXT = {
+    Code.FRAME: "a packet arrived damaged",
+    Code.OVERSIZE: "a packet was longer than the device's receive buffer",
+    Code.TYPE: "the device does not know this request",
+    Code.PAYLOAD: "the request had the wrong size",
+    Code.NO_UPLOAD: "no upload is in progress",
+    Code.OFFSET: "an upload chunk arrived out of order",
+    Code.TOO_BIG: "the scene is larger than the device's capacity",
+    Code.INCOMPLETE: "the upload was committed before all bytes arrived",
+    Code.UPLOAD_CRC: "the uploaded bytes do not match their CRC",
+    Code.SCENE: "the device refused the scene",
+    Code.RANGE: "a camera value is outside the scene's range",
+    Code.CAMERA: "the camera is degenerate",
+    Code.SIZE: "the device cannot render a frame of that size",
+    Code.PANEL: "the panel is missing or failed",
+    Code.RENDER: "the renderer failed",
+    Code.ARENA: "the scene needs more memory than the device has",
+}
+
+# Feature bits of HELLO.
+FEAT_CAPTURE = 0x01
+FEAT_PANEL = 0x02
+FEAT_GLASS = 0x04
+FEAT_INSTRUCTIONS = 0x08
+FEAT_CAMERA = 0x10
+
+
+class FrameError(Exception):
+    """A frame that is not a valid packet; `kind` names the check that failed
+    (cobs, short, length, crc, oversize) exactly as the C decoder's codes."""
+
+    def __init__(self, kind: str, detail: str = "") -> None:
+        super().__init__(f"{kind}: {detail}" if detail else kind)
+        self.kind = kind
+
+
+@dataclass(frozen=True)
+class Packet:
+    type: int
+    seq: int
+    payload: bytes = b""
+
+
+def crc32(data: bytes) -> int:
+    return zlib.crc32(data) & 0xFFFFFFFF
+
+
+def pack(type_: int, seq: int, payload: bytes = b"") -> bytes:
+    """The raw (un-stuffed) packet: header, payload, CRC."""
+    if not 0 <= type_ <= 0xFF or not 0 <= seq <= 0xFFFF:
+        raise ValueError("type must be 0..255 and seq 0..65535")
+    if len(payload) > MAX_LEN:
+        raise ValueError(f"payload of {len(payload)} bytes is over {MAX_LEN}")
+    body = HEADER.pack(type_, seq, len(payload)) + bytes(payload)
+    return body + struct.pack("<I", crc32(body))
+
+
+def encode(type_: int, seq: int, payload: bytes = b"") -> bytes:
+    """The packet as it goes on the wire: COBS and the 0x00 delimiter."""
+    return cobs.encode(pack(type_, seq, payload)) + b"\x00"
+
+
+def unpack(raw: bytes) -> Packet:
+    """Check and split a raw (un-stuffed) packet; raises FrameError."""
+    if len(raw) < OVERHEAD:
+        raise FrameError("short", f"{len(raw)} bytes")
+    type_, seq, length = HEADER.unpack_from(raw)
+    if length + OVERHEAD != len(raw):
+        raise FrameError("length", f"len field {length}, frame {len(raw)} bytes")
+    (crc,) = struct.unpack_from("<I", raw, len(raw) - CRC_SIZE)
+    if crc != crc32(raw[:-CRC_SIZE]):
+        raise FrameError("crc")
+    return Packet(type_, seq, bytes(raw[HEADER_SIZE:-CRC_SIZE]))
+
+
+def decode(frame: bytes, cap: int | None = None) -> Packet:
+    """Decode one frame (the bytes between delimiters, without them).
+
+    `cap` mimics a receiver whose buffer holds `cap` decoded bytes.
+    """
+    try:
+        raw = cobs.decode(frame)
+    except cobs.DecodeError as e:
+        raise FrameError("cobs", str(e)) from None
+    if cap is not None and len(raw) > cap:
+        raise FrameError("oversize", f"{len(raw)} bytes for a buffer of {cap}")
+    return unpack(raw)
+
+
+class Decoder:
+    """Splits a byte stream on delimiters and decodes each frame.
+
+    `feed()` yields a Packet or a FrameError per completed frame; empty
+    frames are skipped; a frame longer than `max_frame` bytes on the wire is
+    dropped as oversize without being kept in memory.
+    """
+
+    def __init__(self, max_frame: int = MAX_LEN + OVERHEAD + MAX_LEN // 254 + 4) -> None:
+        self.max_frame = max_frame
+        self._buf = bytearray()
+        self._over = False
+
+    def reset(self) -> None:
+        self._buf.clear()
+        self._over = False
+
+    def feed(self, data: bytes) -> Iterator[Packet | FrameError]:
+        start = 0
+        while start < len(data):
+            end = data.find(b"\x00", start)
+            if end < 0:
+                self._append(data[start:])
+                return
+            self._append(data[start:end])
+            start = end + 1
+            frame, over = bytes(self._buf), self._over
+            self.reset()
+            if over:
+                yield FrameError("oversize")
+            elif frame:
+                try:
+                    yield decode(frame)
+                except FrameError as e:
+                    yield e
+
+    def _append(self, chunk: bytes) -> None:
+        if self._over:
+            return
+        if len(self._buf) + len(chunk) > self.max_frame:
+            self._over = True
+            self._buf.clear()
+        else:
+            self._buf += chunk
