@@ -112,7 +112,7 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 #define SR_SCENE_ARENA_MAX \
     ((uint32_t)(SR_MAX_LIGHTS * sizeof(sr_light_t) + SR_MAX_MATERIALS * sizeof(sr_material_t) + \
                 SR_MAX_SPHERES * sizeof(sr_sphere_t) + SR_MAX_PLANES * sizeof(sr_plane_t) + \
-                SR_MAX_TRIANGLES * sizeof(sr_triangle_t) + 5u * sizeof(int32_t)))
+                SR_MAX_TRIANGLES * sizeof(sr_triangle_t) + 8u))
 
 /* Validate blob[0..len) and build *scene with its arrays in arena (any
  * alignment; arena_size bytes). Returns 0, or a negative SR_EBLOB_* code;

@@ -1,0 +1,640 @@
+/*
+ * sr_render.c - the scanline renderer: primary rays, hits, shading,
+ * shadows, checker, background and bounces, per the Render spec in
+ * DESIGN.md.
+ *
+ * Formats. Points and t are Q16.16 in scene space, directions and normals
+ * Q2.30, colours Q16.16 linear. Products go through 64 bits.
+ *
+ * Ranges (why nothing overflows). The loader keeps every scene coordinate
+ * within +-64 (SR_COORD_MAX). A hit is accepted only for t < SR_T_MAX
+ * (4096) and only if every coordinate of the hit point is within +-SR_FAR
+ * (8192), so ray origins stay within +-8192 (raw < 2^29), differences of
+ * two points within +-8256 (raw < 2^30), and the three-term 64-bit dot
+ * products of such vectors stay below 3 * 2^60. Shading sums are bounded by
+ * ambient (<= 16) + 8 lights x 64 x (kd + ks <= 32) < 2^15.
+ *
+ * Primary rays are built without division: the direction of pixel (x, y)
+ * scaled by H is  H f + (2x + 1 - W) t r + (H - 2y - 1) t u,  an exact
+ * integer combination of per-frame constants in Q18.46 (see
+ * sr_render_begin), normalised once per pixel with the table-and-Newton
+ * reciprocal square root. The frame is rejected when W t + H t + H could
+ * overflow that sum (never for W, H <= 4096 and t <= 8).
+ *
+ * Divides and square roots are kept off the common path: a sphere takes its
+ * square root only when the ray passes the closest-approach test and could
+ * beat the nearest hit so far; a plane or triangle divides only after a
+ * sign test and a multiply-compare show that its t is positive and nearer.
+ * Shadow rays against planes need no division at all.
+ *
+ * Readings of the spec this implementation chose (also in the closing
+ * notes of issue 2):
+ *  - "miss if d.n = 0" is taken in fixed point: d.n rounding to 0 misses.
+ *  - Hits at t >= 4096 scene units (256x the compiled scene's size) or
+ *    beyond +-8192 are misses, so an infinite plane ends there; only
+ *    pixels within a hair of the horizon can differ.
+ *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
+ *    lit point.
+ *  - The sphere normal is (p - c) / rho as the spec says, computed as
+ *    (p - c) * (1/rho), not renormalised.
+ *  - Signed right shifts are arithmetic (floor), as on gcc and clang for
+ *    every target we build.
+ */
+#include <stddef.h>
+#include "sr_render.h"
+#include "sr_fx_tables.h"
+
+#define SR_T_MAX ((sr_fx_t)4096 * SR_FX_ONE)
+#define SR_FAR   ((sr_fx_t)8192 * SR_FX_ONE)
+/* Culling margin, scene units: covers the fixed-point sphere test's error
+ * (its d^2 may be off by up to 2^-7, i.e. a radius by up to 2^-3.5) and the
+ * cull test's own rounding, so culling never drops an object a ray hits. */
+#define SR_CULL_MARGIN (SR_FX_ONE / 4)
+
+enum { KIND_NONE = 0, KIND_SPHERE, KIND_PLANE, KIND_TRIANGLE };
+
+typedef struct {
+    sr_vec3_t o; /* Q16.16 */
+    sr_vec3_t d; /* Q2.30 unit */
+} ray_t;
+
+typedef struct {
+    sr_fx_t t;
+    uint8_t kind;
+    uint16_t index;
+} hit_t;
+
+int sr_camera_basis(const sr_camera_t *cam, sr_vec3_t *f, sr_vec3_t *r, sr_vec3_t *u)
+{
+    sr_vec3_t v, c;
+    v.x = cam->look_at.x - cam->position.x;
+    v.y = cam->look_at.y - cam->position.y;
+    v.z = cam->look_at.z - cam->position.z;
+    if (sr_unit_normalize(f, &v) == 0) {
+        return SR_ERENDER_CAMERA;
+    }
+    sr_unit_cross(&c, f, &cam->up);
+    /* |f x up| = sin(angle) (for a unit up); refuse below 2^-10. */
+    if (sr_unit_normalize(r, &c) < (SR_UNIT_ONE >> 10)) {
+        return SR_ERENDER_CAMERA;
+    }
+    sr_unit_cross(u, r, f);
+    return 0;
+}
+
+/* Number of bits needed for |v| (v >= 0). */
+static int32_t bit_length64(uint64_t v)
+{
+    return 64 - sr_clz64(v);
+}
+
+int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
+{
+    int err, i;
+    int64_t t;
+    uint64_t bound;
+    const int32_t *fp, *rp, *up;
+    if (rc == NULL || scene == NULL) {
+        return SR_ERENDER_NULL;
+    }
+    if (width == 0 || height == 0 || width > SR_MAX_SIZE || height > SR_MAX_SIZE) {
+        return SR_ERENDER_SIZE;
+    }
+    t = scene->camera.tan_half_fov;
+    if (t <= 0 || t > (int64_t)8 * SR_FX_ONE) {
+        return SR_ERENDER_FOV;
+    }
+    err = sr_camera_basis(&scene->camera, &rc->f, &rc->r, &rc->u);
+    if (err) {
+        return err;
+    }
+    rc->scene = scene;
+    rc->width = width;
+    rc->height = height;
+    rc->culling = SR_CULLING;
+    rc->rays = 0;
+    rc->tests = 0;
+    rc->n_active = 0;
+    fp = &rc->f.x;
+    rp = &rc->r.x;
+    up = &rc->u.x;
+    for (i = 0; i < 3; i++) {
+        /* t (Q16.16, < 2^20) x unit (Q2.30, <= 2^30): Q18.46, < 2^50. */
+        rc->tr[i] = t * rp[i];
+        rc->tu[i] = t * up[i];
+        rc->hf[i] = ((int64_t)fp[i] << 16) * height;
+    }
+    /* |component| <= (W t + H t + H) 2^46 + rounding; find the shift that
+     * brings it below 2^31 for the int32 normalisation. */
+    bound = ((uint64_t)width * (uint64_t)t + (uint64_t)height * (uint64_t)t +
+             ((uint64_t)height << 16)) << 30;
+    rc->dir_shift = bit_length64(bound) - 30;
+    if (rc->dir_shift < 0) {
+        rc->dir_shift = 0;
+    }
+    return 0;
+}
+
+void sr_render_set_culling(sr_render_t *rc, int on)
+{
+    if (rc != NULL) {
+        rc->culling = on ? 1u : 0u;
+    }
+}
+
+/* ---- intersection ---------------------------------------------------- */
+
+/* First t > 0 where ray meets the sphere, if below tmax; else -1. */
+static sr_fx_t hit_sphere(const sr_sphere_t *s, const ray_t *ray, sr_fx_t tmax)
+{
+    sr_vec3_t oc;
+    sr_fx_t tca, thc, t;
+    int64_t d2, r2;
+    oc.x = s->center.x - ray->o.x;
+    oc.y = s->center.y - ray->o.y;
+    oc.z = s->center.z - ray->o.z;
+    tca = sr_dot_unit(&oc, &ray->d);
+    /* Both roots lie in [tca - r, tca + r]. */
+    if (tca <= -s->radius || tca - s->radius >= tmax) {
+        return -1;
+    }
+    d2 = sr_dot_fx64(&oc, &oc) - (int64_t)tca * tca;
+    r2 = (int64_t)s->radius * s->radius;
+    if (d2 > r2) {
+        return -1;
+    }
+    if (d2 < 0) {
+        d2 = 0;
+    }
+    thc = (sr_fx_t)sr_sqrt_u64((uint64_t)(r2 - d2));
+    t = tca - thc;
+    if (t <= 0) {
+        t = tca + thc;
+        if (t <= 0) {
+            return -1;
+        }
+    }
+    return t < tmax ? t : -1;
+}
+
+/* t of the plane n.p = k if 0 < t < tmax, else -1. *dn_out gets d.n. */
+static sr_fx_t hit_plane(const sr_vec3_t *n, sr_fx_t k, const ray_t *ray, sr_fx_t tmax,
+                         sr_unit_t *dn_out)
+{
+    sr_unit_t dn = sr_dot_unit(&ray->d, n);
+    sr_fx_t num;
+    uint32_t an, ad;
+    *dn_out = dn;
+    if (dn == 0) {
+        return -1;
+    }
+    num = k - sr_dot_unit(&ray->o, n);
+    if (num == 0 || (num > 0) != (dn > 0)) {
+        return -1;
+    }
+    an = num < 0 ? (uint32_t)(-num) : (uint32_t)num;
+    ad = dn < 0 ? (uint32_t)(-dn) : (uint32_t)dn;
+    /* t = an / ad (Q16.16 over Q2.30); t < tmax <=> an 2^30 < tmax ad. */
+    if (((uint64_t)an << 30) >= (uint64_t)tmax * ad) {
+        return -1;
+    }
+    num = sr_div_q((int32_t)an, (int32_t)ad, 30);
+    return num > 0 ? num : -1;
+}
+
+static sr_fx_t hit_triangle(const sr_triangle_t *tr, const ray_t *ray, sr_fx_t tmax)
+{
+    sr_unit_t dn;
+    sr_fx_t t = hit_plane(&tr->n, tr->k, ray, tmax, &dn);
+    sr_vec3_t q, w;
+    int i;
+    if (t < 0 || (!(tr->flags & SR_TRI_DOUBLE_SIDED) && dn >= 0)) {
+        return -1;
+    }
+    q.x = ray->o.x + sr_mul_unit(t, ray->d.x);
+    q.y = ray->o.y + sr_mul_unit(t, ray->d.y);
+    q.z = ray->o.z + sr_mul_unit(t, ray->d.z);
+    for (i = 0; i < 3; i++) {
+        w.x = q.x - tr->v[i].x;
+        w.y = q.y - tr->v[i].y;
+        w.z = q.z - tr->v[i].z;
+        /* ((v[i+1] - v[i]) x (q - v[i])) . n = (n x (v[i+1] - v[i])) . (q - v[i]) */
+        if (sr_dot_fx64(&w, &tr->e[i]) < 0) {
+            return -1;
+        }
+    }
+    return t;
+}
+
+static void consider(hit_t *best, sr_fx_t t, uint8_t kind, uint16_t index)
+{
+    if (t >= 0) {
+        best->t = t;
+        best->kind = kind;
+        best->index = index;
+    }
+}
+
+/* Nearest hit over every object (secondary rays). */
+static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t i;
+    for (i = 0; i < s->n_spheres; i++) {
+        consider(best, hit_sphere(&s->spheres[i], ray, best->t), KIND_SPHERE, i);
+    }
+    for (i = 0; i < s->n_planes; i++) {
+        sr_unit_t dn;
+        consider(best, hit_plane(&s->planes[i].n, s->planes[i].k, ray, best->t, &dn), KIND_PLANE, i);
+    }
+    for (i = 0; i < s->n_triangles; i++) {
+        consider(best, hit_triangle(&s->triangles[i], ray, best->t), KIND_TRIANGLE, i);
+    }
+    rc->tests += (uint32_t)s->n_spheres + s->n_planes + s->n_triangles;
+}
+
+/* Nearest hit over the objects the current line's cull list keeps. */
+static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t n_sp = s->n_spheres, n_pl = s->n_planes;
+    uint8_t a;
+    for (a = 0; a < rc->n_active; a++) {
+        uint16_t i = rc->active[a];
+        if (i < n_sp) {
+            consider(best, hit_sphere(&s->spheres[i], ray, best->t), KIND_SPHERE, i);
+        } else if (i < n_sp + n_pl) {
+            sr_unit_t dn;
+            i = (uint16_t)(i - n_sp);
+            consider(best, hit_plane(&s->planes[i].n, s->planes[i].k, ray, best->t, &dn), KIND_PLANE, i);
+        } else {
+            i = (uint16_t)(i - n_sp - n_pl);
+            consider(best, hit_triangle(&s->triangles[i], ray, best->t), KIND_TRIANGLE, i);
+        }
+    }
+    rc->tests += rc->n_active;
+}
+
+/* 1 when anything lies along ray at 0 < t < dist. */
+static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t i;
+    for (i = 0; i < s->n_spheres; i++) {
+        if (hit_sphere(&s->spheres[i], ray, dist) >= 0) {
+            return 1;
+        }
+    }
+    for (i = 0; i < s->n_planes; i++) {
+        const sr_plane_t *p = &s->planes[i];
+        sr_unit_t dn = sr_dot_unit(&ray->d, &p->n);
+        sr_fx_t num = p->k - sr_dot_unit(&ray->o, &p->n);
+        /* 0 < num/dn < dist without dividing */
+        if (dn != 0 && num != 0 && (num > 0) == (dn > 0)) {
+            uint64_t an = num < 0 ? (uint64_t)(-(int64_t)num) : (uint64_t)num;
+            uint64_t ad = dn < 0 ? (uint64_t)(-(int64_t)dn) : (uint64_t)dn;
+            if ((an << 30) < (uint64_t)dist * ad) {
+                return 1;
+            }
+        }
+    }
+    for (i = 0; i < s->n_triangles; i++) {
+        if (hit_triangle(&s->triangles[i], ray, dist) >= 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* ---- shading ---------------------------------------------------------- */
+
+/* x^e for x in [0, 1] Q2.30, by squaring. */
+static sr_unit_t pow_unit(sr_unit_t x, uint16_t e)
+{
+    sr_unit_t r = SR_UNIT_ONE;
+    while (e) {
+        if (e & 1u) {
+            r = sr_mul_unit(r, x);
+        }
+        e = (uint16_t)(e >> 1);
+        if (e) {
+            x = sr_mul_unit(x, x);
+        }
+    }
+    return r;
+}
+
+static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
+{
+    return ((int64_t)p * inv) >> 32;
+}
+
+/* Base colour of material m at p whose geometric normal is gn. */
+static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, const sr_vec3_t *gn)
+{
+    int32_t ax = gn->x < 0 ? -gn->x : gn->x;
+    int32_t ay = gn->y < 0 ? -gn->y : gn->y;
+    int32_t az = gn->z < 0 ? -gn->z : gn->z;
+    sr_fx_t pi, pj;
+    if (!(m->flags & SR_MAT_CHECKER)) {
+        return &m->color[0];
+    }
+    /* k = axis of the largest |n_k|, lowest on a tie; i < j the others */
+    if (ax >= ay && ax >= az) {
+        pi = p->y;
+        pj = p->z;
+    } else if (ay >= az) {
+        pi = p->x;
+        pj = p->z;
+    } else {
+        pi = p->x;
+        pj = p->y;
+    }
+    return ((floor_scaled(pi, m->checker_inv) + floor_scaled(pj, m->checker_inv)) & 1) ? &m->color[1]
+                                                                                      : &m->color[0];
+}
+
+static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
+{
+    sr_unit_t dy = d->y > 0 ? d->y : 0;
+    out->x = s->horizon.x + sr_mul_unit(s->zenith.x - s->horizon.x, dy);
+    out->y = s->horizon.y + sr_mul_unit(s->zenith.y - s->horizon.y, dy);
+    out->z = s->horizon.z + sr_mul_unit(s->zenith.z - s->horizon.z, dy);
+}
+
+/* Local shading L at p with facing normal n, base colour c, mirror m. */
+static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
+                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, sr_vec3_t *L)
+{
+    const sr_scene_t *s = rc->scene;
+    ray_t sh;
+    uint16_t i;
+    L->x = sr_fx_mul(s->ambient, c->x);
+    L->y = sr_fx_mul(s->ambient, c->y);
+    L->z = sr_fx_mul(s->ambient, c->z);
+    sh.o.x = p->x + sr_mul_unit(s->bias, n->x);
+    sh.o.y = p->y + sr_mul_unit(s->bias, n->y);
+    sh.o.z = p->z + sr_mul_unit(s->bias, n->z);
+    for (i = 0; i < s->n_lights; i++) {
+        const sr_light_t *lt = &s->lights[i];
+        sr_vec3_t lv;
+        sr_fx_t dist, diff, spec;
+        sr_unit_t ndl, mdl;
+        lv.x = lt->position.x - p->x;
+        lv.y = lt->position.y - p->y;
+        lv.z = lt->position.z - p->z;
+        dist = sr_unit_normalize(&sh.d, &lv);
+        ndl = sr_dot_unit(n, &sh.d);
+        if (ndl <= 0) {
+            continue;
+        }
+        if (s->flags & SR_SCENE_SHADOWS) {
+            rc->rays++;
+            if (occluded(rc, &sh, dist)) {
+                continue;
+            }
+        }
+        diff = sr_mul_unit(mat->kd, ndl);
+        spec = 0;
+        if (mat->ks != 0) {
+            mdl = sr_dot_unit(m, &sh.d);
+            if (mat->shininess == 0) {
+                spec = mat->ks;
+            } else if (mdl > 0) {
+                spec = sr_mul_unit(mat->ks, pow_unit(mdl, mat->shininess));
+            }
+        }
+        L->x += sr_fx_mul(lt->color.x, sr_fx_mul(diff, c->x) + spec);
+        L->y += sr_fx_mul(lt->color.y, sr_fx_mul(diff, c->y) + spec);
+        L->z += sr_fx_mul(lt->color.z, sr_fx_mul(diff, c->z) + spec);
+    }
+}
+
+/* Linear colour of the ray (the spec's bounce loop, iteratively). */
+static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
+{
+    const sr_scene_t *s = rc->scene;
+    sr_fx_t w = SR_FX_ONE;
+    uint8_t depth;
+    colour->x = colour->y = colour->z = 0;
+    for (depth = 0; depth <= s->max_bounces; depth++) {
+        hit_t h;
+        sr_vec3_t p, gn, n, m, L;
+        const sr_material_t *mat;
+        sr_unit_t dn;
+        sr_fx_t kr, wl;
+        h.t = SR_T_MAX;
+        h.kind = KIND_NONE;
+        h.index = 0;
+        rc->rays++;
+        if (depth == 0) {
+            nearest_active(rc, ray, &h);
+        } else {
+            nearest_all(rc, ray, &h);
+        }
+        if (h.kind != KIND_NONE) {
+            p.x = ray->o.x + sr_mul_unit(h.t, ray->d.x);
+            p.y = ray->o.y + sr_mul_unit(h.t, ray->d.y);
+            p.z = ray->o.z + sr_mul_unit(h.t, ray->d.z);
+            if (p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR || p.y < -SR_FAR ||
+                p.z > SR_FAR || p.z < -SR_FAR) {
+                h.kind = KIND_NONE;
+            }
+        }
+        if (h.kind == KIND_NONE) {
+            sr_vec3_t bg;
+            background(s, &ray->d, &bg);
+            colour->x += sr_fx_mul(w, bg.x);
+            colour->y += sr_fx_mul(w, bg.y);
+            colour->z += sr_fx_mul(w, bg.z);
+            return;
+        }
+        if (h.kind == KIND_SPHERE) {
+            const sr_sphere_t *sp = &s->spheres[h.index];
+            /* (p - c) / rho: Q16.16 x Q16.16 = Q32.32, >> 2 gives Q2.30 */
+            gn.x = (int32_t)(((int64_t)(p.x - sp->center.x) * sp->inv_radius) >> 2);
+            gn.y = (int32_t)(((int64_t)(p.y - sp->center.y) * sp->inv_radius) >> 2);
+            gn.z = (int32_t)(((int64_t)(p.z - sp->center.z) * sp->inv_radius) >> 2);
+            mat = &s->materials[sp->material];
+        } else if (h.kind == KIND_PLANE) {
+            gn = s->planes[h.index].n;
+            mat = &s->materials[s->planes[h.index].material];
+        } else {
+            gn = s->triangles[h.index].n;
+            mat = &s->materials[s->triangles[h.index].material];
+        }
+        n = gn;
+        dn = sr_dot_unit(&n, &ray->d);
+        if (dn > 0) {
+            n.x = -n.x;
+            n.y = -n.y;
+            n.z = -n.z;
+            dn = -dn;
+        }
+        /* m = d - 2 (d.n) n */
+        m.x = ray->d.x - (int32_t)(((int64_t)dn * n.x) >> 29);
+        m.y = ray->d.y - (int32_t)(((int64_t)dn * n.y) >> 29);
+        m.z = ray->d.z - (int32_t)(((int64_t)dn * n.z) >> 29);
+        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, &L);
+        kr = depth < s->max_bounces ? mat->kr : 0;
+        wl = sr_fx_mul(w, SR_FX_ONE - kr);
+        colour->x += sr_fx_mul(wl, L.x);
+        colour->y += sr_fx_mul(wl, L.y);
+        colour->z += sr_fx_mul(wl, L.z);
+        if (kr == 0) {
+            return;
+        }
+        w = sr_fx_mul(w, kr);
+        ray->o.x = p.x + sr_mul_unit(s->bias, n.x);
+        ray->o.y = p.y + sr_mul_unit(s->bias, n.y);
+        ray->o.z = p.z + sr_mul_unit(s->bias, n.z);
+        ray->d = m;
+    }
+}
+
+/* ---- scanlines -------------------------------------------------------- */
+
+/* Which objects can a primary ray of row y hit? The row's rays lie in the
+ * plane through the eye with normal N = H u - b t f (b = H - 2y - 1); an
+ * object whose bounding sphere (c, rho) is farther than rho from it cannot
+ * be hit: keep it when ((c-o).u - sigma (c-o).f)^2 <= rho'^2 (1 + sigma^2),
+ * sigma = b t / H, rho' = rho + SR_CULL_MARGIN. Planes are always kept. */
+static int cull_keep(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho, sr_fx_t sigma,
+                     int64_t one_sigma2)
+{
+    sr_vec3_t oc;
+    sr_fx_t cu, cf, e, rr;
+    int64_t r2;
+    oc.x = c->x - rc->scene->camera.position.x;
+    oc.y = c->y - rc->scene->camera.position.y;
+    oc.z = c->z - rc->scene->camera.position.z;
+    cu = sr_dot_unit(&oc, &rc->u);
+    cf = sr_dot_unit(&oc, &rc->f);
+    e = cu - sr_fx_mul(sigma, cf);
+    rr = rho + SR_CULL_MARGIN;
+    r2 = ((int64_t)rr * rr >> 16) + 1; /* Q16.16, rounded up */
+    return (int64_t)e * e <= r2 * one_sigma2;
+}
+
+static void build_active(sr_render_t *rc, uint16_t y)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t i, n_sp = s->n_spheres, n_pl = s->n_planes;
+    uint8_t n = 0;
+    int64_t b = (int64_t)rc->height - 2 * (int64_t)y - 1;
+    sr_fx_t sigma = (sr_fx_t)(b * s->camera.tan_half_fov / rc->height);
+    int64_t one_sigma2 = SR_FX_ONE + (((int64_t)sigma * sigma) >> 16) + 1;
+    for (i = 0; i < n_sp; i++) {
+        if (!rc->culling || cull_keep(rc, &s->spheres[i].center, s->spheres[i].radius, sigma, one_sigma2)) {
+            rc->active[n++] = (uint8_t)i;
+        }
+    }
+    for (i = 0; i < n_pl; i++) {
+        rc->active[n++] = (uint8_t)(n_sp + i);
+    }
+    for (i = 0; i < s->n_triangles; i++) {
+        const sr_triangle_t *t = &s->triangles[i];
+        if (!rc->culling || cull_keep(rc, &t->bound_center, t->bound_radius, sigma, one_sigma2)) {
+            rc->active[n++] = (uint8_t)(n_sp + n_pl + i);
+        }
+    }
+    rc->n_active = n;
+}
+
+/* Linear Q16.16 -> 8-bit: encode (sqrt) and round, exactly as the spec's
+ * floor(sqrt(c) 255 + 1/2), by binary search in the threshold table. */
+static uint8_t encode8(sr_fx_t c)
+{
+    uint32_t v, step;
+    if (c <= 0) {
+        return 0;
+    }
+    if (c >= SR_FX_ONE) {
+        return 255;
+    }
+    v = 0;
+    for (step = 128; step; step >>= 1) {
+        if (v + step <= 255u && sr_encode_threshold[v + step - 1u] <= (uint32_t)c) {
+            v += step;
+        }
+    }
+    return (uint8_t)v;
+}
+
+/* Renders row y, calling back per pixel through a tiny switch on format. */
+static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
+{
+    ray_t ray;
+    int64_t v[3], step[3];
+    uint16_t x;
+    int i;
+    int64_t b, a0;
+    if (rc == NULL || rc->scene == NULL || (rgb == NULL && px565 == NULL)) {
+        return SR_ERENDER_NULL;
+    }
+    if (y >= rc->height) {
+        return SR_ERENDER_LINE;
+    }
+    build_active(rc, y);
+    b = (int64_t)rc->height - 2 * (int64_t)y - 1;
+    a0 = 1 - (int64_t)rc->width;
+    for (i = 0; i < 3; i++) {
+        v[i] = rc->hf[i] + b * rc->tu[i] + a0 * rc->tr[i];
+        step[i] = 2 * rc->tr[i];
+    }
+    for (x = 0; x < rc->width; x++) {
+        sr_vec3_t dv, col;
+        uint8_t r8, g8, b8;
+        dv.x = (int32_t)(v[0] >> rc->dir_shift);
+        dv.y = (int32_t)(v[1] >> rc->dir_shift);
+        dv.z = (int32_t)(v[2] >> rc->dir_shift);
+        for (i = 0; i < 3; i++) {
+            v[i] += step[i];
+        }
+        ray.o = rc->scene->camera.position;
+        sr_unit_normalize(&ray.d, &dv);
+        trace(rc, &ray, &col);
+        r8 = encode8(col.x);
+        g8 = encode8(col.y);
+        b8 = encode8(col.z);
+        if (rgb) {
+            rgb[0] = r8;
+            rgb[1] = g8;
+            rgb[2] = b8;
+            rgb += 3;
+        } else {
+            *px565++ = sr_rgb565(r8, g8, b8);
+        }
+    }
+    return 0;
+}
+
+int sr_render_line_rgb888(sr_render_t *rc, uint16_t y, uint8_t *out)
+{
+    if (out == NULL) {
+        return SR_ERENDER_NULL;
+    }
+    return render_row(rc, y, out, NULL);
+}
+
+int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out)
+{
+    if (out == NULL) {
+        return SR_ERENDER_NULL;
+    }
+    return render_row(rc, y, NULL, out);
+}
+
+/* n / 255 for 0 <= n < 65536, exactly, without a divide. */
+static uint32_t div255(uint32_t n)
+{
+    return (n + 1u + (n >> 8)) >> 8;
+}
+
+uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b)
+{
+    uint32_t r5 = div255((uint32_t)r * 31u + 127u);
+    uint32_t g6 = div255((uint32_t)g * 63u + 127u);
+    uint32_t b5 = div255((uint32_t)b * 31u + 127u);
+    return (uint16_t)((r5 << 11) | (g6 << 5) | b5);
+}

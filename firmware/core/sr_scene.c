@@ -1,0 +1,461 @@
+/*
+ * sr_scene.c - the scene-blob loader (format: SCENE_BLOB.md).
+ *
+ * The loader trusts nothing: it checks the header (magic, version, flags,
+ * length against the bytes given, CRC-32 of the body), walks the section
+ * headers checking each against the bytes left before it touches a record,
+ * checks counts against the SR_MAX_* limits and the arena size, and checks
+ * every field of every record against the range the renderer's overflow
+ * analysis relies on (sr_render.c). Records are decoded byte by byte
+ * (little-endian), so neither the blob's alignment nor the host's byte
+ * order matters. All sizes are computed in uint32_t from 16-bit counts and
+ * record sizes below 128 bytes, so no sum can wrap. The scene is built in a
+ * local copy and stored to *scene only when everything has passed.
+ */
+#include <stddef.h>
+#include "sr_scene.h"
+#include "sr_render.h"
+
+enum { TAG_RENDER = 1, TAG_CAMERA, TAG_BACKGROUND, TAG_LIGHT, TAG_MATERIAL,
+       TAG_SPHERE, TAG_PLANE, TAG_TRIANGLE, TAG_COUNT };
+
+static const uint8_t rec_size[TAG_COUNT] = {0, 16, 40, 24, 24, 44, 20, 20, 108};
+static const uint16_t rec_max[TAG_COUNT] = {0, 1, 1, 1, SR_MAX_LIGHTS, SR_MAX_MATERIALS,
+                                            SR_MAX_SPHERES, SR_MAX_PLANES, SR_MAX_TRIANGLES};
+
+#define FX_MAX(v) ((int32_t)(v) * 65536)
+
+static uint32_t rd32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+static uint16_t rd16(const uint8_t *p)
+{
+    return (uint16_t)(p[0] | (p[1] << 8));
+}
+static int32_t rdi32(const uint8_t *p)
+{
+    uint32_t u = rd32(p);
+    /* two's complement without implementation-defined conversion */
+    return u & 0x80000000u ? -(int32_t)(~u) - 1 : (int32_t)u;
+}
+static void rdvec(sr_vec3_t *v, const uint8_t *p)
+{
+    v->x = rdi32(p);
+    v->y = rdi32(p + 4);
+    v->z = rdi32(p + 8);
+}
+
+uint32_t sr_crc32(uint32_t crc, const uint8_t *data, uint32_t len)
+{
+    /* Nibble-wise table: 64 bytes of flash, two lookups per byte. */
+    static const uint32_t t[16] = {
+        0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+        0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+        0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+    uint32_t i;
+    crc = ~crc;
+    for (i = 0; i < len; i++) {
+        crc ^= data[i];
+        crc = (crc >> 4) ^ t[crc & 15u];
+        crc = (crc >> 4) ^ t[crc & 15u];
+    }
+    return ~crc;
+}
+
+static int in_range(int32_t v, int32_t lo, int32_t hi)
+{
+    return v >= lo && v <= hi;
+}
+static int vec_in(const sr_vec3_t *v, int32_t lo, int32_t hi)
+{
+    return in_range(v->x, lo, hi) && in_range(v->y, lo, hi) && in_range(v->z, lo, hi);
+}
+/* |u| = 1 within 2^-20: |u|^2 (Q4.60) within 2^-19 of 1. */
+static int is_unit(const sr_vec3_t *u)
+{
+    int64_t s, d;
+    if (!vec_in(u, -SR_UNIT_ONE - 1024, SR_UNIT_ONE + 1024)) {
+        return 0;
+    }
+    s = (int64_t)u->x * u->x + (int64_t)u->y * u->y + (int64_t)u->z * u->z;
+    d = s - ((int64_t)1 << 60);
+    return d <= ((int64_t)1 << 41) && d >= -((int64_t)1 << 41);
+}
+
+typedef struct {
+    uint32_t off[TAG_COUNT];   /* body offset of each tag, 0 when absent */
+    uint16_t count[TAG_COUNT];
+} sections_t;
+
+static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
+{
+    uint32_t off = SR_BLOB_HEADER_SIZE;
+    uint32_t i;
+    for (i = 0; i < TAG_COUNT; i++) {
+        s->off[i] = 0;
+        s->count[i] = 0;
+    }
+    while (off < len) {
+        uint8_t tag;
+        uint16_t count;
+        uint32_t size;
+        if (len - off < 8u) {
+            return SR_EBLOB_SECTION;
+        }
+        tag = blob[off];
+        count = rd16(blob + off + 2);
+        size = rd32(blob + off + 4);
+        if (tag == 0 || tag >= TAG_COUNT) {
+            return SR_EBLOB_TAG;
+        }
+        if (blob[off + 1] != 0) {
+            return SR_EBLOB_RESERVED;
+        }
+        if (s->off[tag] != 0) {
+            return SR_EBLOB_DUPLICATE;
+        }
+        if (size != (uint32_t)count * rec_size[tag]) {
+            return SR_EBLOB_SIZE;
+        }
+        if (size > len - off - 8u) {
+            return SR_EBLOB_SECTION;
+        }
+        if (count > rec_max[tag] || (tag <= TAG_BACKGROUND && count != 1)) {
+            return SR_EBLOB_COUNT;
+        }
+        s->off[tag] = off + 8u;
+        s->count[tag] = count;
+        off += 8u + size;
+    }
+    if (s->off[TAG_RENDER] == 0 || s->off[TAG_CAMERA] == 0) {
+        return SR_EBLOB_MISSING;
+    }
+    return 0;
+}
+
+static uint32_t arena_need(const sections_t *s)
+{
+    return (uint32_t)s->count[TAG_LIGHT] * (uint32_t)sizeof(sr_light_t) +
+           (uint32_t)s->count[TAG_MATERIAL] * (uint32_t)sizeof(sr_material_t) +
+           (uint32_t)s->count[TAG_SPHERE] * (uint32_t)sizeof(sr_sphere_t) +
+           (uint32_t)s->count[TAG_PLANE] * (uint32_t)sizeof(sr_plane_t) +
+           (uint32_t)s->count[TAG_TRIANGLE] * (uint32_t)sizeof(sr_triangle_t) +
+           8u; /* worst-case alignment of the arena start */
+}
+
+static int check_header(const uint8_t *blob, uint32_t len)
+{
+    if (blob == NULL) {
+        return SR_EBLOB_NULL;
+    }
+    if (len < SR_BLOB_HEADER_SIZE) {
+        return SR_EBLOB_SHORT;
+    }
+    if (blob[0] != 'S' || blob[1] != 'R' || blob[2] != 'A' || blob[3] != 'Y') {
+        return SR_EBLOB_MAGIC;
+    }
+    if (rd16(blob + 4) != SR_BLOB_VERSION) {
+        return SR_EBLOB_VERSION;
+    }
+    if (rd16(blob + 6) != 0) {
+        return SR_EBLOB_FLAGS;
+    }
+    if (rd32(blob + 8) != len) {
+        return SR_EBLOB_LENGTH;
+    }
+    return 0;
+}
+
+int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len)
+{
+    sections_t s;
+    int err = check_header(blob, len);
+    if (err) {
+        return err;
+    }
+    err = walk_sections(&s, blob, len);
+    if (err) {
+        return err;
+    }
+    return (int32_t)arena_need(&s);
+}
+
+static int load_material(sr_material_t *m, const uint8_t *p)
+{
+    rdvec(&m->color[0], p);
+    rdvec(&m->color[1], p + 12);
+    m->kd = rdi32(p + 24);
+    m->ks = rdi32(p + 28);
+    m->kr = rdi32(p + 32);
+    m->checker_inv = rdi32(p + 36);
+    m->shininess = rd16(p + 40);
+    m->flags = p[42];
+    if ((m->flags & ~SR_MAT_CHECKER) != 0 || p[43] != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    if (!vec_in(&m->color[0], 0, SR_FX_ONE) || !vec_in(&m->color[1], 0, SR_FX_ONE) ||
+        !in_range(m->kd, 0, FX_MAX(16)) || !in_range(m->ks, 0, FX_MAX(16)) ||
+        !in_range(m->kr, 0, SR_FX_ONE) || m->shininess > 1024) {
+        return SR_EBLOB_RANGE;
+    }
+    if ((m->flags & SR_MAT_CHECKER) && !in_range(m->checker_inv, 1, FX_MAX(32767))) {
+        return SR_EBLOB_RANGE;
+    }
+    return 0;
+}
+
+/* |a - c|^2 <= r^2, Q32.32 (coordinates within +-64, r <= 128). */
+static int within(const sr_vec3_t *a, const sr_vec3_t *c, sr_fx_t r)
+{
+    sr_vec3_t d;
+    d.x = a->x - c->x;
+    d.y = a->y - c->y;
+    d.z = a->z - c->z;
+    return sr_dot_fx64(&d, &d) <= (int64_t)r * r;
+}
+
+static int load_triangle(sr_triangle_t *t, const uint8_t *p, uint16_t n_mat)
+{
+    int i;
+    for (i = 0; i < 3; i++) {
+        rdvec(&t->v[i], p + 12 * i);
+        rdvec(&t->e[i], p + 52 + 12 * i);
+    }
+    rdvec(&t->n, p + 36);
+    t->k = rdi32(p + 48);
+    rdvec(&t->bound_center, p + 88);
+    t->bound_radius = rdi32(p + 100);
+    t->material = rd16(p + 104);
+    t->flags = p[106];
+    if ((t->flags & ~SR_TRI_DOUBLE_SIDED) != 0 || p[107] != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    for (i = 0; i < 3; i++) {
+        if (!vec_in(&t->v[i], -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+            !vec_in(&t->e[i], -FX_MAX(128), FX_MAX(128))) {
+            return SR_EBLOB_RANGE;
+        }
+    }
+    if (!in_range(t->k, -FX_MAX(128), FX_MAX(128)) ||
+        !vec_in(&t->bound_center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(t->bound_radius, 1, FX_MAX(128))) {
+        return SR_EBLOB_RANGE;
+    }
+    /* Culling relies on the bound covering the triangle. */
+    for (i = 0; i < 3; i++) {
+        if (!within(&t->v[i], &t->bound_center, t->bound_radius)) {
+            return SR_EBLOB_RANGE;
+        }
+    }
+    if (!is_unit(&t->n)) {
+        return SR_EBLOB_NORMAL;
+    }
+    if (t->material >= n_mat) {
+        return SR_EBLOB_INDEX;
+    }
+    return 0;
+}
+
+int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *arena,
+                  uint32_t arena_size)
+{
+    sections_t s;
+    sr_scene_t sc;
+    const uint8_t *p;
+    uint8_t *mem;
+    uint32_t i, pad;
+    int err;
+    sr_light_t *lights;
+    sr_material_t *mats;
+    sr_sphere_t *sph;
+    sr_plane_t *pl;
+    sr_triangle_t *tri;
+
+    if (scene == NULL || arena == NULL) {
+        return SR_EBLOB_NULL;
+    }
+    err = check_header(blob, len);
+    if (err) {
+        return err;
+    }
+    if (rd32(blob + 12) != sr_crc32(0, blob + SR_BLOB_HEADER_SIZE, len - SR_BLOB_HEADER_SIZE)) {
+        return SR_EBLOB_CRC;
+    }
+    err = walk_sections(&s, blob, len);
+    if (err) {
+        return err;
+    }
+    if (arena_need(&s) > arena_size) {
+        return SR_EBLOB_ARENA;
+    }
+    pad = (uint32_t)((8u - ((uintptr_t)arena & 7u)) & 7u);
+    mem = (uint8_t *)arena + pad;
+    lights = (sr_light_t *)(void *)mem;
+    mem += s.count[TAG_LIGHT] * sizeof(sr_light_t);
+    mats = (sr_material_t *)(void *)mem;
+    mem += s.count[TAG_MATERIAL] * sizeof(sr_material_t);
+    sph = (sr_sphere_t *)(void *)mem;
+    mem += s.count[TAG_SPHERE] * sizeof(sr_sphere_t);
+    pl = (sr_plane_t *)(void *)mem;
+    mem += s.count[TAG_PLANE] * sizeof(sr_plane_t);
+    tri = (sr_triangle_t *)(void *)mem;
+
+    /* RENDER */
+    p = blob + s.off[TAG_RENDER];
+    sc.width = rd16(p);
+    sc.height = rd16(p + 2);
+    sc.max_bounces = p[4];
+    sc.flags = p[5];
+    sc.scale_log2 = (int8_t)(p[6] < 128 ? (int)p[6] : (int)p[6] - 256);
+    sc.ambient = rdi32(p + 8);
+    sc.bias = rdi32(p + 12);
+    if ((sc.flags & ~SR_SCENE_SHADOWS) != 0 || p[7] != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    if (!in_range(sc.width, 1, 4096) || !in_range(sc.height, 1, 4096) || sc.max_bounces > 8 ||
+        !in_range(sc.scale_log2, -64, 64) || !in_range(sc.ambient, 0, FX_MAX(16)) ||
+        !in_range(sc.bias, 1, FX_MAX(4))) {
+        return SR_EBLOB_RANGE;
+    }
+
+    /* CAMERA */
+    p = blob + s.off[TAG_CAMERA];
+    rdvec(&sc.camera.position, p);
+    rdvec(&sc.camera.look_at, p + 12);
+    rdvec(&sc.camera.up, p + 24);
+    sc.camera.tan_half_fov = rdi32(p + 36);
+    if (!vec_in(&sc.camera.position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !vec_in(&sc.camera.look_at, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(sc.camera.tan_half_fov, 1, FX_MAX(8))) {
+        return SR_EBLOB_RANGE;
+    }
+    if (!is_unit(&sc.camera.up)) {
+        return SR_EBLOB_NORMAL;
+    }
+    {
+        sr_vec3_t f, r, u;
+        if (sr_camera_basis(&sc.camera, &f, &r, &u) != 0) {
+            return SR_EBLOB_CAMERA;
+        }
+    }
+
+    /* BACKGROUND */
+    sc.horizon.x = sc.horizon.y = sc.horizon.z = 0;
+    sc.zenith = sc.horizon;
+    if (s.off[TAG_BACKGROUND]) {
+        p = blob + s.off[TAG_BACKGROUND];
+        rdvec(&sc.horizon, p);
+        rdvec(&sc.zenith, p + 12);
+        if (!vec_in(&sc.horizon, 0, SR_FX_ONE) || !vec_in(&sc.zenith, 0, SR_FX_ONE)) {
+            return SR_EBLOB_RANGE;
+        }
+    }
+
+    /* LIGHT */
+    sc.n_lights = s.count[TAG_LIGHT];
+    for (i = 0; i < sc.n_lights; i++) {
+        p = blob + s.off[TAG_LIGHT] + 24u * i;
+        rdvec(&lights[i].position, p);
+        rdvec(&lights[i].color, p + 12);
+        if (!vec_in(&lights[i].position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+            !vec_in(&lights[i].color, 0, FX_MAX(64))) {
+            return SR_EBLOB_RANGE;
+        }
+    }
+
+    /* MATERIAL */
+    sc.n_materials = s.count[TAG_MATERIAL];
+    for (i = 0; i < sc.n_materials; i++) {
+        err = load_material(&mats[i], blob + s.off[TAG_MATERIAL] + 44u * i);
+        if (err) {
+            return err;
+        }
+    }
+
+    /* SPHERE */
+    sc.n_spheres = s.count[TAG_SPHERE];
+    for (i = 0; i < sc.n_spheres; i++) {
+        p = blob + s.off[TAG_SPHERE] + 20u * i;
+        rdvec(&sph[i].center, p);
+        sph[i].radius = rdi32(p + 12);
+        sph[i].material = rd16(p + 16);
+        if (rd16(p + 18) != 0) {
+            return SR_EBLOB_RESERVED;
+        }
+        if (!vec_in(&sph[i].center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+            !in_range(sph[i].radius, 16, FX_MAX(64))) {
+            return SR_EBLOB_RANGE;
+        }
+        if (sph[i].material >= sc.n_materials) {
+            return SR_EBLOB_INDEX;
+        }
+        /* 1/r in Q16.16: r >= 2^-12 keeps it below 2^12. */
+        sph[i].inv_radius = sr_div_q(SR_FX_ONE, sph[i].radius, SR_FX_SHIFT);
+    }
+
+    /* PLANE */
+    sc.n_planes = s.count[TAG_PLANE];
+    for (i = 0; i < sc.n_planes; i++) {
+        p = blob + s.off[TAG_PLANE] + 20u * i;
+        rdvec(&pl[i].n, p);
+        pl[i].k = rdi32(p + 12);
+        pl[i].material = rd16(p + 16);
+        if (rd16(p + 18) != 0) {
+            return SR_EBLOB_RESERVED;
+        }
+        if (!in_range(pl[i].k, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
+            return SR_EBLOB_RANGE;
+        }
+        if (!is_unit(&pl[i].n)) {
+            return SR_EBLOB_NORMAL;
+        }
+        if (pl[i].material >= sc.n_materials) {
+            return SR_EBLOB_INDEX;
+        }
+    }
+
+    /* TRIANGLE */
+    sc.n_triangles = s.count[TAG_TRIANGLE];
+    for (i = 0; i < sc.n_triangles; i++) {
+        err = load_triangle(&tri[i], blob + s.off[TAG_TRIANGLE] + 108u * i, sc.n_materials);
+        if (err) {
+            return err;
+        }
+    }
+
+    sc.lights = lights;
+    sc.materials = mats;
+    sc.spheres = sph;
+    sc.planes = pl;
+    sc.triangles = tri;
+    *scene = sc;
+    return 0;
+}
+
+const char *sr_scene_strerror(int err)
+{
+    switch (err) {
+    case 0: return "ok";
+    case SR_EBLOB_NULL: return "NULL argument";
+    case SR_EBLOB_SHORT: return "blob shorter than its header";
+    case SR_EBLOB_MAGIC: return "not a scene blob (bad magic)";
+    case SR_EBLOB_VERSION: return "unsupported blob version";
+    case SR_EBLOB_FLAGS: return "reserved header flags set";
+    case SR_EBLOB_LENGTH: return "length in header does not match the data";
+    case SR_EBLOB_CRC: return "CRC-32 mismatch (corrupted blob)";
+    case SR_EBLOB_SECTION: return "section runs past the end of the blob";
+    case SR_EBLOB_TAG: return "unknown section tag";
+    case SR_EBLOB_DUPLICATE: return "duplicate section";
+    case SR_EBLOB_SIZE: return "section size does not match its count";
+    case SR_EBLOB_COUNT: return "section count over the limit";
+    case SR_EBLOB_MISSING: return "RENDER or CAMERA section missing";
+    case SR_EBLOB_ARENA: return "scene too large for the arena";
+    case SR_EBLOB_RESERVED: return "reserved field not zero";
+    case SR_EBLOB_RANGE: return "value out of range";
+    case SR_EBLOB_INDEX: return "material index out of range";
+    case SR_EBLOB_NORMAL: return "normal or up vector not unit length";
+    case SR_EBLOB_CAMERA: return "camera at its target or up parallel to the view";
+    default: return "unknown error";
+    }
+}

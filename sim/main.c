@@ -1,0 +1,296 @@
+/*
+ * sim/main.c - scanray-sim, the native simulator: the portable core built
+ * for this machine, rendering a scene blob line by line into a PNG (libpng).
+ *
+ * The built-in scene (--demo) is scenes/demo.toml, compiled into the
+ * program at build time (build/sim/demo_blob.c). With --format rgb565 each
+ * pixel goes through the RGB565 a 16-bit panel receives and is expanded
+ * back to 8 bits for the PNG by r8 = (r5 * 255 + 15) / 31 and
+ * g8 = (g6 * 255 + 31) / 63 (round to nearest); host/scanray uses the same
+ * expansion for frames captured from a device.
+ */
+#include <errno.h>
+#include <png.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_render.h"
+#include "sr_scene.h"
+#include "sim.h"
+
+#define SIM_MAX_BLOB (1024u * 1024u)
+
+static uint8_t arena[SR_SCENE_ARENA_MAX];
+
+static void usage(FILE *to)
+{
+    fprintf(to,
+            "usage: scanray-sim SCENE.srb -o OUT.png [options]\n"
+            "       scanray-sim --demo -o OUT.png [options]\n"
+            "\n"
+            "Render a compiled scene blob (scanray compile SCENE.toml -o SCENE.srb)\n"
+            "with the fixed-point core, line by line, into a PNG.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output FILE      PNG to write (required)\n"
+            "  --demo                 render the built-in scene (scenes/demo.toml)\n"
+            "  --width W, --height H  image size (default: the scene's)\n"
+            "  --format rgb888|rgb565 rgb565: what a 16-bit panel shows (default rgb888)\n"
+            "  --no-cull              test every object on every line (same image, slower)\n"
+            "  -h, --help             this text\n"
+            "\n"
+            "example:\n"
+            "  scanray-sim --demo -o demo.png --width 320 --height 240\n");
+}
+
+static int parse_size(const char *opt, const char *s, uint16_t *out)
+{
+    char *end;
+    long v;
+    errno = 0;
+    v = strtol(s, &end, 10);
+    if (errno || *s == '\0' || *end != '\0' || v < 1 || v > SR_MAX_SIZE) {
+        fprintf(stderr, "scanray-sim: %s: '%s' is not a size from 1 to %d\n", opt, s, SR_MAX_SIZE);
+        return -1;
+    }
+    *out = (uint16_t)v;
+    return 0;
+}
+
+/* Read a whole file (at most SIM_MAX_BLOB bytes) into a malloc'd buffer. */
+static uint8_t *read_file(const char *path, uint32_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    uint8_t *buf;
+    size_t n;
+    if (f == NULL) {
+        fprintf(stderr, "scanray-sim: %s: %s\n", path, strerror(errno));
+        return NULL;
+    }
+    buf = malloc(SIM_MAX_BLOB + 1u);
+    if (buf == NULL) {
+        fclose(f);
+        fprintf(stderr, "scanray-sim: out of memory\n");
+        return NULL;
+    }
+    n = fread(buf, 1, SIM_MAX_BLOB + 1u, f);
+    if (ferror(f)) {
+        fprintf(stderr, "scanray-sim: %s: read error\n", path);
+        fclose(f);
+        free(buf);
+        return NULL;
+    }
+    fclose(f);
+    if (n > SIM_MAX_BLOB) {
+        fprintf(stderr, "scanray-sim: %s: larger than %u bytes, not a scene blob\n", path, SIM_MAX_BLOB);
+        free(buf);
+        return NULL;
+    }
+    *len = (uint32_t)n;
+    return buf;
+}
+
+int sim_load_scene(sr_scene_t *scene, const char *path, int demo)
+{
+    uint8_t *blob;
+    uint32_t len;
+    int err;
+    if (demo) {
+        err = sr_scene_load(scene, sr_demo_blob, sr_demo_blob_len, arena, sizeof arena);
+        if (err) {
+            fprintf(stderr, "scanray-sim: built-in scene: %s (error %d)\n", sr_scene_strerror(err), err);
+            return -1;
+        }
+        return 0;
+    }
+    blob = read_file(path, &len);
+    if (blob == NULL) {
+        return -1;
+    }
+    err = sr_scene_load(scene, blob, len, arena, sizeof arena);
+    free(blob);
+    if (err) {
+        fprintf(stderr, "scanray-sim: %s: not a valid scene blob: %s (error %d)\n", path,
+                sr_scene_strerror(err), err);
+        return -1;
+    }
+    return 0;
+}
+
+void sim_rgb565_to_rgb888(uint16_t px, uint8_t *out)
+{
+    uint32_t r5 = (uint32_t)(px >> 11) & 31u, g6 = (uint32_t)(px >> 5) & 63u, b5 = px & 31u;
+    out[0] = (uint8_t)((r5 * 255u + 15u) / 31u);
+    out[1] = (uint8_t)((g6 * 255u + 31u) / 63u);
+    out[2] = (uint8_t)((b5 * 255u + 15u) / 31u);
+}
+
+int sim_write_png(const char *path, uint16_t w, uint16_t h, sim_row_fn row, void *ctx)
+{
+    /* Write to PATH.tmp and rename, so a failed render leaves no half file
+     * and never clobbers a good one. */
+    char tmp[4096];
+    FILE *f;
+    png_structp png;
+    png_infop info;
+    uint8_t *line;
+    uint16_t y;
+    volatile int ok = 0;
+    if (strlen(path) + 5 > sizeof tmp) {
+        fprintf(stderr, "scanray-sim: %s: path too long\n", path);
+        return -1;
+    }
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    line = malloc((size_t)w * 3u);
+    f = fopen(tmp, "wb");
+    if (f == NULL || line == NULL) {
+        fprintf(stderr, "scanray-sim: %s: %s\n", path, f == NULL ? strerror(errno) : "out of memory");
+        if (f) {
+            fclose(f);
+        }
+        free(line);
+        return -1;
+    }
+    png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    info = png ? png_create_info_struct(png) : NULL;
+    if (png && info && setjmp(png_jmpbuf(png)) == 0) {
+        png_init_io(png, f);
+        png_set_IHDR(png, info, w, h, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+        png_write_info(png, info);
+        for (y = 0; y < h; y++) {
+            if (row(ctx, y, line) != 0) {
+                break;
+            }
+            png_write_row(png, line);
+        }
+        if (y == h) {
+            png_write_end(png, NULL);
+            ok = 1;
+        }
+    }
+    png_destroy_write_struct(&png, &info);
+    free(line);
+    if (fclose(f) != 0) {
+        ok = 0;
+    }
+    if (!ok || rename(tmp, path) != 0) {
+        fprintf(stderr, "scanray-sim: %s: could not write the PNG\n", path);
+        remove(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+typedef struct {
+    sr_render_t rc;
+    int rgb565;
+    uint16_t *line565;
+} direct_ctx_t;
+
+static int direct_row(void *vctx, uint16_t y, uint8_t *rgb)
+{
+    direct_ctx_t *c = vctx;
+    int err;
+    uint16_t x;
+    if (!c->rgb565) {
+        err = sr_render_line_rgb888(&c->rc, y, rgb);
+    } else {
+        err = sr_render_line_rgb565(&c->rc, y, c->line565);
+        for (x = 0; !err && x < c->rc.width; x++) {
+            sim_rgb565_to_rgb888(c->line565[x], rgb + 3 * x);
+        }
+    }
+    if (err) {
+        fprintf(stderr, "scanray-sim: render failed at line %u (error %d)\n", y, err);
+    }
+    return err;
+}
+
+int main(int argc, char **argv)
+{
+    sim_options_t opt;
+    sr_scene_t scene;
+    direct_ctx_t ctx;
+    uint16_t w, h;
+    int i, err;
+
+    memset(&opt, 0, sizeof opt);
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *val = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            usage(stdout);
+            return 0;
+        } else if (!strcmp(a, "--demo")) {
+            opt.demo = 1;
+        } else if (!strcmp(a, "--no-cull")) {
+            opt.no_cull = 1;
+        } else if (!strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--width") ||
+                   !strcmp(a, "--height") || !strcmp(a, "--format")) {
+            if (val == NULL) {
+                fprintf(stderr, "scanray-sim: %s needs a value (see --help)\n", a);
+                return 2;
+            }
+            i++;
+            if (a[1] == 'o' || !strcmp(a, "--output")) {
+                opt.output = val;
+            } else if (!strcmp(a, "--width")) {
+                if (parse_size(a, val, &opt.width)) {
+                    return 2;
+                }
+            } else if (!strcmp(a, "--height")) {
+                if (parse_size(a, val, &opt.height)) {
+                    return 2;
+                }
+            } else if (!strcmp(val, "rgb888") || !strcmp(val, "rgb565")) {
+                opt.rgb565 = !strcmp(val, "rgb565");
+            } else {
+                fprintf(stderr, "scanray-sim: --format: '%s' is not rgb888 or rgb565\n", val);
+                return 2;
+            }
+        } else if (a[0] == '-' && a[1] != '\0') {
+            fprintf(stderr, "scanray-sim: unknown option '%s' (see --help)\n", a);
+            return 2;
+        } else if (opt.scene == NULL) {
+            opt.scene = a;
+        } else {
+            fprintf(stderr, "scanray-sim: more than one scene given ('%s', '%s')\n", opt.scene, a);
+            return 2;
+        }
+    }
+    if (opt.scene == NULL && !opt.demo) {
+        fprintf(stderr, "scanray-sim: no scene: give SCENE.srb or --demo (see --help)\n");
+        return 2;
+    }
+    if (opt.scene != NULL && opt.demo) {
+        fprintf(stderr, "scanray-sim: give either SCENE.srb or --demo, not both\n");
+        return 2;
+    }
+    if (opt.output == NULL) {
+        fprintf(stderr, "scanray-sim: no output: give -o OUT.png (see --help)\n");
+        return 2;
+    }
+    if (sim_load_scene(&scene, opt.scene, opt.demo)) {
+        return 2;
+    }
+    w = opt.width ? opt.width : scene.width;
+    h = opt.height ? opt.height : scene.height;
+    err = sr_render_begin(&ctx.rc, &scene, w, h);
+    if (err) {
+        fprintf(stderr, "scanray-sim: cannot render this scene at %ux%u (error %d)\n", w, h, err);
+        return 2;
+    }
+    sr_render_set_culling(&ctx.rc, !opt.no_cull);
+    ctx.rgb565 = opt.rgb565;
+    ctx.line565 = malloc((size_t)w * sizeof(uint16_t));
+    if (ctx.line565 == NULL) {
+        fprintf(stderr, "scanray-sim: out of memory\n");
+        return 1;
+    }
+    err = sim_write_png(opt.output, w, h, direct_row, &ctx);
+    free(ctx.line565);
+    return err ? 1 : 0;
+}
