@@ -24,6 +24,58 @@
  * (COBS adds one byte per 254, plus one, plus the delimiter). */
 #define SR_LINK_WIRE_MAX(n) ((uint32_t)(n) + SR_LINK_OVERHEAD + ((uint32_t)(n) + SR_LINK_OVERHEAD) / 254u + 2u)
 
+/* Protocol version HELLO reports (LINK_PROTOCOL.md). */
+#define SR_LINK_VERSION 1u
+
+/* Packet types. A response has the request's type | 0x80 and its seq. */
+enum sr_link_type {
+    SR_PKT_HELLO = 0x01,        /* handshake / info */
+    SR_PKT_PING = 0x02,         /* echo the payload */
+    SR_PKT_STATS = 0x04,        /* figures of the last frame */
+    SR_PKT_UPLOAD_BEGIN = 0x10, /* total u32, crc u32 */
+    SR_PKT_UPLOAD_CHUNK = 0x11, /* offset u32, data */
+    SR_PKT_UPLOAD_COMMIT = 0x12,/* total u32, crc u32 */
+    SR_PKT_UPLOAD_ABORT = 0x13,
+    SR_PKT_RENDER = 0x20,       /* width u16, height u16 */
+    SR_PKT_CAPTURE = 0x21,      /* width, height, y0, count u16, lines/packet u8, flags u8 */
+    SR_PKT_CAMERA = 0x22,       /* flags u8, 3 reserved, 10 x float32 bits */
+    SR_PKT_RESPONSE = 0x80,     /* OR-ed into a request type */
+    SR_PKT_LINES = 0xC0,        /* capture data: y u16, then lines of pixels */
+    SR_PKT_PROGRESS = 0xC1,     /* keep-alive during a long render: y u16 */
+    SR_PKT_ERROR = 0xFF         /* code u16, detail i16, text */
+};
+
+/* Sequence number a device puts on an error about a frame it could not
+ * read (so it cannot know the request's seq). Hosts never use it. */
+#define SR_LINK_SEQ_UNKNOWN 0xFFFFu
+
+/* Codes carried by SR_PKT_ERROR (positive, on the wire). */
+enum sr_link_code {
+    SR_LINK_ERR_FRAME = 1,      /* a frame was damaged (detail: SR_ELINK_*) */
+    SR_LINK_ERR_OVERSIZE = 2,   /* a frame longer than the receive buffer */
+    SR_LINK_ERR_TYPE = 3,       /* unknown packet type */
+    SR_LINK_ERR_PAYLOAD = 4,    /* payload size wrong for the type */
+    SR_LINK_ERR_NO_UPLOAD = 5,  /* chunk or commit without a begun upload */
+    SR_LINK_ERR_OFFSET = 6,     /* chunk past the bytes received so far */
+    SR_LINK_ERR_TOO_BIG = 7,    /* scene larger than the capacity */
+    SR_LINK_ERR_INCOMPLETE = 8, /* commit before all bytes arrived */
+    SR_LINK_ERR_UPLOAD_CRC = 9, /* the staged bytes do not match the CRC */
+    SR_LINK_ERR_SCENE = 10,     /* sr_scene_load refused it (detail: SR_EBLOB_*) */
+    SR_LINK_ERR_RANGE = 11,     /* a camera value out of the scene's range */
+    SR_LINK_ERR_CAMERA = 12,    /* a degenerate camera (detail: SR_ERENDER_*) */
+    SR_LINK_ERR_SIZE = 13,      /* a frame size the device cannot render */
+    SR_LINK_ERR_PANEL = 14,     /* no panel, or the panel failed */
+    SR_LINK_ERR_RENDER = 15,    /* the renderer failed (detail: SR_ERENDER_*) */
+    SR_LINK_ERR_ARENA = 16      /* the scene needs more memory than the arena */
+};
+
+/* Feature bits of HELLO. */
+#define SR_LINK_FEAT_CAPTURE 0x01u      /* CAPTURE streams lines */
+#define SR_LINK_FEAT_PANEL 0x02u        /* a panel is attached (RENDER shows it) */
+#define SR_LINK_FEAT_GLASS 0x04u        /* CAPTURE streams what the glass shows */
+#define SR_LINK_FEAT_INSTRUCTIONS 0x08u /* STATS counts instructions, not time */
+#define SR_LINK_FEAT_CAMERA 0x10u       /* CAMERA is supported */
+
 enum sr_link_error {
     SR_ELINK_NULL = -60,     /* a NULL argument */
     SR_ELINK_COBS = -61,     /* the frame is not valid COBS (a block runs past the delimiter) */

@@ -36,7 +36,7 @@
  *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
  *    lit point.
  *  - The sphere normal is (p - c) / rho as the spec says, computed as
- *    (p - c) * (1/rho), not renormalised.
+ *    (p - c) * (1/rho) with 1/rho to 30 bits, not renormalised.
  *  - Signed right shifts are arithmetic (floor), as on gcc and clang for
  *    every target we build.
  */
@@ -64,24 +64,6 @@ typedef struct {
     uint16_t index;
 } hit_t;
 
-int sr_camera_basis(const sr_camera_t *cam, sr_vec3_t *f, sr_vec3_t *r, sr_vec3_t *u)
-{
-    sr_vec3_t v, c;
-    v.x = cam->look_at.x - cam->position.x;
-    v.y = cam->look_at.y - cam->position.y;
-    v.z = cam->look_at.z - cam->position.z;
-    if (sr_unit_normalize(f, &v) == 0) {
-        return SR_ERENDER_CAMERA;
-    }
-    sr_unit_cross(&c, f, &cam->up);
-    /* |f x up| = sin(angle) (for a unit up); refuse below 2^-10. */
-    if (sr_unit_normalize(r, &c) < (SR_UNIT_ONE >> 10)) {
-        return SR_ERENDER_CAMERA;
-    }
-    sr_unit_cross(u, r, f);
-    return 0;
-}
-
 /* Number of bits needed for |v| (v >= 0). */
 static int32_t bit_length64(uint64_t v)
 {
@@ -90,7 +72,7 @@ static int32_t bit_length64(uint64_t v)
 
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
 {
-    int err, i;
+    int i;
     int64_t t;
     uint64_t bound;
     const int32_t *fp, *rp, *up;
@@ -100,14 +82,10 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     if (width == 0 || height == 0 || width > SR_MAX_SIZE || height > SR_MAX_SIZE) {
         return SR_ERENDER_SIZE;
     }
-    t = scene->camera.tan_half_fov;
-    if (t <= 0 || t > (int64_t)8 * SR_FX_ONE) {
-        return SR_ERENDER_FOV;
+    if (sr_camera_check(&scene->camera) != 0) {
+        return SR_ERENDER_CAMERA;
     }
-    err = sr_camera_basis(&scene->camera, &rc->f, &rc->r, &rc->u);
-    if (err) {
-        return err;
-    }
+    t = scene->camera.tan_half_fov; /* Q4.28, (0, 8) */
     rc->scene = scene;
     rc->width = width;
     rc->height = height;
@@ -115,15 +93,16 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     rc->rays = 0;
     rc->tests = 0;
     rc->n_active = 0;
-    fp = &rc->f.x;
-    rp = &rc->r.x;
-    up = &rc->u.x;
+    fp = &scene->camera.f.x;
+    rp = &scene->camera.r.x;
+    up = &scene->camera.u.x;
     for (i = 0; i < 3; i++) {
-        /* t (Q16.16, < 2^20) x unit (Q2.30, <= 2^30): Q18.46, < 2^50. */
-        rc->tr[i] = t * rp[i];
-        rc->tu[i] = t * up[i];
+        /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
+        rc->tr[i] = (t * rp[i]) >> 12;
+        rc->tu[i] = (t * up[i]) >> 12;
         rc->hf[i] = ((int64_t)fp[i] << 16) * height;
     }
+    t >>= 12; /* Q16.16 for the bound below */
     /* |component| <= (W t + H t + H) 2^46 + rounding; find the shift that
      * brings it below 2^31 for the int32 normalisation. */
     bound = ((uint64_t)width * (uint64_t)t + (uint64_t)height * (uint64_t)t +
@@ -451,10 +430,10 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         }
         if (h.kind == KIND_SPHERE) {
             const sr_sphere_t *sp = &s->spheres[h.index];
-            /* (p - c) / rho: Q16.16 x Q16.16 = Q32.32, >> 2 gives Q2.30 */
-            gn.x = (int32_t)(((int64_t)(p.x - sp->center.x) * sp->inv_radius) >> 2);
-            gn.y = (int32_t)(((int64_t)(p.y - sp->center.y) * sp->inv_radius) >> 2);
-            gn.z = (int32_t)(((int64_t)(p.z - sp->center.z) * sp->inv_radius) >> 2);
+            /* (p - c) / rho in Q2.30; |p - c| ~ rho keeps the product < 2^54 */
+            gn.x = (int32_t)(((int64_t)(p.x - sp->center.x) * sp->inv_radius) >> sp->inv_shift);
+            gn.y = (int32_t)(((int64_t)(p.y - sp->center.y) * sp->inv_radius) >> sp->inv_shift);
+            gn.z = (int32_t)(((int64_t)(p.z - sp->center.z) * sp->inv_radius) >> sp->inv_shift);
             mat = &s->materials[sp->material];
         } else if (h.kind == KIND_PLANE) {
             gn = s->planes[h.index].n;
@@ -508,8 +487,8 @@ static int cull_keep(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho, sr_
     oc.x = c->x - rc->scene->camera.position.x;
     oc.y = c->y - rc->scene->camera.position.y;
     oc.z = c->z - rc->scene->camera.position.z;
-    cu = sr_dot_unit(&oc, &rc->u);
-    cf = sr_dot_unit(&oc, &rc->f);
+    cu = sr_dot_unit(&oc, &rc->scene->camera.u);
+    cf = sr_dot_unit(&oc, &rc->scene->camera.f);
     e = cu - sr_fx_mul(sigma, cf);
     rr = rho + SR_CULL_MARGIN;
     r2 = ((int64_t)rr * rr >> 16) + 1; /* Q16.16, rounded up */
@@ -522,7 +501,8 @@ static void build_active(sr_render_t *rc, uint16_t y)
     uint16_t i, n_sp = s->n_spheres, n_pl = s->n_planes;
     uint8_t n = 0;
     int64_t b = (int64_t)rc->height - 2 * (int64_t)y - 1;
-    sr_fx_t sigma = (sr_fx_t)(b * s->camera.tan_half_fov / rc->height);
+    /* sigma = b t / H in Q16.16 (t is Q4.28): one divide per line */
+    sr_fx_t sigma = (sr_fx_t)((b * s->camera.tan_half_fov / rc->height) >> 12);
     int64_t one_sigma2 = SR_FX_ONE + (((int64_t)sigma * sigma) >> 16) + 1;
     for (i = 0; i < n_sp; i++) {
         if (!rc->culling || cull_keep(rc, &s->spheres[i].center, s->spheres[i].radius, sigma, one_sigma2)) {

@@ -30,7 +30,6 @@ typedef struct {
     const sr_scene_t *scene;
     uint16_t width, height;
     uint8_t culling;          /* 1: per-scanline culling on */
-    sr_vec3_t f, r, u;        /* camera basis, Q2.30 */
     int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
@@ -40,12 +39,6 @@ typedef struct {
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;
-
-/* Camera basis per the Render spec: f = normalize(look_at - position),
- * r = normalize(f x up), u = r x f, all Q2.30. Returns 0, or
- * SR_ERENDER_CAMERA when the camera is at its target or up is (within
- * 2^-10 radians) parallel to the view direction. */
-int sr_camera_basis(const sr_camera_t *cam, sr_vec3_t *f, sr_vec3_t *r, sr_vec3_t *u);
 
 /* Start a frame of width x height (1..SR_MAX_SIZE) for scene. Culling is on
  * (if SR_CULLING) after this call. Returns 0 or SR_ERENDER_*. */

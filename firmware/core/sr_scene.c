@@ -19,7 +19,7 @@
 enum { TAG_RENDER = 1, TAG_CAMERA, TAG_BACKGROUND, TAG_LIGHT, TAG_MATERIAL,
        TAG_SPHERE, TAG_PLANE, TAG_TRIANGLE, TAG_COUNT };
 
-static const uint8_t rec_size[TAG_COUNT] = {0, 16, 40, 24, 24, 44, 20, 20, 108};
+static const uint8_t rec_size[TAG_COUNT] = {0, 16, 76, 24, 24, 44, 20, 20, 108};
 static const uint16_t rec_max[TAG_COUNT] = {0, 1, 1, 1, SR_MAX_LIGHTS, SR_MAX_MATERIALS,
                                             SR_MAX_SPHERES, SR_MAX_PLANES, SR_MAX_TRIANGLES};
 
@@ -164,6 +164,64 @@ static int check_header(const uint8_t *blob, uint32_t len)
     if (rd32(blob + 8) != len) {
         return SR_EBLOB_LENGTH;
     }
+    return 0;
+}
+
+int sr_camera_check(const sr_camera_t *cam)
+{
+    sr_vec3_t c;
+    const int32_t tol = SR_UNIT_ONE >> 20, tol_u = SR_UNIT_ONE >> 18;
+    if (!vec_in(&cam->position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !vec_in(&cam->look_at, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        cam->tan_half_fov <= 0 || cam->tan_half_fov > 0x7FFFFFFF - 1) {
+        return SR_EBLOB_RANGE;
+    }
+    if (!is_unit(&cam->f) || !is_unit(&cam->r) || !is_unit(&cam->u) || !is_unit(&cam->up)) {
+        return SR_EBLOB_NORMAL;
+    }
+    if (!in_range(sr_dot_unit(&cam->f, &cam->r), -tol, tol) ||
+        !in_range(sr_dot_unit(&cam->f, &cam->u), -tol, tol) ||
+        !in_range(sr_dot_unit(&cam->r, &cam->u), -tol, tol)) {
+        return SR_EBLOB_CAMERA;
+    }
+    sr_unit_cross(&c, &cam->r, &cam->f);
+    if (!in_range(c.x - cam->u.x, -tol_u, tol_u) || !in_range(c.y - cam->u.y, -tol_u, tol_u) ||
+        !in_range(c.z - cam->u.z, -tol_u, tol_u)) {
+        return SR_EBLOB_CAMERA;
+    }
+    return 0;
+}
+
+int sr_camera_look_at(sr_camera_t *cam, const sr_vec3_t *position, const sr_vec3_t *look_at,
+                      const sr_vec3_t *up, int32_t tan_half_fov)
+{
+    sr_camera_t c;
+    sr_vec3_t v, up_unit;
+    if (cam == NULL || position == NULL || look_at == NULL || up == NULL) {
+        return SR_EBLOB_NULL;
+    }
+    if (!vec_in(position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !vec_in(look_at, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) || tan_half_fov <= 0) {
+        return SR_EBLOB_RANGE;
+    }
+    v.x = look_at->x - position->x;
+    v.y = look_at->y - position->y;
+    v.z = look_at->z - position->z;
+    if (sr_unit_normalize(&c.f, &v) == 0 || sr_unit_normalize(&up_unit, up) == 0) {
+        return SR_EBLOB_CAMERA;
+    }
+    sr_unit_cross(&v, &c.f, &up_unit);
+    /* |f x up| = sin(angle); refuse below 2^-10 */
+    if (sr_unit_normalize(&c.r, &v) < (SR_UNIT_ONE >> 10)) {
+        return SR_EBLOB_CAMERA;
+    }
+    sr_unit_cross(&v, &c.r, &c.f);
+    sr_unit_normalize(&c.u, &v);
+    c.position = *position;
+    c.look_at = *look_at;
+    c.up = up_unit;
+    c.tan_half_fov = tan_half_fov;
+    *cam = c;
     return 0;
 }
 
@@ -324,20 +382,13 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     rdvec(&sc.camera.position, p);
     rdvec(&sc.camera.look_at, p + 12);
     rdvec(&sc.camera.up, p + 24);
-    sc.camera.tan_half_fov = rdi32(p + 36);
-    if (!vec_in(&sc.camera.position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
-        !vec_in(&sc.camera.look_at, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
-        !in_range(sc.camera.tan_half_fov, 1, FX_MAX(8))) {
-        return SR_EBLOB_RANGE;
-    }
-    if (!is_unit(&sc.camera.up)) {
-        return SR_EBLOB_NORMAL;
-    }
-    {
-        sr_vec3_t f, r, u;
-        if (sr_camera_basis(&sc.camera, &f, &r, &u) != 0) {
-            return SR_EBLOB_CAMERA;
-        }
+    rdvec(&sc.camera.f, p + 36);
+    rdvec(&sc.camera.r, p + 48);
+    rdvec(&sc.camera.u, p + 60);
+    sc.camera.tan_half_fov = rdi32(p + 72);
+    err = sr_camera_check(&sc.camera);
+    if (err) {
+        return err;
     }
 
     /* BACKGROUND */
@@ -390,8 +441,10 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         if (sph[i].material >= sc.n_materials) {
             return SR_EBLOB_INDEX;
         }
-        /* 1/r in Q16.16: r >= 2^-12 keeps it below 2^12. */
-        sph[i].inv_radius = sr_div_q(SR_FX_ONE, sph[i].radius, SR_FX_SHIFT);
+        /* 1/r with 30 significant bits: the normal (p - c)/r needs them
+         * (a reflection off a curved mirror doubles the normal's error). */
+        sph[i].inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)sph[i].radius));
+        sph[i].inv_radius = sr_div_q(1, sph[i].radius, 30 + sph[i].inv_shift);
     }
 
     /* PLANE */

@@ -39,12 +39,33 @@ enum sr_blob_error {
     SR_EBLOB_CAMERA = -19      /* camera at its target or up parallel to view */
 };
 
+/* The camera: the pose as the user gave it (position, look_at, up), and
+ * what the renderer uses - the eye and the orthonormal basis of the Render
+ * spec (f forward, r right, u up; u = r x f), with tan(fov/2). */
 typedef struct {
     sr_vec3_t position;      /* Q16.16 */
-    sr_vec3_t look_at;       /* Q16.16 */
-    sr_vec3_t up;            /* Q2.30, unit */
-    sr_fx_t tan_half_fov;    /* Q16.16, (0, 8] */
+    sr_vec3_t look_at;       /* Q16.16; not used by the renderer */
+    sr_vec3_t up;            /* Q2.30 unit; not used by the renderer */
+    sr_vec3_t f, r, u;       /* Q2.30 unit vectors */
+    int32_t tan_half_fov;    /* Q4.28, (0, 8) */
 } sr_camera_t;
+
+#define SR_TAN_SHIFT 28
+
+/* Point the camera: position and look_at in Q16.16 scene space, up any
+ * non-zero Q2.30 (or other common format) vector, tan_half_fov Q4.28 in
+ * (0, 8). Computes the basis in fixed point (less precise than a basis the
+ * host computed in double, which is what blobs carry). Returns 0, or
+ * SR_EBLOB_CAMERA when the camera is at its target or up is parallel to the
+ * view (within 2^-10 radians), SR_EBLOB_RANGE for coordinates beyond
+ * +-SR_COORD_MAX or tan_half_fov out of range; *cam is unchanged then. */
+int sr_camera_look_at(sr_camera_t *cam, const sr_vec3_t *position, const sr_vec3_t *look_at,
+                      const sr_vec3_t *up, int32_t tan_half_fov);
+
+/* 0 when cam's ranges and basis are as sr_camera_t documents (unit,
+ * orthogonal, right-handed within the tolerances of SCENE_BLOB.md), else
+ * SR_EBLOB_RANGE, SR_EBLOB_NORMAL or SR_EBLOB_CAMERA. */
+int sr_camera_check(const sr_camera_t *cam);
 
 typedef struct {
     sr_vec3_t position;      /* Q16.16 */
@@ -63,7 +84,8 @@ typedef struct {
 typedef struct {
     sr_vec3_t center;        /* Q16.16 */
     sr_fx_t radius;          /* Q16.16, [2^-12, 64] */
-    sr_fx_t inv_radius;      /* Q16.16, derived by the loader */
+    int32_t inv_radius;      /* 2^(30 + inv_shift) / radius_raw, in (2^29, 2^30]: */
+    uint8_t inv_shift;       /* (p - c) * inv_radius >> inv_shift is Q2.30 */
     uint16_t material;
 } sr_sphere_t;
 

@@ -60,7 +60,7 @@ TAG_TRIANGLE = 8
 
 RECORD_SIZE = {
     TAG_RENDER: 16,
-    TAG_CAMERA: 40,
+    TAG_CAMERA: 76,
     TAG_BACKGROUND: 24,
     TAG_LIGHT: 24,
     TAG_MATERIAL: 44,
@@ -76,7 +76,7 @@ SCALE_MIN, SCALE_MAX = -64, 64
 BIAS_MAX = 4.0
 RADIUS_MIN_RAW = FX_ONE >> 12  # 2^-12
 CHECKER_INV_MAX = 32767.0
-TAN_MAX = 8.0
+TAN_MAX = 7.99  # Q4.28 in the blob holds values below 8
 #: LSBs added to a triangle's bounding radius beyond the exact distance.
 BOUND_SLACK_RAW = 2
 
@@ -243,7 +243,16 @@ class _Writer:
                            f"(tan(fov/2) rounds to 0 in Q16.16)")
         if t > TAN_MAX:
             raise self.err("camera.fov", f"out of range: tan(fov/2) = {t:g} > {TAN_MAX:g}")
-        return struct.pack("<3i3i3ii", *pos, *look, *(unit(x) for x in up), traw)
+        # The basis is computed here in double from the user's values (not
+        # from the quantised points): near the horizon t = (k - o.n)/(d.n)
+        # magnifies any direction error. tan(fov/2) goes in Q4.28.
+        fd = _normalize(_sub(tuple(c.look_at), tuple(c.position)))  # type: ignore[arg-type]
+        rd = _normalize(_cross(fd, up))
+        ud = _cross(rd, fd)
+        tq = round(t * (1 << 28))
+        return struct.pack("<3i3i3i3i3i3ii", *pos, *look, *(unit(x) for x in up),
+                           *(unit(x) for x in fd), *(unit(x) for x in rd),
+                           *(unit(x) for x in ud), tq)
 
     def background(self) -> bytes:
         b = self.scene.background
