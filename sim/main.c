@@ -19,6 +19,7 @@
 #include "sr_render.h"
 #include "sr_scene.h"
 #include "sim.h"
+#include "vpanel.h"
 
 #define SIM_MAX_BLOB (1024u * 1024u)
 
@@ -39,6 +40,10 @@ static void usage(FILE *to)
             "  --width W, --height H  image size (default: the scene's)\n"
             "  --format rgb888|rgb565 rgb565: what a 16-bit panel shows (default rgb888)\n"
             "  --no-cull              test every object on every line (same image, slower)\n"
+            "  --panel NAME           draw through the panel driver into a virtual panel\n"
+            "                         (st7789-240x240, st7789-135x240, st7789-240x320,\n"
+            "                         ili9341-240x320) and write what its glass shows\n"
+            "  --rotation R           panel rotation 0..3, quarter turns clockwise\n"
             "  -h, --help             this text\n"
             "\n"
             "example:\n"
@@ -216,6 +221,8 @@ int main(int argc, char **argv)
     direct_ctx_t ctx;
     uint16_t w, h;
     int i, err;
+    const char *panel = NULL;
+    long rotation = 0;
 
     memset(&opt, 0, sizeof opt);
     for (i = 1; i < argc; i++) {
@@ -228,6 +235,19 @@ int main(int argc, char **argv)
             opt.demo = 1;
         } else if (!strcmp(a, "--no-cull")) {
             opt.no_cull = 1;
+        } else if (!strcmp(a, "--panel") || !strcmp(a, "--rotation")) {
+            char *end;
+            if (val == NULL) {
+                fprintf(stderr, "scanray-sim: %s needs a value (see --help)\n", a);
+                return 2;
+            }
+            i++;
+            if (!strcmp(a, "--panel")) {
+                panel = val;
+            } else if ((rotation = strtol(val, &end, 10)) < 0 || rotation > 3 || *end || !*val) {
+                fprintf(stderr, "scanray-sim: --rotation: '%s' is not 0, 1, 2 or 3\n", val);
+                return 2;
+            }
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--width") ||
                    !strcmp(a, "--height") || !strcmp(a, "--format")) {
             if (val == NULL) {
@@ -275,6 +295,15 @@ int main(int argc, char **argv)
     }
     if (sim_load_scene(&scene, opt.scene, opt.demo)) {
         return 2;
+    }
+    if (panel != NULL) {
+        if (!sim_vpanel_known(panel)) {
+            fprintf(stderr, "scanray-sim: --panel: '%s' is not a known panel; known panels:\n", panel);
+            sim_vpanel_list();
+            return 2;
+        }
+        return sim_vpanel_render(&scene, panel, (uint8_t)rotation, opt.width, opt.height,
+                                 opt.no_cull, opt.output) ? 1 : 0;
     }
     w = opt.width ? opt.width : scene.width;
     h = opt.height ? opt.height : scene.height;
