@@ -1,0 +1,106 @@
+"""Run the real toolchain (host compiler + simulator) and compare with the reference.
+
+Shared by tests/test_accuracy.py and tests/accuracy_report.py. Only this
+module knows how to call the tools; nothing here renders (that is render.py)
+and nothing here is shared with the C core or the host package: they are run
+as programs, the way a user runs them.
+"""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
+SIM = BUILD / "sim" / "scanray-sim"
+SCANRAY = Path(os.environ.get("SCANRAY", ROOT / ".venv" / "bin" / "scanray"))
+SCENES_DIR = ROOT / "scenes"
+
+# Acceptance (issue 2, "What must hold": Accuracy).
+PSNR_MIN_DB = 40.0
+TOL_8BIT = 8          # per-channel tolerance, in 8-bit steps
+WITHIN_MIN = 0.99     # fraction of pixels with every channel within TOL_8BIT
+
+
+class ToolError(RuntimeError):
+    """The compiler or the simulator failed; the message carries its stderr."""
+
+
+def compile_scene(scene: Path, out: Path, scanray: Path = SCANRAY) -> Path:
+    r = subprocess.run([str(scanray), "compile", str(scene), "-o", str(out)],
+                       capture_output=True, text=True, timeout=60)
+    if r.returncode != 0:
+        raise ToolError(f"scanray compile {scene.name} failed ({r.returncode}): {r.stderr.strip()}")
+    return out
+
+
+def run_sim(blob: Path, out: Path, width: int, height: int, *extra: str,
+            sim: Path = SIM) -> np.ndarray:
+    """Render `blob` with the simulator and return the PNG as uint8 (H, W, 3)."""
+    cmd = [str(sim), str(blob), "-o", str(out), "--width", str(width), "--height", str(height),
+           *extra]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if r.returncode != 0:
+        raise ToolError(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
+    return load_png(out)
+
+
+def load_png(path: Path) -> np.ndarray:
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+
+
+def sim_image(scene: Path, width: int = 240, height: int = 240, *extra: str,
+              workdir: Path | None = None) -> np.ndarray:
+    """Compile `scene` and render it with the simulator."""
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        blob = compile_scene(scene, Path(tmp) / "scene.srb")
+        return run_sim(blob, Path(tmp) / "out.png", width, height, *extra)
+
+
+@dataclass
+class Comparison:
+    psnr: float          # dB on RGB888, inf when identical
+    within: float        # fraction of pixels with every channel within TOL_8BIT
+    max_err: int         # largest per-channel difference, 8-bit steps
+    bad_pixels: int      # pixels with some channel off by more than TOL_8BIT
+    mean_err: float      # mean absolute per-channel difference
+
+    @property
+    def ok(self) -> bool:
+        return self.psnr >= PSNR_MIN_DB and self.within >= WITHIN_MIN
+
+    def line(self) -> str:
+        ps = "inf" if math.isinf(self.psnr) else f"{self.psnr:.2f}"
+        return (f"PSNR {ps:>6} dB  within {TOL_8BIT}/255: {100 * self.within:7.3f}%  "
+                f"max err {self.max_err:3d}  bad px {self.bad_pixels:5d}  "
+                f"mean err {self.mean_err:.3f}")
+
+
+def compare(a: np.ndarray, b: np.ndarray) -> Comparison:
+    if a.shape != b.shape:
+        raise ValueError(f"image sizes differ: {a.shape} vs {b.shape}")
+    diff = np.abs(a.astype(np.int64) - b.astype(np.int64))
+    mse = float(np.mean(diff.astype(np.float64) ** 2))
+    psnr = math.inf if mse == 0 else 10 * math.log10(255.0**2 / mse)
+    bad = diff.max(axis=2) > TOL_8BIT
+    npix = bad.size
+    return Comparison(psnr=psnr, within=1 - bad.sum() / npix, max_err=int(diff.max()),
+                      bad_pixels=int(bad.sum()), mean_err=float(diff.mean()))
+
+
+def diff_image(a: np.ndarray, b: np.ndarray, path: Path) -> Path:
+    """Save a side-by-side: a | b | |a − b| amplified ×8 (red: beyond tolerance)."""
+    diff = np.abs(a.astype(np.int64) - b.astype(np.int64))
+    amp = np.clip(diff * 8, 0, 255).astype(np.uint8)
+    bad = diff.max(axis=2) > TOL_8BIT
+    amp[bad] = [255, 0, 0]
+    Image.fromarray(np.concatenate([a, b, amp], axis=1), "RGB").save(path)
+    return path

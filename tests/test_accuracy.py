@@ -1,0 +1,143 @@
+"""Accuracy: the fixed-point simulator against the double-precision reference.
+
+Issue 2, "What must hold": every scene in scenes/ rendered at 240×240 by the
+simulator agrees with tests/reference (an independent numpy implementation of
+the DESIGN.md Render spec) to PSNR ≥ 40 dB on RGB888 with ≥ 99% of pixels
+within 8/255 on every channel; culling on and off give identical images; a
+scene in millimetres and the same scene in metres give the same picture up to
+precision. Figures are printed (see them with `pytest -s`); on a failure a
+side-by-side diff image is saved under build/accuracy/.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from conftest import require_file  # noqa: E402
+from reference import load_scene, render  # noqa: E402
+from reference.harness import (  # noqa: E402
+    BUILD,
+    PSNR_MIN_DB,
+    SCANRAY,
+    SCENES_DIR,
+    TOL_8BIT,
+    WITHIN_MIN,
+    compare,
+    compile_scene,
+    diff_image,
+    run_sim,
+)
+
+SIZE = 240
+SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
+IDS = [p.stem for p in SCENE_FILES]
+
+_ref_cache: dict[str, np.ndarray] = {}
+_sim_cache: dict[tuple[str, tuple[str, ...]], np.ndarray] = {}
+
+
+@pytest.fixture(scope="session")
+def scanray() -> Path:
+    return require_file(SCANRAY, "run `make venv` first")
+
+
+@pytest.fixture(scope="session")
+def blobs(tmp_path_factory: pytest.TempPathFactory, scanray: Path) -> Path:
+    return tmp_path_factory.mktemp("blobs")
+
+
+def reference_image(scene: Path) -> np.ndarray:
+    if scene.stem not in _ref_cache:
+        _ref_cache[scene.stem] = render(scene, SIZE, SIZE)
+    return _ref_cache[scene.stem]
+
+
+def simulator_image(scene: Path, sim: Path, scanray: Path, work: Path,
+                    *extra: str) -> np.ndarray:
+    key = (scene.stem, extra)
+    if key not in _sim_cache:
+        blob = work / f"{scene.stem}.srb"
+        if not blob.exists():
+            compile_scene(scene, blob, scanray)
+        tag = "_".join(e.strip("-") for e in extra) or "default"
+        img = run_sim(blob, work / f"{scene.stem}_{tag}.png", SIZE, SIZE, *extra, sim=sim)
+        assert img.shape == (SIZE, SIZE, 3), f"{scene.name}: simulator wrote {img.shape}"
+        _sim_cache[key] = img
+    return _sim_cache[key]
+
+
+def save_diff(name: str, a: np.ndarray, b: np.ndarray) -> Path:
+    out = BUILD / "accuracy"
+    out.mkdir(parents=True, exist_ok=True)
+    return diff_image(a, b, out / f"diff_{name}.png")
+
+
+def test_scene_set_covers_the_features() -> None:
+    """Part 6: the example scenes exist and show what they are meant to show."""
+    names = set(IDS)
+    for need in ("demo", "classic", "mirrors", "lights", "triangles", "raycast", "units_mm"):
+        assert need in names, f"scenes/{need}.toml is missing"
+    sc = {p.stem: load_scene(p) for p in SCENE_FILES}
+    c = sc["classic"]
+    assert (len(c.spheres), len(c.planes), len(c.triangles), len(c.lights)) == (3, 1, 0, 1)
+    assert c.max_bounces == 1 and c.shadows
+    r = sc["raycast"]
+    assert r.max_bounces == 0 and not r.shadows
+    assert sc["mirrors"].max_bounces >= 3
+    assert sum(m.reflect > 0 for *_, m in sc["mirrors"].spheres + sc["mirrors"].planes) >= 3
+    assert any(not ds for _, ds, _ in sc["triangles"].triangles)
+    assert any(ds for _, ds, _ in sc["triangles"].triangles)
+    assert len({tuple(lt.color) for lt in sc["lights"].lights}) >= 3
+    assert any(not np.array_equal(s.horizon, s.zenith) for s in sc.values())
+    assert any(m.checker for s in sc.values() for *_, m in s.planes)
+
+
+@pytest.mark.parametrize("scene", SCENE_FILES, ids=IDS)
+def test_simulator_matches_reference(scene: Path, sim: Path, scanray: Path, blobs: Path) -> None:
+    got = simulator_image(scene, sim, scanray, blobs)
+    want = reference_image(scene)
+    c = compare(got, want)
+    print(f"\naccuracy {scene.stem:10s} {c.line()}")
+    if not c.ok:
+        path = save_diff(scene.stem, got, want)
+        pytest.fail(
+            f"{scene.name}: {c.line()} (need PSNR ≥ {PSNR_MIN_DB} dB and ≥ "
+            f"{100 * WITHIN_MIN:.0f}% of pixels within {TOL_8BIT}/255); "
+            f"sim | reference | diff: {path}"
+        )
+
+
+@pytest.mark.parametrize("scene", SCENE_FILES, ids=IDS)
+def test_culling_does_not_change_the_image(scene: Path, sim: Path, scanray: Path,
+                                           blobs: Path) -> None:
+    culled = simulator_image(scene, sim, scanray, blobs)
+    full = simulator_image(scene, sim, scanray, blobs, "--no-cull")
+    if not np.array_equal(culled, full):
+        diff = np.any(culled != full, axis=2)
+        ys, xs = np.nonzero(diff)
+        path = save_diff(f"{scene.stem}_cull", culled, full)
+        pytest.fail(f"{scene.name}: {diff.sum()} pixels differ with --no-cull, e.g. "
+                    f"(x={xs[0]}, y={ys[0]}); culled | no-cull | diff: {path}")
+
+
+def test_units_do_not_change_the_picture(sim: Path, scanray: Path, blobs: Path) -> None:
+    mm, m = SCENES_DIR / "units_mm.toml", SCENES_DIR / "units_m.toml"
+    require_file(m, "the metre twin of units_mm.toml")
+    # The pair really is one scene: the reference (units-agnostic by construction)
+    # must see the same picture, and every length must differ by the factor 1000.
+    a, b = load_scene(mm), load_scene(m)
+    assert a.cam_pos == pytest.approx(1000 * b.cam_pos)
+    assert [r for _, r, _ in a.spheres] == pytest.approx([1000 * r for _, r, _ in b.spheres])
+    assert a.bias == pytest.approx(1000 * b.bias)
+    assert np.array_equal(reference_image(mm), reference_image(m))
+    img_mm = simulator_image(mm, sim, scanray, blobs)
+    img_m = simulator_image(m, sim, scanray, blobs)
+    c = compare(img_mm, img_m)
+    print(f"\nunits mm vs m {c.line()}")
+    if not c.ok:
+        path = save_diff("units_mm_vs_m", img_mm, img_m)
+        pytest.fail(f"units_mm vs units_m: {c.line()}; mm | m | diff: {path}")
