@@ -20,6 +20,7 @@
 #include "sr_scene.h"
 #include "sim.h"
 #include "vpanel.h"
+#include "serve.h"
 
 #define SIM_MAX_BLOB (1024u * 1024u)
 
@@ -44,6 +45,10 @@ static void usage(FILE *to)
             "                         (st7789-240x240, st7789-135x240, st7789-240x320,\n"
             "                         ili9341-240x320) and write what its glass shows\n"
             "  --rotation R           panel rotation 0..3, quarter turns clockwise\n"
+            "  --serve pty|tcp:PORT   be a device: run the firmware's command loop on a\n"
+            "                         pseudo-terminal or on 127.0.0.1:PORT (no scene, no -o)\n"
+            "  --panel WxH            with --serve: the panel size the device reports\n"
+            "                         (default 240x240); a panel NAME serves its glass\n"
             "  -h, --help             this text\n"
             "\n"
             "example:\n"
@@ -223,6 +228,7 @@ int main(int argc, char **argv)
     int i, err;
     const char *panel = NULL;
     long rotation = 0;
+    const char *serve = NULL;
 
     memset(&opt, 0, sizeof opt);
     for (i = 1; i < argc; i++) {
@@ -235,14 +241,16 @@ int main(int argc, char **argv)
             opt.demo = 1;
         } else if (!strcmp(a, "--no-cull")) {
             opt.no_cull = 1;
-        } else if (!strcmp(a, "--panel") || !strcmp(a, "--rotation")) {
+        } else if (!strcmp(a, "--panel") || !strcmp(a, "--rotation") || !strcmp(a, "--serve")) {
             char *end;
             if (val == NULL) {
                 fprintf(stderr, "scanray-sim: %s needs a value (see --help)\n", a);
                 return 2;
             }
             i++;
-            if (!strcmp(a, "--panel")) {
+            if (!strcmp(a, "--serve")) {
+                serve = val;
+            } else if (!strcmp(a, "--panel")) {
                 panel = val;
             } else if ((rotation = strtol(val, &end, 10)) < 0 || rotation > 3 || *end || !*val) {
                 fprintf(stderr, "scanray-sim: --rotation: '%s' is not 0, 1, 2 or 3\n", val);
@@ -280,6 +288,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "scanray-sim: more than one scene given ('%s', '%s')\n", opt.scene, a);
             return 2;
         }
+    }
+    if (serve != NULL) {
+        return sim_serve_main(serve, panel, (uint8_t)rotation);
     }
     if (opt.scene == NULL && !opt.demo) {
         fprintf(stderr, "scanray-sim: no scene: give SCENE.srb or --demo (see --help)\n");

@@ -130,6 +130,8 @@ typedef struct {
     uint32_t scene_crc;            /* blob CRC of the running scene */
     uint32_t scene_len;            /* blob length of the running scene */
     uint8_t active;
+    sr_vec3_t look_at;             /* Q16.16, the last CAMERA target */
+    uint8_t look_at_known;         /* 0 until a CAMERA gave look_at */
     union { uint32_t align; uint8_t bytes[SR_APP_ARENA_SIZE]; } arena[2];
 
     /* Upload in progress. */
@@ -142,12 +144,15 @@ typedef struct {
     uint16_t line[2][SR_APP_MAX_WIDTH];
 
     /* The last frame (STATS). */
-    uint32_t st_ticks, st_rays, st_tests;
+    uint32_t st_ticks;             /* counter ticks inside sr_render_line*() */
+    uint32_t st_frame_ticks;       /* ticks for the whole frame (bus included) */
+    uint32_t st_rays, st_tests;
     uint16_t st_width, st_height, st_lines;
     uint8_t st_valid, st_kind;
 
     /* Link health counters (reported in STATS). */
     uint32_t bad_frames, packets;
+    uint8_t closed;                /* the transport failed; poll returns CLOSED */
 } sr_app_t;
 
 /* Set up app over the seams (panel may be NULL) and load the boot scene.

@@ -1,0 +1,825 @@
+/*
+ * sr_app.c - the device's command loop.
+ *
+ * Bytes from the transport go one at a time through the link decoder
+ * (sr_link.c); every complete packet is handled to the end - its response,
+ * and for CAPTURE the stream of scanlines, written before the next byte is
+ * read. A damaged frame (bad COBS, CRC, length, oversize) gets an ERROR
+ * with seq SR_LINK_SEQ_UNKNOWN, so the host can retransmit at once instead
+ * of waiting out its timeout; the decoder resynchronises on the next 0x00
+ * by construction, so no input can wedge the loop.
+ *
+ * Every request is idempotent, so a host may resend one whose response was
+ * lost: a chunk rewrites bytes at its offset (offsets beyond what has
+ * arrived are refused, which is what makes chunks arrive in order), and a
+ * COMMIT repeated after it succeeded matches the running scene's length
+ * and CRC and is answered OK again.
+ *
+ * Atomic upload: chunks fill `staging`; COMMIT checks the whole-blob CRC
+ * the host announced, then sr_scene_load()s the staged blob into the arena
+ * that is not in use. Only when that returns 0 does `scene` (a copy of the
+ * new sr_scene_t) and `active` change, so a failed, corrupted or
+ * interrupted upload leaves the old scene rendering.
+ *
+ * CAMERA carries the pose in the scene's own (user) units as IEEE-754
+ * binary32 bit patterns; f32_to_fx() turns them into Q16.16 scene space
+ * (x 2^scale_log2) with integer shifts only, rounding to nearest and
+ * refusing NaN, infinities and anything past SR_COORD_MAX, so a kilometre
+ * scene and a millimetre scene both land where the compiler put them.
+ *
+ * STATS: the board's counter is read around each sr_render_line*() call
+ * only, so the figure is rendering work, not link or bus time.
+ */
+#include "sr_app.h"
+
+#include <stddef.h>
+#include <string.h>
+
+#define FIRMWARE_VERSION "0.1.0"
+#define LINES_PER_PROGRESS 16u
+
+static uint32_t ticks_now(const sr_app_t *app)
+{
+    return (app->board->counter != NULL) ? app->board->counter() : 0u;
+}
+
+static int32_t tx_sink(void *ctx, const uint8_t *buf, uint32_t n)
+{
+    sr_app_t *app = (sr_app_t *)ctx;
+    uint32_t done = 0;
+    while (done < n) {
+        int32_t w = app->link->write(app->link->ctx, buf + done, n - done);
+        if (w <= 0) {
+            app->closed = 1;
+            return -1;
+        }
+        done += (uint32_t)w;
+    }
+    return (int32_t)n;
+}
+
+static void send(sr_app_t *app, uint8_t type, uint16_t seq, const uint8_t *p, uint16_t len)
+{
+    (void)sr_link_tx_packet(&app->tx, type, seq, p, len);
+}
+
+static void send_ok(sr_app_t *app, const sr_link_packet_t *req, const uint8_t *p, uint16_t len)
+{
+    send(app, (uint8_t)(req->type | SR_PKT_RESPONSE), req->seq, p, len);
+}
+
+/* Decimal text of v appended at s[*k], bounded by cap. */
+static void put_dec(char *s, uint32_t *k, uint32_t cap, uint32_t v)
+{
+    char tmp[10];
+    uint32_t n = 0;
+    do {
+        tmp[n++] = (char)('0' + (char)(v % 10u));
+        v /= 10u;
+    } while (v != 0u && n < sizeof tmp);
+    while (n > 0u && *k + 1u < cap) {
+        s[(*k)++] = tmp[--n];
+    }
+}
+
+/* ERROR: code u16, detail i16, text. text may contain one "%u" for a and
+ * one more for b (a tiny formatter: the core has no printf). */
+static void send_error_ab(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail,
+                          const char *text, uint32_t a, uint32_t b)
+{
+    uint8_t p[4 + 80];
+    uint32_t k = 0, n = 0;
+    char *t = (char *)(p + 4);
+    sr_link_put16(p, code);
+    sr_link_put16(p + 2, (uint16_t)detail);
+    while (text[n] != '\0' && k + 1u < 80u) {
+        if (text[n] == '%' && text[n + 1] == 'u') {
+            put_dec(t, &k, 80u, a);
+            a = b;
+            n += 2;
+        } else {
+            t[k++] = text[n++];
+        }
+    }
+    send(app, SR_PKT_ERROR, seq, p, (uint16_t)(4u + k));
+}
+
+static void send_error(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail, const char *text)
+{
+    send_error_ab(app, seq, code, detail, text, 0u, 0u);
+}
+
+/* ---- boot ---- */
+
+int sr_app_init(sr_app_t *app, const sr_transport_t *link, sr_panel_t *panel,
+                const sr_board_info_t *board)
+{
+    int err;
+    if (app == NULL || link == NULL || board == NULL || link->read == NULL ||
+        link->write == NULL) {
+        return SR_EAPP_NULL;
+    }
+    memset(app, 0, sizeof *app);
+    app->link = link;
+    app->panel = panel;
+    app->board = board;
+    sr_link_rx_init(&app->rx, app->rx_buf, sizeof app->rx_buf);
+    sr_link_tx_init(&app->tx, tx_sink, app);
+    err = sr_scene_load(&app->scene, sr_demo_blob, sr_demo_blob_len, app->arena[0].bytes,
+                        SR_APP_ARENA_SIZE);
+    if (err) {
+        return SR_EAPP_BOOT;
+    }
+    app->active = 0;
+    app->scene_len = sr_demo_blob_len;
+    app->scene_crc = sr_crc32(0u, sr_demo_blob, sr_demo_blob_len);
+    return 0;
+}
+
+void sr_app_reset_link(sr_app_t *app)
+{
+    sr_link_rx_reset(&app->rx);
+    app->up_open = 0;
+    app->closed = 0;
+}
+
+/* ---- HELLO, PING, STATS ---- */
+
+static uint32_t features(const sr_app_t *app)
+{
+    uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA;
+    if (app->panel != NULL) {
+        f |= SR_LINK_FEAT_PANEL;
+        if (app->panel->glass_line != NULL) {
+            f |= SR_LINK_FEAT_GLASS;
+        }
+    }
+    if (app->board->counter_is_instructions) {
+        f |= SR_LINK_FEAT_INSTRUCTIONS;
+    }
+    return f;
+}
+
+static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[32 + 2 + 32 + 16];
+    uint32_t k = 32, i;
+    const char *board = app->board->board != NULL ? app->board->board : "?";
+    const char *fw = FIRMWARE_VERSION;
+    memset(p, 0, sizeof p);
+    sr_link_put16(p + 0, SR_LINK_VERSION);
+    sr_link_put16(p + 2, SR_APP_MAX_PAYLOAD);
+    sr_link_put32(p + 4, SR_APP_SCENE_CAPACITY);
+    sr_link_put32(p + 8, features(app));
+    sr_link_put16(p + 12, app->panel ? app->panel->width : 0u);
+    sr_link_put16(p + 14, app->panel ? app->panel->height : 0u);
+    p[16] = 1u; /* panel pixel format: RGB565 */
+    p[17] = 0u;
+    sr_link_put16(p + 18, SR_APP_MAX_WIDTH);
+    sr_link_put16(p + 20, app->scene.width);
+    sr_link_put16(p + 22, app->scene.height);
+    sr_link_put32(p + 24, app->scene_crc);
+    sr_link_put16(p + 28, SR_APP_MAX_HEIGHT);
+    p[30] = (uint8_t)app->scene.scale_log2;
+    p[31] = 0u;
+    for (i = 0; board[i] != '\0' && i < 32u; i++) {
+        p[k + 1u + i] = (uint8_t)board[i];
+    }
+    p[k] = (uint8_t)i;
+    k += 1u + i;
+    for (i = 0; fw[i] != '\0' && i < 16u; i++) {
+        p[k + 1u + i] = (uint8_t)fw[i];
+    }
+    p[k] = (uint8_t)i;
+    k += 1u + i;
+    send_ok(app, req, p, (uint16_t)k);
+}
+
+static void do_stats(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[40];
+    memset(p, 0, sizeof p);
+    p[0] = app->st_valid;
+    p[1] = app->st_kind;
+    p[2] = app->board->counter_is_instructions;
+    p[3] = (app->board->counter != NULL) ? 1u : 0u;
+    sr_link_put16(p + 4, app->st_width);
+    sr_link_put16(p + 6, app->st_height);
+    sr_link_put16(p + 8, app->st_lines);
+    sr_link_put32(p + 12, app->st_ticks);
+    sr_link_put32(p + 16, app->board->counter_scale);
+    sr_link_put32(p + 20, app->st_rays);
+    sr_link_put32(p + 24, app->st_tests);
+    sr_link_put32(p + 28, app->bad_frames);
+    sr_link_put32(p + 32, app->packets);
+    sr_link_put32(p + 36, app->st_frame_ticks);
+    send_ok(app, req, p, sizeof p);
+}
+
+/* ---- upload ---- */
+
+static void do_upload_begin(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[8];
+    uint32_t total;
+    if (req->len != 8u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "UPLOAD_BEGIN needs 8 bytes");
+        return;
+    }
+    total = sr_link_get32(req->payload);
+    if (total == 0u || total > SR_APP_SCENE_CAPACITY) {
+        app->up_open = 0;
+        send_error_ab(app, req->seq, SR_LINK_ERR_TOO_BIG, 0,
+                      "scene of %u bytes, capacity %u bytes", total, SR_APP_SCENE_CAPACITY);
+        return;
+    }
+    app->up_total = total;
+    app->up_crc = sr_link_get32(req->payload + 4);
+    app->up_received = 0;
+    app->up_open = 1;
+    sr_link_put32(p, SR_APP_SCENE_CAPACITY);
+    sr_link_put32(p + 4, SR_APP_MAX_PAYLOAD - 4u);
+    send_ok(app, req, p, sizeof p);
+}
+
+static void do_upload_chunk(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[4];
+    uint32_t off, n;
+    if (req->len < 4u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "UPLOAD_CHUNK needs an offset");
+        return;
+    }
+    if (!app->up_open) {
+        send_error(app, req->seq, SR_LINK_ERR_NO_UPLOAD, 0, "no upload in progress");
+        return;
+    }
+    off = sr_link_get32(req->payload);
+    n = (uint32_t)req->len - 4u;
+    if (off > app->up_received) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_OFFSET, 0,
+                      "chunk at offset %u, expected at most %u", off, app->up_received);
+        return;
+    }
+    if (n > app->up_total - off) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_OFFSET, 0,
+                      "chunk ends at %u, past the announced %u bytes", off + n, app->up_total);
+        return;
+    }
+    memcpy(app->staging + off, req->payload + 4, (size_t)n);
+    if (off + n > app->up_received) {
+        app->up_received = off + n;
+    }
+    sr_link_put32(p, app->up_received);
+    send_ok(app, req, p, sizeof p);
+}
+
+static void do_upload_commit(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[12];
+    uint32_t total, crc;
+    int32_t need;
+    int err;
+    sr_scene_t fresh;
+
+    if (req->len != 8u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "UPLOAD_COMMIT needs 8 bytes");
+        return;
+    }
+    total = sr_link_get32(req->payload);
+    crc = sr_link_get32(req->payload + 4);
+    if (!app->up_open) {
+        if (total == app->scene_len && crc == app->scene_crc) {
+            goto ok; /* a repeated COMMIT whose first answer was lost */
+        }
+        send_error(app, req->seq, SR_LINK_ERR_NO_UPLOAD, 0, "no upload in progress");
+        return;
+    }
+    if (total != app->up_total || crc != app->up_crc) {
+        app->up_open = 0;
+        send_error(app, req->seq, SR_LINK_ERR_UPLOAD_CRC, 0, "commit does not match the upload begun");
+        return;
+    }
+    if (app->up_received != total) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_INCOMPLETE, 0, "received %u of %u bytes",
+                      app->up_received, total);
+        return;
+    }
+    app->up_open = 0;
+    if (sr_crc32(0u, app->staging, total) != crc) {
+        send_error(app, req->seq, SR_LINK_ERR_UPLOAD_CRC, 0, "uploaded bytes fail their CRC");
+        return;
+    }
+    need = sr_scene_arena_need(app->staging, total);
+    if (need < 0) {
+        send_error(app, req->seq, SR_LINK_ERR_SCENE, (int16_t)need, sr_scene_strerror((int)need));
+        return;
+    }
+    if ((uint32_t)need > SR_APP_ARENA_SIZE) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_ARENA, 0, "scene needs %u bytes of arena, %u here",
+                      (uint32_t)need, SR_APP_ARENA_SIZE);
+        return;
+    }
+    err = sr_scene_load(&fresh, app->staging, total, app->arena[app->active ^ 1u].bytes,
+                        SR_APP_ARENA_SIZE);
+    if (err) {
+        send_error(app, req->seq, SR_LINK_ERR_SCENE, (int16_t)err, sr_scene_strerror(err));
+        return;
+    }
+    app->scene = fresh;
+    app->active ^= 1u;
+    app->scene_len = total;
+    app->scene_crc = crc;
+    app->st_valid = 0;
+    app->look_at_known = 0;
+ok:
+    sr_link_put16(p, app->scene.width);
+    sr_link_put16(p + 2, app->scene.height);
+    sr_link_put32(p + 4, app->scene_len);
+    sr_link_put32(p + 8, app->scene_crc);
+    send_ok(app, req, p, sizeof p);
+}
+
+static void do_upload_abort(sr_app_t *app, const sr_link_packet_t *req)
+{
+    app->up_open = 0;
+    send_ok(app, req, NULL, 0);
+}
+
+/* ---- rendering ---- */
+
+static void stats_begin(sr_app_t *app, uint8_t kind, uint16_t w, uint16_t h)
+{
+    app->st_valid = 0;
+    app->st_kind = kind;
+    app->st_width = w;
+    app->st_height = h;
+    app->st_lines = 0;
+    app->st_ticks = 0;
+    app->st_frame_ticks = 0;
+}
+
+static void stats_end(sr_app_t *app)
+{
+    app->st_rays = app->rc.rays;
+    app->st_tests = app->rc.tests;
+    app->st_valid = 1;
+}
+
+static int render_line(sr_app_t *app, uint16_t y, uint16_t *buf)
+{
+    uint32_t t0 = ticks_now(app);
+    int err = sr_render_line_rgb565(&app->rc, y, buf);
+    app->st_ticks += ticks_now(app) - t0;
+    app->st_lines++;
+    return err;
+}
+
+/* Resolve the frame size: 0 means the scene's (or with glass, the panel's).
+ * Returns 0 or sends an error and returns -1. */
+static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, uint16_t *h,
+                      int to_panel)
+{
+    if (*w == 0u) {
+        *w = to_panel && app->panel ? app->panel->width : app->scene.width;
+    }
+    if (*h == 0u) {
+        *h = to_panel && app->panel ? app->panel->height : app->scene.height;
+    }
+    if (*w < 1u || *w > SR_APP_MAX_WIDTH || *h < 1u || *h > SR_APP_MAX_HEIGHT) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_SIZE, 0, "frame %ux%u is over the device's limit",
+                      *w, *h);
+        return -1;
+    }
+    if (to_panel && (app->panel == NULL || *w > app->panel->width || *h > app->panel->height)) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_PANEL, 0,
+                      app->panel ? "frame %ux%u does not fit the panel" : "no panel", *w, *h);
+        return -1;
+    }
+    return 0;
+}
+
+static int begin_frame(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h)
+{
+    int err = sr_render_begin(&app->rc, &app->scene, w, h);
+    if (err) {
+        send_error(app, req->seq,
+                   (err == SR_ERENDER_CAMERA || err == SR_ERENDER_FOV) ? SR_LINK_ERR_CAMERA
+                                                                      : SR_LINK_ERR_RENDER,
+                   (int16_t)err, "the renderer refused the frame");
+    }
+    return err;
+}
+
+/* Render rows 0..h-1 to the panel, line y+1 while line y is on the bus.
+ * With progress, a PROGRESS packet every few lines keeps the host's
+ * timeout from expiring during a long render. Returns 0 or -1 (error sent). */
+static int frame_to_panel(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h,
+                          int progress)
+{
+    sr_panel_t *pn = app->panel;
+    uint16_t y;
+    uint32_t t0 = ticks_now(app);
+    if (pn->begin(pn->ctx, w, h) != 0) {
+        send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "panel begin failed");
+        return -1;
+    }
+    for (y = 0; y < h; y++) {
+        uint16_t *buf = app->line[y & 1u];
+        if (render_line(app, y, buf) != 0 || pn->line(pn->ctx, y, buf, w) != 0) {
+            (void)pn->end(pn->ctx);
+            send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "rendering to the panel failed");
+            return -1;
+        }
+        if (progress && (y % LINES_PER_PROGRESS) == LINES_PER_PROGRESS - 1u) {
+            uint8_t p[2];
+            sr_link_put16(p, y);
+            send(app, SR_PKT_PROGRESS, req->seq, p, 2);
+        }
+    }
+    if (pn->end(pn->ctx) != 0) {
+        send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "panel end failed");
+        return -1;
+    }
+    app->st_frame_ticks = ticks_now(app) - t0;
+    return 0;
+}
+
+static void do_render(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[16];
+    uint16_t w, h;
+    if (req->len != 4u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "RENDER needs 4 bytes");
+        return;
+    }
+    w = sr_link_get16(req->payload);
+    h = sr_link_get16(req->payload + 2);
+    if (frame_size(app, req, &w, &h, 1) != 0 || begin_frame(app, req, w, h) != 0) {
+        return;
+    }
+    stats_begin(app, 1u, w, h);
+    if (frame_to_panel(app, req, w, h, 0) != 0) {
+        return;
+    }
+    stats_end(app);
+    sr_link_put16(p, w);
+    sr_link_put16(p + 2, h);
+    sr_link_put32(p + 4, app->st_ticks);
+    sr_link_put32(p + 8, app->st_rays);
+    sr_link_put32(p + 12, app->st_frame_ticks);
+    send_ok(app, req, p, sizeof p);
+}
+
+/* Stream w native RGB565 pixels as little-endian bytes. */
+static void send_pixels(sr_app_t *app, const uint16_t *px, uint16_t w)
+{
+    uint8_t b[64];
+    uint16_t i = 0;
+    while (i < w) {
+        uint32_t k = 0;
+        while (i < w && k < sizeof b) {
+            sr_link_put16(b + k, px[i++]);
+            k += 2u;
+        }
+        (void)sr_link_tx_data(&app->tx, b, k);
+    }
+}
+
+#define CAPTURE_SHOW 0x01u
+
+static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[20];
+    uint16_t w, h, y0, count, lpp, y;
+    uint8_t flags;
+    int glass;
+    uint32_t t0;
+    if (req->len != 12u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAPTURE needs 12 bytes");
+        return;
+    }
+    w = sr_link_get16(req->payload);
+    h = sr_link_get16(req->payload + 2);
+    y0 = sr_link_get16(req->payload + 4);
+    count = sr_link_get16(req->payload + 6);
+    lpp = req->payload[8];
+    flags = req->payload[9];
+    glass = (app->panel != NULL && app->panel->glass_line != NULL);
+    if (frame_size(app, req, &w, &h, glass || (flags & CAPTURE_SHOW) != 0u) != 0) {
+        return;
+    }
+    if (count == 0u && y0 < h) {
+        count = (uint16_t)(h - y0);
+    }
+    if (lpp == 0u) {
+        lpp = 1u;
+    }
+    if (y0 >= h || count > h - y0 || (uint32_t)lpp * w * 2u + 2u > SR_LINK_MAX_LEN) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_SIZE, 0, "rows %u+%u do not fit the frame",
+                      y0, count);
+        return;
+    }
+    if (begin_frame(app, req, w, h) != 0) {
+        return;
+    }
+    stats_begin(app, 2u, w, h);
+    t0 = ticks_now(app);
+    if (glass && frame_to_panel(app, req, w, h, 1) != 0) {
+        return;
+    }
+    for (y = y0; y < y0 + count; y++) {
+        uint16_t *buf = app->line[y & 1u];
+        uint16_t k = (uint16_t)(y - y0);
+        if (glass) {
+            if (app->panel->glass_line(app->panel->ctx, y, buf, w) != 0) {
+                send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "reading the glass failed");
+                return;
+            }
+        } else {
+            if (render_line(app, y, buf) != 0) {
+                if (app->tx.open) {
+                    (void)sr_link_tx_end(&app->tx); /* short: the host drops it */
+                }
+                send_error(app, req->seq, SR_LINK_ERR_RENDER, 0, "render_line failed");
+                return;
+            }
+            if ((flags & CAPTURE_SHOW) != 0u) {
+                if (k == 0u) {
+                    (void)app->panel->begin(app->panel->ctx, w, h);
+                }
+                (void)app->panel->line(app->panel->ctx, y, buf, w);
+            }
+        }
+        if (k % lpp == 0u) {
+            uint16_t n = (uint16_t)(count - k < lpp ? count - k : lpp);
+            uint8_t yb[2];
+            sr_link_put16(yb, y);
+            (void)sr_link_tx_begin(&app->tx, SR_PKT_LINES, req->seq,
+                                   (uint16_t)(2u + (uint32_t)n * w * 2u));
+            (void)sr_link_tx_data(&app->tx, yb, 2);
+        }
+        send_pixels(app, buf, w);
+        if (k % lpp == lpp - 1u || y + 1u == y0 + count) {
+            (void)sr_link_tx_end(&app->tx);
+        }
+        if (app->closed) {
+            return;
+        }
+    }
+    if (!glass && (flags & CAPTURE_SHOW) != 0u) {
+        (void)app->panel->end(app->panel->ctx);
+    }
+    if (!glass) {
+        app->st_frame_ticks = ticks_now(app) - t0;
+    }
+    stats_end(app);
+    sr_link_put16(p, w);
+    sr_link_put16(p + 2, h);
+    sr_link_put16(p + 4, y0);
+    sr_link_put16(p + 6, count);
+    sr_link_put32(p + 8, app->st_ticks);
+    sr_link_put32(p + 12, app->st_rays);
+    sr_link_put32(p + 16, app->st_frame_ticks);
+    send_ok(app, req, p, sizeof p);
+}
+
+/* ---- camera ---- */
+
+/* IEEE-754 binary32 `bits` times 2^shift, rounded to the nearest integer;
+ * 0 if |result| <= limit, else -1 (also for NaN and infinities). */
+static int f32_to_fixed(uint32_t bits, int32_t shift, uint32_t limit, int32_t *out)
+{
+    int32_t e = (int32_t)((bits >> 23) & 0xFFu);
+    uint32_t m = bits & 0x7FFFFFu, v;
+    int32_t sh;
+    if (e == 255) {
+        return -1;
+    }
+    if (e == 0) {
+        *out = 0; /* zero or subnormal: below any representable step */
+        return 0;
+    }
+    m |= 0x800000u; /* value = m * 2^(e - 150) */
+    sh = e - 150 + shift;
+    if (sh >= 0) {
+        if (sh > 8) {
+            return -1;
+        }
+        v = m << sh;
+    } else if (sh < -25) {
+        v = 0;
+    } else {
+        v = (m + ((uint32_t)1 << (-sh - 1))) >> (-sh);
+    }
+    if (v > limit) {
+        return -1;
+    }
+    *out = (bits >> 31) ? -(int32_t)v : (int32_t)v;
+    return 0;
+}
+
+static int vec_from_f32(const uint8_t *p, int32_t shift, uint32_t limit, sr_vec3_t *v)
+{
+    return (f32_to_fixed(sr_link_get32(p), shift, limit, &v->x) |
+            f32_to_fixed(sr_link_get32(p + 4), shift, limit, &v->y) |
+            f32_to_fixed(sr_link_get32(p + 8), shift, limit, &v->z));
+}
+
+/* A direction from three binary32 values: align the mantissas on the
+ * largest exponent, then normalise to Q2.30. */
+static int dir_from_f32(const uint8_t *p, sr_vec3_t *u)
+{
+    uint32_t bits[3];
+    int32_t e[3], emax = 0, c[3];
+    uint32_t i;
+    sr_vec3_t v;
+    for (i = 0; i < 3u; i++) {
+        bits[i] = sr_link_get32(p + 4u * i);
+        e[i] = (int32_t)((bits[i] >> 23) & 0xFFu);
+        if (e[i] == 255) {
+            return -1;
+        }
+        if (e[i] > emax) {
+            emax = e[i];
+        }
+    }
+    if (emax == 0) {
+        return -1; /* zero (or subnormal) vector */
+    }
+    for (i = 0; i < 3u; i++) {
+        int32_t d = emax - e[i];
+        uint32_t m = (bits[i] & 0x7FFFFFu) | 0x800000u;
+        if (e[i] == 0 || d > 24) {
+            c[i] = 0;
+        } else {
+            c[i] = (int32_t)(m >> d);
+            if (bits[i] >> 31) {
+                c[i] = -c[i];
+            }
+        }
+    }
+    v.x = c[0];
+    v.y = c[1];
+    v.z = c[2];
+    return sr_unit_normalize(u, &v) > 0 ? 0 : -1;
+}
+
+#define CAM_POSITION 0x01u
+#define CAM_LOOK_AT 0x02u
+#define CAM_UP 0x04u
+#define CAM_FOV 0x08u
+
+static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
+{
+    uint8_t p[68];
+    sr_camera_t cam = app->scene.camera;
+    int32_t shift = SR_FX_SHIFT + (int32_t)app->scene.scale_log2;
+    const uint32_t limit = (uint32_t)SR_COORD_MAX << SR_FX_SHIFT;
+    uint32_t i;
+
+    if (req->len != 0u && req->len != 44u) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAMERA needs 0 or 44 bytes");
+        return;
+    }
+    if (req->len == 44u) {
+        const uint8_t *q = req->payload;
+        uint8_t fl = q[0];
+        sr_vec3_t pos = cam.position, look, up = cam.u;
+        int32_t tan = cam.tan_half_fov;
+        sr_scene_t trial;
+        int err;
+        if ((fl & CAM_POSITION) && vec_from_f32(q + 4, shift, limit, &pos) != 0) {
+            send_error(app, req->seq, SR_LINK_ERR_RANGE, 0, "position outside the scene's range");
+            return;
+        }
+        if (fl & CAM_LOOK_AT) {
+            if (vec_from_f32(q + 16, shift, limit, &look) != 0) {
+                send_error(app, req->seq, SR_LINK_ERR_RANGE, 1, "look_at outside the scene's range");
+                return;
+            }
+        } else if (app->look_at_known) {
+            look = app->look_at; /* keep the target */
+        } else {
+            /* keep the view direction: a target one unit ahead */
+            look.x = pos.x + (cam.f.x >> (SR_UNIT_SHIFT - SR_FX_SHIFT));
+            look.y = pos.y + (cam.f.y >> (SR_UNIT_SHIFT - SR_FX_SHIFT));
+            look.z = pos.z + (cam.f.z >> (SR_UNIT_SHIFT - SR_FX_SHIFT));
+        }
+        if ((fl & CAM_UP) && dir_from_f32(q + 28, &up) != 0) {
+            send_error(app, req->seq, SR_LINK_ERR_RANGE, 2, "up is zero or not finite");
+            return;
+        }
+        if ((fl & CAM_FOV) && (f32_to_fixed(sr_link_get32(q + 40), SR_TAN_SHIFT, 0x7FFFFFFFu,
+                                            &tan) != 0 || tan <= 0)) {
+            send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "tan(fov/2) must be in (0, 8)");
+            return;
+        }
+        err = sr_camera_look_at(&cam, &pos, &look, &up, tan);
+        if (err == SR_EBLOB_RANGE) {
+            send_error(app, req->seq, SR_LINK_ERR_RANGE, (int16_t)err,
+                       "camera outside the scene's range");
+            return;
+        }
+        if (err) {
+            send_error(app, req->seq, SR_LINK_ERR_CAMERA, (int16_t)err,
+                       "camera at its target, or up parallel to the view");
+            return;
+        }
+        /* the renderer uses the basis: recompute it from the new pose */
+        if (sr_camera_look_at(&cam, &cam.position, &cam.look_at, &cam.up, cam.tan_half_fov) != 0) {
+            send_error(app, req->seq, SR_LINK_ERR_CAMERA, 0,
+                       "camera refused (at its target or up parallel to the view)");
+            return;
+        }
+        trial = app->scene;
+        trial.camera = cam;
+        err = sr_render_begin(&app->rc, &trial, app->scene.width, app->scene.height);
+        if (err) {
+            send_error(app, req->seq, SR_LINK_ERR_CAMERA, (int16_t)err,
+                       "the renderer refused the camera (fov too wide?)");
+            return;
+        }
+        app->scene.camera = cam;
+        app->look_at = look;
+        if (fl & CAM_LOOK_AT) {
+            app->look_at_known = 1;
+        }
+    }
+    memset(p, 0, sizeof p);
+    p[0] = (uint8_t)app->scene.scale_log2;
+    p[1] = app->look_at_known;
+    {
+        const sr_camera_t *c = &app->scene.camera;
+        const int32_t vals[15] = {
+            c->position.x, c->position.y, c->position.z,
+            c->f.x, c->f.y, c->f.z, c->r.x, c->r.y, c->r.z, c->u.x, c->u.y, c->u.z,
+            app->look_at.x, app->look_at.y, app->look_at.z};
+        for (i = 0; i < 15u; i++) {
+            sr_link_put32(p + 4u + 4u * i, (uint32_t)vals[i]);
+        }
+    }
+    sr_link_put32(p + 64, (uint32_t)app->scene.camera.tan_half_fov); /* Q4.28 */
+    send_ok(app, req, p, sizeof p);
+}
+
+/* ---- loop ---- */
+
+static void handle(sr_app_t *app, const sr_link_packet_t *pkt)
+{
+    app->packets++;
+    switch (pkt->type) {
+    case SR_PKT_HELLO: do_hello(app, pkt); break;
+    case SR_PKT_PING: send_ok(app, pkt, pkt->payload, pkt->len); break;
+    case SR_PKT_STATS: do_stats(app, pkt); break;
+    case SR_PKT_UPLOAD_BEGIN: do_upload_begin(app, pkt); break;
+    case SR_PKT_UPLOAD_CHUNK: do_upload_chunk(app, pkt); break;
+    case SR_PKT_UPLOAD_COMMIT: do_upload_commit(app, pkt); break;
+    case SR_PKT_UPLOAD_ABORT: do_upload_abort(app, pkt); break;
+    case SR_PKT_RENDER: do_render(app, pkt); break;
+    case SR_PKT_CAPTURE: do_capture(app, pkt); break;
+    case SR_PKT_CAMERA: do_camera(app, pkt); break;
+    default:
+        send_error_ab(app, pkt->seq, SR_LINK_ERR_TYPE, 0, "unknown packet type %u", pkt->type, 0u);
+        break;
+    }
+}
+
+int sr_app_poll(sr_app_t *app, uint32_t timeout_ms)
+{
+    uint8_t buf[SR_APP_READ_CHUNK];
+    int32_t n, i;
+    if (app == NULL) {
+        return SR_EAPP_NULL;
+    }
+    if (app->closed) {
+        return SR_EAPP_CLOSED;
+    }
+    n = app->link->read(app->link->ctx, buf, sizeof buf, timeout_ms);
+    if (n < 0) {
+        app->closed = 1;
+        return SR_EAPP_CLOSED;
+    }
+    for (i = 0; i < n && !app->closed; i++) {
+        sr_link_packet_t pkt;
+        int r = sr_link_rx_feed(&app->rx, buf[i], &pkt);
+        if (r == 1) {
+            handle(app, &pkt);
+        } else if (r < 0) {
+            app->bad_frames++;
+            send_error(app, SR_LINK_SEQ_UNKNOWN,
+                       r == SR_ELINK_OVERSIZE ? SR_LINK_ERR_OVERSIZE : SR_LINK_ERR_FRAME,
+                       (int16_t)r, sr_link_strerror(r));
+        }
+    }
+    return app->closed ? SR_EAPP_CLOSED : 0;
+}
+
+int sr_app_run(sr_app_t *app)
+{
+    int r;
+    do {
+        r = sr_app_poll(app, 1000u);
+    } while (r == 0);
+    return r;
+}
