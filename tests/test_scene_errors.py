@@ -236,7 +236,8 @@ CASES: list[tuple[str, str, str, str, str]] = [
     ("json-overflow", "s.json", '{"camera": {"position": [0, 0, 1e999], "look_at": [0, 0, 0]}}',
      "camera.position[2]", "finite"),
     ("json-null", "s.json", ('{"camera": {"position": [0, 0, -5], "look_at": [0, 0, 0]},'
-                            ' "render": {"ambient": null}}'), "render.ambient", "expected a number"),
+                            ' "render": {"ambient": null}}'),
+     "render.ambient", "expected a number"),
 ]
 
 

@@ -18,7 +18,8 @@ Steps, all in double precision until the last one:
 4. Precompute: unit plane normals and k, triangle normal, k and edge normals
    (from the quantised vertices, so the blob is self-consistent), triangle
    bounding spheres (centroid, max distance to a quantised vertex, rounded
-   up by 2 LSB), unit camera up, tan(fov/2).
+   up by 2 LSB), the camera basis f, r, u (Q2.30, in double from the user's
+   values) and tan(fov/2) (Q4.28).
 5. Quantise: Q16.16 (`fx`) and Q2.30 (`unit`) by rounding to nearest, ties
    away from zero (so mirror-symmetric scenes stay symmetric). Values that
    cannot be represented within the ranges of SCENE_BLOB.md are refused with
@@ -39,6 +40,7 @@ from dataclasses import dataclass
 from .errors import SceneError
 from .scene import (
     MAX_MATERIALS,
+    PARALLEL_EPS,
     RGB,
     Material,
     Scene,
@@ -77,6 +79,7 @@ BIAS_MAX = 4.0
 RADIUS_MIN_RAW = FX_ONE >> 12  # 2^-12
 CHECKER_INV_MAX = 32767.0
 TAN_MAX = 7.99  # Q4.28 in the blob holds values below 8
+TAN_ONE = 1 << 28  # tan(fov/2) is Q4.28
 #: LSBs added to a triangle's bounding radius beyond the exact distance.
 BOUND_SLACK_RAW = 2
 
@@ -231,25 +234,24 @@ class _Writer:
         if pos == look:
             raise self.err("camera.look_at", "degenerate camera: look_at and position are "
                            "equal at the fixed-point scale (the camera is at its target)")
-        f = _normalize(_sub(tuple(look), tuple(pos)))  # type: ignore[arg-type]
+        # The basis is computed here in double from the user's values (not from the
+        # quantised points): near the horizon t = (k - o.n)/(d.n) magnifies any
+        # direction error. Directions do not depend on the scale.
         up = _normalize(c.up)
-        if math.hypot(*_cross(f, up)) < 1e-3:
+        fd = _normalize(_sub(c.look_at, c.position))
+        rc = _cross(fd, up)
+        if math.hypot(*rc) < PARALLEL_EPS:
             raise self.err("camera.up", "degenerate camera: up is parallel to the view "
-                           "direction at the fixed-point scale")
+                           "direction (look_at - position)")
+        rd = _normalize(rc)
+        ud = _cross(rd, fd)
         t = math.tan(math.radians(c.fov) / 2)
-        traw = fx(t)
-        if traw < 1:
+        tq = rnd(t * TAN_ONE)
+        if tq < 1:
             raise self.err("camera.fov", f"out of range: {c.fov:g} degrees is too small "
-                           f"(tan(fov/2) rounds to 0 in Q16.16)")
+                           f"(tan(fov/2) rounds to 0 in Q4.28)")
         if t > TAN_MAX:
             raise self.err("camera.fov", f"out of range: tan(fov/2) = {t:g} > {TAN_MAX:g}")
-        # The basis is computed here in double from the user's values (not
-        # from the quantised points): near the horizon t = (k - o.n)/(d.n)
-        # magnifies any direction error. tan(fov/2) goes in Q4.28.
-        fd = _normalize(_sub(tuple(c.look_at), tuple(c.position)))  # type: ignore[arg-type]
-        rd = _normalize(_cross(fd, up))
-        ud = _cross(rd, fd)
-        tq = round(t * (1 << 28))
         return struct.pack("<3i3i3i3i3i3ii", *pos, *look, *(unit(x) for x in up),
                            *(unit(x) for x in fd), *(unit(x) for x in rd),
                            *(unit(x) for x in ud), tq)
