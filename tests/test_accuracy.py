@@ -141,3 +141,24 @@ def test_units_do_not_change_the_picture(sim: Path, scanray: Path, blobs: Path) 
     if not c.ok:
         path = save_diff("units_mm_vs_m", img_mm, img_m)
         pytest.fail(f"units_mm vs units_m: {c.line()}; mm | m | diff: {path}")
+
+
+@pytest.mark.parametrize("name", ["demo", "lights"])
+def test_rgb565_output_follows_the_spec_formula(name: str, sim: Path, scanray: Path,
+                                                blobs: Path) -> None:
+    """--format rgb565 is the RGB888 image put through r5 = (r8·31 + 127)/255 etc.
+
+    The PNG holds each 565 pixel expanded back to 8 bits; the spec's formula maps
+    any round-to-nearest expansion back to the same 5/6-bit value, so comparing
+    rgb565() of both images checks the core's conversion without depending on
+    the expansion the simulator chose.
+    """
+    from reference import rgb565
+
+    scene = SCENES_DIR / f"{name}.toml"
+    full = simulator_image(scene, sim, scanray, blobs)
+    panel = simulator_image(scene, sim, scanray, blobs, "--format", "rgb565")
+    want, got = rgb565(full), rgb565(panel)
+    bad = np.any(want != got, axis=2)
+    assert not bad.any(), (f"{name}: {bad.sum()} pixels' RGB565 differ from the spec formula, "
+                           f"e.g. at {tuple(np.argwhere(bad)[0][::-1])}")
