@@ -235,6 +235,12 @@ CASES: list[tuple[str, str, str, str, str]] = [
      "plane[0].normal", "zero normal"),
     ("json-overflow", "s.json", '{"camera": {"position": [0, 0, 1e999], "look_at": [0, 0, 0]}}',
      "camera.position[2]", "finite"),
+    ("json-duplicate", "s.json", ('{"camera": {"position": [0, 0, -5], "look_at": [0, 0, 0]},'
+                                 ' "sphere": [{"center": [0, 0, 0], "radius": 1, "radius": 2}]}'),
+     "sphere[0].radius", "duplicate key"),
+    ("json-deep", "s.json", "[" * 100000 + "]" * 100000, "", "nested too deeply"),
+    ("toml-duplicate", "s.toml", CAM + "[render]\nwidth = 3\nwidth = 4\n", "line 7, column 10",
+     "invalid TOML"),
     ("json-null", "s.json", ('{"camera": {"position": [0, 0, -5], "look_at": [0, 0, 0]},'
                             ' "render": {"ambient": null}}'),
      "render.ambient", "expected a number"),
@@ -253,7 +259,8 @@ def test_bad_scene(tmp_path: Path, name: str, text: str, keypath: str, reason: s
         err = proc.stderr
         assert proc.returncode == 2, (args, proc.returncode, err)
         assert "Traceback" not in err, err
-        prefix = f"scanray: error: {scene}: {keypath}: "
+        prefix = f"scanray: error: {scene}: {keypath}: " if keypath else \
+            f"scanray: error: {scene}: "
         assert prefix in err, f"expected {prefix!r} in {err!r}"
         assert reason in err.split(prefix, 1)[1], err
         assert err.count("\n") == 1, err  # one line, nothing else

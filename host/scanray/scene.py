@@ -165,12 +165,15 @@ def parse_text(text: str, source: str, fmt: str) -> dict[str, Any]:
     """Parse scene text in `fmt` ("toml" or "json") into raw tables."""
     if fmt == "json":
         try:
-            data = json.loads(text, parse_constant=_json_constant)
+            data = json.loads(text, parse_constant=_json_constant,
+                              object_pairs_hook=_JsonObject.from_pairs)
         except json.JSONDecodeError as e:
             raise SceneError(source, f"line {e.lineno}, column {e.colno}",
                              f"invalid JSON: {e.msg}") from None
         except ValueError as e:
             raise SceneError(source, "", f"invalid JSON: {e}") from None
+        except RecursionError:
+            raise SceneError(source, "", "invalid JSON: nested too deeply") from None
         if not isinstance(data, dict):
             raise SceneError(source, "", f"invalid scene: the top level must be an object, "
                              f"got {_kind(data)}")
@@ -180,10 +183,28 @@ def parse_text(text: str, source: str, fmt: str) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as e:
         where, text_ = _syntax_position(str(e))
         raise SceneError(source, where, f"invalid TOML: {text_}") from None
+    except RecursionError:
+        raise SceneError(source, "", "invalid TOML: nested too deeply") from None
 
 
 def _json_constant(name: str) -> float:
     raise ValueError(f"{name} is not allowed (numbers must be finite)")
+
+
+class _JsonObject(dict):  # type: ignore[type-arg]
+    """A JSON object that remembers keys given twice (TOML refuses those itself)."""
+
+    duplicates: list[str]
+
+    @classmethod
+    def from_pairs(cls, pairs: list[tuple[str, Any]]) -> _JsonObject:
+        obj = cls()
+        obj.duplicates = []
+        for k, v in pairs:
+            if k in obj:
+                obj.duplicates.append(k)
+            obj[k] = v
+        return obj
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -257,6 +278,8 @@ class _Validator:
               required: tuple[str, ...] = ()) -> dict[str, Any]:
         if not isinstance(raw, dict):
             raise self.err(path, f"expected a table, got {_kind(raw)}")
+        for key in getattr(raw, "duplicates", ()):
+            raise self.err(_join(path, key), "duplicate key (given twice)")
         for key in raw:
             if key not in allowed:
                 hint = difflib.get_close_matches(str(key), allowed, n=1)

@@ -1,0 +1,503 @@
+"""The device client: one scanray device on a serial port (or any pyserial URL).
+
+`Client` opens the port with `serial.serial_for_url` (so `socket://`,
+`rfc2217://`, `loop://` and ptys work like a USB serial port), does the
+HELLO handshake, and runs requests: each gets a fresh sequence number, and
+only a response with that number counts. A request with no answer within the
+timeout is sent again, waiting longer each time (backoff); an ERROR the
+device sends about a frame it could not read (seq 0xFFFF) triggers the
+resend at once. Every request is idempotent on the device
+(LINK_PROTOCOL.md), so a resend is always safe. CAPTURE is resumable: rows
+that did not arrive intact are asked for again by range.
+
+Errors are `ScanrayError`s with a sentence for the user: port missing, busy,
+no permission, nothing answering, protocol mismatch, device errors.
+This module never prints; progress goes through callbacks.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import random
+import struct
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import serial
+
+from . import link
+from .errors import EXIT_FAILURE, ScanrayError
+from .link import T
+
+DEFAULT_TIMEOUT = 1.0
+DEFAULT_RETRIES = 4
+DEFAULT_BAUD = 115200
+#: Poll interval for reads (seconds); short so responses are seen at once.
+_READ_SLICE = 0.02
+
+
+class LinkError(ScanrayError):
+    """The link failed: nothing answers, the port vanished, garbage only."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, EXIT_FAILURE)
+
+
+class DeviceError(ScanrayError):
+    """The device answered with an ERROR packet."""
+
+    def __init__(self, what: str, code: int, detail: int, text: str) -> None:
+        try:
+            meaning = link.CODE_TEXT[link.Code(code)]
+        except ValueError:
+            meaning = f"error code {code}"
+        said = f" (device said: {text})" if text else ""
+        super().__init__(f"{what}: {meaning}{said}", EXIT_FAILURE)
+        self.code = code
+        self.detail = detail
+        self.text = text
+
+
+@dataclass(frozen=True)
+class Info:
+    """What HELLO reports."""
+
+    protocol: int
+    max_payload: int
+    capacity: int
+    features: int
+    panel_width: int
+    panel_height: int
+    panel_format: int
+    max_width: int
+    max_height: int
+    scene_width: int
+    scene_height: int
+    scene_crc: int
+    scale_log2: int
+    board: str
+    firmware: str
+
+    @staticmethod
+    def parse(p: bytes) -> Info:
+        if len(p) < 34:
+            raise LinkError(f"HELLO answer too short ({len(p)} bytes)")
+        (proto, maxp, cap, feat, pw, ph, pf, _r, maxw, sw, sh, crc, maxh, scale,
+         _r2) = struct.unpack_from("<HHIIHHBBHHHIHbB", p)
+        k = 32
+        bl = p[k]
+        board = p[k + 1:k + 1 + bl].decode("ascii", "replace")
+        k += 1 + bl
+        fl = p[k] if k < len(p) else 0
+        fw = p[k + 1:k + 1 + fl].decode("ascii", "replace")
+        return Info(proto, maxp, cap, feat, pw, ph, pf, maxw, maxh, sw, sh, crc, scale, board, fw)
+
+    def has(self, feature: int) -> bool:
+        return bool(self.features & feature)
+
+
+@dataclass(frozen=True)
+class Stats:
+    valid: bool
+    kind: str  # "render", "capture" or "none"
+    counts_instructions: bool
+    has_counter: bool
+    width: int
+    height: int
+    lines: int
+    ticks: int  # inside the renderer
+    scale: int
+    rays: int
+    tests: int
+    bad_frames: int
+    packets: int
+    frame_ticks: int
+
+    @staticmethod
+    def parse(p: bytes) -> Stats:
+        if len(p) < 40:
+            raise LinkError(f"STATS answer too short ({len(p)} bytes)")
+        (valid, kind, instr, has_counter, w, h, lines, _r, ticks, scale, rays, tests, bad,
+         packets, frame) = struct.unpack_from("<BBBBHHHHIIIIIII", p)
+        kinds = {0: "none", 1: "render", 2: "capture"}
+        return Stats(bool(valid), kinds.get(kind, "?"), bool(instr), bool(has_counter), w, h,
+                     lines, ticks, scale, rays, tests, bad, packets, frame)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The device's camera, converted back to the scene's own units."""
+
+    scale_log2: int
+    position: tuple[float, float, float]
+    forward: tuple[float, float, float]
+    right: tuple[float, float, float]
+    up: tuple[float, float, float]
+    look_at: tuple[float, float, float] | None
+    tan_half_fov: float
+
+    @staticmethod
+    def parse(p: bytes) -> Camera:
+        if len(p) < 68:
+            raise LinkError(f"CAMERA answer too short ({len(p)} bytes)")
+        scale = struct.unpack_from("<b", p, 0)[0]
+        known = p[1]
+        v = struct.unpack_from("<15i", p, 4)
+        (tan,) = struct.unpack_from("<i", p, 64)
+        to_user = 1.0 / (65536.0 * 2.0 ** scale)
+        unit = 1.0 / 2 ** 30
+
+        def vec(i: int, s: float) -> tuple[float, float, float]:
+            return (v[i] * s, v[i + 1] * s, v[i + 2] * s)
+
+        return Camera(scale, vec(0, to_user), vec(3, unit), vec(6, unit), vec(9, unit),
+                      vec(12, to_user) if known else None, tan / 2 ** 28)
+
+
+@dataclass
+class Frame:
+    width: int
+    height: int
+    rows: list[bytes]  # each width*2 bytes, little-endian RGB565
+    ticks: int = 0
+    rays: int = 0
+    retries: int = 0
+    wire_bytes: int = 0
+    payload_bytes: int = 0
+
+
+def _f32(x: float) -> bytes:
+    return struct.pack("<f", x)
+
+
+def open_port(port: str, baudrate: int = DEFAULT_BAUD) -> serial.SerialBase:
+    """Open `port` (device path or pyserial URL); clear errors for the usual failures."""
+    is_url = "://" in port
+    kwargs = {} if is_url else {"exclusive": True}
+    try:
+        return serial.serial_for_url(port, baudrate=baudrate, timeout=_READ_SLICE,
+                                     write_timeout=5.0, **kwargs)
+    except serial.SerialException as e:
+        raise LinkError(_open_error(port, e)) from None
+    except (OSError, ValueError) as e:
+        raise LinkError(f"cannot open {port}: {e}") from None
+
+
+def _open_error(port: str, e: Exception) -> str:
+    text = str(e)
+    code = getattr(e, "errno", None)
+    if code == errno.ENOENT or "No such file" in text:
+        return (f"port {port} does not exist: check the cable and the name "
+                f"(`scanray ports` lists the serial ports)")
+    if code == errno.EACCES or "Permission denied" in text:
+        return (f"no permission to open {port}: add yourself to the dialout group "
+                f"(sudo usermod -aG dialout $USER, then log out and in again)")
+    if code in (errno.EBUSY, errno.EAGAIN) or "exclusively lock" in text or "busy" in text:
+        return f"port {port} is busy: another program (a terminal, another scanray) has it open"
+    if "Connection refused" in text or "refused" in text:
+        return (f"nothing is listening at {port}: start the device first "
+                f"(e.g. build/sim/scanray-sim --serve tcp:PORT, or make qemu)")
+    if "could not resolve" in text.lower() or "Name or service" in text:
+        return f"cannot resolve the host in {port}"
+    return f"cannot open {port}: {text}"
+
+
+class Client:
+    """A scanray device on `port`. Use as a context manager."""
+
+    def __init__(self, port: str, timeout: float = DEFAULT_TIMEOUT,
+                 retries: int = DEFAULT_RETRIES, baudrate: int = DEFAULT_BAUD,
+                 handshake: bool = True) -> None:
+        self.port_name = port
+        self.timeout = timeout
+        self.retries = retries
+        self.ser = open_port(port, baudrate)
+        self.decoder = link.Decoder()
+        self.seq = random.randrange(0, 0x8000)
+        self.info: Info | None = None
+        self.bad_frames = 0
+        self.resends = 0
+        self.rx_bytes = 0
+        self._pending: list[link.Packet] = []
+        try:
+            self.ser.reset_input_buffer()
+        except (serial.SerialException, OSError, NotImplementedError):
+            pass
+        if handshake:
+            try:
+                self.hello()
+            except BaseException:
+                self.close()
+                raise
+
+    # ---------------------------------------------------------- plumbing
+
+    def close(self) -> None:
+        try:
+            self.ser.close()
+        except (serial.SerialException, OSError):
+            pass
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _next_seq(self) -> int:
+        self.seq = (self.seq + 1) & 0x7FFF
+        return self.seq
+
+    def _lost(self, what: str, e: Exception) -> LinkError:
+        return LinkError(f"{what}: the connection to {self.port_name} was lost ({e})")
+
+    def _send(self, what: str, type_: int, seq: int, payload: bytes) -> None:
+        try:
+            self.ser.write(link.encode(type_, seq, payload))
+            self.ser.flush()
+        except (serial.SerialException, OSError) as e:
+            raise self._lost(what, e) from None
+
+    def _packets(self, what: str, deadline: float) -> link.Packet | None:
+        """The next valid packet before `deadline`, or None at the deadline."""
+        while True:
+            if self._pending:
+                return self._pending.pop(0)
+            if time.monotonic() >= deadline:
+                return None
+            try:
+                n = self.ser.in_waiting
+                data = self.ser.read(max(1, min(n, 65536)))
+            except (serial.SerialException, OSError) as e:
+                raise self._lost(what, e) from None
+            except TypeError as e:  # pyserial's socket handler on a closed socket
+                raise self._lost(what, e) from None
+            if not data:
+                continue
+            self.rx_bytes += len(data)
+            for item in self.decoder.feed(data):
+                if isinstance(item, link.FrameError):
+                    self.bad_frames += 1
+                else:
+                    self._pending.append(item)
+
+    def _wait_time(self, attempt: int, timeout: float | None) -> float:
+        base = self.timeout if timeout is None else timeout
+        return base * (1.5 ** attempt)
+
+    def request(self, what: str, type_: int, payload: bytes = b"",
+                timeout: float | None = None) -> link.Packet:
+        """Send a request and return its response; resend on silence or NAK.
+
+        `what` names the operation in error messages ("upload", "capture").
+        """
+        seq = self._next_seq()
+        want = type_ | T.RESPONSE
+        for attempt in range(self.retries + 1):
+            if attempt:
+                self.resends += 1
+            self._send(what, type_, seq, payload)
+            deadline = time.monotonic() + self._wait_time(attempt, timeout)
+            while True:
+                pkt = self._packets(what, deadline)
+                if pkt is None:
+                    break  # timeout: resend
+                if pkt.type == T.ERROR and pkt.seq == link.SEQ_UNKNOWN:
+                    # The device saw a damaged frame - maybe ours; resend after a beat.
+                    time.sleep(0.01)
+                    break
+                if pkt.seq != seq:
+                    continue  # stale: an answer to an earlier request
+                if pkt.type == T.ERROR:
+                    raise _device_error(what, pkt.payload)
+                if pkt.type == want:
+                    return pkt
+        raise self._silent(what)
+
+    def _silent(self, what: str) -> LinkError:
+        got = (f"; {self.bad_frames} damaged frame(s) arrived, check the baud rate and "
+               f"the wiring" if self.bad_frames else "")
+        return LinkError(f"{what}: nothing answers on {self.port_name} after "
+                         f"{self.retries + 1} tries: check that the board is powered and "
+                         f"running scanray firmware, and that this is its port{got}")
+
+    # ---------------------------------------------------------- requests
+
+    def hello(self) -> Info:
+        pkt = self.request("handshake", T.HELLO, struct.pack("<H", link.VERSION))
+        info = Info.parse(pkt.payload)
+        if info.protocol != link.VERSION:
+            raise LinkError(
+                f"protocol version mismatch: the device on {self.port_name} speaks "
+                f"version {info.protocol}, this scanray speaks version {link.VERSION}; "
+                f"update the {'host tool' if info.protocol > link.VERSION else 'firmware'}")
+        self.info = info
+        return info
+
+    def ping(self, data: bytes = b"") -> bytes:
+        return self.request("ping", T.PING, data).payload
+
+    def stats(self) -> Stats:
+        return Stats.parse(self.request("stats", T.STATS).payload)
+
+    def upload(self, blob: bytes, progress: Callable[[int], None] | None = None) -> None:
+        """Upload and commit `blob`; on any failure the old scene keeps running."""
+        assert self.info is not None
+        if len(blob) > self.info.capacity:
+            raise ScanrayError(
+                f"upload: the scene is {len(blob)} bytes, larger than the "
+                f"{self.info.capacity} bytes this device ({self.info.board}) holds",
+                EXIT_FAILURE)
+        crc = link.crc32(blob)
+        head = struct.pack("<II", len(blob), crc)
+        self.request("upload", T.UPLOAD_BEGIN, head)
+        chunk = max(16, min(self.info.max_payload - 4, 1024))
+        off = 0
+        while off < len(blob):
+            part = blob[off:off + chunk]
+            pkt = self.request("upload", T.UPLOAD_CHUNK, struct.pack("<I", off) + part)
+            (received,) = struct.unpack_from("<I", pkt.payload)
+            if received < off + len(part):
+                raise LinkError(f"upload: the device acknowledged {received} bytes, "
+                                f"expected {off + len(part)}")
+            off += len(part)
+            if progress:
+                progress(len(part))
+        pkt = self.request("upload", T.UPLOAD_COMMIT, head, timeout=max(self.timeout, 2.0))
+        w, h, n, c = struct.unpack_from("<HHII", pkt.payload)
+        if n != len(blob) or c != crc:
+            raise LinkError("upload: the device committed a different scene than was sent")
+        self.info = Info(**{**self.info.__dict__, "scene_width": w, "scene_height": h,
+                            "scene_crc": c})
+
+    def abort_upload(self) -> None:
+        self.request("upload", T.UPLOAD_ABORT)
+
+    def render(self, width: int = 0, height: int = 0) -> tuple[int, int, int, int]:
+        pkt = self.request("render", T.RENDER, struct.pack("<HH", width, height),
+                           timeout=max(self.timeout, 10.0))
+        return struct.unpack_from("<HHII", pkt.payload)
+
+    def camera(self, position: tuple[float, float, float] | None = None,
+               look_at: tuple[float, float, float] | None = None,
+               up: tuple[float, float, float] | None = None,
+               fov: float | None = None) -> Camera:
+        """Set (any subset of) the camera pose in the scene's units; None keeps a field.
+        With no arguments, just reads the camera."""
+        import math
+
+        if position is None and look_at is None and up is None and fov is None:
+            return Camera.parse(self.request("camera", T.CAMERA).payload)
+        flags = 0
+        body = b""
+        for bit, vec in ((1, position), (2, look_at), (4, up)):
+            if vec is not None:
+                flags |= bit
+            v = vec if vec is not None else (0.0, 0.0, 0.0)
+            body += b"".join(_f32(float(c)) for c in v)
+        tan = 0.0
+        if fov is not None:
+            if not 0 < fov < 180:
+                raise ScanrayError(f"camera: --fov must be between 0 and 180 degrees, got {fov}")
+            flags |= 8
+            tan = math.tan(math.radians(fov) / 2)
+        for vec in (position, look_at, up):
+            if vec is not None and not all(math.isfinite(c) and abs(c) < 3e38 for c in vec):
+                raise ScanrayError("camera: coordinates must be finite numbers")
+        payload = bytes([flags, 0, 0, 0]) + body + _f32(tan)
+        return Camera.parse(self.request("camera", T.CAMERA, payload).payload)
+
+    def capture(self, width: int = 0, height: int = 0, lines_per_packet: int = 0,
+                show: bool = False,
+                progress: Callable[[int], None] | None = None) -> Frame:
+        """Render on the device and stream the frame back; rows lost on the way
+        are asked for again. width/height 0: the device's default."""
+        assert self.info is not None
+        w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
+                      else self.info.scene_width)
+        h = height or (self.info.panel_height if self.info.has(link.FEAT_GLASS)
+                       else self.info.scene_height)
+        if lines_per_packet <= 0:
+            lines_per_packet = max(1, min(255, 2048 // max(1, 2 * w)))
+        rows: list[bytes | None] = [None] * h
+        frame = Frame(w, h, [])
+        start_rx = self.rx_bytes
+        attempts = 0
+        line_timeout = max(self.timeout, 2.0)
+        while True:
+            missing = [y for y in range(h) if rows[y] is None]
+            if not missing:
+                break
+            if attempts > self.retries:
+                raise self._silent("capture") if not any(rows) else LinkError(
+                    f"capture: {len(missing)} of {h} rows did not arrive intact after "
+                    f"{attempts} tries on {self.port_name}")
+            y0, y1 = missing[0], missing[-1] + 1
+            seq = self._next_seq()
+            if attempts:
+                self.resends += 1
+                frame.retries += 1
+            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet,
+                                  1 if show else 0, 0)
+            self._send("capture", T.CAPTURE, seq, payload)
+            attempts += 1
+            deadline = time.monotonic() + line_timeout * (1.5 ** (attempts - 1)) + h * 0.002
+            got_any = False
+            while True:
+                pkt = self._packets("capture", deadline)
+                if pkt is None:
+                    break
+                if pkt.type == T.ERROR and pkt.seq == link.SEQ_UNKNOWN:
+                    if not got_any:
+                        time.sleep(0.01)
+                        break
+                    continue
+                if pkt.seq != seq:
+                    continue
+                if pkt.type == T.ERROR:
+                    raise _device_error("capture", pkt.payload)
+                if pkt.type == T.PROGRESS:
+                    deadline = time.monotonic() + line_timeout
+                    continue
+                if pkt.type == T.LINES:
+                    got_any = True
+                    deadline = time.monotonic() + line_timeout
+                    body = pkt.payload
+                    if len(body) < 2 or (len(body) - 2) % (2 * w):
+                        continue
+                    (y,) = struct.unpack_from("<H", body)
+                    n = (len(body) - 2) // (2 * w)
+                    if y + n > h:
+                        continue
+                    frame.payload_bytes += len(body) - 2
+                    for i in range(n):
+                        if rows[y + i] is None:
+                            rows[y + i] = body[2 + i * 2 * w: 2 + (i + 1) * 2 * w]
+                            if progress:
+                                progress(1)
+                    continue
+                if pkt.type == T.CAPTURE | T.RESPONSE:
+                    rw, rh, _ry0, _rc, ticks, rays = struct.unpack_from("<HHHHII", pkt.payload)
+                    if (rw, rh) != (w, h):
+                        raise LinkError(f"capture: asked for {w}x{h}, the device sent {rw}x{rh}")
+                    if y0 == 0 and y1 == h:
+                        frame.ticks, frame.rays = ticks, rays
+                    break
+        frame.rows = [r for r in rows if r is not None]
+        frame.wire_bytes = self.rx_bytes - start_rx
+        return frame
+
+
+def _device_error(what: str, payload: bytes) -> DeviceError:
+    if len(payload) >= 4:
+        code, detail = struct.unpack_from("<Hh", payload)
+        text = payload[4:].decode("ascii", "replace")
+    else:
+        code, detail, text = 0, 0, ""
+    return DeviceError(what, code, detail, text)
+
+
+def env_port() -> str | None:
+    return os.environ.get("SCANRAY_PORT") or None
