@@ -8,6 +8,7 @@
 #   BENCH_TARGETS  phony targets `make bench` runs
 # Out-of-tree build: everything lands under $(BUILD).
 
+SHELL   := bash
 BUILD   ?= build
 CC      ?= cc
 PYTHON  ?= python3

@@ -12,9 +12,10 @@ $(BUILD)/tests/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 $(TEST_INC) -MMD -MP -c $< -o $@
 
-$(BUILD)/tests/%: tests/c/%.c $(TEST_LIB_OBJ)
+# The C tests may use the built-in demo blob (sr_demo_blob) as a known-good scene.
+$(BUILD)/tests/%: tests/c/%.c $(TEST_LIB_OBJ) $(BUILD)/sim/obj/demo_blob.o
 	@mkdir -p $(dir $@)
-	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 -D_DEFAULT_SOURCE $(TEST_INC) -o $@ $< $(TEST_LIB_OBJ) -lm
+	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 -D_DEFAULT_SOURCE $(TEST_INC) -o $@ $< $(TEST_LIB_OBJ) $(BUILD)/sim/obj/demo_blob.o -lm
 
 test-c: $(TEST_C_BIN) ## run the C unit tests (under ASan and UBSan)
 	@set -e; for t in $(TEST_C_BIN); do echo "== $$t"; $$t; done
@@ -33,3 +34,29 @@ cross: ## cross-build the core for cortex-m0/m3 and avr (skips a missing compile
 
 TEST_TARGETS += test-c cross
 .PHONY: test-c cross
+
+# libFuzzer target on the scene loader (and the renderer on what it
+# accepts), ASan + UBSan; `make test` runs it for FUZZ_SECONDS over a corpus
+# seeded with every compiled scene in scenes/.
+CLANG ?= clang
+FUZZ_SECONDS ?= 30
+FUZZ_FLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(CORE_INC)
+FUZZ_SCENE := $(BUILD)/fuzz/fuzz_scene
+FUZZ_SCENE_CORPUS := $(BUILD)/fuzz/corpus_scene
+
+$(FUZZ_SCENE): fuzz/fuzz_scene.c $(CORE_SRC)
+	@mkdir -p $(dir $@)
+	$(CLANG) $(FUZZ_FLAGS) -o $@ $^
+
+fuzz-scene: ## fuzz the scene loader for FUZZ_SECONDS (skips without clang unless SCANRAY_REQUIRE_ALL=1)
+	@if ! command -v $(CLANG) >/dev/null; then \
+	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-scene: FAIL: $(CLANG) not found"; exit 1; fi; \
+	  echo "fuzz-scene: SKIP: $(CLANG) not found"; exit 0; fi; \
+	$(MAKE) --no-print-directory $(FUZZ_SCENE) && mkdir -p $(FUZZ_SCENE_CORPUS) && \
+	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
+	$(FUZZ_SCENE) -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -print_final_stats=1 $(FUZZ_SCENE_CORPUS) 2>&1 | \
+	  grep -E "^(stat::number_of_executed_units|stat::new_units_added|==.*ERROR|SUMMARY)|runtime error|Done" ; \
+	  test $${PIPESTATUS[0]} -eq 0
+
+TEST_TARGETS += fuzz-scene
+.PHONY: fuzz-scene

@@ -100,7 +100,7 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
         /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
         rc->tr[i] = (t * rp[i]) >> 12;
         rc->tu[i] = (t * up[i]) >> 12;
-        rc->hf[i] = ((int64_t)fp[i] << 16) * height;
+        rc->hf[i] = (int64_t)fp[i] * 65536 * height;
     }
     t >>= 12; /* Q16.16 for the bound below */
     /* |component| <= (W t + H t + H) 2^46 + rounding; find the shift that

@@ -167,6 +167,12 @@ static int check_header(const uint8_t *blob, uint32_t len)
     return 0;
 }
 
+static int close64(int32_t a, int32_t b, int32_t tol)
+{
+    int64_t d = (int64_t)a - b;
+    return d >= -tol && d <= tol;
+}
+
 int sr_camera_check(const sr_camera_t *cam)
 {
     sr_vec3_t c;
@@ -185,8 +191,8 @@ int sr_camera_check(const sr_camera_t *cam)
         return SR_EBLOB_CAMERA;
     }
     sr_unit_cross(&c, &cam->r, &cam->f);
-    if (!in_range(c.x - cam->u.x, -tol_u, tol_u) || !in_range(c.y - cam->u.y, -tol_u, tol_u) ||
-        !in_range(c.z - cam->u.z, -tol_u, tol_u)) {
+    if (!close64(c.x, cam->u.x, tol_u) || !close64(c.y, cam->u.y, tol_u) ||
+        !close64(c.z, cam->u.z, tol_u)) {
         return SR_EBLOB_CAMERA;
     }
     return 0;
