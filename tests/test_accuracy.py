@@ -19,6 +19,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from conftest import require_file  # noqa: E402
 from reference import load_scene, render  # noqa: E402
+from reference.explain import classify, describe  # noqa: E402
 from reference.harness import (  # noqa: E402
     BUILD,
     PSNR_MIN_DB,
@@ -107,7 +108,8 @@ def test_simulator_matches_reference(scene: Path, sim: Path, scanray: Path, blob
         pytest.fail(
             f"{scene.name}: {c.line()} (need PSNR ≥ {PSNR_MIN_DB} dB and ≥ "
             f"{100 * WITHIN_MIN:.0f}% of pixels within {TOL_8BIT}/255); "
-            f"sim | reference | diff: {path}"
+            f"sim | reference | diff: {path}; where: "
+            f"{describe(classify(load_scene(scene), got, want))}"
         )
 
 
