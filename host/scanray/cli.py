@@ -172,6 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_check(sub)
     _add_compile(sub)
     _add_render(sub)
+    from .device_commands import add_subcommands as _add_device_commands
+
+    _add_device_commands(sub)  # ports, info, upload, capture, camera, stats, orbit
     return parser
 
 

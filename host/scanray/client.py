@@ -20,6 +20,7 @@ from __future__ import annotations
 import errno
 import os
 import random
+import select
 import struct
 import time
 from collections.abc import Callable
@@ -221,6 +222,14 @@ class Client:
         self.resends = 0
         self.rx_bytes = 0
         self._pending: list[link.Packet] = []
+        # Ports with a descriptor (ttys, ptys, socket://) are read non-blocking
+        # after select(); others (loop://, rfc2217://) with a short timeout.
+        self._fd: int | None = None
+        try:
+            self._fd = self.ser.fileno()
+            self.ser.timeout = 0
+        except (AttributeError, NotImplementedError, serial.SerialException, OSError):
+            self._fd = None
         try:
             self.ser.reset_input_buffer()
         except (serial.SerialException, OSError, NotImplementedError):
@@ -268,8 +277,7 @@ class Client:
             if time.monotonic() >= deadline:
                 return None
             try:
-                n = self.ser.in_waiting
-                data = self.ser.read(max(1, min(n, 65536)))
+                data = self._read_some(min(deadline - time.monotonic(), 0.05))
             except (serial.SerialException, OSError) as e:
                 raise self._lost(what, e) from None
             except TypeError as e:  # pyserial's socket handler on a closed socket
@@ -282,6 +290,13 @@ class Client:
                     self.bad_frames += 1
                 else:
                     self._pending.append(item)
+
+    def _read_some(self, wait: float) -> bytes:
+        """Whatever has arrived, waiting at most `wait` seconds for the first byte."""
+        if self._fd is not None:
+            ready, _, _ = select.select([self._fd], [], [], max(0.0, wait))
+            return self.ser.read(65536) if ready else b""
+        return self.ser.read(max(1, min(self.ser.in_waiting, 65536)))
 
     def _wait_time(self, attempt: int, timeout: float | None) -> float:
         base = self.timeout if timeout is None else timeout
