@@ -1,0 +1,44 @@
+# firmware/boards/boards.mk - what every board shares: the user-facing
+# targets `firmware`, `size`, `qemu` and `flash` (each dispatching on
+# BOARD), the Cortex-M toolchain and the rule that builds one bare-metal
+# image. Included by each board.mk (once, whichever comes first).
+ifndef SR_BOARDS_MK
+SR_BOARDS_MK := 1
+
+BOARD   ?= mps2-an385
+PORT    ?= 4444
+ARM_CC  ?= arm-none-eabi-gcc
+ARM_OBJCOPY ?= arm-none-eabi-objcopy
+ARM_SIZE ?= arm-none-eabi-size
+QEMU_ARM ?= qemu-system-arm
+FW      := $(BUILD)/fw
+BOARDS_ALL := linux-spidev mps2-an385 stm32f411-blackpill
+HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
+
+
+ifneq ($(filter $(BOARD),$(BOARDS_ALL)),$(BOARD))
+$(error BOARD=$(BOARD) is not one of: $(BOARDS_ALL))
+endif
+
+firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-blackpill|linux-spidev (default mps2-an385)
+
+size: $(if $(HAVE_ARM_CC),fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
+	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)
+
+qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount), its link on socket://127.0.0.1:PORT (default 4444)
+	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(MPS2_ELF)
+
+flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill with dfu-util (FLASH_TOOL=st-flash for an ST-Link)
+	@$(MAKE) --no-print-directory flash-$(BOARD)
+
+.PHONY: firmware size qemu flash
+
+# One bare-metal image is built by a sub-make of firmware/boards/fw.mk,
+# which includes the portable modules itself (the top Makefile reads the
+# boards before core/ and drivers/, so their lists are not known here yet).
+# $(call fw_make,BOARD) runs it; the board's image.mk holds its flags.
+fw_make = $(MAKE) --no-print-directory -f firmware/boards/fw.mk FW_BOARD=$(1) \
+          BUILD=$(BUILD) VENV=$(VENV) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY) \
+          PANEL=$(PANEL) ROTATION=$(ROTATION)
+
+endif

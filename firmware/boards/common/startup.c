@@ -1,0 +1,67 @@
+/*
+ * startup.c - reset handler and vector table for the bare-metal Cortex-M
+ * boards: copy .data from flash, zero .bss, paint the stack (so the
+ * high-water mark can be measured), call main(). Unused exceptions land in
+ * sr_board_fault(), which each board defines (report and stop).
+ */
+#include <stdint.h>
+#include "cortexm.h"
+
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sstack, _estack;
+
+int main(void);
+void sr_board_fault(uint32_t exception);
+void Reset_Handler(void);
+
+#define STACK_PAINT 0xC0FFEE11u
+
+static void fault_handler(void)
+{
+    uint32_t ipsr;
+    __asm__ volatile("mrs %0, ipsr" : "=r"(ipsr));
+    sr_board_fault(ipsr & 0x1FFu);
+}
+
+void Reset_Handler(void)
+{
+    uint32_t *src = &_sidata, *dst;
+    volatile uint32_t *p;
+    uint32_t sp;
+    for (dst = &_sdata; dst < &_edata;) {
+        *dst++ = *src++;
+    }
+    for (dst = &_sbss; dst < &_ebss;) {
+        *dst++ = 0;
+    }
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    for (p = &_sstack; (uint32_t)p < sp - 64u; p++) {
+        *p = STACK_PAINT;
+    }
+    (void)main();
+    sr_board_fault(0);
+}
+
+/* Bytes of stack ever used (from the paint left untouched). */
+uint32_t sr_stack_high_water(void);
+uint32_t sr_stack_high_water(void)
+{
+    const uint32_t *p = &_sstack;
+    while (p < &_estack && *p == STACK_PAINT) {
+        p++;
+    }
+    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)p);
+}
+
+static void systick_handler(void)
+{
+    sr_systick_isr();
+}
+
+#define F fault_handler
+__attribute__((section(".vectors"), used)) static const sr_vectors_t vectors = {
+    &_estack,
+    { Reset_Handler, F, F, F, F, F, 0, 0, 0, 0, F, F, 0, F, systick_handler,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F }
+};
+#undef F

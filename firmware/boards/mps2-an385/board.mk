@@ -1,0 +1,13 @@
+# Board mps2-an385: QEMU's Cortex-M3 (runs the real firmware in CI).
+#   make firmware BOARD=mps2-an385 [PANEL=st7789-240x240] [ROTATION=0]
+#   make qemu PORT=4444
+include firmware/boards/boards.mk
+
+MPS2_ELF := $(FW)/mps2-an385/firmware.elf
+
+fw-mps2-an385: $(BUILD)/sim/demo_blob.c
+	@$(call fw_make,mps2-an385)
+.PHONY: fw-mps2-an385
+ifneq ($(HAVE_ARM_CC),)
+ALL_TARGETS += fw-mps2-an385
+endif

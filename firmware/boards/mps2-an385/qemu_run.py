@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""Run the mps2-an385 firmware under QEMU, its link on a TCP port.
+
+    qemu_run.py [--port 4444] [--host 127.0.0.1] [--timeout S] firmware.elf
+
+QEMU runs with instruction counting (-icount shift=0: one instruction is one
+nanosecond of virtual time, so the firmware's SysTick counts instructions)
+and semihosting (the firmware's messages and its exit status). UART0 is a
+server socket that QEMU waits on before the guest starts; this wrapper
+listens on HOST:PORT, and when a client connects it joins the client to
+QEMU's socket and pumps bytes both ways. QEMU itself would keep listening
+after the client leaves, so the wrapper stops QEMU when the link closes,
+on Ctrl-C or SIGTERM, or after --timeout seconds. Exit status: QEMU's (the
+firmware's semihosting exit status) if it ended by itself, else 0 after a
+closed link, 130 after Ctrl-C, 124 after the timeout.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import selectors
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def qemu_command(qemu: str, elf: str, chardev: str) -> list[str]:
+    return [qemu, "-M", "mps2-an385", "-icount", "shift=0", "-display", "none",
+            "-monitor", "none", "-serial", chardev,
+            "-semihosting-config", "enable=on,target=native", "-kernel", elf]
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def connect_unix(path: str, proc: subprocess.Popen, deadline: float) -> socket.socket:
+    while True:
+        s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            s.connect(path)
+            return s
+        except OSError:
+            s.close()
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("QEMU did not open its serial socket") from None
+            time.sleep(0.05)
+
+
+def pump(a: socket.socket, b: socket.socket, proc: subprocess.Popen, deadline: float) -> str:
+    sel = selectors.DefaultSelector()
+    sel.register(a, selectors.EVENT_READ, b)
+    sel.register(b, selectors.EVENT_READ, a)
+    while True:
+        if proc.poll() is not None:
+            return "qemu"
+        if deadline and time.monotonic() > deadline:
+            return "timeout"
+        for key, _ in sel.select(timeout=0.2):
+            try:
+                data = key.fileobj.recv(65536)
+            except OSError:
+                data = b""
+            if not data:
+                return "client" if key.fileobj is a else "qemu"
+            key.data.sendall(data)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("elf")
+    ap.add_argument("--port", type=int, default=4444)
+    ap.add_argument("--host", default="127.0.0.1")
+    ap.add_argument("--qemu", default="qemu-system-arm")
+    ap.add_argument("--timeout", type=float, default=0, help="stop after S seconds (0: never)")
+    args = ap.parse_args()
+    qemu = shutil.which(args.qemu)
+    if qemu is None:
+        print(f"qemu_run: {args.qemu} not found (apt-get install qemu-system-arm)", file=sys.stderr)
+        return 2
+    if not os.path.exists(args.elf):
+        print(f"qemu_run: {args.elf}: no such firmware (make firmware BOARD=mps2-an385)",
+              file=sys.stderr)
+        return 2
+    deadline = time.monotonic() + args.timeout if args.timeout else 0.0
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listener.bind((args.host, args.port))
+    except OSError as e:
+        print(f"qemu_run: cannot listen on {args.host}:{args.port}: {e.strerror}", file=sys.stderr)
+        return 2
+    listener.listen(1)
+    with tempfile.TemporaryDirectory(prefix="scanray-qemu-") as tmp:
+        path = os.path.join(tmp, "uart0.sock")
+        cmd = qemu_command(qemu, args.elf, f"unix:{path},server=on,wait=on")
+        print("qemu_run: " + " ".join(cmd), file=sys.stderr)
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+        client = guest = None
+        why = "qemu"
+        try:
+            print(f"qemu_run: link on socket://{args.host}:{args.port}", file=sys.stderr, flush=True)
+            listener.settimeout(0.2)
+            while client is None:
+                if proc.poll() is not None:
+                    break
+                if deadline and time.monotonic() > deadline:
+                    why = "timeout"
+                    break
+                try:
+                    client, _ = listener.accept()
+                except socket.timeout:
+                    pass
+            if client is not None:
+                client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                guest = connect_unix(path, proc, time.monotonic() + 10)
+                why = pump(client, guest, proc, deadline)
+        except KeyboardInterrupt:
+            why = "interrupt"
+        finally:
+            for s in (client, guest, listener):
+                if s is not None:
+                    s.close()
+            if why != "qemu":
+                stop(proc)
+            else:
+                try:
+                    proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    stop(proc)
+    print(f"qemu_run: stopped ({why}, QEMU status {proc.returncode})", file=sys.stderr)
+    if why == "qemu":
+        return proc.returncode
+    return {"client": 0, "interrupt": 130, "timeout": 124}[why]
+
+
+if __name__ == "__main__":
+    sys.exit(main())
