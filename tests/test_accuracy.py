@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import require_file  # noqa: E402
 from reference import load_scene, render  # noqa: E402
 from reference.explain import classify, describe  # noqa: E402
 from reference.harness import (  # noqa: E402
@@ -32,6 +31,8 @@ from reference.harness import (  # noqa: E402
     diff_image,
     run_sim,
 )
+
+from conftest import require_file  # noqa: E402
 
 SIZE = 240
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))

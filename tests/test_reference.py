@@ -260,7 +260,7 @@ def test_background_gradient() -> None:
     hz = [dec("e0"), dec("c0"), dec("a0")]
     zn = [0.1**2, 0.2**2, 0.9**2]
     s = 1 / math.sqrt(5)
-    assert img[0, 0].tolist() == [enc(h + (z - h) * s) for h, z in zip(hz, zn)]
+    assert img[0, 0].tolist() == [enc(h + (z - h) * s) for h, z in zip(hz, zn, strict=True)]
     assert img[1, 0].tolist() == [0xE0, 0xC0, 0xA0]          # below the horizon: horizon colour
     assert render({**doc, "background": {}})[0, 0].tolist() == [0, 0, 0]  # default black
 
@@ -275,7 +275,8 @@ def test_bounce_weights() -> None:
     )
     bg = [dec("80"), dec("80"), dec("ff")]
     L = [1.0, 0.0, 0.0]
-    assert render(doc)[1, 1].tolist() == [enc(0.75 * a + 0.25 * b) for a, b in zip(L, bg)]
+    want = [enc(0.75 * a + 0.25 * b) for a, b in zip(L, bg, strict=True)]
+    assert render(doc)[1, 1].tolist() == want
     doc["render"]["max_bounces"] = 0
     assert render(doc)[1, 1].tolist() == [255, 0, 0]
 
@@ -338,11 +339,13 @@ def test_defaults_and_inline_overrides() -> None:
 @pytest.mark.parametrize(
     "doc",
     [
-        {"camera": {"position": [0, 0, 1], "look_at": [0, 0, 0]}, "sphere": [{"centre": [0, 0, 0]}]},
+        {"camera": {"position": [0, 0, 1], "look_at": [0, 0, 0]},
+         "sphere": [{"centre": [0, 0, 0]}]},
         {"camera": {"position": [0, 0, 1]}},
         {"camera": {"position": [0, 0, 1], "look_at": [0, 0, 0]},
          "sphere": [{"center": [0, 0, 0], "radius": 1, "material": "nope"}]},
-        {"camera": {"position": [0, 0, 1], "look_at": [0, 0, 0]}, "background": {"color": "#12345"}},
+        {"camera": {"position": [0, 0, 1], "look_at": [0, 0, 0]},
+         "background": {"color": "#12345"}},
     ],
 )
 def test_reference_rejects_bad_scenes(doc: dict) -> None:

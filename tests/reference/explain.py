@@ -56,10 +56,10 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
         for li, light in enumerate(scene.lights):
             lv = light.position[None, :] - p
             dist = np.linalg.norm(lv, axis=1)
-            l = lv / dist[:, None]
-            lit = _dot(n, l) > 0
+            ldir = lv / dist[:, None]
+            lit = _dot(n, ldir) > 0
             if scene.shadows:
-                ts, _ = objs.nearest(p + scene.bias * n, l)
+                ts, _ = objs.nearest(p + scene.bias * n, ldir)
                 lit &= ~(ts < dist)
             visible[active, depth, li] = lit
         kr = objs.kr[hid] if depth < scene.max_bounces else np.zeros(hid.size)
@@ -112,7 +112,7 @@ def classify(scene: Scene, got: np.ndarray, want: np.ndarray) -> dict[str, Categ
     e_chk = _first_depth(paths.square)
     e_vis = _first_depth(paths.visible.reshape(h, w, paths.ids.shape[2], -1))
     label = np.full((h, w), "", dtype=object)
-    for y, x in zip(*np.nonzero(err > TOL_8BIT)):
+    for y, x in zip(*np.nonzero(err > TOL_8BIT), strict=True):
         if e_obj[y, x] >= 0:
             label[y, x] = f"edge@depth{e_obj[y, x]}"
         elif e_chk[y, x] >= 0:

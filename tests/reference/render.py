@@ -132,7 +132,7 @@ class _Objects:
         # (q − a)·(n × (b − a)) = o·e + t·(d·e) − a·e with e = n × (b − a):
         # the same number (up to double rounding), but three (N,3)@(3,T)
         # products instead of an (N,T,3) cross product per edge.
-        for e, ae in zip(self.te, self.tae):
+        for e, ae in zip(self.te, self.tae, strict=True):
             ok &= (o @ e.T) + tt * (d @ e.T) - ae[None, :] >= 0
         return np.where(ok, t, np.inf)
 
@@ -242,18 +242,18 @@ def shade(
         lv = light.position[None, :] - p
         dist = np.linalg.norm(lv, axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            l = lv / dist[:, None]
-        ndl = _dot(n, l)
+            ldir = lv / dist[:, None]
+        ndl = _dot(n, ldir)
         lit = ndl > 0  # a light with n·l ≤ 0 adds nothing
         if scene.shadows and lit.any():
             idx = np.nonzero(lit)[0]
             so = p[idx] + scene.bias * n[idx]  # R2: from p + bias·n along l
-            ts, _ = objs.nearest(so, l[idx])
+            ts, _ = objs.nearest(so, ldir[idx])
             blocked = ts < dist[idx]  # nearest is already > 0
             lit[idx[blocked]] = False
         if not lit.any():
             continue
-        ml = np.maximum(0.0, _dot(m[lit], l[lit]))
+        ml = np.maximum(0.0, _dot(m[lit], ldir[lit]))
         spec = ks[lit] * np.power(ml, shin[lit])  # R4: 0^0 = 1
         term = kd[lit] * c[lit] * ndl[lit][:, None] + spec[:, None]
         col[lit] += light.color[None, :] * term
