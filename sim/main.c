@@ -41,6 +41,7 @@ static void usage(FILE *to)
             "  --width W, --height H  image size (default: the scene's)\n"
             "  --format rgb888|rgb565 rgb565: what a 16-bit panel shows (default rgb888)\n"
             "  --no-cull              test every object on every line (same image, slower)\n"
+            "  --stats                print rays cast and ray-object tests to stderr\n"
             "  --panel NAME           draw through the panel driver into a virtual panel\n"
             "                         (st7789-240x240, st7789-135x240, st7789-240x320,\n"
             "                         ili9341-240x320) and write what its glass shows\n"
@@ -241,6 +242,8 @@ int main(int argc, char **argv)
             opt.demo = 1;
         } else if (!strcmp(a, "--no-cull")) {
             opt.no_cull = 1;
+        } else if (!strcmp(a, "--stats")) {
+            opt.stats = 1;
         } else if (!strcmp(a, "--panel") || !strcmp(a, "--rotation") || !strcmp(a, "--serve")) {
             char *end;
             if (val == NULL) {
@@ -332,5 +335,9 @@ int main(int argc, char **argv)
     }
     err = sim_write_png(opt.output, w, h, direct_row, &ctx);
     free(ctx.line565);
+    if (!err && opt.stats) {
+        fprintf(stderr, "pixels: %lu\nrays: %lu\ntests: %lu\n", (unsigned long)w * h,
+                (unsigned long)ctx.rc.rays, (unsigned long)ctx.rc.tests);
+    }
     return err ? 1 : 0;
 }

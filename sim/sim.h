@@ -13,7 +13,7 @@ typedef struct {
     const char *scene;   /* blob path, NULL with --demo */
     const char *output;  /* PNG path */
     uint16_t width, height; /* 0: the scene's */
-    int demo, rgb565, no_cull;
+    int demo, rgb565, no_cull, stats;
 } sim_options_t;
 
 /* The built-in scene, generated from scenes/demo.toml at build time. */

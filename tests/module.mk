@@ -60,3 +60,9 @@ fuzz-scene: ## fuzz the scene loader for FUZZ_SECONDS (skips without clang unles
 
 TEST_TARGETS += fuzz-scene
 .PHONY: fuzz-scene
+
+bench-core: ## host instructions/pixel per scene (culling on/off), core size, render-path stack and RAM
+	$(VPY) tools/bench_core.py
+
+BENCH_TARGETS += bench-core
+.PHONY: bench-core

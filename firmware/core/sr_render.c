@@ -181,12 +181,37 @@ static sr_fx_t hit_plane(const sr_vec3_t *n, sr_fx_t k, const ray_t *ray, sr_fx_
     return num > 0 ? num : -1;
 }
 
+/* 1 when the ray certainly misses the sphere (c, r) before tmax. tca is
+ * within 2^-15 of exact, so d^2 = |oc|^2 - tca^2 is within 4 |tca_raw| + 1
+ * (Q32.32 units) of exact; the test allows for that, so it never rejects a
+ * ray that the exact geometry (or the triangle test) would let through. */
+static int misses_bound(const sr_vec3_t *c, sr_fx_t r, const ray_t *ray, sr_fx_t tmax)
+{
+    sr_vec3_t oc;
+    sr_fx_t tca;
+    int64_t d2, slack;
+    oc.x = c->x - ray->o.x;
+    oc.y = c->y - ray->o.y;
+    oc.z = c->z - ray->o.z;
+    tca = sr_dot_unit(&oc, &ray->d);
+    if (tca < -r - 2 || tca - r - 2 >= tmax) {
+        return 1;
+    }
+    d2 = sr_dot_fx64(&oc, &oc) - (int64_t)tca * tca;
+    slack = 4 * (int64_t)(tca < 0 ? -tca : tca) + 16;
+    return d2 > (int64_t)r * r + slack;
+}
+
 static sr_fx_t hit_triangle(const sr_triangle_t *tr, const ray_t *ray, sr_fx_t tmax)
 {
     sr_unit_t dn;
-    sr_fx_t t = hit_plane(&tr->n, tr->k, ray, tmax, &dn);
+    sr_fx_t t;
     sr_vec3_t q, w;
     int i;
+    if (misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
+        return -1;
+    }
+    t = hit_plane(&tr->n, tr->k, ray, tmax, &dn);
     if (t < 0 || (!(tr->flags & SR_TRI_DOUBLE_SIDED) && dn >= 0)) {
         return -1;
     }

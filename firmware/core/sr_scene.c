@@ -31,7 +31,7 @@ static uint32_t rd32(const uint8_t *p)
 }
 static uint16_t rd16(const uint8_t *p)
 {
-    return (uint16_t)(p[0] | (p[1] << 8));
+    return (uint16_t)((uint16_t)p[0] | ((uint16_t)p[1] << 8));
 }
 static int32_t rdi32(const uint8_t *p)
 {
