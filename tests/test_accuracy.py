@@ -127,6 +127,36 @@ def test_culling_does_not_change_the_image(scene: Path, sim: Path, scanray: Path
                     f"(x={xs[0]}, y={ys[0]}); culled | no-cull | diff: {path}")
 
 
+HORIZON_LIMIT = pytest.mark.xfail(
+    strict=False,
+    reason="known precision limit: at 128x160 classic's first floor row below the horizon "
+    "has d_y = -9.6e-5, so the floor hit is ~29,000 scene units away, beyond the core's "
+    "range (t < 4096): the simulator shows sky there, the spec an (aliased) checker. One "
+    "row costs ~15 dB of PSNR.",
+)
+
+
+@pytest.mark.parametrize("width,height", [
+    (320, 200), (160, 128), (240, 320),
+    pytest.param(128, 160, marks=HORIZON_LIMIT),
+])
+def test_non_square_frames_match_too(width: int, height: int, sim: Path, scanray: Path,
+                                     blobs: Path) -> None:
+    """The camera's aspect term (W/H) and pixel centres, off the square default."""
+    scene = SCENES_DIR / "classic.toml"
+    blob = blobs / "classic_aspect.srb"
+    if not blob.exists():
+        compile_scene(scene, blob, scanray)
+    got = run_sim(blob, blobs / f"classic_{width}x{height}.png", width, height, sim=sim)
+    want = render(scene, width, height)
+    assert got.shape == want.shape == (height, width, 3)
+    c = compare(got, want)
+    print(f"\naccuracy classic {width}x{height} {c.line()}")
+    if not c.ok:
+        path = save_diff(f"classic_{width}x{height}", got, want)
+        pytest.fail(f"classic at {width}x{height}: {c.line()}; sim | reference | diff: {path}")
+
+
 def test_units_do_not_change_the_picture(sim: Path, scanray: Path, blobs: Path) -> None:
     mm, m = SCENES_DIR / "units_mm.toml", SCENES_DIR / "units_m.toml"
     require_file(m, "the metre twin of units_mm.toml")

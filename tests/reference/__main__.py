@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+import tomllib
 
 from PIL import Image
 
@@ -23,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         img = render(args.scene, args.width, args.height)
-    except (SceneError, OSError) as exc:
+    except (SceneError, OSError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
         print(f"reference: error: {args.scene}: {exc}", file=sys.stderr)
         return 2
     Image.fromarray(img, "RGB").save(args.output)
