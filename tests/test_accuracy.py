@@ -10,6 +10,7 @@ side-by-side diff image is saved under build/accuracy/.
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from reference.harness import (  # noqa: E402
     compare,
     compile_scene,
     diff_image,
+    load_png,
     run_sim,
 )
 
@@ -195,3 +197,15 @@ def test_rgb565_output_follows_the_spec_formula(name: str, sim: Path, scanray: P
     bad = np.any(want != got, axis=2)
     assert not bad.any(), (f"{name}: {bad.sum()} pixels' RGB565 differ from the spec formula, "
                            f"e.g. at {tuple(np.argwhere(bad)[0][::-1])}")
+
+
+def test_builtin_scene_is_demo_toml(sim: Path, scanray: Path, blobs: Path,
+                                    tmp_path: Path) -> None:
+    """`scanray-sim --demo` shows scenes/demo.toml (compiled in at build time)."""
+    out = tmp_path / "builtin.png"
+    r = subprocess.run([str(sim), "--demo", "-o", str(out), "--width", str(SIZE),
+                        "--height", str(SIZE)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    builtin = load_png(out)
+    from_file = simulator_image(SCENES_DIR / "demo.toml", sim, scanray, blobs)
+    assert np.array_equal(builtin, from_file), "--demo differs from scenes/demo.toml: rebuild?"
