@@ -10,5 +10,6 @@
 extern const uint16_t sr_rsqrt_seed[192];
 extern const uint16_t sr_recip_seed[128];
 extern const uint16_t sr_encode_threshold[255];
+extern const uint8_t sr_encode_start[1024];
 
 #endif /* SR_FX_TABLES_H */

@@ -547,21 +547,21 @@ static void build_active(sr_render_t *rc, uint16_t y)
 }
 
 /* Linear Q16.16 -> 8-bit: encode (sqrt) and round, exactly as the spec's
- * floor(sqrt(c) 255 + 1/2), by binary search in the threshold table. */
-static uint8_t encode8(sr_fx_t c)
+ * floor(sqrt(c) 255 + 1/2): start from the value of the bucket of 64 that
+ * holds c and step up past every threshold <= c (one step or none except in
+ * the darkest buckets, where the square root is steep). */
+uint8_t sr_encode8(sr_fx_t c)
 {
-    uint32_t v, step;
+    uint32_t v;
     if (c <= 0) {
         return 0;
     }
     if (c >= SR_FX_ONE) {
         return 255;
     }
-    v = 0;
-    for (step = 128; step; step >>= 1) {
-        if (v + step <= 255u && sr_encode_threshold[v + step - 1u] <= (uint32_t)c) {
-            v += step;
-        }
+    v = sr_encode_start[(uint32_t)c >> 6];
+    while (v < 255u && sr_encode_threshold[v] <= (uint32_t)c) {
+        v++;
     }
     return (uint8_t)v;
 }
@@ -599,9 +599,9 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         ray.o = rc->scene->camera.position;
         sr_unit_normalize(&ray.d, &dv);
         trace(rc, &ray, &col);
-        r8 = encode8(col.x);
-        g8 = encode8(col.y);
-        b8 = encode8(col.z);
+        r8 = sr_encode8(col.x);
+        g8 = sr_encode8(col.y);
+        b8 = sr_encode8(col.z);
         if (rgb) {
             rgb[0] = r8;
             rgb[1] = g8;

@@ -53,6 +53,10 @@ void sr_render_set_culling(sr_render_t *rc, int on);
 int sr_render_line_rgb888(sr_render_t *rc, uint16_t y, uint8_t *out);
 int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out);
 
+/* Linear Q16.16 channel to 8 bits per the Render spec, exactly:
+ * floor(sqrt(clamp(c, 0, 1)) * 255 + 1/2). */
+uint8_t sr_encode8(sr_fx_t c);
+
 /* RGB565 from 8-bit channels per the Render spec: r5 = (r8*31+127)/255. */
 uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b);
 
