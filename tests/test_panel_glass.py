@@ -27,7 +27,7 @@ def _png(path: Path) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def classic_blob(tmp_path_factory, sim) -> Path:
+def classic_blob(tmp_path_factory: pytest.TempPathFactory, sim: Path) -> Path:
     out = tmp_path_factory.mktemp("blob") / "classic.srb"
     subprocess.run([str(ROOT / ".venv/bin/scanray"), "compile", str(ROOT / "scenes/classic.toml"),
                     "-o", str(out)], check=True, capture_output=True)
@@ -36,7 +36,8 @@ def classic_blob(tmp_path_factory, sim) -> Path:
 
 @pytest.mark.parametrize("rotation", [0, 1, 2, 3])
 @pytest.mark.parametrize("panel", sorted(PANELS))
-def test_glass_is_the_render_turned(sim, classic_blob, tmp_path, panel, rotation):
+def test_glass_is_the_render_turned(sim: Path, classic_blob: Path, tmp_path: Path, panel: str,
+                                    rotation: int) -> None:
     gw, gh = PANELS[panel]
     w, h = (gh, gw) if rotation % 2 else (gw, gh)
     glass, direct = tmp_path / "glass.png", tmp_path / "direct.png"
@@ -52,7 +53,7 @@ def test_glass_is_the_render_turned(sim, classic_blob, tmp_path, panel, rotation
         f"{panel} rotation {rotation}: {int((g != expected).any(axis=2).sum())} pixels differ")
 
 
-def test_partial_frame_lands_top_left(sim, tmp_path):
+def test_partial_frame_lands_top_left(sim: Path, tmp_path: Path) -> None:
     glass, direct = tmp_path / "glass.png", tmp_path / "direct.png"
     subprocess.run([str(sim), "--demo", "--panel", "st7789-240x240", "--rotation", "2",
                     "--width", "100", "--height", "60", "-o", str(glass)], check=True)
@@ -70,9 +71,10 @@ def test_partial_frame_lands_top_left(sim, tmp_path):
     (["--panel", "st7789-135x240", "--width", "136"], "does not fit"),
     (["--panel"], "needs a value"),
 ])
-def test_bad_panel_options(sim, tmp_path, args, message):
+def test_bad_panel_options(sim: Path, tmp_path: Path, args: list[str], message: str) -> None:
     out = tmp_path / "x.png"
-    r = subprocess.run([str(sim), "--demo", "-o", str(out), *args], capture_output=True, text=True)
+    r = subprocess.run([str(sim), "--demo", "-o", str(out), *args], capture_output=True, text=True,
+                       check=False)
     assert r.returncode != 0
     assert message in r.stderr
     assert not out.exists()

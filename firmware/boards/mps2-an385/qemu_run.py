@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
 """Run the mps2-an385 firmware under QEMU, its link on a TCP port.
 
-    qemu_run.py [--port 4444] [--host 127.0.0.1] [--timeout S] firmware.elf
+    qemu_run.py [--port 4444] [--host 127.0.0.1] [--keep] [--timeout S] firmware.elf
 
 QEMU runs with instruction counting (-icount shift=0: one instruction is one
 nanosecond of virtual time, so the firmware's SysTick counts instructions)
 and semihosting (the firmware's messages and its exit status). UART0 is a
 server socket that QEMU waits on before the guest starts; this wrapper
 listens on HOST:PORT, and when a client connects it joins the client to
-QEMU's socket and pumps bytes both ways. QEMU itself would keep listening
-after the client leaves, so the wrapper stops QEMU when the link closes,
+QEMU's socket and pumps bytes both ways. The wrapper stops QEMU when the link
+closes (with --keep: it waits for the next client instead, the guest
+running on, so one CLI command after another can talk to the same board),
 on Ctrl-C or SIGTERM, or after --timeout seconds. Exit status: QEMU's (the
 firmware's semihosting exit status) if it ended by itself, else 0 after a
 closed link, 130 after Ctrl-C, 124 after the timeout.
@@ -76,6 +77,26 @@ def pump(a: socket.socket, b: socket.socket, proc: subprocess.Popen, deadline: f
             key.data.sendall(data)
 
 
+def die_with_parent() -> None:
+    """In the child: let the kernel kill QEMU if this wrapper dies (Linux)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def drain(s: socket.socket) -> None:
+    s.setblocking(False)
+    try:
+        while s.recv(65536):
+            pass
+    except (BlockingIOError, InterruptedError):
+        pass
+    finally:
+        s.setblocking(True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("elf")
@@ -83,6 +104,8 @@ def main() -> int:
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--qemu", default="qemu-system-arm")
     ap.add_argument("--timeout", type=float, default=0, help="stop after S seconds (0: never)")
+    ap.add_argument("--keep", action="store_true",
+                    help="serve one client after another instead of stopping when the link closes")
     args = ap.parse_args()
     qemu = shutil.which(args.qemu)
     if qemu is None:
@@ -106,26 +129,37 @@ def main() -> int:
         path = os.path.join(tmp, "uart0.sock")
         cmd = qemu_command(qemu, args.elf, f"unix:{path},server=on,wait=on")
         print("qemu_run: " + " ".join(cmd), file=sys.stderr)
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent)
         client = guest = None
         why = "qemu"
         try:
-            print(f"qemu_run: link on socket://{args.host}:{args.port}", file=sys.stderr, flush=True)
+            print(f"qemu_run: link on socket://{args.host}:{args.port}", file=sys.stderr,
+                  flush=True)
             listener.settimeout(0.2)
-            while client is None:
-                if proc.poll() is not None:
+            while True:
+                client = None
+                while client is None:
+                    if proc.poll() is not None:
+                        break
+                    if deadline and time.monotonic() > deadline:
+                        why = "timeout"
+                        break
+                    try:
+                        client, _ = listener.accept()
+                    except TimeoutError:
+                        pass
+                    if guest is not None:
+                        drain(guest)  # output for a client that left goes nowhere
+                if client is None:
                     break
-                if deadline and time.monotonic() > deadline:
-                    why = "timeout"
-                    break
-                try:
-                    client, _ = listener.accept()
-                except socket.timeout:
-                    pass
-            if client is not None:
                 client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                guest = connect_unix(path, proc, time.monotonic() + 10)
+                if guest is None:
+                    guest = connect_unix(path, proc, time.monotonic() + 10)
                 why = pump(client, guest, proc, deadline)
+                client.close()
+                client = None
+                if why != "client" or not args.keep:
+                    break
         except KeyboardInterrupt:
             why = "interrupt"
         finally:

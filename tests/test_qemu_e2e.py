@@ -1,0 +1,110 @@
+"""The real mps2-an385 firmware (arm-none-eabi-gcc, Cortex-M3) under
+`qemu-system-arm -icount shift=0`, driven by the real host CLI over
+socket://: every scene in scenes/ is uploaded, captured at 240x240 (the
+device renders through the MIPI-DCS driver into the virtual panel decoder
+compiled for the target, and streams back what the glass shows), and the
+frame must be bit-identical to the simulator's RGB565 render of the same
+blob. The Cortex-M3 and x86-64 agree to the bit because everything is
+fixed point; the driver's byte stream is checked on the target on the way.
+"""
+from __future__ import annotations
+
+import re
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import BUILD, ROOT, SCENES, require_tool
+
+SCANRAY = ROOT / ".venv" / "bin" / "scanray"
+ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
+RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
+SIZE = 240
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
+    """The firmware running in QEMU; yields its socket:// URL. QEMU is
+    stopped (and waited for) when the module ends, pass or fail."""
+    require_tool("arm-none-eabi-gcc")
+    require_tool("qemu-system-arm")
+    subprocess.run(["make", "--no-print-directory", "-s", "fw-mps2-an385"], cwd=ROOT, check=True,
+                   capture_output=True)
+    port = _free_port()
+    log = tmp_path_factory.mktemp("qemu") / "qemu.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--port", str(port),
+                                 "--timeout", "600", str(ELF)], stdout=f, stderr=f, cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 20
+        while "link on socket://" not in log.read_text():
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < deadline, "QEMU runner did not come up: " + log.read_text()
+            time.sleep(0.05)
+        yield f"socket://127.0.0.1:{port}", log
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    text = log.read_text()
+    assert "fault" not in text and "virtual panel:" not in text, text
+
+
+def _cli(*args: str, timeout: float = 180) -> str:
+    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=timeout,
+                       check=False)
+    assert r.returncode == 0, f"scanray {' '.join(args)} failed:\n{r.stdout}\n{r.stderr}"
+    return r.stdout
+
+
+def _rgb(path: Path) -> np.ndarray:
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def test_info_reports_the_board(board: tuple[str, Path]) -> None:
+    url, _ = board
+    out = _cli("info", "--port", url)
+    assert "board: mps2-an385" in out
+    assert "panel: 240 x 240" in out
+    assert "glass" in out and "instruction-count" in out
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
+def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path], sim: Path,
+                                                   tmp_path: Path, scene: Path) -> None:
+    url, _ = board
+    blob = tmp_path / "scene.srb"
+    _cli("compile", str(scene), "-o", str(blob))
+    _cli("upload", str(scene), "--port", url, "--no-progress")
+    frame = tmp_path / "device.png"
+    _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
+         "--no-progress")
+    ref = tmp_path / "sim.png"
+    subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
+                    str(SIZE), "-o", str(ref)], check=True)
+    d, s = _rgb(frame), _rgb(ref)
+    assert d.shape == s.shape == (SIZE, SIZE, 3)
+    assert s.std() > 5, "the reference is flat; the comparison would prove nothing"
+    bad = int((d != s).any(axis=2).sum())
+    assert bad == 0, f"{scene.name}: {bad} of {SIZE * SIZE} pixels differ between QEMU and sim"
+    stats = _cli("stats", "--port", url)
+    m = re.search(r"^instructions per pixel: ([0-9.]+)$", stats, re.MULTILINE)
+    assert m and float(m.group(1)) > 50, stats
+    assert f"frame: {SIZE} x {SIZE}" in stats
