@@ -1,0 +1,65 @@
+/*
+ * blob_builder.h - a tiny writer of scene blobs in exactly the format of
+ * firmware/core/SCENE_BLOB.md, for the C tests (test_scene_load.c,
+ * knob_probe.c). Header-only: every function is static.
+ */
+#ifndef BLOB_BUILDER_H
+#define BLOB_BUILDER_H
+
+#include <stdint.h>
+#include "sr_scene.h"
+
+typedef struct {
+    uint8_t b[65536 + 16];
+    uint32_t n;
+} blob_t;
+
+static void put8(blob_t *w, uint32_t v) { w->b[w->n++] = (uint8_t)v; }
+static void put16(blob_t *w, uint32_t v) { put8(w, v & 255u); put8(w, v >> 8); }
+static void put32(blob_t *w, uint32_t v) { put16(w, v & 0xFFFFu); put16(w, v >> 16); }
+static void puti(blob_t *w, int32_t v) { put32(w, (uint32_t)v); }
+static void putv(blob_t *w, int32_t x, int32_t y, int32_t z) { puti(w, x); puti(w, y); puti(w, z); }
+static void set32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
+}
+static void section(blob_t *w, uint8_t tag, uint16_t count, uint32_t rec)
+{
+    put8(w, tag); put8(w, 0); put16(w, count); put32(w, count * rec);
+}
+#define ONE 65536
+#define U1 (1 << 30)
+
+static void rec_render(blob_t *w) { put16(w, 64); put16(w, 48); put8(w, 1); put8(w, 1); put8(w, 0); put8(w, 0); puti(w, ONE / 10); puti(w, ONE / 100); }
+static void rec_camera(blob_t *w)
+{
+    putv(w, 0, 0, 5 * ONE); putv(w, 0, 0, 0); putv(w, 0, U1, 0);
+    putv(w, 0, 0, -U1); putv(w, U1, 0, 0); putv(w, 0, U1, 0); puti(w, 1 << 28);
+}
+static void rec_material(blob_t *w)
+{
+    putv(w, ONE / 2, ONE / 2, ONE / 2); putv(w, 0, 0, 0);
+    puti(w, ONE); puti(w, 0); puti(w, 0); puti(w, ONE); put16(w, 32); put8(w, 0); put8(w, 0);
+}
+static void rec_sphere(blob_t *w) { putv(w, 0, 0, 0); puti(w, ONE); put16(w, 0); put16(w, 0); }
+static void rec_plane(blob_t *w) { putv(w, 0, U1, 0); puti(w, -ONE); put16(w, 0); put16(w, 0); }
+static void rec_light(blob_t *w) { putv(w, 2 * ONE, 3 * ONE, 4 * ONE); putv(w, ONE, ONE, ONE); }
+static void rec_triangle(blob_t *w)
+{
+    /* v0 (0,0,0) v1 (1,0,0) v2 (0,1,0): n = +z, k = 0 */
+    putv(w, 0, 0, 0); putv(w, ONE, 0, 0); putv(w, 0, ONE, 0);
+    putv(w, 0, 0, U1); puti(w, 0);
+    putv(w, 0, ONE, 0);             /* n x (v1 - v0) = z x x = y */
+    putv(w, -ONE, -ONE, 0);         /* n x (v2 - v1) = z x (-1,1,0) = (-1,-1,0) */
+    putv(w, ONE, 0, 0);             /* n x (v0 - v2) = z x (0,-1,0) = (1,0,0) */
+    putv(w, ONE / 3, ONE / 3, 0); puti(w, ONE);
+    put16(w, 0); put8(w, 1); put8(w, 0);
+}
+
+static void finish(blob_t *w)
+{
+    set32(w->b + 8, w->n);
+    set32(w->b + 12, sr_crc32(0, w->b + 16, w->n - 16));
+}
+
+#endif
