@@ -10,6 +10,7 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 WARN = -std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion \
        -Wdouble-promotion -Wundef -Wstrict-prototypes -Wmissing-prototypes
 
+.DEFAULT_GOAL := all
 include firmware/core/module.mk firmware/app/module.mk firmware/drivers/module.mk
 include firmware/boards/$(FW_BOARD)/image.mk
 

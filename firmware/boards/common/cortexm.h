@@ -15,6 +15,7 @@
 #define SCB_ICSR SR_REG(0xE000ED04u) /* interrupt control and state */
 #define SCB_VTOR SR_REG(0xE000ED08u)
 #define SCB_CPACR SR_REG(0xE000ED88u)
+#define NVIC_ISER(n) SR_REG(0xE000E100u + 4u * (n))
 
 #define SYST_CSR_ENABLE  0x1u
 #define SYST_CSR_TICKINT 0x2u
@@ -26,7 +27,7 @@ typedef void (*sr_handler_t)(void);
 /* Initial stack pointer, then the handlers from Reset (exception 1) on. */
 typedef struct {
     uint32_t *initial_sp;
-    sr_handler_t handlers[15 + 32];
+    sr_handler_t handlers[15 + 96];
 } sr_vectors_t;
 
 /* A 24-bit SysTick running from the core clock, extended to 32 bits by
@@ -34,6 +35,7 @@ typedef struct {
  * sr_systick_now reads it, safe against a wrap not yet serviced). */
 void sr_systick_init(void);
 uint32_t sr_systick_now(void);
+uint64_t sr_systick_now64(void);
 void sr_systick_isr(void);
 
 static inline void sr_irq_disable(void) { __asm__ volatile("cpsid i" ::: "memory"); }

@@ -1,8 +1,9 @@
 /*
  * startup.c - reset handler and vector table for the bare-metal Cortex-M
  * boards: copy .data from flash, zero .bss, paint the stack (so the
- * high-water mark can be measured), call main(). Unused exceptions land in
- * sr_board_fault(), which each board defines (report and stop).
+ * high-water mark can be measured), call main(). Faults land in
+ * sr_board_fault() (report and stop) and interrupts in sr_board_irq(n),
+ * both defined by each board.
  */
 #include <stdint.h>
 #include "cortexm.h"
@@ -11,15 +12,23 @@ extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sstack, _estack;
 
 int main(void);
 void sr_board_fault(uint32_t exception);
+void sr_board_irq(uint32_t irq);
 void Reset_Handler(void);
 
 #define STACK_PAINT 0xC0FFEE11u
 
+/* Every exception but Reset and SysTick: IRQs go to the board's
+ * sr_board_irq(n), faults to sr_board_fault(exception number). */
 static void fault_handler(void)
 {
     uint32_t ipsr;
     __asm__ volatile("mrs %0, ipsr" : "=r"(ipsr));
-    sr_board_fault(ipsr & 0x1FFu);
+    ipsr &= 0x1FFu;
+    if (ipsr >= 16u) {
+        sr_board_irq(ipsr - 16u);
+    } else {
+        sr_board_fault(ipsr);
+    }
 }
 
 void Reset_Handler(void)
@@ -61,6 +70,10 @@ static void systick_handler(void)
 __attribute__((section(".vectors"), used)) static const sr_vectors_t vectors = {
     &_estack,
     { Reset_Handler, F, F, F, F, F, 0, 0, 0, 0, F, F, 0, F, systick_handler,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
       F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
       F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F }
 };

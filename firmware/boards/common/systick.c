@@ -5,12 +5,13 @@
  * one to `wraps`. A reader takes VAL with interrupts off and checks the
  * pending bit: if the wrap happened but its interrupt has not run yet, it
  * re-reads VAL (now certainly after the wrap) and counts the wrap itself,
- * so the count never runs backwards. Ticks = wraps * 2^24 + (0xFFFFFF - VAL)
- * modulo 2^32, which is all a difference of two readings needs.
+ * so the count never runs backwards. Ticks = wraps * 2^24 + (0xFFFFFF - VAL),
+ * 56 bits wide; the 32-bit reading is that modulo 2^32, which is all a
+ * difference of two readings needs.
  */
 #include "cortexm.h"
 
-static volatile uint32_t wraps;
+static volatile uint32_t wraps; /* 2^32 wraps of 2^24 ticks: never, in practice */
 
 void sr_systick_init(void)
 {
@@ -30,6 +31,11 @@ void sr_systick_isr(void)
 
 uint32_t sr_systick_now(void)
 {
+    return (uint32_t)sr_systick_now64();
+}
+
+uint64_t sr_systick_now64(void)
+{
     uint32_t w, v;
     sr_irq_disable();
     v = SYST_CVR;
@@ -39,5 +45,5 @@ uint32_t sr_systick_now(void)
         w++;
     }
     sr_irq_enable();
-    return (w << 24) + (0x00FFFFFFu - v);
+    return ((uint64_t)w << 24) + (0x00FFFFFFu - v);
 }

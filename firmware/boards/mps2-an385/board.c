@@ -93,6 +93,13 @@ void sr_board_fault(uint32_t exception)
     sh_exit(0);
 }
 
+void sr_board_irq(uint32_t irq);
+void sr_board_irq(uint32_t irq)
+{
+    sh_put_dec("scanray: unexpected interrupt ", irq);
+    sh_exit(0);
+}
+
 #if SR_ASSERTS
 void sr_assert_fail(const char *file, int line)
 {

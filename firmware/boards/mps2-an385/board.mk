@@ -11,3 +11,7 @@ fw-mps2-an385: $(BUILD)/sim/demo_blob.c
 ifneq ($(HAVE_ARM_CC),)
 ALL_TARGETS += fw-mps2-an385
 endif
+
+flash-mps2-an385:
+	@echo "flash: mps2-an385 runs in QEMU, there is nothing to flash: make qemu PORT=4444"
+.PHONY: flash-mps2-an385

@@ -1,0 +1,425 @@
+/*
+ * board.c - scanray on the WeAct "Black Pill" (STM32F411CE).
+ *
+ * Clock: HSE 25 MHz -> PLL (M 25, N 200, P 2) -> SYSCLK 100 MHz; AHB and
+ * APB2 100 MHz, APB1 50 MHz; flash 3 wait states at 3.3 V, voltage scale 1.
+ * Panel on SPI1 (PA5 SCK, PA7 MOSI, AF5; transmit-only, mode 3) with
+ * software CS on PA4, DC PB0, RESET PB1, backlight PB10. Commands and
+ * parameters go out byte by byte; a line of pixels goes out by DMA2
+ * stream 3 channel 3 with SPI in 16-bit frames, so the CPU's RGB565 words
+ * leave MSB first with no byte swap and the next line renders meanwhile.
+ * Link: USART1 (PA9 TX, PA10 RX, AF7), received by interrupt into a ring
+ * buffer so nothing is lost while the app is busy. STATS: SysTick at the
+ * core clock, reported in microseconds. The LED on PC13 (active low) is on
+ * once the panel is initialised and blinks fast on a fault.
+ */
+#include <stddef.h>
+#include <stdint.h>
+
+#include "cortexm.h"
+#include "sr_app.h"
+#include "sr_panel.h"
+
+#ifndef SR_BOARD_PANEL
+#define SR_BOARD_PANEL "st7789-240x240"
+#endif
+#ifndef SR_BOARD_ROTATION
+#define SR_BOARD_ROTATION 0
+#endif
+#ifndef SR_BOARD_BAUD
+#define SR_BOARD_BAUD 921600u
+#endif
+
+#define CORE_HZ 100000000u
+#define TICKS_PER_MS (CORE_HZ / 1000u)
+
+/* RCC, FLASH, PWR */
+#define RCC_CR       SR_REG(0x40023800u)
+#define RCC_PLLCFGR  SR_REG(0x40023804u)
+#define RCC_CFGR     SR_REG(0x40023808u)
+#define RCC_AHB1ENR  SR_REG(0x40023830u)
+#define RCC_APB1ENR  SR_REG(0x40023840u)
+#define RCC_APB2ENR  SR_REG(0x40023844u)
+#define FLASH_ACR    SR_REG(0x40023C00u)
+#define PWR_CR       SR_REG(0x40007000u)
+
+/* GPIO */
+#define GPIOA 0x40020000u
+#define GPIOB 0x40020400u
+#define GPIOC 0x40020800u
+#define GPIO_MODER(p)   SR_REG((p) + 0x00u)
+#define GPIO_OSPEEDR(p) SR_REG((p) + 0x08u)
+#define GPIO_BSRR(p)    SR_REG((p) + 0x18u)
+#define GPIO_AFRL(p)    SR_REG((p) + 0x20u)
+#define GPIO_AFRH(p)    SR_REG((p) + 0x24u)
+
+/* SPI1 */
+#define SPI1_CR1 SR_REG(0x40013000u)
+#define SPI1_CR2 SR_REG(0x40013004u)
+#define SPI1_SR  SR_REG(0x40013008u)
+#define SPI1_DR  SR_REG(0x4001300Cu)
+#define SPI_CR1_CPHA  (1u << 0)
+#define SPI_CR1_CPOL  (1u << 1)
+#define SPI_CR1_MSTR  (1u << 2)
+#define SPI_CR1_SPE   (1u << 6)
+#define SPI_CR1_SSI   (1u << 8)
+#define SPI_CR1_SSM   (1u << 9)
+#define SPI_CR1_DFF   (1u << 11)
+#define SPI_CR1_BIDIOE (1u << 14)
+#define SPI_CR1_BIDIMODE (1u << 15)
+#define SPI_CR2_TXDMAEN (1u << 1)
+#define SPI_SR_TXE (1u << 1)
+#define SPI_SR_BSY (1u << 7)
+
+/* DMA2 stream 3 */
+#define DMA2_LISR  SR_REG(0x40026400u)
+#define DMA2_LIFCR SR_REG(0x40026408u)
+#define DMA2_S3CR  SR_REG(0x40026458u)
+#define DMA2_S3NDTR SR_REG(0x4002645Cu)
+#define DMA2_S3PAR SR_REG(0x40026460u)
+#define DMA2_S3M0AR SR_REG(0x40026464u)
+#define DMA2_S3FCR SR_REG(0x4002646Cu)
+#define DMA_S3_FLAGS (0x3Du << 22) /* FEIF3, DMEIF3, TEIF3, HTIF3, TCIF3 */
+#define DMA_TCIF3 (1u << 27)
+#define DMA_TEIF3 (1u << 25)
+
+/* USART1 */
+#define USART1_SR  SR_REG(0x40011000u)
+#define USART1_DR  SR_REG(0x40011004u)
+#define USART1_BRR SR_REG(0x40011008u)
+#define USART1_CR1 SR_REG(0x4001100Cu)
+#define USART_SR_ORE  (1u << 3)
+#define USART_SR_RXNE (1u << 5)
+#define USART_SR_TXE  (1u << 7)
+#define USART1_IRQ 37u
+
+/* Pins */
+#define PIN_CS   4u  /* PA4 */
+#define PIN_DC   0u  /* PB0 */
+#define PIN_RST  1u  /* PB1 */
+#define PIN_BL   10u /* PB10 */
+#define PIN_LED  13u /* PC13, active low */
+
+static void pin_write(uint32_t port, uint32_t pin, uint32_t level)
+{
+    GPIO_BSRR(port) = level ? (1u << pin) : (1u << (pin + 16u));
+}
+
+static void pin_mode(uint32_t port, uint32_t pin, uint32_t mode, uint32_t af)
+{
+    GPIO_MODER(port) = (GPIO_MODER(port) & ~(3u << (2u * pin))) | (mode << (2u * pin));
+    GPIO_OSPEEDR(port) |= 3u << (2u * pin); /* very high speed */
+    if (pin < 8u) {
+        GPIO_AFRL(port) = (GPIO_AFRL(port) & ~(15u << (4u * pin))) | (af << (4u * pin));
+    } else {
+        GPIO_AFRH(port) = (GPIO_AFRH(port) & ~(15u << (4u * (pin - 8u)))) |
+                          (af << (4u * (pin - 8u)));
+    }
+}
+
+static void clock_init(void)
+{
+    RCC_APB1ENR |= 1u << 28; /* PWREN */
+    PWR_CR |= 3u << 14;      /* VOS: scale 1 (up to 100 MHz) */
+    RCC_CR |= 1u << 16;      /* HSEON */
+    while (!(RCC_CR & (1u << 17))) {
+    }
+    /* PLLM 25, PLLN 200, PLLP 2 (00), source HSE, PLLQ 4 */
+    RCC_PLLCFGR = 25u | (200u << 6) | (0u << 16) | (1u << 22) | (4u << 24);
+    RCC_CR |= 1u << 24; /* PLLON */
+    while (!(RCC_CR & (1u << 25))) {
+    }
+    /* 3 wait states, prefetch, instruction and data caches */
+    FLASH_ACR = 3u | (1u << 8) | (1u << 9) | (1u << 10);
+    while ((FLASH_ACR & 15u) != 3u) {
+    }
+    /* AHB /1, APB1 /2, APB2 /1, then switch to the PLL */
+    RCC_CFGR = (RCC_CFGR & ~((15u << 4) | (7u << 10) | (7u << 13))) | (4u << 10);
+    RCC_CFGR = (RCC_CFGR & ~3u) | 2u;
+    while (((RCC_CFGR >> 2) & 3u) != 2u) {
+    }
+}
+
+/* ---- SysTick: delays and STATS ---- */
+
+static void delay_ms(uint32_t ms)
+{
+    uint32_t t0 = sr_systick_now();
+    while (sr_systick_now() - t0 < ms * TICKS_PER_MS) {
+    }
+}
+
+static uint32_t counter_us(void)
+{
+    return (uint32_t)(sr_systick_now64() / (CORE_HZ / 1000000u));
+}
+
+/* ---- fault reporting: the LED blinks ---- */
+
+void sr_board_fault(uint32_t exception);
+void sr_board_fault(uint32_t exception)
+{
+    (void)exception;
+    for (;;) {
+        volatile uint32_t i;
+        GPIO_BSRR(GPIOC) = 1u << PIN_LED;
+        for (i = 0; i < 2000000u; i++) {
+        }
+        GPIO_BSRR(GPIOC) = 1u << (PIN_LED + 16u);
+        for (i = 0; i < 2000000u; i++) {
+        }
+    }
+}
+
+#if SR_ASSERTS
+void sr_assert_fail(const char *file, int line)
+{
+    (void)file;
+    (void)line;
+    sr_board_fault(0);
+}
+#endif
+
+/* ---- link: USART1, interrupt-driven receive ---- */
+
+#define RX_SIZE 1024u /* power of two */
+static volatile uint8_t rx_ring[RX_SIZE];
+static volatile uint32_t rx_head, rx_tail;
+
+void sr_board_irq(uint32_t irq);
+void sr_board_irq(uint32_t irq)
+{
+    if (irq == USART1_IRQ) {
+        uint32_t sr = USART1_SR;
+        if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
+            uint8_t b = (uint8_t)USART1_DR; /* also clears ORE */
+            if (((rx_head + 1u) & (RX_SIZE - 1u)) != rx_tail) {
+                rx_ring[rx_head] = b;
+                rx_head = (rx_head + 1u) & (RX_SIZE - 1u);
+            }
+        }
+        return;
+    }
+    sr_board_fault(16u + irq);
+}
+
+static void usart_init(void)
+{
+    RCC_APB2ENR |= 1u << 4; /* USART1EN */
+    pin_mode(GPIOA, 9u, 2u, 7u);
+    pin_mode(GPIOA, 10u, 2u, 7u);
+    USART1_BRR = (CORE_HZ + SR_BOARD_BAUD / 2u) / SR_BOARD_BAUD;
+    USART1_CR1 = (1u << 13) | (1u << 5) | (1u << 3) | (1u << 2); /* UE, RXNEIE, TE, RE */
+    NVIC_ISER(USART1_IRQ / 32u) = 1u << (USART1_IRQ % 32u);
+}
+
+static int32_t usart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
+{
+    uint32_t t0 = sr_systick_now(), got = 0;
+    (void)ctx;
+    while (rx_head == rx_tail) {
+        if (sr_systick_now() - t0 >= timeout_ms * TICKS_PER_MS) {
+            return 0;
+        }
+    }
+    while (got < n && rx_head != rx_tail) {
+        buf[got++] = rx_ring[rx_tail];
+        rx_tail = (rx_tail + 1u) & (RX_SIZE - 1u);
+    }
+    return (int32_t)got;
+}
+
+static int32_t usart_write(void *ctx, const uint8_t *buf, uint32_t n)
+{
+    uint32_t i;
+    (void)ctx;
+    for (i = 0; i < n; i++) {
+        while (!(USART1_SR & USART_SR_TXE)) {
+        }
+        USART1_DR = buf[i];
+    }
+    return (int32_t)n;
+}
+
+static const sr_transport_t link = { NULL, usart_read, usart_write };
+
+/* ---- panel bus: SPI1 + DMA2 stream 3 ---- */
+
+static uint32_t spi_cr1_base;
+
+static void spi_idle(void)
+{
+    while (!(SPI1_SR & SPI_SR_TXE)) {
+    }
+    while (SPI1_SR & SPI_SR_BSY) {
+    }
+}
+
+static void spi_frame16(int on)
+{
+    spi_idle();
+    SPI1_CR1 = spi_cr1_base;
+    SPI1_CR1 = spi_cr1_base | (on ? SPI_CR1_DFF : 0u) | SPI_CR1_SPE;
+}
+
+static int bus_cmd(void *ctx, uint8_t cmd)
+{
+    (void)ctx;
+    spi_idle();
+    pin_write(GPIOB, PIN_DC, 0);
+    pin_write(GPIOA, PIN_CS, 0);
+    SPI1_DR = cmd;
+    spi_idle();
+    pin_write(GPIOA, PIN_CS, 1);
+    return 0;
+}
+
+static int bus_data(void *ctx, const uint8_t *data, uint32_t n)
+{
+    uint32_t i;
+    (void)ctx;
+    pin_write(GPIOB, PIN_DC, 1);
+    pin_write(GPIOA, PIN_CS, 0);
+    for (i = 0; i < n; i++) {
+        while (!(SPI1_SR & SPI_SR_TXE)) {
+        }
+        SPI1_DR = data[i];
+    }
+    spi_idle();
+    pin_write(GPIOA, PIN_CS, 1);
+    return 0;
+}
+
+static uint8_t dma_busy;
+
+static int bus_wait(void *ctx)
+{
+    uint32_t t0 = sr_systick_now();
+    int err = 0;
+    (void)ctx;
+    if (!dma_busy) {
+        return 0;
+    }
+    while (!(DMA2_LISR & (DMA_TCIF3 | DMA_TEIF3))) {
+        if (sr_systick_now() - t0 > 100u * TICKS_PER_MS) {
+            err = SR_EBUS_TIMEOUT;
+            break;
+        }
+    }
+    if (DMA2_LISR & DMA_TEIF3) {
+        err = SR_EBUS_IO;
+    }
+    DMA2_S3CR &= ~1u;
+    DMA2_LIFCR = DMA_S3_FLAGS;
+    spi_idle();
+    SPI1_CR2 = 0;
+    pin_write(GPIOA, PIN_CS, 1);
+    spi_frame16(0);
+    dma_busy = 0;
+    return err;
+}
+
+static int bus_pixels(void *ctx, const uint16_t *px, uint32_t n)
+{
+    int err = bus_wait(ctx);
+    if (err) {
+        return err;
+    }
+    if (n == 0u) {
+        return 0;
+    }
+    spi_frame16(1);
+    pin_write(GPIOB, PIN_DC, 1);
+    pin_write(GPIOA, PIN_CS, 0);
+    DMA2_LIFCR = DMA_S3_FLAGS;
+    DMA2_S3PAR = (uint32_t)(uintptr_t)&SPI1_DR;
+    DMA2_S3M0AR = (uint32_t)(uintptr_t)px;
+    DMA2_S3NDTR = n;
+    DMA2_S3FCR = 0; /* direct mode */
+    /* channel 3, 16-bit memory and peripheral, memory increment, mem->periph */
+    DMA2_S3CR = (3u << 25) | (1u << 13) | (1u << 11) | (1u << 10) | (1u << 6);
+    DMA2_S3CR |= 1u; /* EN */
+    SPI1_CR2 = SPI_CR2_TXDMAEN;
+    dma_busy = 1;
+    return 0;
+}
+
+static int bus_pin(void *ctx, uint8_t pin, uint8_t level)
+{
+    (void)ctx;
+    if (pin == SR_PIN_RESET) {
+        pin_write(GPIOB, PIN_RST, level);
+    } else if (pin == SR_PIN_BACKLIGHT) {
+        pin_write(GPIOB, PIN_BL, level);
+    }
+    return 0;
+}
+
+static void bus_delay(void *ctx, uint16_t ms)
+{
+    (void)ctx;
+    delay_ms(ms);
+}
+
+static const sr_bus_t bus = { NULL, bus_cmd, bus_data, bus_pixels, bus_wait, bus_pin, bus_delay };
+
+static void spi_init(uint32_t max_hz)
+{
+    uint32_t br = 0;
+    RCC_AHB1ENR |= (1u << 0) | (1u << 1) | (1u << 2) | (1u << 22); /* GPIOA-C, DMA2 */
+    RCC_APB2ENR |= 1u << 12;                                       /* SPI1EN */
+    pin_mode(GPIOA, 5u, 2u, 5u);
+    pin_mode(GPIOA, 7u, 2u, 5u);
+    pin_write(GPIOA, PIN_CS, 1);
+    pin_mode(GPIOA, PIN_CS, 1u, 0u);
+    pin_mode(GPIOB, PIN_DC, 1u, 0u);
+    pin_write(GPIOB, PIN_RST, 1);
+    pin_mode(GPIOB, PIN_RST, 1u, 0u);
+    pin_write(GPIOB, PIN_BL, 0);
+    pin_mode(GPIOB, PIN_BL, 1u, 0u);
+    pin_write(GPIOC, PIN_LED, 1);
+    pin_mode(GPIOC, PIN_LED, 1u, 0u);
+    /* fPCLK2 / 2^(br+1): the fastest clock the controller allows */
+    while (br < 7u && (CORE_HZ >> (br + 1u)) > max_hz) {
+        br++;
+    }
+    spi_cr1_base = SPI_CR1_CPHA | SPI_CR1_CPOL | SPI_CR1_MSTR | (br << 3) | SPI_CR1_SSI |
+                   SPI_CR1_SSM | SPI_CR1_BIDIMODE | SPI_CR1_BIDIOE;
+    SPI1_CR1 = spi_cr1_base | SPI_CR1_SPE;
+}
+
+/* ---- board ---- */
+
+static sr_mipi_t dev;
+static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
+                            sr_mipi_seam_end, NULL };
+static const sr_board_info_t info = { "stm32f411-blackpill", counter_us, 0u, 1u };
+static sr_app_t app;
+
+__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
+    0x53524946u, (uint32_t)sizeof app.arena, (uint32_t)sizeof app.staging, 0u
+};
+
+int main(void)
+{
+    const sr_panel_desc_t *desc = sr_panel_find(SR_BOARD_PANEL);
+    sr_panel_t *p = &panel;
+    clock_init();
+    sr_systick_init();
+    spi_init(desc != NULL ? desc->max_spi_hz : 10000000u);
+    usart_init();
+    sr_irq_enable();
+    if (desc == NULL || sr_mipi_init(&dev, desc, &bus, (uint8_t)SR_BOARD_ROTATION) != 0) {
+        p = NULL; /* no panel: CAPTURE still works over the link */
+    } else {
+        panel.width = dev.width;
+        panel.height = dev.height;
+        pin_write(GPIOC, PIN_LED, 0);
+    }
+    if (sr_app_init(&app, &link, p, &info) != 0) {
+        sr_board_fault(0);
+    }
+    (void)sr_app_run(&app);
+    sr_board_fault(0);
+    return 0;
+}

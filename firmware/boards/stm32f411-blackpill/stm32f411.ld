@@ -1,0 +1,8 @@
+/* STM32F411CE (WeAct "Black Pill"): 512 KiB flash, 128 KiB SRAM. */
+MEMORY
+{
+    FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 512K
+    RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+}
+STACK_SIZE = 4096;
+INCLUDE cortexm.ld
