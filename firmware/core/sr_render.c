@@ -7,12 +7,17 @@
  * Q2.30, colours Q16.16 linear. Products go through 64 bits.
  *
  * Ranges (why nothing overflows). The loader keeps every scene coordinate
- * within +-64 (SR_COORD_MAX). A hit is accepted only for t < SR_T_MAX
- * (4096) and only if every coordinate of the hit point is within +-SR_FAR
- * (8192), so ray origins stay within +-8192 (raw < 2^29), differences of
- * two points within +-8256 (raw < 2^30), and the three-term 64-bit dot
- * products of such vectors stay below 3 * 2^60. Shading sums are bounded by
- * ambient (<= 16) + 8 lights x 64 x (kd + ks <= 32) < 2^15.
+ * within +-64 (SR_COORD_MAX). A hit point is "near" when t < SR_T_NEAR
+ * (4096) and every coordinate is within +-SR_FAR (8192); only near points
+ * start shadow and reflection rays, so ray origins stay within +-8192 (raw
+ * < 2^29), differences of an origin and a scene point within +-8256 (raw <
+ * 2^30), and the three-term 64-bit dot products of such vectors below
+ * 3 * 2^60. Spheres and triangles lie within +-64, so their hits are always
+ * near. A plane can be hit far away (towards its horizon): such a hit is
+ * placed at t = min(t, SR_T_CLAMP), within +-32256 of the origin (fits
+ * Q16.16), and shaded without shadow rays, its reflection taking the
+ * background in the mirror direction (see the readings below). Shading sums
+ * are bounded by ambient (<= 16) + 8 lights x 64 x (kd + ks <= 32) < 2^15.
  *
  * Primary rays are built without division: the direction of pixel (x, y)
  * scaled by H is  H f + (2x + 1 - W) t r + (H - 2y - 1) t u,  an exact
@@ -30,9 +35,14 @@
  * Readings of the spec this implementation chose (also in the closing
  * notes of issue 2):
  *  - "miss if d.n = 0" is taken in fixed point: d.n rounding to 0 misses.
- *  - Hits at t >= 4096 scene units (256x the compiled scene's size) or
- *    beyond +-8192 are misses, so an infinite plane ends there; only
- *    pixels within a hair of the horizon can differ.
+ *  - Far plane hits (t >= 4096 scene units, 256x the compiled scene's
+ *    size, or beyond +-8192): Q16.16 cannot carry rays from there, and the
+ *    checker phase there is below the format's precision anyway. Such a
+ *    point is shaded unshadowed (its shadow ray would cross 4096+ units at
+ *    a grazing angle), its reflection is the background in the mirror
+ *    direction (what a ray leaving the scene's far outskirts sees), and
+ *    beyond t = 24000 the hit is placed at t = 24000 along the ray. The
+ *    pixels this touches are the rows a hair above the horizon.
  *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
  *    lit point.
  *  - The sphere normal is (p - c) / rho as the spec says, computed as
@@ -44,8 +54,10 @@
 #include "sr_render.h"
 #include "sr_fx_tables.h"
 
-#define SR_T_MAX ((sr_fx_t)4096 * SR_FX_ONE)
-#define SR_FAR   ((sr_fx_t)8192 * SR_FX_ONE)
+#define SR_T_NEAR  ((sr_fx_t)4096 * SR_FX_ONE)
+#define SR_FAR     ((sr_fx_t)8192 * SR_FX_ONE)
+#define SR_T_CLAMP ((sr_fx_t)24000 * SR_FX_ONE)
+#define SR_T_INF   INT32_MAX
 /* Culling margin, scene units: covers the fixed-point sphere test's error
  * (its d^2 may be off by up to 2^-7, i.e. a radius by up to 2^-3.5) and the
  * cull test's own rounding, so culling never drops an object a ray hits. */
@@ -126,7 +138,7 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 /* First t > 0 where ray meets the sphere, if below tmax; else -1. */
 static sr_fx_t hit_sphere(const sr_sphere_t *s, const ray_t *ray, sr_fx_t tmax)
 {
-    sr_vec3_t oc;
+    sr_vec3_t oc, q;
     sr_fx_t tca, thc, t;
     int64_t d2, r2;
     oc.x = s->center.x - ray->o.x;
@@ -137,13 +149,17 @@ static sr_fx_t hit_sphere(const sr_sphere_t *s, const ray_t *ray, sr_fx_t tmax)
     if (tca <= -s->radius || tca - s->radius >= tmax) {
         return -1;
     }
-    d2 = sr_dot_fx64(&oc, &oc) - (int64_t)tca * tca;
+    /* d^2 = |oc|^2 - tca^2 computed as |oc - tca d|^2: the perpendicular
+     * part is insensitive to tca's rounding (first order), where the
+     * difference of squares would carry 2 |tca| 2^-16 of error into thc and
+     * pull every hit point inside the sphere. */
+    q.x = oc.x - sr_mul_unit(tca, ray->d.x);
+    q.y = oc.y - sr_mul_unit(tca, ray->d.y);
+    q.z = oc.z - sr_mul_unit(tca, ray->d.z);
+    d2 = sr_dot_fx64(&q, &q);
     r2 = (int64_t)s->radius * s->radius;
     if (d2 > r2) {
         return -1;
-    }
-    if (d2 < 0) {
-        d2 = 0;
     }
     thc = (sr_fx_t)sr_sqrt_u64((uint64_t)(r2 - d2));
     t = tca - thc;
@@ -156,7 +172,8 @@ static sr_fx_t hit_sphere(const sr_sphere_t *s, const ray_t *ray, sr_fx_t tmax)
     return t < tmax ? t : -1;
 }
 
-/* t of the plane n.p = k if 0 < t < tmax, else -1. *dn_out gets d.n. */
+/* t of the plane n.p = k if 0 < t < tmax, else -1; a t beyond SR_T_CLAMP
+ * is returned as SR_T_CLAMP (only planes get that far). *dn_out gets d.n. */
 static sr_fx_t hit_plane(const sr_vec3_t *n, sr_fx_t k, const ray_t *ray, sr_fx_t tmax,
                          sr_unit_t *dn_out)
 {
@@ -173,12 +190,15 @@ static sr_fx_t hit_plane(const sr_vec3_t *n, sr_fx_t k, const ray_t *ray, sr_fx_
     }
     an = num < 0 ? (uint32_t)(-num) : (uint32_t)num;
     ad = dn < 0 ? (uint32_t)(-dn) : (uint32_t)dn;
-    /* t = an / ad (Q16.16 over Q2.30); t < tmax <=> an 2^30 < tmax ad. */
-    if (((uint64_t)an << 30) >= (uint64_t)tmax * ad) {
+    /* t = an / ad (Q16.16 over Q2.30); t < x <=> an 2^30 < x ad. */
+    if (((uint64_t)an << 30) >= (uint64_t)SR_T_CLAMP * ad) {
+        num = SR_T_CLAMP;
+    } else if (((uint64_t)an << 30) >= (uint64_t)tmax * ad) {
         return -1;
+    } else {
+        num = sr_div_q((int32_t)an, (int32_t)ad, 30);
     }
-    num = sr_div_q((int32_t)an, (int32_t)ad, 30);
-    return num > 0 ? num : -1;
+    return num > 0 && num < tmax ? num : -1;
 }
 
 /* 1 when the ray certainly misses the sphere (c, r) before tmax. tca is
@@ -368,7 +388,7 @@ static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
 
 /* Local shading L at p with facing normal n, base colour c, mirror m. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
-                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, sr_vec3_t *L)
+                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
 {
     const sr_scene_t *s = rc->scene;
     ray_t sh;
@@ -392,7 +412,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         if (ndl <= 0) {
             continue;
         }
-        if (s->flags & SR_SCENE_SHADOWS) {
+        if ((s->flags & SR_SCENE_SHADOWS) && !far) {
             rc->rays++;
             if (occluded(rc, &sh, dist)) {
                 continue;
@@ -423,11 +443,12 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
     colour->x = colour->y = colour->z = 0;
     for (depth = 0; depth <= s->max_bounces; depth++) {
         hit_t h;
-        sr_vec3_t p, gn, n, m, L;
+        sr_vec3_t p, gn, n, m, L, bg;
         const sr_material_t *mat;
         sr_unit_t dn;
         sr_fx_t kr, wl;
-        h.t = SR_T_MAX;
+        int far;
+        h.t = SR_T_INF;
         h.kind = KIND_NONE;
         h.index = 0;
         rc->rays++;
@@ -436,23 +457,19 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         } else {
             nearest_all(rc, ray, &h);
         }
-        if (h.kind != KIND_NONE) {
-            p.x = ray->o.x + sr_mul_unit(h.t, ray->d.x);
-            p.y = ray->o.y + sr_mul_unit(h.t, ray->d.y);
-            p.z = ray->o.z + sr_mul_unit(h.t, ray->d.z);
-            if (p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR || p.y < -SR_FAR ||
-                p.z > SR_FAR || p.z < -SR_FAR) {
-                h.kind = KIND_NONE;
-            }
-        }
         if (h.kind == KIND_NONE) {
-            sr_vec3_t bg;
             background(s, &ray->d, &bg);
             colour->x += sr_fx_mul(w, bg.x);
             colour->y += sr_fx_mul(w, bg.y);
             colour->z += sr_fx_mul(w, bg.z);
             return;
         }
+        p.x = ray->o.x + sr_mul_unit(h.t, ray->d.x);
+        p.y = ray->o.y + sr_mul_unit(h.t, ray->d.y);
+        p.z = ray->o.z + sr_mul_unit(h.t, ray->d.z);
+        far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
+              p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
+        SR_ASSERT(!far || h.kind == KIND_PLANE);
         if (h.kind == KIND_SPHERE) {
             const sr_sphere_t *sp = &s->spheres[h.index];
             /* (p - c) / rho in Q2.30; |p - c| ~ rho keeps the product < 2^54 */
@@ -479,7 +496,7 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         m.x = ray->d.x - (int32_t)(((int64_t)dn * n.x) >> 29);
         m.y = ray->d.y - (int32_t)(((int64_t)dn * n.y) >> 29);
         m.z = ray->d.z - (int32_t)(((int64_t)dn * n.z) >> 29);
-        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, &L);
+        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
         kr = depth < s->max_bounces ? mat->kr : 0;
         wl = sr_fx_mul(w, SR_FX_ONE - kr);
         colour->x += sr_fx_mul(wl, L.x);
@@ -489,6 +506,14 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
             return;
         }
         w = sr_fx_mul(w, kr);
+        if (far) {
+            /* no ray can start out there: take what it would see */
+            background(s, &m, &bg);
+            colour->x += sr_fx_mul(w, bg.x);
+            colour->y += sr_fx_mul(w, bg.y);
+            colour->z += sr_fx_mul(w, bg.z);
+            return;
+        }
         ray->o.x = p.x + sr_mul_unit(s->bias, n.x);
         ray->o.y = p.y + sr_mul_unit(s->bias, n.y);
         ray->o.z = p.z + sr_mul_unit(s->bias, n.z);
