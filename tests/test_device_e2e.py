@@ -1,0 +1,141 @@
+"""End to end, with the real CLI and the real simulator as a device, over a
+real pty and over TCP: upload each scene in scenes/, capture it, and compare
+with `scanray render --format rgb565` at the same size - identical pixels.
+Also: info, stats, camera, orbit and that the device keeps its scene from
+one connection to the next.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from device_helpers import SCENES, SimDevice, cli, pixels
+from PIL import Image
+
+from conftest import require_file
+
+W, H = 80, 60
+
+
+@pytest.fixture(scope="module", params=["pty", "tcp"])
+def device(request: pytest.FixtureRequest) -> Iterator[SimDevice]:
+    from device_helpers import SIM
+
+    require_file(SIM, "run `make` first")
+    with SimDevice(request.param) as d:
+        yield d
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path, int, int], Path]:
+    """`scanray render --format rgb565` outputs, made once per scene and size."""
+    cache: dict[tuple[str, int, int], Path] = {}
+    base = tmp_path_factory.mktemp("ref")
+
+    def get(scene: Path, w: int, h: int) -> Path:
+        key = (scene.name, w, h)
+        if key not in cache:
+            out = base / f"{scene.stem}_{w}x{h}.png"
+            p = cli("render", str(scene), "-o", str(out), "--width", str(w), "--height", str(h),
+                    "--format", "rgb565")
+            assert p.returncode == 0, p.stderr
+            cache[key] = out
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
+def test_upload_capture_equals_render(device: SimDevice, reference: Callable[[Path, int, int], Path],
+                                      scene: Path,
+                                      tmp_path: Path) -> None:
+    up = cli("upload", str(scene), "--port", device.url, "--no-progress")
+    assert up.returncode == 0, up.stderr
+    assert "committed" in up.stdout
+    out = tmp_path / "cap.png"
+    cap = cli("capture", "--port", device.url, "-o", str(out), "--width", str(W),
+              "--height", str(H), "--no-progress")
+    assert cap.returncode == 0, cap.stderr
+    got, want = pixels(out), pixels(reference(scene, W, H))
+    assert got.shape == want.shape == (H, W, 3)
+    diff = np.argwhere(got != want)
+    assert diff.size == 0, f"{len(diff)} channel values differ, first at {diff[:3].tolist()}"
+
+
+def test_full_size_frame(device: SimDevice, reference: Callable[[Path, int, int], Path],
+                         tmp_path: Path) -> None:
+    scene = next(s for s in SCENES if s.name == "classic.toml")
+    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    out = tmp_path / "full.png"
+    cap = cli("capture", "--port", device.url, "-o", str(out), "--width", "240",
+              "--height", "240")
+    assert cap.returncode == 0, cap.stderr
+    assert np.array_equal(pixels(out), pixels(reference(scene, 240, 240)))
+    st = cli("stats", "--port", device.url)
+    assert st.returncode == 0, st.stderr
+    lines = dict(line.split(": ", 1) for line in st.stdout.splitlines())
+    assert lines["board"] == "sim"
+    assert lines["frame"].startswith("240 x 240")
+    assert lines["lines"] == "240" and lines["pixels"] == str(240 * 240)
+    assert int(lines["rays"]) >= 240 * 240  # at least the primary rays
+    assert "time per pixel" in lines  # the sim counts microseconds, not instructions
+
+
+def test_info(device: SimDevice) -> None:
+    p = cli("info", "--port", device.url)
+    assert p.returncode == 0, p.stderr
+    lines = dict(line.split(": ", 1) for line in p.stdout.splitlines())
+    assert lines["board"] == "sim"
+    assert lines["protocol"] == "1"
+    assert lines["panel"].startswith("240 x 240")
+    assert lines["scene capacity"] == "16384 bytes"
+    assert "capture" in lines["features"]
+
+
+def test_scene_survives_reconnect(device: SimDevice, tmp_path: Path) -> None:
+    scene = next(s for s in SCENES if s.name == "mirrors.toml")
+    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert cli("capture", "--port", device.url, "-o", str(a), "--width", "32",
+               "--height", "24").returncode == 0
+    assert cli("capture", "--port", device.url, "-o", str(b), "--width", "32",
+               "--height", "24").returncode == 0
+    assert np.array_equal(pixels(a), pixels(b))
+
+
+def test_camera_and_orbit(device: SimDevice, tmp_path: Path) -> None:
+    scene = next(s for s in SCENES if s.name == "classic.toml")
+    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    before = tmp_path / "before.png"
+    assert cli("capture", "--port", device.url, "-o", str(before), "--width", "48",
+               "--height", "36").returncode == 0
+    cam = cli("camera", "--port", device.url, "--position", "0", "2", "-6", "--look-at",
+              "0", "1", "0")
+    assert cam.returncode == 0, cam.stderr
+    lines = dict(line.split(": ", 1) for line in cam.stdout.splitlines())
+    pos = [float(x) for x in lines["position"].split()]
+    assert np.allclose(pos, [0, 2, -6], atol=1e-3)
+    assert np.allclose([float(x) for x in lines["look at"].split()], [0, 1, 0], atol=1e-3)
+    after = tmp_path / "after.png"
+    assert cli("capture", "--port", device.url, "-o", str(after), "--width", "48",
+               "--height", "36").returncode == 0
+    assert not np.array_equal(pixels(before), pixels(after)), "the camera did not move"
+    gif = tmp_path / "orbit.gif"
+    orb = cli("orbit", "--port", device.url, "--frames", "4", "-o", str(gif), "--width", "24",
+              "--height", "18", "--no-progress")
+    assert orb.returncode == 0, orb.stderr
+    with Image.open(gif) as im:
+        assert im.n_frames == 4 and im.size == (24, 18)
+        frames = []
+        for k in range(4):
+            im.seek(k)
+            frames.append(np.asarray(im.convert("RGB")))
+    assert not np.array_equal(frames[0], frames[2]), "orbit frames do not move"
+    # the orbit puts the camera back
+    again = tmp_path / "again.png"
+    assert cli("capture", "--port", device.url, "-o", str(again), "--width", "48",
+               "--height", "36").returncode == 0
+    assert np.array_equal(pixels(after), pixels(again))
