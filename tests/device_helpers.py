@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 from PIL import Image
@@ -75,7 +76,7 @@ class SimDevice:
             if f:
                 f.close()
 
-    def __enter__(self) -> SimDevice:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_file
 from device_helpers import SCENES, SimDevice, cli, pixels
 from PIL import Image
-
-from conftest import require_file
 
 W, H = 80, 60
 
