@@ -253,20 +253,21 @@ def test_bad_scene(tmp_path: Path, name: str, text: str, keypath: str, reason: s
     scene = tmp_path / name
     scene.write_text(text)
     out = tmp_path / "out.srb"
-    for args in (["check", str(scene)], ["compile", str(scene), "-o", str(out)]):
-        proc = subprocess.run(scanray_cmd() + args, capture_output=True, text=True, timeout=60,
-                          check=False)
-        err = proc.stderr
+    runs = [["check", str(scene)], ["compile", str(scene), "-o", str(out)]]
+    # both at once: independent processes, and the suite stays fast
+    procs = [subprocess.Popen(scanray_cmd() + args, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for args in runs]
+    results = [p.communicate(timeout=60) for p in procs]
+    prefix = f"scanray: error: {scene}: {keypath}: " if keypath else f"scanray: error: {scene}: "
+    for args, proc, (stdout, err) in zip(runs, procs, results, strict=True):
         assert proc.returncode == 2, (args, proc.returncode, err)
         assert "Traceback" not in err, err
-        prefix = f"scanray: error: {scene}: {keypath}: " if keypath else \
-            f"scanray: error: {scene}: "
         assert prefix in err, f"expected {prefix!r} in {err!r}"
         assert reason in err.split(prefix, 1)[1], err
         assert err.count("\n") == 1, err  # one line, nothing else
-        assert proc.stdout == "", proc.stdout
-        assert not out.exists()
-        assert sorted(p.name for p in tmp_path.iterdir()) == [name], "stray output files"
+        assert stdout == "", stdout
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name], "stray output files"
 
 
 def test_case_table_is_large_and_distinct() -> None:
