@@ -63,6 +63,8 @@ TEST_TARGETS += fuzz-scene
 
 bench-core: ## host instructions/pixel per scene (culling on/off), core size, render-path stack and RAM
 	$(VPY) tools/bench_core.py
+	@echo "## Accuracy against the double-precision reference at 240x240"
+	$(VPY) tests/accuracy_report.py
 
 BENCH_TARGETS += bench-core
 .PHONY: bench-core
