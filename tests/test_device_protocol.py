@@ -127,7 +127,7 @@ def test_bad_crc_and_truncated(raw: Raw) -> None:
     from cobs import cobs
 
     raw.send_raw(cobs.encode(bytes(good)) + b"\x00")
-    code, detail, text = err(raw.recv())
+    code, _detail, text = err(raw.recv())
     assert code == Code.FRAME and "CRC" in text
     raw.send_raw(link.encode(T.PING, 9, b"hello")[:6] + b"\x00")
     assert err(raw.recv())[0] == Code.FRAME
@@ -280,14 +280,14 @@ def test_camera_range_checks(dev: SimDevice) -> None:
         c.upload(blob_of("units_mm.toml"))  # ~20 m in mm: 2e4 units
         start = c.camera()
         cases = [
-            (dict(position=(1e9, 0.0, 0.0)), Code.RANGE),  # a million km
-            (dict(position=(float("nan"), 0.0, 0.0)), Code.RANGE),
-            (dict(look_at=(0.0, float("inf"), 0.0)), Code.RANGE),
-            (dict(up=(0.0, 0.0, 0.0)), Code.RANGE),
-            (dict(position=(10000.0, 600.0, -20000.0), look_at=(10000.0, 600.0, -20000.0)),
+            ({"position": (1e9, 0.0, 0.0)}, Code.RANGE),  # a million km
+            ({"position": (float("nan"), 0.0, 0.0)}, Code.RANGE),
+            ({"look_at": (0.0, float("inf"), 0.0)}, Code.RANGE),
+            ({"up": (0.0, 0.0, 0.0)}, Code.RANGE),
+            ({"position": (10000.0, 600.0, -20000.0), "look_at": (10000.0, 600.0, -20000.0)},
              Code.CAMERA),
-            (dict(position=(10000.0, 5000.0, -20000.0), look_at=(10000.0, 0.0, -20000.0),
-                  up=(0.0, 1.0, 0.0)), Code.CAMERA),  # up parallel to the view
+            ({"position": (10000.0, 5000.0, -20000.0), "look_at": (10000.0, 0.0, -20000.0),
+                  "up": (0.0, 1.0, 0.0)}, Code.CAMERA),  # up parallel to the view
         ]
         for kwargs, code in cases:
             with pytest.raises(DeviceError) as e:
