@@ -492,10 +492,11 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
             n.z = -n.z;
             dn = -dn;
         }
-        /* m = d - 2 (d.n) n */
-        m.x = ray->d.x - (int32_t)(((int64_t)dn * n.x) >> 29);
-        m.y = ray->d.y - (int32_t)(((int64_t)dn * n.y) >> 29);
-        m.z = ray->d.z - (int32_t)(((int64_t)dn * n.z) >> 29);
+        /* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31
+         * when d = -n, though m itself is a unit vector */
+        m.x = (int32_t)(ray->d.x - (((int64_t)dn * n.x) >> 29));
+        m.y = (int32_t)(ray->d.y - (((int64_t)dn * n.y) >> 29));
+        m.z = (int32_t)(ray->d.z - (((int64_t)dn * n.z) >> 29));
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
         kr = depth < s->max_bounces ? mat->kr : 0;
         wl = sr_fx_mul(w, SR_FX_ONE - kr);
