@@ -1,0 +1,234 @@
+"""The device subcommands' errors, through the real CLI: every one a clear
+`scanray: error: ...` sentence, never a traceback - port missing, busy, no
+permission, nothing answers, nothing listening, protocol mismatch, scene too
+large for the device, device error packets. A scripted fake device (a tiny
+TCP server speaking the protocol) stands in where the simulator cannot
+misbehave on purpose; `stats` on an instruction-counting board prints
+`instructions per pixel`.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import socket
+import struct
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import serial
+from conftest import require_file
+from device_helpers import ROOT, SIM, SimDevice, assert_user_error, cli
+from scanray import link
+from scanray.client import _open_error
+from scanray.link import T
+
+CLASSIC = ROOT / "scenes" / "classic.toml"
+
+
+def hello_payload(version: int = 1, capacity: int = 16384, features: int = 0x1B,
+                  board: str = "fake-m3") -> bytes:
+    head = struct.pack("<HHIIHHBBHHHIHbB", version, 512, capacity, features, 240, 240, 1, 0,
+                       320, 240, 240, 0, 4096, 0, 0)
+    fw = b"9.9.9"
+    return head + bytes([len(board)]) + board.encode() + bytes([len(fw)]) + fw
+
+
+class FakeDevice:
+    """Answers each request with handler(type, seq, payload) -> list of (type, payload)."""
+
+    def __init__(self, handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> None:
+        self.handler = handler
+        self.srv = socket.socket()
+        self.srv.bind(("127.0.0.1", 0))
+        self.srv.listen(4)
+        self.srv.settimeout(0.2)
+        self.url = f"socket://127.0.0.1:{self.srv.getsockname()[1]}"
+        self.stop_flag = False
+        self.t = threading.Thread(target=self._run, daemon=True)
+        self.t.start()
+
+    def _run(self) -> None:
+        while not self.stop_flag:
+            try:
+                c, _ = self.srv.accept()
+            except OSError:
+                continue
+            c.settimeout(0.2)
+            dec = link.Decoder()
+            with c:
+                while not self.stop_flag:
+                    try:
+                        data = c.recv(4096)
+                    except TimeoutError:
+                        continue
+                    except OSError:
+                        break
+                    if not data:
+                        break
+                    for p in dec.feed(data):
+                        if isinstance(p, link.Packet):
+                            for t, pl in self.handler(p.type, p.seq, p.payload):
+                                c.sendall(link.encode(t, p.seq, pl))
+
+    def close(self) -> None:
+        self.stop_flag = True
+        self.t.join(timeout=2)
+        self.srv.close()
+
+
+@pytest.fixture
+def fake() -> Iterator[Callable[..., FakeDevice]]:
+    made: list[FakeDevice] = []
+
+    def make(handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> FakeDevice:
+        d = FakeDevice(handler)
+        made.append(d)
+        return d
+
+    yield make
+    for d in made:
+        d.close()
+
+
+def test_port_missing() -> None:
+    p = cli("info", "--port", "/dev/ttyscanray-nonexistent", "--timeout", "0.2")
+    assert_user_error(p, "does not exist", "scanray ports")
+
+
+def test_nothing_listening() -> None:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    p = cli("info", "--port", f"socket://127.0.0.1:{port}")
+    assert_user_error(p, "nothing is listening")
+
+
+def test_nothing_answers_on_a_silent_pty() -> None:
+    master, slave = os.openpty()
+    try:
+        t0 = time.monotonic()
+        p = cli("info", "--port", os.ttyname(slave), "--timeout", "0.1", "--retries", "2")
+        took = time.monotonic() - t0
+        assert_user_error(p, "nothing answers", "powered", "3 tries")
+        assert took < 10
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_port_busy() -> None:
+    require_file(SIM, "run `make` first")
+    with SimDevice("pty") as d:
+        holder = serial.Serial(d.url, exclusive=True)
+        try:
+            p = cli("info", "--port", d.url)
+            assert_user_error(p, "busy")
+        finally:
+            holder.close()
+        assert cli("info", "--port", d.url).returncode == 0
+
+
+def test_permission_message() -> None:
+    msg = _open_error("/dev/ttyACM0", serial.SerialException(errno.EACCES, "Permission denied"))
+    assert "dialout" in msg and "usermod" in msg
+    if os.geteuid() == 0:
+        pytest.skip("running as root: a real permission error cannot happen here "
+                    "(the message itself was checked above)")
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    try:
+        os.chmod(path, 0)
+        assert_user_error(cli("info", "--port", path), "dialout")
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_protocol_mismatch(fake: Callable[..., FakeDevice]) -> None:
+    d = fake(lambda t, s, p: [(t | 0x80, hello_payload(version=2))] if t == T.HELLO else [])
+    p = cli("info", "--port", d.url, "--timeout", "0.3")
+    assert_user_error(p, "version 2", "version 1", "mismatch")
+
+
+def test_scene_larger_than_capacity(fake: Callable[..., FakeDevice]) -> None:
+    d = fake(lambda t, s, p: [(t | 0x80, hello_payload(capacity=100))] if t == T.HELLO else [])
+    p = cli("upload", str(CLASSIC), "--port", d.url, "--timeout", "0.3")
+    assert_user_error(p, "larger than the 100 bytes", "fake-m3")
+    size = int(p.stderr.split("scene is ")[1].split()[0])
+    assert size > 100
+
+
+def test_device_error_is_reported(fake: Callable[..., FakeDevice]) -> None:
+    def h(t: int, s: int, p: bytes) -> list[tuple[int, bytes]]:
+        if t == T.HELLO:
+            return [(t | 0x80, hello_payload())]
+        return [(T.ERROR, struct.pack("<Hh", 14, 0) + b"panel bus fault")]
+
+    d = fake(h)
+    p = cli("capture", "--port", d.url, "-o", "/tmp/never-written.png", "--timeout", "0.3")
+    assert_user_error(p, "panel is missing or failed", "device said: panel bus fault")
+
+
+def test_sim_device_error_through_cli() -> None:
+    require_file(SIM, "run `make` first")
+    with SimDevice("tcp") as d:
+        p = cli("camera", "--port", d.url, "--position", "1e9", "0", "0", "--look-at", "0", "0",
+                "0")
+        assert_user_error(p, "outside the scene's range", "device said")
+        p = cli("capture", "--port", d.url, "-o", "x.jpg")
+        assert_user_error(p, ".png")
+        p = cli("capture", "--port", d.url, "-o", "/nonexistent-dir/x.png")
+        assert_user_error(p, "does not exist")
+        p = cli("capture", "--port", d.url, "-o", "/tmp/x.png", "--width", "4000")
+        assert_user_error(p, "at most 320")
+
+
+def test_stats_counts_instructions(fake: Callable[..., FakeDevice]) -> None:
+    stats = struct.pack("<BBBBHHHHIIIIIII", 1, 2, 1, 1, 240, 240, 240, 0, 60_000_000, 2,
+                        70_000, 90_000, 3, 42, 0)
+
+    def h(t: int, s: int, p: bytes) -> list[tuple[int, bytes]]:
+        if t == T.HELLO:
+            return [(t | 0x80, hello_payload())]
+        if t == T.STATS:
+            return [(t | 0x80, stats)]
+        return []
+
+    d = fake(h)
+    p = cli("stats", "--port", d.url, "--timeout", "0.3")
+    assert p.returncode == 0, p.stderr
+    lines = dict(line.split(": ", 1) for line in p.stdout.splitlines())
+    assert lines["instructions"] == str(120_000_000)
+    assert lines["instructions per pixel"] == f"{120_000_000 / 57600:.1f}"
+    assert lines["rays"] == "70000"
+    assert lines["board"] == "fake-m3"
+
+
+def test_garbage_only_device(fake: Callable[..., FakeDevice]) -> None:
+    """A port where something else talks (wrong baud rate): a clear error, soon."""
+    d = fake(lambda t, s, p: [(t, b"")])  # echoes requests: never a response type
+    t0 = time.monotonic()
+    p = cli("info", "--port", d.url, "--timeout", "0.1", "--retries", "1")
+    assert_user_error(p, "nothing answers")
+    assert time.monotonic() - t0 < 10
+
+
+def test_bad_url_and_ports() -> None:
+    assert_user_error(cli("info", "--port", "nosuch://x"), "cannot open")
+    p = cli("ports")
+    assert p.returncode == 0 and "Traceback" not in p.stderr
+    p = cli("capture", "--port", "socket://127.0.0.1:1", "-o", "x.png", "--retries", "-1")
+    assert_user_error(p, "--retries")
+
+
+def test_auto_without_boards(tmp_path: Path) -> None:
+    from scanray.device_commands import list_ports
+
+    if any(p.likely for p in list_ports()):
+        pytest.skip("this machine has a USB serial port; auto would probe it")
+    assert_user_error(cli("info", "--port", "auto"), "no serial port looks like a board")
