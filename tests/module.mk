@@ -3,7 +3,7 @@
 # cross-build checks of the core.
 TEST_C_SRC  := $(sort $(wildcard tests/c/test_*.c))
 TEST_C_BIN  := $(patsubst tests/c/%.c,$(BUILD)/tests/%,$(TEST_C_SRC))
-TEST_LIB_SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC)
+TEST_LIB_SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) tests/c/sr_test_support.c
 TEST_SAN    ?= -fsanitize=address,undefined -fno-sanitize-recover=all
 TEST_LIB_OBJ := $(patsubst %.c,$(BUILD)/tests/obj/%.o,$(TEST_LIB_SRC))
 TEST_INC    := $(CORE_INC) $(APP_INC) $(DRIVERS_INC) -Itests/c

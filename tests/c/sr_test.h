@@ -9,13 +9,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-/* Core asserts (SR_ASSERTS=1 in test builds) abort the test program. */
-void sr_assert_fail(const char *file, int line);
-void sr_assert_fail(const char *file, int line)
-{
-    fprintf(stderr, "%s:%d: SR_ASSERT failed\n", file, line);
-    abort();
-}
 
 static int sr_test_pass, sr_test_fail;
 
