@@ -31,7 +31,13 @@ qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its lin
 flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill with dfu-util (FLASH_TOOL=st-flash for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)
 
-.PHONY: firmware size qemu flash
+bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
+	@if [ -z "$(HAVE_ARM_CC)" ] || ! command -v $(QEMU_ARM) >/dev/null; then \
+	  echo "bench-boards: SKIP: needs $(ARM_CC) and $(QEMU_ARM)"; \
+	else $(VPY) firmware/boards/bench.py; fi
+
+BENCH_TARGETS += size bench-boards
+.PHONY: firmware size qemu flash bench-boards
 
 # One bare-metal image is built by a sub-make of firmware/boards/fw.mk,
 # which includes the portable modules itself (the top Makefile reads the

@@ -23,17 +23,17 @@ OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC)) $(OUT)/obj/demo_blob.o
 # float anywhere (soft-float ABI, and `make size` fails an image that links
 # a soft-float helper).
 CFLAGS := $(FW_ARCH) $(WARN) -Werror -O2 -g -ffunction-sections -fdata-sections \
-          -fno-common -fstack-usage $(FW_DEFS) $(CORE_INC) $(APP_INC) $(DRIVERS_INC) \
+          -fno-common -fstack-usage -fcallgraph-info=su $(FW_DEFS) $(CORE_INC) $(APP_INC) $(DRIVERS_INC) \
           -Ifirmware/boards/common
 LDFLAGS := $(FW_ARCH) -nostartfiles -Wl,--gc-sections --specs=nano.specs \
            -Lfirmware/boards/common -Wl,--no-warn-rwx-segments
 
 all: $(OUT)/firmware.elf
 
-# The defines (panel, rotation) are part of the image: rebuild on change.
+# The flags (panel, rotation, ...) are part of the image: rebuild on change.
 $(OUT)/defs.txt: FORCE
 	@mkdir -p $(dir $@)
-	@echo '$(FW_DEFS)' | cmp -s - $@ || echo '$(FW_DEFS)' > $@
+	@echo '$(CFLAGS)' | cmp -s - $@ || echo '$(CFLAGS)' > $@
 
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)

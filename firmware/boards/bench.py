@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""`make bench` for the boards: Cortex-M3 instructions per pixel of every
+scene in scenes/ at 240x240, from the mps2-an385 firmware's own STATS under
+`qemu-system-arm -icount shift=0` (SysTick ticks x 40 instructions), next to
+the host figure (the x86-64 simulator's render time per pixel, best of 3,
+process start and PNG writing subtracted by a 1x1 run); then the time a
+240x240 frame spends on the SPI bus versus rendering, per line, computed
+from the bytes the driver sends (sr_mipi_frame_bytes: 2 bytes a pixel plus
+11 window bytes a frame) at stated SPI clocks, with the render time of a
+100 MHz Cortex-M at one instruction a cycle (a lower bound).
+
+    bench.py [--size 240] [--scenes scenes/*.toml]
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+SCANRAY = ROOT / ".venv" / "bin" / "scanray"
+SIM = ROOT / "build" / "sim" / "scanray-sim"
+ELF = ROOT / "build" / "fw" / "mps2-an385" / "firmware.elf"
+RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
+TARGETS = {"classic": 2500, "raycast": 300}
+CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
+          ("linux-spidev default cap", 32e6),
+          ("ILI9341 datasheet limit", 10e6)]
+
+
+def cli(*args: str) -> str:
+    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=300,
+                       check=False)
+    if r.returncode:
+        raise SystemExit(f"bench: scanray {' '.join(args)}: {r.stderr.strip()}")
+    return r.stdout
+
+
+def host_ns_per_pixel(blob: Path, size: int, out: Path) -> float:
+    def best(w: int) -> float:
+        times = []
+        for _ in range(3):
+            t = time.perf_counter()
+            subprocess.run([str(SIM), str(blob), "--format", "rgb565", "--width", str(w),
+                            "--height", str(w), "-o", str(out)], check=True)
+            times.append(time.perf_counter() - t)
+        return min(times)
+    return max(0.0, best(size) - best(1)) / (size * size) * 1e9
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--size", type=int, default=240)
+    ap.add_argument("--scenes", nargs="*", type=Path,
+                    default=sorted((ROOT / "scenes").glob("*.toml")))
+    args = ap.parse_args()
+    size = args.size
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"socket://127.0.0.1:{port}"
+    log = tempfile.NamedTemporaryFile("w+", suffix=".log")
+    proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--port", str(port),
+                             "--timeout", "1200", str(ELF)], stdout=log, stderr=log)
+    rows = []
+    try:
+        deadline = time.monotonic() + 20
+        while "link on socket://" not in Path(log.name).read_text():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit("bench: QEMU did not start:\n" + Path(log.name).read_text())
+            time.sleep(0.05)
+        with tempfile.TemporaryDirectory() as tmp:
+            for scene in args.scenes:
+                blob = Path(tmp) / (scene.stem + ".srb")
+                cli("compile", str(scene), "-o", str(blob))
+                cli("upload", str(scene), "--port", url, "--no-progress")
+                cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width",
+                    str(size), "--height", str(size), "--no-progress")
+                st = cli("stats", "--port", url)
+                ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
+                rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
+                ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png")
+                rows.append((scene.stem, ipp, rpp, ns))
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+    print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS:")
+    print(f"  {'scene':<12} {'M3 instr/px':>12} {'rays/px':>8} {'host ns/px':>11}  target")
+    for name, ipp, rpp, ns in rows:
+        tgt = TARGETS.get(name)
+        verdict = "" if tgt is None else f"<= {tgt}: {'met' if ipp <= tgt else 'MISSED'}"
+        print(f"  {name:<12} {ipp:12.0f} {rpp:8.3f} {ns:11.0f}  {verdict}")
+
+    line_bytes = 2 * size
+    frame_bytes = 11 + line_bytes * size
+    print(f"\nBus vs render per {size}-pixel line ({line_bytes} bytes a line, {frame_bytes} a "
+          "frame with the window):")
+    for label, hz in CLOCKS:
+        bus_us = line_bytes * 8 / hz * 1e6
+        print(f"  SPI {hz / 1e6:4.0f} MHz ({label}): bus {bus_us:6.1f} us/line, "
+              f"{frame_bytes * 8 / hz * 1e3:6.1f} ms/frame")
+    print("  render at 100 MHz, 1 instruction/cycle (lower bound), us/line:")
+    for name, ipp, _rpp, _ns in rows:
+        r_us = ipp * size / 100e6 * 1e6
+        bus50 = line_bytes * 8 / 50e6 * 1e6
+        bound = "render-bound" if r_us > bus50 else "bus-bound"
+        print(f"    {name:<12} {r_us:8.0f} us/line = {r_us / bus50:5.1f}x the 50 MHz bus "
+              f"time ({bound}; with DMA the bus time hides behind rendering)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""`make size` reports what the images hold: its flash figure is the ELF's
+.text + .ARM.exidx + .data, the scene memory is the 16 KiB capacity's, and
+the worst-case stack from the call graph fits the reserved stack and is at
+least the deepest single frame."""
+from __future__ import annotations
+
+import re
+import subprocess
+
+import pytest
+
+from conftest import BUILD, ROOT, require_tool
+
+BOARDS = ["mps2-an385", "stm32f411-blackpill"]
+
+
+@pytest.fixture(scope="module")
+def report() -> str:
+    require_tool("arm-none-eabi-gcc")
+    subprocess.run(["make", "--no-print-directory", "-s", "-C", str(ROOT), "fw-mps2-an385",
+                    "fw-stm32f411-blackpill"], check=True, capture_output=True)
+    r = subprocess.run(["python3", str(ROOT / "firmware/boards/size.py"), "-v", "--build",
+                        str(BUILD / "fw")], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r.stdout
+
+
+@pytest.mark.parametrize("board", BOARDS)
+def test_size_report_matches_the_elf(report: str, board: str) -> None:
+    block = report.split(f"{board}:\n", 1)[1].split("\n\n")[0]
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(BUILD / "fw" / board / "firmware.elf")],
+                         capture_output=True, text=True, check=True).stdout
+    sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", out, re.M)}
+    flash = int(re.search(r"flash\s+(\d+) B", block).group(1))
+    assert flash == sec[".text"] + sec.get(".ARM.exidx", 0) + sec[".data"]
+    assert flash <= 48 * 1024
+    assert "a 16 KiB scene" in block
+    stack = int(re.search(r"worst-case stack\s+(\d+) B", block).group(1))
+    reserved = int(re.search(r"reserved (\d+) B", block).group(1))
+    assert reserved == sec[".stack"] and stack <= reserved
+    frames = [int(x) for su in (BUILD / "fw" / board / "obj").rglob("*.su")
+              for x in re.findall(r"\t(\d+)\t", su.read_text())]
+    assert stack >= max(frames)
+    assert "recursion" not in block
+    assert re.search(r"RAM in all .* OK", block)
