@@ -244,8 +244,16 @@ class Client:
     # ---------------------------------------------------------- plumbing
 
     def close(self) -> None:
+        sock = getattr(self.ser, "_socket", None)
         try:
-            self.ser.close()
+            if sock is not None and type(self.ser).__module__.endswith("protocol_socket"):
+                # pyserial's socket:// close() sleeps 0.3 s "for quick reconnects";
+                # the devices here accept the next connection at once.
+                sock.close()
+                self.ser._socket = None
+                self.ser.is_open = False
+            else:
+                self.ser.close()
         except (serial.SerialException, OSError):
             pass
 
@@ -367,19 +375,23 @@ class Client:
                 EXIT_FAILURE)
         crc = link.crc32(blob)
         head = struct.pack("<II", len(blob), crc)
-        self.request("upload", T.UPLOAD_BEGIN, head)
-        chunk = max(16, min(self.info.max_payload - 4, 1024))
-        off = 0
-        while off < len(blob):
-            part = blob[off:off + chunk]
-            pkt = self.request("upload", T.UPLOAD_CHUNK, struct.pack("<I", off) + part)
-            (received,) = struct.unpack_from("<I", pkt.payload)
-            if received < off + len(part):
-                raise LinkError(f"upload: the device acknowledged {received} bytes, "
-                                f"expected {off + len(part)}")
-            off += len(part)
-            if progress:
-                progress(len(part))
+        try:
+            self.request("upload", T.UPLOAD_BEGIN, head)
+            chunk = max(16, min(self.info.max_payload - 4, 1024))
+            off = 0
+            while off < len(blob):
+                part = blob[off:off + chunk]
+                pkt = self.request("upload", T.UPLOAD_CHUNK, struct.pack("<I", off) + part)
+                (received,) = struct.unpack_from("<I", pkt.payload)
+                if received < off + len(part):
+                    raise LinkError(f"upload: the device acknowledged {received} bytes, "
+                                    f"expected {off + len(part)}")
+                off += len(part)
+                if progress:
+                    progress(len(part))
+        except LinkError as e:
+            raise LinkError(f"{e}; the upload did not complete, so the device keeps "
+                            f"running its previous scene") from None
         pkt = self.request("upload", T.UPLOAD_COMMIT, head, timeout=max(self.timeout, 2.0))
         w, h, n, c = struct.unpack_from("<HHII", pkt.payload)
         if n != len(blob) or c != crc:
@@ -426,9 +438,13 @@ class Client:
 
     def capture(self, width: int = 0, height: int = 0, lines_per_packet: int = 0,
                 show: bool = False,
-                progress: Callable[[int], None] | None = None) -> Frame:
+                progress: Callable[[int], None] | None = None,
+                line_timeout: float | None = None) -> Frame:
         """Render on the device and stream the frame back; rows lost on the way
-        are asked for again. width/height 0: the device's default."""
+        are asked for again. width/height 0: the device's default.
+        line_timeout: the longest silence between packets (default: the
+        client's timeout, at least 2 s, since a slow board may take that
+        long for a row, or for a whole frame before streaming its glass)."""
         assert self.info is not None
         w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
                       else self.info.scene_width)
@@ -440,7 +456,8 @@ class Client:
         frame = Frame(w, h, [])
         start_rx = self.rx_bytes
         attempts = 0
-        line_timeout = max(self.timeout, 2.0)
+        if line_timeout is None:
+            line_timeout = max(self.timeout, 2.0)
         while True:
             missing = [y for y in range(h) if rows[y] is None]
             if not missing:
