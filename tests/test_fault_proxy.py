@@ -307,9 +307,7 @@ def test_fault_injection(device: SimDevice, tmp_path: Path) -> None:
                 err = str(e)
                 if command == "camera":
                     camera_moved = True
-                if command == "upload":
-                    commit_sent = commit_sent or False
-            except Exception as e:  # anything else is a bug: no clear error
+            except Exception as e:  # noqa: BLE001 - anything else is a bug: no clear error
                 problems.append(f"{desc}: raised {type(e).__name__}: {e}")
             took = time.monotonic() - t0
             longest = max(longest, took)
