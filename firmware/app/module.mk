@@ -40,3 +40,9 @@ fuzz-link: ## fuzz the link decoder and device command loop for FUZZ_LINK_SECOND
 
 TEST_TARGETS += fuzz-link
 .PHONY: fuzz-link
+
+bench-link: $(SIM) ## link efficiency (payload/wire), fps and per-row overhead of 240x240 captures over a pty and TCP
+	$(VPY) tests/bench_link.py
+
+BENCH_TARGETS += bench-link
+.PHONY: bench-link
