@@ -46,3 +46,24 @@ bench-link: $(SIM) ## link efficiency (payload/wire), fps and per-row overhead o
 
 BENCH_TARGETS += bench-link
 .PHONY: bench-link
+
+# The app's knobs: rebuild tests/c/test_link_app.c with other SR_APP_* values
+# and check that HELLO reports exactly those (each knob's spelling is the one
+# the code reads, STYLE.md 7).
+APP_KNOBS_BIN := $(BUILD)/tests/test_link_app_knobs
+APP_KNOBS := -DSR_APP_SCENE_CAPACITY=2000 -DEXPECT_CAPACITY=2000 \
+             -DSR_APP_MAX_WIDTH=48 -DEXPECT_MAX_WIDTH=48 \
+             -DSR_APP_MAX_PAYLOAD=128 -DEXPECT_MAX_PAYLOAD=128 \
+             -DSR_APP_MAX_HEIGHT=100 -DEXPECT_MAX_HEIGHT=100 -DSR_APP_READ_CHUNK=5
+$(APP_KNOBS_BIN): tests/c/test_link_app.c $(APP_SRC) firmware/app/sr_app.h $(wildcard firmware/core/*.c firmware/core/*.h) $(BUILD)/sim/demo_blob.c
+	@mkdir -p $(dir $@)
+	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) -fsanitize=address,undefined \
+	  -fno-sanitize-recover=all $(APP_KNOBS) -Ifirmware/core $(APP_INC) -Itests/c -o $@ \
+	  tests/c/test_link_app.c $(APP_SRC) $(wildcard firmware/core/*.c) tests/c/sr_test_support.c \
+	  $(BUILD)/sim/demo_blob.c -lm
+
+test-app-knobs: $(APP_KNOBS_BIN) ## the app's SR_APP_* knobs reach the code (HELLO reports them)
+	$(APP_KNOBS_BIN)
+
+TEST_TARGETS += test-app-knobs
+.PHONY: test-app-knobs

@@ -139,6 +139,7 @@ int sr_app_init(sr_app_t *app, const sr_transport_t *link, sr_panel_t *panel,
 void sr_app_reset_link(sr_app_t *app)
 {
     sr_link_rx_reset(&app->rx);
+    sr_link_tx_init(&app->tx, tx_sink, app); /* a packet cut off by a failed write */
     app->up_open = 0;
     app->closed = 0;
 }
@@ -380,6 +381,10 @@ static int render_line(sr_app_t *app, uint16_t y, uint16_t *buf)
 static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, uint16_t *h,
                       int to_panel)
 {
+    if (to_panel && app->panel == NULL) {
+        send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "no panel");
+        return -1;
+    }
     if (*w == 0u) {
         *w = to_panel && app->panel ? app->panel->width : app->scene.width;
     }
@@ -391,9 +396,9 @@ static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, u
                       *w, *h);
         return -1;
     }
-    if (to_panel && (app->panel == NULL || *w > app->panel->width || *h > app->panel->height)) {
-        send_error_ab(app, req->seq, SR_LINK_ERR_PANEL, 0,
-                      app->panel ? "frame %ux%u does not fit the panel" : "no panel", *w, *h);
+    if (to_panel && (*w > app->panel->width || *h > app->panel->height)) {
+        send_error_ab(app, req->seq, SR_LINK_ERR_PANEL, 0, "frame %ux%u does not fit the panel",
+                      *w, *h);
         return -1;
     }
     return 0;

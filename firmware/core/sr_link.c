@@ -206,6 +206,9 @@ int sr_link_tx_begin(sr_link_tx_t *tx, uint8_t type, uint16_t seq, uint16_t len)
     sr_link_put16(h + 1, seq);
     sr_link_put16(h + 3, len);
     tx_bytes(tx, h, SR_LINK_HEADER_SIZE);
+    if (tx->err) {
+        tx->open = 0; /* the sink failed: this packet is lost, the next may begin */
+    }
     return tx->err;
 }
 

@@ -1,0 +1,538 @@
+/*
+ * test_link_app.c - the device command loop (firmware/app/sr_app.c) over an
+ * in-memory transport and fake panels, in C, without the simulator.
+ *
+ * Each request is encoded with the link codec, fed to sr_app_poll(), and
+ * every byte the app writes is decoded again (a damaged frame from the
+ * device is itself a failure). Checked: HELLO reports the knobs the app was
+ * built with (so `make test-app-knobs` rebuilds this file with other
+ * -DSR_APP_* values and EXPECT_* to prove their spelling); CAPTURE rows
+ * equal sr_render_line_rgb565() of the same scene, packed as asked; RENDER
+ * drives the panel seam in order with the two line buffers alternating;
+ * a glass panel's rows are what CAPTURE streams; CAMERA's binary32 to
+ * Q16.16 conversion at several scene scales (scale_log2 -20 .. +10: a
+ * kilometre and a millimetre scene), its rounding and its range checks;
+ * a bad upload leaves the old scene; a failing write closes the loop.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "sr_app.h"
+#include "sr_link.h"
+#include "sr_test.h"
+
+#ifndef EXPECT_CAPACITY
+#define EXPECT_CAPACITY 16384
+#endif
+#ifndef EXPECT_MAX_WIDTH
+#define EXPECT_MAX_WIDTH 320
+#endif
+#ifndef EXPECT_MAX_PAYLOAD
+#define EXPECT_MAX_PAYLOAD 512
+#endif
+#ifndef EXPECT_MAX_HEIGHT
+#define EXPECT_MAX_HEIGHT 4096
+#endif
+
+static sr_app_t app;
+
+/* ---- in-memory transport ---- */
+static uint8_t in_buf[1 << 16];
+static uint32_t in_n, in_pos;
+static int fail_writes;
+static sr_link_rx_t out_rx;
+static uint8_t out_rxbuf[70000];
+
+#define MAXP 600
+static struct {
+    uint8_t type;
+    uint16_t seq;
+    uint16_t len;
+    uint8_t payload[1200];
+} got[MAXP];
+static int n_got, bad_out;
+
+static int32_t t_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
+{
+    uint32_t k = in_n - in_pos;
+    (void)ctx;
+    (void)timeout_ms;
+    if (k == 0) {
+        return 0;
+    }
+    if (k > n) {
+        k = n;
+    }
+    memcpy(buf, in_buf + in_pos, k);
+    in_pos += k;
+    return (int32_t)k;
+}
+
+static int32_t t_write(void *ctx, const uint8_t *buf, uint32_t n)
+{
+    uint32_t i;
+    (void)ctx;
+    if (fail_writes) {
+        return -1;
+    }
+    for (i = 0; i < n; i++) {
+        sr_link_packet_t p;
+        int r = sr_link_rx_feed(&out_rx, buf[i], &p);
+        if (r < 0) {
+            bad_out++;
+        } else if (r == 1 && n_got < MAXP) {
+            got[n_got].type = p.type;
+            got[n_got].seq = p.seq;
+            got[n_got].len = p.len;
+            memcpy(got[n_got].payload, p.payload, p.len < 1200 ? p.len : 1200);
+            n_got++;
+        }
+    }
+    return (int32_t)n;
+}
+
+static uint32_t fake_ticks;
+static uint32_t counter(void)
+{
+    return fake_ticks += 3u;
+}
+
+static const sr_transport_t transport = {NULL, t_read, t_write};
+static const sr_board_info_t board = {"ctest", counter, 1, 5};
+
+static void feed(const uint8_t *bytes, uint32_t n)
+{
+    memcpy(in_buf, bytes, n);
+    in_n = n;
+    in_pos = 0;
+    n_got = 0;
+    while (in_pos < in_n) {
+        if (sr_app_poll(&app, 0) != 0) {
+            break;
+        }
+    }
+}
+
+static void call(uint8_t type, uint16_t seq, const uint8_t *p, uint16_t len)
+{
+    uint8_t w[SR_LINK_WIRE_MAX(1200)];
+    int32_t n = sr_link_encode(type, seq, p, len, w, sizeof w);
+    feed(w, (uint32_t)n);
+}
+
+static int last_error(void)
+{
+    return (n_got > 0 && got[n_got - 1].type == SR_PKT_ERROR) ? sr_link_get16(got[n_got - 1].payload)
+                                                              : 0;
+}
+
+/* ---- fake panels ---- */
+typedef struct {
+    uint16_t begun_w, begun_h, lines, next_y;
+    const uint16_t *last_px;
+    int order_ok, alternate_ok, ended;
+    uint16_t glass[64][64];
+    uint16_t shown[64][64];
+} fpanel_t;
+static fpanel_t fp;
+
+static int fp_begin(void *ctx, uint16_t w, uint16_t h)
+{
+    fpanel_t *p = ctx;
+    p->begun_w = w;
+    p->begun_h = h;
+    p->lines = 0;
+    p->next_y = 0;
+    p->last_px = NULL;
+    p->order_ok = 1;
+    p->alternate_ok = 1;
+    p->ended = 0;
+    return 0;
+}
+
+static int fp_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
+{
+    fpanel_t *p = ctx;
+    if (y != p->next_y || w != p->begun_w) {
+        p->order_ok = 0;
+    }
+    if (px == p->last_px) {
+        p->alternate_ok = 0; /* must not reuse the buffer that may still be on the bus */
+    }
+    p->last_px = px;
+    if (y < 64 && w <= 64) {
+        memcpy(p->shown[y], px, (size_t)w * 2u);
+    }
+    p->next_y = (uint16_t)(y + 1u);
+    p->lines++;
+    return 0;
+}
+
+static int fp_end(void *ctx)
+{
+    ((fpanel_t *)ctx)->ended = 1;
+    return 0;
+}
+
+static int fp_glass(void *ctx, uint16_t y, uint16_t *px, uint16_t w)
+{
+    fpanel_t *p = ctx;
+    memcpy(px, p->glass[y], (size_t)w * 2u);
+    return 0;
+}
+
+static void start(sr_panel_t *panel)
+{
+    sr_link_rx_init(&out_rx, out_rxbuf, sizeof out_rxbuf);
+    CHECK(sr_app_init(&app, &transport, panel, &board) == 0, "init");
+}
+
+/* ---- tests ---- */
+
+static void test_hello(void)
+{
+    uint8_t v[2] = {1, 0};
+    start(NULL);
+    call(SR_PKT_HELLO, 7, v, 2);
+    CHECK(n_got == 1 && got[0].type == (SR_PKT_HELLO | SR_PKT_RESPONSE) && got[0].seq == 7,
+          "hello answered (%d packets)", n_got);
+    CHECK(sr_link_get16(got[0].payload) == SR_LINK_VERSION, "protocol");
+    CHECK(sr_link_get16(got[0].payload + 2) == EXPECT_MAX_PAYLOAD, "max payload %u",
+          sr_link_get16(got[0].payload + 2));
+    CHECK(sr_link_get32(got[0].payload + 4) == EXPECT_CAPACITY, "capacity %lu",
+          (unsigned long)sr_link_get32(got[0].payload + 4));
+    CHECK(sr_link_get16(got[0].payload + 18) == EXPECT_MAX_WIDTH, "max width");
+    CHECK(sr_link_get16(got[0].payload + 28) == EXPECT_MAX_HEIGHT, "max height");
+    CHECK((sr_link_get32(got[0].payload + 8) & SR_LINK_FEAT_INSTRUCTIONS) != 0, "features");
+    CHECK(got[0].payload[32] == 5 && memcmp(got[0].payload + 33, "ctest", 5) == 0, "board");
+    CHECK(sr_link_get32(got[0].payload + 24) == sr_crc32(0, sr_demo_blob, sr_demo_blob_len),
+          "scene crc is the demo blob's");
+}
+
+static void test_garbage(void)
+{
+    static const uint8_t junk[] = {0x41, 0x42, 0x43, 0x00, 0x00, 0x05, 0x01, 0x00};
+    start(NULL);
+    feed(junk, sizeof junk);
+    CHECK(n_got == 2 && got[0].type == SR_PKT_ERROR && got[0].seq == SR_LINK_SEQ_UNKNOWN,
+          "garbage gets NAKs (%d)", n_got);
+    call(SR_PKT_PING, 9, (const uint8_t *)"abc", 3);
+    CHECK(n_got == 1 && got[0].len == 3 && memcmp(got[0].payload, "abc", 3) == 0, "ping after");
+    call(0x77, 10, NULL, 0);
+    CHECK(last_error() == SR_LINK_ERR_TYPE && got[0].seq == 10, "unknown type");
+    CHECK(bad_out == 0, "the app wrote a damaged frame");
+}
+
+/* Capture w x h with lpp rows per packet; rows into out[h][w]. Returns the
+ * number of LINES packets, or -1. */
+static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
+{
+    uint8_t req[12];
+    int i, lines = 0;
+    sr_link_put16(req, w);
+    sr_link_put16(req + 2, h);
+    sr_link_put16(req + 4, 0);
+    sr_link_put16(req + 6, 0);
+    req[8] = lpp;
+    req[9] = 0;
+    sr_link_put16(req + 10, 0);
+    call(SR_PKT_CAPTURE, 20, req, 12);
+    if (n_got == 0 || got[n_got - 1].type != (SR_PKT_CAPTURE | SR_PKT_RESPONSE)) {
+        return -1;
+    }
+    w = sr_link_get16(got[n_got - 1].payload); /* the size the device chose */
+    for (i = 0; i < n_got; i++) {
+        if (got[i].type == SR_PKT_LINES) {
+            uint16_t y = sr_link_get16(got[i].payload), k, x;
+            uint16_t n = (uint16_t)((got[i].len - 2u) / (2u * w));
+            for (k = 0; k < n; k++) {
+                for (x = 0; x < w; x++) {
+                    out[y + k][x] = sr_link_get16(got[i].payload + 2 + 2u * ((uint32_t)k * w + x));
+                }
+            }
+            lines++;
+        }
+    }
+    return lines;
+}
+
+static uint16_t rows[64][64], direct[64][64];
+
+static void render_direct(const sr_scene_t *s, uint16_t w, uint16_t h)
+{
+    sr_render_t rc;
+    uint16_t y;
+    CHECK(sr_render_begin(&rc, s, w, h) == 0, "begin");
+    for (y = 0; y < h; y++) {
+        CHECK(sr_render_line_rgb565(&rc, y, direct[y]) == 0, "line");
+    }
+}
+
+static void test_capture(void)
+{
+    int n;
+    start(NULL);
+    render_direct(&app.scene, 10, 7);
+    memset(rows, 0, sizeof rows);
+    n = capture(10, 7, 3, rows);
+    CHECK(n == 3, "7 rows at 3 per packet: %d packets", n);
+    CHECK(memcmp(rows, direct, sizeof rows) == 0, "captured rows differ from a direct render");
+    call(SR_PKT_STATS, 21, NULL, 0);
+    CHECK(n_got == 1 && got[0].payload[0] == 1 && got[0].payload[1] == 2, "stats valid");
+    CHECK(sr_link_get16(got[0].payload + 8) == 7, "stats lines");
+    CHECK(sr_link_get32(got[0].payload + 16) == 5, "counter scale");
+    CHECK(sr_link_get32(got[0].payload + 12) == 7u * 3u, "render ticks = one counter step per row");
+    CHECK(sr_link_get32(got[0].payload + 20) >= 70u, "rays");
+    CHECK(capture(EXPECT_MAX_WIDTH + 1, 2, 1, rows) == -1 && last_error() == SR_LINK_ERR_SIZE,
+          "too wide");
+}
+
+static void test_panel_render(void)
+{
+    static sr_panel_t panel;
+    uint8_t req[4];
+    panel.ctx = &fp;
+    panel.width = 24;
+    panel.height = 20;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = NULL;
+    start(&panel);
+    sr_link_put16(req, 0);
+    sr_link_put16(req + 2, 0);
+    call(SR_PKT_RENDER, 30, req, 4);
+    CHECK(n_got == 1 && got[0].type == (SR_PKT_RENDER | SR_PKT_RESPONSE), "render answered");
+    CHECK(fp.begun_w == 24 && fp.begun_h == 20 && fp.lines == 20 && fp.ended, "panel calls");
+    CHECK(fp.order_ok && fp.alternate_ok, "rows in order, buffers alternating");
+    render_direct(&app.scene, 24, 20);
+    {
+        int y, same = 1;
+        for (y = 0; y < 20; y++) {
+            same &= memcmp(fp.shown[y], direct[y], 48) == 0;
+        }
+        CHECK(same, "the panel got the rendered pixels");
+    }
+    sr_link_put16(req, 25);
+    call(SR_PKT_RENDER, 31, req, 4);
+    CHECK(last_error() == SR_LINK_ERR_PANEL, "a frame wider than the panel");
+
+    start(NULL);
+    sr_link_put16(req, 0);
+    call(SR_PKT_RENDER, 32, req, 4);
+    CHECK(last_error() == SR_LINK_ERR_PANEL, "RENDER without a panel");
+}
+
+static void test_glass(void)
+{
+    static sr_panel_t panel;
+    int y, x, n, progress = 0, i;
+    panel.ctx = &fp;
+    panel.width = 16;
+    panel.height = 40;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = fp_glass;
+    for (y = 0; y < 64; y++) {
+        for (x = 0; x < 64; x++) {
+            fp.glass[y][x] = (uint16_t)(y * 64 + x);
+        }
+    }
+    start(&panel);
+    memset(rows, 0, sizeof rows);
+    n = capture(0, 0, 4, rows); /* 0: the panel's size */
+    for (i = 0; i < n_got; i++) {
+        progress += got[i].type == SR_PKT_PROGRESS;
+    }
+    CHECK(n == 10 && fp.lines == 40 && fp.ended, "glass capture: %d packets, %u rows drawn", n,
+          fp.lines);
+    CHECK(progress == 2, "PROGRESS every 16 rows while drawing 40: %d", progress);
+    for (y = 0; y < 40; y++) {
+        for (x = 0; x < 16; x++) {
+            if (rows[y][x] != fp.glass[y][x]) {
+                CHECK(0, "row %d streams the glass", y);
+                return;
+            }
+        }
+    }
+    CHECK(1, "glass rows");
+}
+
+/* CAMERA with position p (user units, binary32) and look_at l. */
+static void camera(const float *p, const float *l, float tan_half)
+{
+    uint8_t q[44];
+    uint32_t i, bits;
+    memset(q, 0, sizeof q);
+    q[0] = 0x0B; /* position, look_at, fov */
+    for (i = 0; i < 3; i++) {
+        memcpy(&bits, &p[i], 4);
+        sr_link_put32(q + 4 + 4 * i, bits);
+        memcpy(&bits, &l[i], 4);
+        sr_link_put32(q + 16 + 4 * i, bits);
+    }
+    memcpy(&bits, &tan_half, 4);
+    sr_link_put32(q + 40, bits);
+    call(SR_PKT_CAMERA, 40, q, 44);
+}
+
+/* Upload the demo blob with its RENDER scale_log2 replaced. */
+static void upload_scaled(int8_t scale)
+{
+    static uint8_t b[4096];
+    uint32_t off = 16, len = sr_demo_blob_len;
+    uint8_t hdr[8], chunk[4 + 400];
+    const uint32_t step = SR_APP_MAX_PAYLOAD - 4 < 400 ? SR_APP_MAX_PAYLOAD - 4 : 400;
+    memcpy(b, sr_demo_blob, len);
+    while (off + 8 <= len) {
+        uint32_t body = sr_link_get32(b + off + 4);
+        if (b[off] == 1) {
+            b[off + 8 + 6] = (uint8_t)scale;
+        }
+        off += 8 + body;
+    }
+    sr_link_put32(b + 12, sr_crc32(0, b + 16, len - 16));
+    sr_link_put32(hdr, len);
+    sr_link_put32(hdr + 4, sr_crc32(0, b, len));
+    call(SR_PKT_UPLOAD_BEGIN, 50, hdr, 8);
+    for (off = 0; off < len; off += step) {
+        uint32_t m = len - off < step ? len - off : step;
+        sr_link_put32(chunk, off);
+        memcpy(chunk + 4, b + off, m);
+        call(SR_PKT_UPLOAD_CHUNK, 51, chunk, (uint16_t)(4 + m));
+    }
+    call(SR_PKT_UPLOAD_COMMIT, 52, hdr, 8);
+    CHECK(n_got == 1 && got[0].type == (SR_PKT_UPLOAD_COMMIT | SR_PKT_RESPONSE),
+          "upload at scale %d", scale);
+}
+
+static void test_camera_units(void)
+{
+    static const int8_t scales[] = {-20, -10, 0, 1, 10};
+    unsigned i;
+    start(NULL);
+    for (i = 0; i < sizeof scales; i++) {
+        int8_t s = scales[i];
+        double k = ldexp(1.0, s + 16); /* user -> Q16.16 scene */
+        /* a pose well inside +-64 scene units, in this scene's user units */
+        float p[3], l[3];
+        double want[3];
+        int j;
+        upload_scaled(s);
+        CHECK(app.scene.scale_log2 == s, "scale");
+        for (j = 0; j < 3; j++) {
+            p[j] = (float)(ldexp(1.0, -s) * (j == 0 ? 3.3 : j == 1 ? 2.0 : -7.1));
+            l[j] = (float)(ldexp(1.0, -s) * (j == 1 ? 0.5 : 0.0));
+            want[j] = (double)p[j] * k;
+        }
+        camera(p, l, 0.5f);
+        CHECK(n_got == 1 && got[0].type == (SR_PKT_CAMERA | SR_PKT_RESPONSE), "camera at %d", s);
+        CHECK(fabs(app.scene.camera.position.x - want[0]) <= 0.5 &&
+              fabs(app.scene.camera.position.y - want[1]) <= 0.5 &&
+              fabs(app.scene.camera.position.z - want[2]) <= 0.5,
+              "scale %d: position %ld %ld %ld, want %.1f %.1f %.1f", s,
+              (long)app.scene.camera.position.x, (long)app.scene.camera.position.y,
+              (long)app.scene.camera.position.z, want[0], want[1], want[2]);
+        CHECK(app.scene.camera.tan_half_fov == (1 << 27), "tan 0.5 in Q4.28");
+        CHECK((int8_t)got[0].payload[0] == s && got[0].payload[1] == 1, "response scale, target");
+        /* the edge: 64 scene units is in, a little more is out */
+        p[0] = (float)ldexp(64.0, -s);
+        camera(p, l, 0.5f);
+        CHECK(got[0].type != SR_PKT_ERROR, "64 scene units accepted at scale %d", s);
+        p[0] = (float)ldexp(64.01, -s);
+        camera(p, l, 0.5f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "past 64 scene units refused at scale %d", s);
+    }
+    {
+        float p[3] = {0, 1, -3}, l[3] = {0, 0, 0};
+        float bad[3];
+        uint32_t nan_bits = 0x7FC00000u, inf_bits = 0x7F800000u;
+        memcpy(&bad[0], &nan_bits, 4);
+        bad[1] = 0;
+        bad[2] = 0;
+        upload_scaled(0);
+        camera(bad, l, 0.5f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "NaN");
+        memcpy(&bad[0], &inf_bits, 4);
+        camera(bad, l, 0.5f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "inf");
+        camera(p, p, 0.5f);
+        CHECK(last_error() == SR_LINK_ERR_CAMERA, "at its target");
+        camera(p, l, 0.0f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "tan 0");
+        camera(p, l, 8.0f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "tan 8");
+        camera(p, l, 1e-30f);
+        CHECK(last_error() == SR_LINK_ERR_RANGE, "tan below Q4.28");
+        /* rounding to nearest: 1/3 at scale 0 */
+        p[0] = 1.0f / 3.0f;
+        camera(p, l, 0.5f);
+        CHECK(app.scene.camera.position.x == 21845, "1/3 -> %ld", (long)app.scene.camera.position.x);
+    }
+}
+
+static void test_bad_upload_keeps_scene(void)
+{
+    uint8_t hdr[8], chunk[4 + 64];
+    int n;
+    start(NULL);
+    memset(rows, 0, sizeof rows);
+    n = capture(12, 9, 2, rows);
+    CHECK(n > 0, "capture");
+    memcpy(direct, rows, sizeof rows);
+    memset(chunk, 0x5A, sizeof chunk);
+    sr_link_put32(chunk, 0);
+    sr_link_put32(hdr, 64);
+    sr_link_put32(hdr + 4, sr_crc32(0, chunk + 4, 64));
+    call(SR_PKT_UPLOAD_BEGIN, 60, hdr, 8);
+    call(SR_PKT_UPLOAD_CHUNK, 61, chunk, sizeof chunk);
+    call(SR_PKT_UPLOAD_COMMIT, 62, hdr, 8);
+    CHECK(last_error() == SR_LINK_ERR_SCENE && (int16_t)sr_link_get16(got[0].payload + 2) ==
+          SR_EBLOB_MAGIC, "garbage blob refused by the loader");
+    sr_link_put32(hdr, EXPECT_CAPACITY + 1u);
+    call(SR_PKT_UPLOAD_BEGIN, 63, hdr, 8);
+    CHECK(last_error() == SR_LINK_ERR_TOO_BIG, "over capacity");
+    memset(rows, 0, sizeof rows);
+    capture(12, 9, 2, rows);
+    CHECK(memcmp(rows, direct, sizeof rows) == 0, "the old scene still renders");
+}
+
+static void test_write_failure_closes(void)
+{
+    start(NULL);
+    fail_writes = 1;
+    {
+        uint8_t w[64];
+        int32_t n = sr_link_encode(SR_PKT_PING, 1, NULL, 0, w, sizeof w);
+        memcpy(in_buf, w, (size_t)n);
+        in_n = (uint32_t)n;
+        in_pos = 0;
+        int r = 0;
+        while (in_pos < in_n && r == 0) {
+            r = sr_app_poll(&app, 0);
+        }
+        CHECK(r == SR_EAPP_CLOSED, "a failed write closes the loop");
+        CHECK(sr_app_run(&app) == SR_EAPP_CLOSED, "run returns at once");
+    }
+    fail_writes = 0;
+    sr_app_reset_link(&app);
+    call(SR_PKT_PING, 2, (const uint8_t *)"z", 1);
+    CHECK(n_got == 1, "answers again after reset_link");
+}
+
+int main(void)
+{
+    test_hello();
+    test_garbage();
+    test_capture();
+    test_panel_render();
+    test_glass();
+    test_camera_units();
+    test_bad_upload_keeps_scene();
+    test_write_failure_closes();
+    CHECK(bad_out == 0, "the app never wrote a damaged frame");
+    return sr_test_done("test_link_app");
+}
