@@ -15,6 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+import serial
 from conftest import require_file
 from device_helpers import ROOT, SIM, SimDevice
 from scanray import link
@@ -306,3 +307,32 @@ def test_camera_range_checks(dev: SimDevice) -> None:
             assert e.value.code == code, (kwargs, e.value)
             assert "device said" in str(e.value)
         assert c.camera() == start  # nothing changed
+
+
+def test_disconnect_mid_capture_then_answers(dev: SimDevice) -> None:
+    """A host that vanishes while a frame streams: the device's write fails in
+    the middle of a packet; the next connection must still be answered."""
+    for _ in range(3):
+        r = Raw(dev)
+        r.send(T.CAPTURE, 60, struct.pack("<HHHHBBH", 240, 240, 0, 0, 4, 0, 0))
+        r.s.recv(1000)
+        r.s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        r.close()  # reset: the device's next write fails
+        time.sleep(0.1)
+        with Client(dev.url, timeout=0.5) as c:
+            assert c.ping(b"after") == b"after"
+
+
+def test_stalled_reader_on_pty_then_answers() -> None:
+    """A host that stops reading mid-frame and goes away on a pty: the device's
+    write stalls, gives up after its 5 s limit in the middle of a packet, and
+    must answer the next host."""
+    require_file(SIM, "run `make` first")
+    with SimDevice("pty") as d:
+        s = serial.Serial(d.url, timeout=1)
+        s.write(link.encode(T.CAPTURE, 70, struct.pack("<HHHHBBH", 320, 2000, 0, 0, 4, 0, 0)))
+        s.read(100)
+        s.close()
+        time.sleep(6.0)
+        with Client(d.url, timeout=0.5) as c:
+            assert c.ping(b"after a stall") == b"after a stall"
