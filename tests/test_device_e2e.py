@@ -138,3 +138,23 @@ def test_camera_and_orbit(device: SimDevice, tmp_path: Path) -> None:
     assert cli("capture", "--port", device.url, "-o", str(again), "--width", "48",
                "--height", "36").returncode == 0
     assert np.array_equal(pixels(after), pixels(again))
+
+
+def test_glass_capture_through_the_virtual_panel(reference: Callable[[Path, int, int], Path],
+                                                 tmp_path: Path) -> None:
+    """--panel NAME: the panel driver draws into the virtual panel and CAPTURE
+    streams its glass back - at rotation 0 exactly the render."""
+    from device_helpers import SIM
+
+    require_file(SIM, "run `make` first")
+    scene = next(s for s in SCENES if s.name == "classic.toml")
+    with SimDevice("tcp", panel="st7789-240x240") as d:
+        info = cli("info", "--port", d.url)
+        assert info.returncode == 0 and "glass" in info.stdout, info.stdout + info.stderr
+        assert cli("upload", str(scene), "--port", d.url).returncode == 0
+        out = tmp_path / "glass.png"
+        cap = cli("capture", "--port", d.url, "-o", str(out))  # default: the panel's size
+        assert cap.returncode == 0, cap.stderr
+        assert np.array_equal(pixels(out), pixels(reference(scene, 240, 240)))
+        big = cli("capture", "--port", d.url, "-o", str(out), "--width", "241", "--height", "10")
+        assert big.returncode != 0 and "does not fit the panel" in big.stderr
