@@ -33,7 +33,9 @@ void sim_vpanel_list(void)
 {
     size_t i;
     for (i = 0; sr_panels[i] != NULL; i++) {
-        fprintf(stderr, "  %s\n", sr_panels[i]->name);
+        if (sr_vpanel_model_find(sr_panels[i]->name) != NULL) {
+            fprintf(stderr, "  %s\n", sr_panels[i]->name);
+        }
     }
 }
 

@@ -11,7 +11,10 @@
  * bus as native words (the bus sends each MSB first, i.e. big-endian RGB565
  * as MIPI-DBI expects); a panel set to little-endian pixels gets each word
  * byte-swapped through a small buffer, blocking, since no table here needs
- * it on a fast path.
+ * it on a fast path. The SSD0323 family (4-bit grey OLED) runs through the
+ * same steps with its own command shapes: parameters with DC low, a
+ * 0x15/0x75 window, and each line packed to grey nibbles in the driver's
+ * buffer and sent blocking.
  */
 #include <stddef.h>
 #include "sr_panel.h"
@@ -29,10 +32,21 @@ static int send(sr_mipi_t *dev, uint8_t cmd, const uint8_t *data, uint8_t n)
 {
     const sr_bus_t *bus = dev->bus;
     int err = bus->write_cmd(bus->ctx, cmd);
+    uint8_t i;
     if (err) {
         return err;
     }
     dev->cmd_bytes++;
+    if (dev->desc->flags & SR_PANEL_SSD0323) {
+        for (i = 0; i < n; i++) {
+            err = bus->write_cmd(bus->ctx, data[i]);
+            if (err) {
+                return err;
+            }
+            dev->cmd_bytes++;
+        }
+        return 0;
+    }
     if (n > 0) {
         err = bus->write_data(bus->ctx, data, n);
         if (err) {
@@ -47,8 +61,14 @@ static int apply_rotation(sr_mipi_t *dev, uint8_t rotation)
 {
     const sr_panel_desc_t *d = dev->desc;
     uint8_t madctl;
-    if (rotation > 3) {
+    if (rotation > 3 || (rotation != 0 && (d->flags & SR_PANEL_SSD0323))) {
         return SR_EPANEL_ROTATION;
+    }
+    if (d->flags & SR_PANEL_SSD0323) {
+        dev->rotation = 0;
+        dev->width = d->width;
+        dev->height = d->height;
+        return 0;
     }
     madctl = (uint8_t)(d->madctl[rotation] | ((d->flags & SR_PANEL_BGR) ? SR_MADCTL_BGR : 0u));
     dev->rotation = rotation;
@@ -112,7 +132,7 @@ int sr_mipi_init(sr_mipi_t *dev, const sr_panel_desc_t *desc, const sr_bus_t *bu
     }
 
     err = apply_rotation(dev, rotation);
-    if (!err) {
+    if (!err && !(desc->flags & SR_PANEL_SSD0323)) {
         err = send(dev, (desc->flags & SR_PANEL_INVERT) ? DCS_INVON : DCS_INVOFF, NULL, 0);
     }
     if (!err) {
@@ -160,6 +180,27 @@ int sr_mipi_begin(sr_mipi_t *dev, uint16_t w, uint16_t h)
     }
     x0 = dev->desc->x_off[dev->rotation];
     y0 = dev->desc->y_off[dev->rotation];
+    if (dev->desc->flags & SR_PANEL_SSD0323) {
+        if ((w & 1u) || (x0 & 1u) || w > SR_PANEL_GREY_MAX) {
+            return SR_EPANEL_SIZE;
+        }
+        p[0] = (uint8_t)(x0 / 2u);
+        p[1] = (uint8_t)((x0 + w) / 2u - 1u);
+        err = send(dev, 0x15u, p, 2);
+        p[0] = (uint8_t)y0;
+        p[1] = (uint8_t)(y0 + h - 1u);
+        if (!err) {
+            err = send(dev, 0x75u, p, 2);
+        }
+        if (err) {
+            return err;
+        }
+        dev->win_w = w;
+        dev->win_h = h;
+        dev->next_y = 0;
+        dev->state = SR_MIPI_FRAME;
+        return 0;
+    }
     be16(p, x0, (uint16_t)(x0 + w - 1u));
     err = send(dev, DCS_CASET, p, 4);
     if (err) {
@@ -228,6 +269,19 @@ int sr_mipi_line(sr_mipi_t *dev, uint16_t y, const uint16_t *px, uint16_t w)
     if (err) {
         return err;
     }
+    if (dev->desc->flags & SR_PANEL_SSD0323) {
+        uint16_t x;
+        for (x = 0; x < w; x += 2u) {
+            dev->grey[x / 2u] = (uint8_t)((sr_mipi_grey4(px[x]) << 4) | sr_mipi_grey4(px[x + 1u]));
+        }
+        err = dev->bus->write_data(dev->bus->ctx, dev->grey, (uint32_t)w / 2u);
+        if (err) {
+            return err;
+        }
+        dev->pixel_bytes += (uint32_t)w / 2u;
+        dev->next_y++;
+        return 0;
+    }
     if (dev->desc->flags & SR_PANEL_PIX_LE) {
         err = send_swapped(dev, px, w);
     } else {
@@ -275,6 +329,15 @@ uint32_t sr_mipi_frame_bytes(uint16_t w, uint16_t h)
 {
     /* CASET + 4, RASET + 4, RAMWR, then 2 bytes a pixel */
     return 11u + 2u * (uint32_t)w * (uint32_t)h;
+}
+
+uint8_t sr_mipi_grey4(uint16_t px)
+{
+    uint32_t r8 = (((uint32_t)px >> 11) * 255u + 15u) / 31u;
+    uint32_t g8 = ((((uint32_t)px >> 5) & 63u) * 255u + 31u) / 63u;
+    uint32_t b8 = (((uint32_t)px & 31u) * 255u + 15u) / 31u;
+    uint32_t y = (77u * r8 + 150u * g8 + 29u * b8 + 128u) >> 8;
+    return (uint8_t)((y * 15u + 127u) / 255u);
 }
 
 const char *sr_mipi_strerror(int err)

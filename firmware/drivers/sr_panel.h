@@ -40,6 +40,16 @@ enum sr_panel_error {
 #define SR_PANEL_INVERT 0x02u /* the glass is inverted (IPS): send INVON */
 #define SR_PANEL_PIX_LE 0x04u /* pixels least significant byte first (the
                                  init table sets the controller's endian bit) */
+#define SR_PANEL_SSD0323 0x08u /* Solomon SSD0323 family instead of MIPI DCS:
+                                 parameters go with DC low like commands, the
+                                 window is 0x15 (columns in pairs of pixels)
+                                 and 0x75 (rows) with no RAMWR, pixels are
+                                 4-bit grey two to a byte (left pixel in the
+                                 high nibble), rotation 0 only, no MADCTL or
+                                 inversion commands */
+
+/* Widest line of a 4-bit grey panel (the driver packs it in its own buffer). */
+#define SR_PANEL_GREY_MAX 128u
 
 /* MADCTL bits (MIPI DCS set_address_mode). */
 #define SR_MADCTL_MY  0x80u /* row address order */
@@ -78,6 +88,7 @@ typedef struct {
     uint32_t cmd_bytes;        /* bytes sent with DC low since init */
     uint32_t data_bytes;       /* parameter bytes sent with DC high */
     uint32_t pixel_bytes;      /* pixel bytes sent */
+    uint8_t grey[SR_PANEL_GREY_MAX / 2u]; /* SSD0323: the packed line */
 } sr_mipi_t;
 
 #define SR_MIPI_OFF   0u /* not initialised */
@@ -116,6 +127,12 @@ int sr_mipi_seam_end(void *ctx);
 /* Bytes the driver puts on the bus for one w x h frame (window commands,
  * their parameters and the pixels), for bus-time estimates. */
 uint32_t sr_mipi_frame_bytes(uint16_t w, uint16_t h);
+
+/* The 4-bit grey level an SSD0323 panel shows for RGB565 pixel px: the
+ * channels expanded to 8 bits as the simulator does ((r5*255+15)/31,
+ * (g6*255+31)/63), luma (77 R + 150 G + 29 B + 128) >> 8, then
+ * (Y*15 + 127) / 255. */
+uint8_t sr_mipi_grey4(uint16_t px);
 
 /* Short English text for an SR_EPANEL_* or SR_EBUS_* code. */
 const char *sr_mipi_strerror(int err);

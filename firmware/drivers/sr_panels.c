@@ -61,6 +61,28 @@ static const uint8_t ili9341_init[] = {
     0x29, D | 0, 20,                    /* DISPON */
 };
 
+/* Solomon SSD0323 with a 128x64 4-bit grey OLED (the LM3S6965 EVB's),
+ * every byte sent with DC low. */
+static const uint8_t ssd0323_init[] = {
+    0xAE, 0,                            /* display off */
+    0xAD, 1, 0x02,                      /* DC-DC converter: internal */
+    0x81, 1, 0x73,                      /* contrast */
+    0x84, 0,                            /* max current: quarter */
+    0xA0, 1, 0x00,                      /* remap: horizontal increment, no swaps */
+    0xA1, 1, 0x00,                      /* display start line 0 */
+    0xA2, 1, 0x00,                      /* display offset 0 */
+    0xA4, 0,                            /* normal display */
+    0xA8, 1, 0x3F,                      /* multiplex ratio: 64 rows */
+    0xB1, 1, 0x22,                      /* phase length */
+    0xB2, 1, 0x46,                      /* row period */
+    0xB3, 1, 0x91,                      /* display clock */
+    0xBC, 1, 0x10,                      /* precharge voltage */
+    0xBE, 1, 0x02,                      /* VCOMH */
+    0xBF, 1, 0x0D,                      /* segment low voltage */
+    0xB8, 8, 0x01, 0x11, 0x22, 0x32, 0x43, 0x54, 0x65, 0x76, /* grey scale table */
+    0xAF, D | 0, 20,                    /* display on */
+};
+
 #undef D
 
 /* ST7789 rotations: 0 none, 1 MX|MV (90 cw), 2 MX|MY (180), 3 MY|MV (270). */
@@ -94,8 +116,14 @@ static const sr_panel_desc_t ili9341_240x320 = {
     SR_PANEL_BGR, 10000000u
 };
 
+static const sr_panel_desc_t ssd0323_128x64 = {
+    "ssd0323-128x64", 128, 64, ssd0323_init, (uint16_t)sizeof ssd0323_init,
+    { 0, 0, 0, 0 }, { 0, 0, 0, 0 }, { 0, 0, 0, 0 },
+    SR_PANEL_SSD0323, 4000000u
+};
+
 const sr_panel_desc_t *const sr_panels[] = {
-    &ili9341_240x320, &st7789_135x240, &st7789_240x240, &st7789_240x320, NULL
+    &ili9341_240x320, &ssd0323_128x64, &st7789_135x240, &st7789_240x240, &st7789_240x320, NULL
 };
 
 const sr_panel_desc_t *sr_panel_find(const char *name)

@@ -161,6 +161,9 @@ static void test_every_panel_and_rotation(void)
     for (i = 0; sr_panels[i] != NULL; i++) {
         const sr_panel_desc_t *p = sr_panels[i];
         CHECK(sr_panel_find(p->name) == p, "sr_panel_find(%s)", p->name);
+        if (p->flags & SR_PANEL_SSD0323) {
+            continue; /* not MIPI DCS: test_ssd0323() */
+        }
         for (r = 0; r < 4; r++) {
             dma_bus_t d;
             sr_bus_t bus;
@@ -439,11 +442,91 @@ static void test_driver_misuse(void)
     CHECK(strcmp(sr_mipi_strerror(SR_EPANEL_LINE), "unknown panel error") != 0, "strerror");
 }
 
+/* SSD0323: a bus that records every byte with its DC level. */
+typedef struct {
+    uint8_t dc[4096], byte[4096];
+    uint32_t n;
+} rec_bus_t;
+
+static int r_cmd(void *c, uint8_t b)
+{
+    rec_bus_t *r = c;
+    if (r->n < sizeof r->byte) { r->dc[r->n] = 0; r->byte[r->n++] = b; }
+    return 0;
+}
+static int r_data(void *c, const uint8_t *p, uint32_t n)
+{
+    rec_bus_t *r = c;
+    uint32_t i;
+    for (i = 0; i < n && r->n < sizeof r->byte; i++) { r->dc[r->n] = 1; r->byte[r->n++] = p[i]; }
+    return 0;
+}
+static int r_pixels(void *c, const uint16_t *px, uint32_t n) { (void)c; (void)px; (void)n; return SR_EBUS_IO; }
+static int r_wait(void *c) { (void)c; return 0; }
+static int r_pin(void *c, uint8_t pin, uint8_t level) { (void)c; (void)pin; (void)level; return 0; }
+static void r_delay(void *c, uint16_t ms) { (void)c; (void)ms; }
+
+static uint8_t grey_ref(uint16_t px)
+{
+    /* the documented formula, spelled out independently */
+    uint32_t r5 = px >> 11, g6 = (px >> 5) & 63u, b5 = px & 31u;
+    uint32_t r = (r5 * 255u + 15u) / 31u, g = (g6 * 255u + 31u) / 63u, b = (b5 * 255u + 15u) / 31u;
+    uint32_t y = (r * 77u + g * 150u + b * 29u + 128u) / 256u;
+    return (uint8_t)((y * 15u + 127u) / 255u);
+}
+
+static void test_ssd0323(void)
+{
+    static rec_bus_t rb;
+    const sr_panel_desc_t *p = sr_panel_find("ssd0323-128x64");
+    sr_bus_t bus = { &rb, r_cmd, r_data, r_pixels, r_wait, r_pin, r_delay };
+    sr_mipi_t dev;
+    uint16_t px[128];
+    uint32_t i, k, start;
+    static const uint8_t window[] = { 0x15, 0x00, 0x3F, 0x75, 0x00, 0x3F };
+    int dc_high = 0;
+    CHECK(p != NULL, "ssd0323-128x64 is a panel");
+    if (p == NULL) {
+        return;
+    }
+    CHECK(sr_mipi_init(&dev, p, &bus, 1) == SR_EPANEL_ROTATION, "SSD0323 has rotation 0 only");
+    rb.n = 0;
+    CHECK(sr_mipi_init(&dev, p, &bus, 0) == 0 && dev.width == 128 && dev.height == 64, "init");
+    for (i = 0; i < rb.n; i++) {
+        dc_high += rb.dc[i];
+    }
+    CHECK(dc_high == 0, "SSD0323 init sends every byte with DC low (%d high)", dc_high);
+    CHECK(rb.n > 20 && rb.byte[0] == 0xAE && rb.byte[rb.n - 1] == 0xAF, "init: off ... on");
+    CHECK(sr_mipi_begin(&dev, 127, 64) == SR_EPANEL_SIZE, "odd width refused");
+    start = rb.n;
+    CHECK(sr_mipi_begin(&dev, 128, 64) == 0, "begin");
+    CHECK(rb.n - start == sizeof window && memcmp(rb.byte + start, window, sizeof window) == 0 &&
+          !rb.dc[start] && !rb.dc[rb.n - 1], "window 0x15 0 63, 0x75 0 63 with DC low");
+    for (i = 0; i < 128; i++) {
+        px[i] = pattern(i, 3, 11);
+    }
+    px[0] = 0xFFFF;
+    px[1] = 0x0000;
+    start = rb.n;
+    CHECK(sr_mipi_line(&dev, 0, px, 128) == 0, "line");
+    CHECK(rb.n - start == 64, "a 128-pixel line is 64 bytes (%u)", rb.n - start);
+    for (k = 0, i = 0; i < 64; i++) {
+        uint8_t want = (uint8_t)((grey_ref(px[2 * i]) << 4) | grey_ref(px[2 * i + 1]));
+        k += rb.byte[start + i] != want || !rb.dc[start + i];
+    }
+    CHECK(k == 0, "%u packed grey bytes wrong", k);
+    CHECK(rb.byte[start] == 0xF0, "white then black is 0xF0 (%02X)", rb.byte[start]);
+    CHECK(sr_mipi_grey4(0xF800) == 5 && sr_mipi_grey4(0x07E0) == 9 && sr_mipi_grey4(0x001F) == 2,
+          "grey of red, green, blue: %u %u %u", sr_mipi_grey4(0xF800), sr_mipi_grey4(0x07E0),
+          sr_mipi_grey4(0x001F));
+}
+
 int main(void)
 {
     test_every_panel_and_rotation();
     test_wrong_descriptors();
     test_protocol_misuse();
     test_driver_misuse();
+    test_ssd0323();
     return sr_test_done("test_panel");
 }
