@@ -5,7 +5,8 @@
   compiled here into a static library) - both link and run far enough to
   report their GPIO API and a clear error for a missing chip;
 - stm32f411-blackpill links and fits the STM32F411CE (512 KiB flash,
-  128 KiB RAM) with a 16 KiB scene capacity; mps2-an385 links;
+  128 KiB RAM) with a 16 KiB scene capacity; mps2-an385 links; lm3s6965evb
+  fits its 256 KiB / 64 KiB with an 8 KiB scene capacity;
 - no firmware image links a soft-float helper (no float in firmware/), and
   each vector table points at RAM for the stack and at Thumb code for reset.
 """
@@ -134,12 +135,14 @@ def _symbols(elf: Path) -> dict[str, int]:
     return {p[2]: int(p[0], 16) for p in (ln.split() for ln in out.splitlines()) if len(p) == 3}
 
 
-@pytest.mark.parametrize("board, flash, ram", [
-    ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024)),
-    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024)),
+@pytest.mark.parametrize("board, flash, ram, capacity", [
+    ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024), 16384),
+    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 16384),
+    ("lm3s6965evb", (0x00000000, 256 * 1024), (0x20000000, 64 * 1024), 8192),
 ])
 def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
-                                         ram: tuple[int, int], tmp_path: Path) -> None:
+                                         ram: tuple[int, int], capacity: int,
+                                         tmp_path: Path) -> None:
     require_tool("arm-none-eabi-gcc")
     _make(f"fw-{board}")
     elf = FW / board / "firmware.elf"
@@ -163,5 +166,5 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     info = dump.read_bytes()
     magic, arena, staging, _gram = struct.unpack("<4I", info[:16])
     assert magic == 0x53524946
-    assert staging == 16384, f"{board}: scene capacity {staging}, want 16 KiB"
+    assert staging == capacity, f"{board}: scene capacity {staging}, want {capacity}"
     assert arena >= 2 * staging

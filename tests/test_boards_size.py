@@ -11,14 +11,14 @@ import pytest
 
 from conftest import BUILD, ROOT, require_tool
 
-BOARDS = ["mps2-an385", "stm32f411-blackpill"]
+BOARDS = ["lm3s6965evb", "mps2-an385", "stm32f411-blackpill"]
 
 
 @pytest.fixture(scope="module")
 def report() -> str:
     require_tool("arm-none-eabi-gcc")
     subprocess.run(["make", "--no-print-directory", "-s", "-C", str(ROOT), "fw-mps2-an385",
-                    "fw-stm32f411-blackpill"], check=True, capture_output=True)
+                    "fw-stm32f411-blackpill", "fw-lm3s6965evb"], check=True, capture_output=True)
     r = subprocess.run(["python3", str(ROOT / "firmware/boards/size.py"), "-v", "--build",
                         str(BUILD / "fw")], capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -34,7 +34,7 @@ def test_size_report_matches_the_elf(report: str, board: str) -> None:
     flash = int(re.search(r"flash\s+(\d+) B", block).group(1))
     assert flash == sec[".text"] + sec.get(".ARM.exidx", 0) + sec[".data"]
     assert flash <= 48 * 1024
-    assert "a 16 KiB scene" in block
+    assert f"scenes up to {8 if board == 'lm3s6965evb' else 16} KiB" in block
     stack = int(re.search(r"worst-case stack\s+(\d+) B", block).group(1))
     reserved = int(re.search(r"reserved (\d+) B", block).group(1))
     assert reserved == sec[".stack"] and stack <= reserved

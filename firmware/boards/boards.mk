@@ -12,7 +12,7 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU_ARM ?= qemu-system-arm
 FW      := $(BUILD)/fw
-BOARDS_ALL := linux-spidev mps2-an385 stm32f411-blackpill
+BOARDS_ALL := linux-spidev lm3s6965evb mps2-an385 stm32f411-blackpill
 HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
 
@@ -20,9 +20,9 @@ ifneq ($(filter $(BOARD),$(BOARDS_ALL)),$(BOARD))
 $(error BOARD=$(BOARD) is not one of: $(BOARDS_ALL))
 endif
 
-firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-blackpill|linux-spidev (default mps2-an385)
+firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-blackpill|linux-spidev|lm3s6965evb (default mps2-an385)
 
-size: $(if $(HAVE_ARM_CC),fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
+size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
 	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)
 
 qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444) until the link closes (KEEP=1: serve client after client)

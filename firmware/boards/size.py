@@ -33,7 +33,8 @@ FLASH_TARGET = 48 * 1024
 RAM_TARGET = 8 * 1024
 ROOTS = ("Reset_Handler",)
 ISRS = ("fault_handler", "systick_handler")
-CHIPS = {"mps2-an385": (4 * 1024 * 1024, 4 * 1024 * 1024),
+CHIPS = {"lm3s6965evb": (256 * 1024, 64 * 1024),
+         "mps2-an385": (4 * 1024 * 1024, 4 * 1024 * 1024),
          "stm32f411-blackpill": (512 * 1024, 128 * 1024)}
 
 
@@ -159,7 +160,7 @@ def report(build: Path, board: str, verbose: bool) -> bool:
           f"{kib(chip_flash)})")
     print(f"  static RAM       {static:7d} B  {kib(static):>10}   (.data + .bss)")
     print(f"    scene memory   {scenes:7d} B  {kib(scenes):>10}   (2 arenas {arena} B + upload "
-          f"staging {staging} B: a {staging // 1024} KiB scene)")
+          f"staging {staging} B: scenes up to {staging // 1024} KiB)")
     print(f"  worst-case stack {stack:7d} B  {kib(stack):>10}   (reserved {s.get('.stack', 0)} B)")
     print(f"  RAM beyond scenes{beyond:7d} B  {kib(beyond):>10}   (static - scenes + stack; "
           f"target <= 8 KiB)")

@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "cortexm.h"
+#include "semihost.h"
 #include "sr_app.h"
 #include "sr_panel.h"
 #include "sr_vpanel.h"
@@ -41,72 +42,27 @@
 #define UART_CTRL_TXEN 0x1u
 #define UART_CTRL_RXEN 0x2u
 
-/* ---- semihosting ---- */
-
-static uint32_t semihost(uint32_t op, const void *arg)
-{
-    register uint32_t r0 __asm__("r0") = op;
-    register const void *r1 __asm__("r1") = arg;
-    __asm__ volatile("bkpt 0xAB" : "+r"(r0) : "r"(r1) : "memory");
-    return r0;
-}
-
-static void sh_puts(const char *s)
-{
-    (void)semihost(0x04u, s); /* SYS_WRITE0 */
-}
-
-static void sh_exit(int ok)
-{
-    /* SYS_EXIT: ADP_Stopped_ApplicationExit (QEMU exits 0) or
-     * ADP_Stopped_RunTimeErrorUnknown (QEMU exits 1). */
-    (void)semihost(0x18u, (const void *)(uintptr_t)(ok ? 0x20026u : 0x20023u));
-    for (;;) {
-    }
-}
-
-static void sh_put_dec(const char *label, uint32_t v)
-{
-    char buf[48];
-    char digits[12];
-    uint32_t i = 0, k = 0;
-    while (label[i] != '\0' && i < 30u) {
-        buf[i] = label[i];
-        i++;
-    }
-    do {
-        digits[k++] = (char)('0' + v % 10u);
-        v /= 10u;
-    } while (v != 0u);
-    while (k > 0u) {
-        buf[i++] = digits[--k];
-    }
-    buf[i++] = '\n';
-    buf[i] = '\0';
-    sh_puts(buf);
-}
-
 void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
 {
-    sh_put_dec("scanray: fault, exception ", exception);
-    sh_exit(0);
+    sr_sh_put_dec("scanray: fault, exception ", exception);
+    sr_sh_exit(0);
 }
 
 void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
-    sh_put_dec("scanray: unexpected interrupt ", irq);
-    sh_exit(0);
+    sr_sh_put_dec("scanray: unexpected interrupt ", irq);
+    sr_sh_exit(0);
 }
 
 #if SR_ASSERTS
 void sr_assert_fail(const char *file, int line)
 {
-    sh_puts("scanray: assertion failed in ");
-    sh_puts(file);
-    sh_put_dec(" line ", (uint32_t)line);
-    sh_exit(0);
+    sr_sh_puts("scanray: assertion failed in ");
+    sr_sh_puts(file);
+    sr_sh_put_dec(" line ", (uint32_t)line);
+    sr_sh_exit(0);
 }
 #endif
 
@@ -161,9 +117,9 @@ static int checked_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
 {
     int err = sr_mipi_seam_line(ctx, y, px, w);
     if (err == SR_EBUS_PROTOCOL) {
-        sh_puts("scanray: virtual panel: ");
-        sh_puts(sr_vpanel_strerror(sr_vpanel_error(&vp)));
-        sh_exit(0);
+        sr_sh_puts("scanray: virtual panel: ");
+        sr_sh_puts(sr_vpanel_strerror(sr_vpanel_error(&vp)));
+        sr_sh_exit(0);
     }
     return err;
 }
@@ -202,28 +158,28 @@ int main(void)
 
     if (desc == NULL || sr_vpanel_init(&vp, sr_vpanel_model_find(SR_BOARD_PANEL), gram,
                                        (uint32_t)(sizeof gram / sizeof gram[0])) != 0) {
-        sh_puts("scanray: unknown panel " SR_BOARD_PANEL "\n");
-        sh_exit(0);
+        sr_sh_puts("scanray: unknown panel " SR_BOARD_PANEL "\n");
+        sr_sh_exit(0);
     }
     sr_vpanel_bus(&vp, &bus);
     err = sr_mipi_init(&dev, desc, &bus, (uint8_t)SR_BOARD_ROTATION);
     if (err) {
-        sh_puts("scanray: panel init failed: ");
-        sh_puts(err == SR_EBUS_PROTOCOL ? sr_vpanel_strerror(sr_vpanel_error(&vp))
+        sr_sh_puts("scanray: panel init failed: ");
+        sr_sh_puts(err == SR_EBUS_PROTOCOL ? sr_vpanel_strerror(sr_vpanel_error(&vp))
                                         : sr_mipi_strerror(err));
-        sh_puts("\n");
-        sh_exit(0);
+        sr_sh_puts("\n");
+        sr_sh_exit(0);
     }
     panel.width = dev.width;
     panel.height = dev.height;
     err = sr_app_init(&app, &link, &panel, &info);
     if (err) {
-        sh_put_dec("scanray: app init failed, error -", (uint32_t)-err);
-        sh_exit(0);
+        sr_sh_put_dec("scanray: app init failed, error -", (uint32_t)-err);
+        sr_sh_exit(0);
     }
-    sh_puts("scanray: mps2-an385 up, panel " SR_BOARD_PANEL ", link on UART0\n");
+    sr_sh_puts("scanray: mps2-an385 up, panel " SR_BOARD_PANEL ", link on UART0\n");
     (void)sr_app_run(&app);
-    sh_put_dec("scanray: link closed; stack high water ", sr_stack_high_water());
-    sh_exit(1);
+    sr_sh_put_dec("scanray: link closed; stack high water ", sr_stack_high_water());
+    sr_sh_exit(1);
     return 0;
 }

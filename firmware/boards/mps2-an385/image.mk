@@ -2,6 +2,6 @@
 PANEL    ?= st7789-240x240
 ROTATION ?= 0
 FW_ARCH     := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
-FW_SRC      := firmware/boards/mps2-an385/board.c
+FW_SRC      := firmware/boards/mps2-an385/board.c firmware/boards/common/semihost.c
 FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),st7789-240x240)"' -DSR_BOARD_ROTATION=$(or $(ROTATION),0)
 FW_LDSCRIPT := firmware/boards/mps2-an385/mps2.ld

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Run the mps2-an385 firmware under QEMU, its link on a TCP port.
+"""Run the mps2-an385 (or lm3s6965evb) firmware under QEMU, its link on a TCP port.
 
-    qemu_run.py [--port 4444] [--host 127.0.0.1] [--keep] [--timeout S] firmware.elf
+    qemu_run.py [--machine mps2-an385] [--port 4444] [--host 127.0.0.1] [--keep]
+                [--qmp PATH] [--timeout S] firmware.elf
 
 QEMU runs with instruction counting (-icount shift=0: one instruction is one
 nanosecond of virtual time, so the firmware's SysTick counts instructions)
@@ -29,10 +30,13 @@ import tempfile
 import time
 
 
-def qemu_command(qemu: str, elf: str, chardev: str) -> list[str]:
-    return [qemu, "-M", "mps2-an385", "-icount", "shift=0", "-display", "none",
-            "-monitor", "none", "-serial", chardev,
-            "-semihosting-config", "enable=on,target=native", "-kernel", elf]
+def qemu_command(qemu: str, machine: str, elf: str, chardev: str, qmp: str | None) -> list[str]:
+    cmd = [qemu, "-M", machine, "-icount", "shift=0", "-display", "none",
+           "-monitor", "none", "-serial", chardev,
+           "-semihosting-config", "enable=on,target=native", "-kernel", elf]
+    if qmp:  # a QMP socket, e.g. for `screendump` of the lm3s6965evb's OLED
+        cmd += ["-qmp", f"unix:{qmp},server=on,wait=off"]
+    return cmd
 
 
 def stop(proc: subprocess.Popen) -> None:
@@ -103,6 +107,8 @@ def main() -> int:
     ap.add_argument("--port", type=int, default=4444)
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--qemu", default="qemu-system-arm")
+    ap.add_argument("--machine", default="mps2-an385", choices=["mps2-an385", "lm3s6965evb"])
+    ap.add_argument("--qmp", help="also open a QMP server socket at this path")
     ap.add_argument("--timeout", type=float, default=0, help="stop after S seconds (0: never)")
     ap.add_argument("--keep", action="store_true",
                     help="serve one client after another instead of stopping when the link closes")
@@ -127,7 +133,8 @@ def main() -> int:
     listener.listen(1)
     with tempfile.TemporaryDirectory(prefix="scanray-qemu-") as tmp:
         path = os.path.join(tmp, "uart0.sock")
-        cmd = qemu_command(qemu, args.elf, f"unix:{path},server=on,wait=on")
+        cmd = qemu_command(qemu, args.machine, args.elf, f"unix:{path},server=on,wait=on",
+                           args.qmp)
         print("qemu_run: " + " ".join(cmd), file=sys.stderr)
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent)
         client = guest = None

@@ -1,0 +1,20 @@
+# Board lm3s6965evb: QEMU's Stellaris LM3S6965 EVB (Cortex-M3) with its
+# emulated SSD0323 128x64 4-bit grey OLED on SSI0 - a second panel family
+# through the same driver, checked headless with QMP screendump.
+#   make firmware BOARD=lm3s6965evb
+#   make qemu-oled PORT=4444
+include firmware/boards/boards.mk
+
+fw-lm3s6965evb: $(BUILD)/sim/demo_blob.c
+	@$(call fw_make,lm3s6965evb)
+
+qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU, link on socket://127.0.0.1:PORT
+	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --machine lm3s6965evb --port $(PORT) \
+	  $(if $(KEEP),--keep) $(FW)/lm3s6965evb/firmware.elf
+
+flash-lm3s6965evb:
+	@echo "flash: lm3s6965evb runs in QEMU, there is nothing to flash: make qemu-oled PORT=4444"
+.PHONY: fw-lm3s6965evb qemu-oled flash-lm3s6965evb
+ifneq ($(HAVE_ARM_CC),)
+ALL_TARGETS += fw-lm3s6965evb
+endif

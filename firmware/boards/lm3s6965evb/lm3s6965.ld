@@ -1,0 +1,8 @@
+/* TI Stellaris LM3S6965 (QEMU lm3s6965evb): 256 KiB flash, 64 KiB SRAM. */
+MEMORY
+{
+    FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 256K
+    RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 64K
+}
+STACK_SIZE = 4096;
+INCLUDE cortexm.ld
