@@ -2,8 +2,10 @@
 """`make bench` for the boards: Cortex-M3 instructions per pixel of every
 scene in scenes/ at 240x240, from the mps2-an385 firmware's own STATS under
 `qemu-system-arm -icount shift=0` (SysTick ticks x 40 instructions), next to
-the host figure (the x86-64 simulator's render time per pixel, best of 3,
-process start and PNG writing subtracted by a 1x1 run); then the time a
+the host figure: x86-64 instructions per pixel of the simulator rendering
+the same blob at the same size, counted by callgrind inside
+sr_render_line_rgb565 only (the same function the firmware's STATS times),
+or without valgrind the render time per pixel; then the time a
 240x240 frame spends on the SPI bus versus rendering, per line, computed
 from the bytes the driver sends (sr_mipi_frame_bytes: 2 bytes a pixel plus
 11 window bytes a frame) at stated SPI clocks, with the render time of a
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -39,6 +42,18 @@ def cli(*args: str) -> str:
     if r.returncode:
         raise SystemExit(f"bench: scanray {' '.join(args)}: {r.stderr.strip()}")
     return r.stdout
+
+
+def host_instr_per_pixel(blob: Path, size: int, out: Path) -> float | None:
+    if shutil.which("valgrind") is None:
+        return None
+    cg = out.with_suffix(".cg")
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}",
+                    "--toggle-collect=sr_render_line_rgb565", str(SIM), str(blob), "--format",
+                    "rgb565", "--width", str(size), "--height", str(size), "-o", str(out)],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    m = re.search(r"^(?:summary|totals):\s+(\d+)", cg.read_text(), re.M)
+    return int(m.group(1)) / (size * size) if m else None
 
 
 def host_ns_per_pixel(blob: Path, size: int, out: Path) -> float:
@@ -84,8 +99,9 @@ def main() -> int:
                 st = cli("stats", "--port", url)
                 ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
                 rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
-                ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png")
-                rows.append((scene.stem, ipp, rpp, ns))
+                hipp = host_instr_per_pixel(blob, size, Path(tmp) / "h.png")
+                ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png") if hipp is None else 0
+                rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns))
     finally:
         proc.terminate()
         try:
@@ -95,11 +111,12 @@ def main() -> int:
             proc.wait()
 
     print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS:")
-    print(f"  {'scene':<12} {'M3 instr/px':>12} {'rays/px':>8} {'host ns/px':>11}  target")
-    for name, ipp, rpp, ns in rows:
+    host_label = "x86 instr/px" if shutil.which("valgrind") else "host ns/px"
+    print(f"  {'scene':<12} {'M3 instr/px':>12} {host_label:>13} {'rays/px':>8}  target")
+    for name, ipp, rpp, host in rows:
         tgt = TARGETS.get(name)
         verdict = "" if tgt is None else f"<= {tgt}: {'met' if ipp <= tgt else 'MISSED'}"
-        print(f"  {name:<12} {ipp:12.0f} {rpp:8.3f} {ns:11.0f}  {verdict}")
+        print(f"  {name:<12} {ipp:12.0f} {host:13.0f} {rpp:8.3f}  {verdict}")
 
     line_bytes = 2 * size
     frame_bytes = 11 + line_bytes * size
