@@ -27,7 +27,7 @@
 #define SR_BOARD_ROTATION 0
 #endif
 #ifndef SR_BOARD_BAUD
-#define SR_BOARD_BAUD 921600u
+#define SR_BOARD_BAUD 115200u
 #endif
 
 #define CORE_HZ 100000000u

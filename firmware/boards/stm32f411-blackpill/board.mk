@@ -1,12 +1,13 @@
 # Board stm32f411-blackpill: WeAct Black Pill (STM32F411CE, 25 MHz HSE).
-#   make firmware BOARD=stm32f411-blackpill [PANEL=...] [ROTATION=0] [LINK_BAUD=921600]
+#   make firmware BOARD=stm32f411-blackpill [PANEL=...] [ROTATION=0] [LINK_BAUD=115200]
+# (LINK_BAUD=921600 captures 8x faster; then give the host --baud 921600)
 #   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash]
 # Built (and size-checked) in CI; flashing and running need the board.
 include firmware/boards/boards.mk
 
 F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
-LINK_BAUD ?= 921600
+LINK_BAUD ?= 115200
 
 fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
 	@$(call fw_make,stm32f411-blackpill) LINK_BAUD=$(LINK_BAUD)

@@ -1,7 +1,7 @@
 # stm32f411-blackpill image flags (read by firmware/boards/fw.mk).
 PANEL    ?= st7789-240x240
 ROTATION ?= 0
-LINK_BAUD ?= 921600
+LINK_BAUD ?= 115200
 FW_ARCH     := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft
 FW_SRC      := firmware/boards/stm32f411-blackpill/board.c
 FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),st7789-240x240)"' \
