@@ -13,6 +13,8 @@ import errno
 import os
 import socket
 import struct
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import pytest
 import serial
-from conftest import require_file
+from conftest import require_file, require_tool
 from device_helpers import ROOT, SIM, SimDevice, assert_user_error, cli
 from scanray import link
 from scanray.client import _open_error
@@ -136,14 +138,22 @@ def test_port_busy() -> None:
 def test_permission_message() -> None:
     msg = _open_error("/dev/ttyACM0", serial.SerialException(errno.EACCES, "Permission denied"))
     assert "dialout" in msg and "usermod" in msg
-    if os.geteuid() == 0:
-        pytest.skip("running as root: a real permission error cannot happen here "
-                    "(the message itself was checked above)")
     master, slave = os.openpty()
     path = os.ttyname(slave)
     try:
         os.chmod(path, 0)
-        assert_user_error(cli("info", "--port", path), "dialout")
+        if os.geteuid() == 0:
+            # root opens anything: run the CLI without the capabilities that allow it
+            setpriv = require_tool("setpriv")
+            env = dict(os.environ)
+            env.pop("SCANRAY_PORT", None)
+            p = subprocess.run([setpriv, "--bounding-set=-dac_override,-dac_read_search", "--",
+                                sys.executable, "-m", "scanray", "info", "--port", path],
+                               capture_output=True, text=True, timeout=60, env=env,
+                               check=False, stdin=subprocess.DEVNULL)
+        else:
+            p = cli("info", "--port", path)
+        assert_user_error(p, "no permission", "dialout")
     finally:
         os.close(master)
         os.close(slave)

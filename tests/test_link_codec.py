@@ -101,4 +101,4 @@ def test_c_codec_agrees() -> None:
     p = subprocess.run([str(exe), str(ROOT / "tests" / "vectors" / "link_vectors.json")],
                        capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert " 0 failed" in p.stdout
+    assert ", 0 failed" in p.stdout

@@ -346,7 +346,8 @@ int main(int argc, char **argv)
           counts[0], counts[1], counts[2]);
     check_canaries();
     check_streaming();
-    printf("test_link: %d packet, %d bad-frame, %d stream vectors; %d checks, %d failed\n",
-           counts[0], counts[1], counts[2], checks, failures);
+    printf("test_link: %d packet, %d bad-frame, %d stream vectors\n", counts[0], counts[1],
+           counts[2]);
+    printf("test_link: %d passed, %d failed\n", checks - failures, failures);
     return failures ? 1 : 0;
 }
