@@ -15,8 +15,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "host"))
-from scanray.blob import compile_scene  # noqa: E402
-from scanray.scene import load_scene  # noqa: E402
+from scanray.blob import compile_scene
+from scanray.scene import load_scene
 
 OUT = ROOT / "fuzz" / "corpus_link"
 
@@ -39,6 +39,7 @@ def main() -> None:
     cmds = (rec(0x01, b"\x01\x00") + rec(0x02, b"ping") + rec(0x04) +
             rec(0x21, struct.pack("<HHHHBBH", 8, 8, 0, 0, 2, 0, 0)) + rec(0x22, cam) +
             rec(0x21, struct.pack("<HHHHBBH", 16, 4, 1, 2, 1, 1, 0)) +
+            rec(0x21, struct.pack("<HHHHBBH", 20, 6, 0, 0, 1, 2, 0)) +
             rec(0x20, struct.pack("<HH", 8, 8)) + rec(0x22) + rec(0x04) +
             rec(0x10, struct.pack("<II", 100, 0)) + rec(0x11, struct.pack("<I", 0) + bytes(50)) +
             rec(0x11, struct.pack("<I", 80) + bytes(20)) + rec(0x12, struct.pack("<II", 100, 0)) +

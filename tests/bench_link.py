@@ -1,10 +1,13 @@
 """`make bench` figures for the serial link (issue 3).
 
 Starts the simulator as a device, uploads scenes/classic.toml and captures
-240x240 frames over a pseudo-terminal and over TCP, with the client's
-default of 4 rows per LINES packet and with 1 row per packet. Prints, per
-case: frames per second, payload bytes (pixels) / bytes on the wire, and the
-overhead per row in bytes. Run: .venv/bin/python tests/bench_link.py
+240x240 frames over a pseudo-terminal and over TCP, raw (4 rows per LINES
+packet, the client's default, and 1 row per packet). Prints, per case:
+frames per second, payload bytes (pixels) / bytes on the wire, and the
+overhead per row in bytes. Then, with run-length coded rows (LINES_RLE, the
+client's default when the device offers it), the compression ratio (pixel
+bytes / bytes on the wire) and fps for each scene in scenes/ over the pty.
+Run: .venv/bin/python tests/bench_link.py
 """
 
 from __future__ import annotations
@@ -23,21 +26,22 @@ W = H = 240
 FRAMES = 20
 
 
-def bench(kind: str, lpp: int) -> tuple[float, float, float, int]:
+def bench(kind: str, lpp: int, rle: bool = False, scene: str = "classic.toml",
+          frames: int = FRAMES) -> tuple[float, float, float, int]:
     with SimDevice(kind) as dev, Client(dev.url, timeout=2.0) as c:
-        c.upload(compile_scene(load_scene(ROOT / "scenes" / "classic.toml")).blob)
-        c.capture(W, H, lines_per_packet=lpp)  # warm up
+        c.upload(compile_scene(load_scene(ROOT / "scenes" / scene)).blob)
+        c.capture(W, H, lines_per_packet=lpp, rle=rle)  # warm up
         payload = wire = 0
         t0 = time.monotonic()
-        for _ in range(FRAMES):
-            f = c.capture(W, H, lines_per_packet=lpp)
+        for _ in range(frames):
+            f = c.capture(W, H, lines_per_packet=lpp, rle=rle)
             assert len(f.rows) == H and f.retries == 0
             payload += f.payload_bytes
             wire += f.wire_bytes
         dt = time.monotonic() - t0
         st = c.stats()
     render_s = st.ticks * max(1, st.scale) / 1e6
-    return FRAMES / dt, payload / wire, (wire - payload) / (FRAMES * H), int(render_s * 1e6)
+    return frames / dt, payload / wire, (wire - payload) / (frames * H), int(render_s * 1e6)
 
 
 def main() -> int:
@@ -54,6 +58,12 @@ def main() -> int:
                   f"{render_us / 1000:>10.2f} ms")
     print("  (payload = pixel bytes; wire = every byte the host received for the frame,"
           " final response included; target payload/wire >= 0.97)")
+    print(f"run-length coded rows (LINES_RLE) over the pty, {W}x{H}, 5 frames per scene")
+    print(f"  {'scene':16} {'ratio':>7} {'fps':>7}")
+    for scene in sorted((ROOT / "scenes").glob("*.toml")):
+        fps, ratio, _, _ = bench("pty", 1, rle=True, scene=scene.name, frames=5)
+        print(f"  {scene.name:16} {ratio:>6.2f}x {fps:>7.1f}")
+    print("  (ratio = pixel bytes / bytes on the wire; rows that would not shrink go raw)")
     return 0
 
 

@@ -83,6 +83,18 @@ def test_full_size_frame(device: SimDevice, reference: Callable[[Path, int, int]
     assert "time per pixel" in lines  # the sim counts microseconds, not instructions
 
 
+def test_raw_and_rle_rows_agree(device: SimDevice, tmp_path: Path) -> None:
+    scene = next(s for s in SCENES if s.name == "lights.toml")
+    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    a, b = tmp_path / "rle.png", tmp_path / "raw.png"
+    assert cli("capture", "--port", device.url, "-o", str(a), "--width", "64",
+               "--height", "48").returncode == 0
+    p = cli("capture", "--port", device.url, "-o", str(b), "--width", "64", "--height", "48",
+            "--raw")
+    assert p.returncode == 0, p.stderr
+    assert np.array_equal(pixels(a), pixels(b))
+
+
 def test_info(device: SimDevice) -> None:
     p = cli("info", "--port", device.url)
     assert p.returncode == 0, p.stderr
@@ -91,7 +103,7 @@ def test_info(device: SimDevice) -> None:
     assert lines["protocol"] == "1"
     assert lines["panel"].startswith("240 x 240")
     assert lines["scene capacity"] == "16384 bytes"
-    assert "capture" in lines["features"]
+    assert "capture" in lines["features"] and "rle" in lines["features"]
 
 
 def test_scene_survives_reconnect(device: SimDevice, tmp_path: Path) -> None:

@@ -102,3 +102,22 @@ def test_c_codec_agrees() -> None:
                        capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 0, p.stdout + p.stderr
     assert ", 0 failed" in p.stdout
+
+
+def test_rle_round_trip_and_malformed() -> None:
+    rng = random.Random(11)
+    for _ in range(300):
+        w = rng.randrange(1, 330)
+        px = []
+        while len(px) < w:
+            v = rng.randrange(1 << 16)
+            px += [v] * rng.choice([1, 1, 2, 3, 50, 200])
+        row = b"".join(v.to_bytes(2, "little") for v in px[:w])
+        coded = link.rle_encode(row)
+        assert link.rle_decode(coded, w) == row
+        assert link.rle_decode(coded, w + 1) is None
+        if len(coded) > 1:
+            assert link.rle_decode(coded[:-1], w) is None
+    assert link.rle_decode(b"\x85\x01\x02", 7) == b"\x01\x02" * 7
+    assert link.rle_decode(b"\x01\x01\x02\x03\x04", 2) == b"\x01\x02\x03\x04"
+    assert link.rle_decode(b"\x01\x01\x02", 2) is None  # literal cut short

@@ -148,7 +148,7 @@ void sr_app_reset_link(sr_app_t *app)
 
 static uint32_t features(const sr_app_t *app)
 {
-    uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA;
+    uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA | SR_LINK_FEAT_RLE;
     if (app->panel != NULL) {
         f |= SR_LINK_FEAT_PANEL;
         if (app->panel->glass_line != NULL) {
@@ -492,6 +492,65 @@ static void send_pixels(sr_app_t *app, const uint16_t *px, uint16_t w)
 }
 
 #define CAPTURE_SHOW 0x01u
+#define CAPTURE_RLE 0x02u
+
+/* PackBits on 16-bit pixels: a control byte c < 0x80 is followed by c + 1
+ * literal pixels, c >= 0x80 by one pixel repeated c - 0x80 + 2 times (runs
+ * of 2..129). Returns the bytes written to out, or 0 when the coded row
+ * would not be shorter than cap (then the row goes raw). */
+static uint32_t rle_encode(const uint16_t *px, uint16_t w, uint8_t *out, uint32_t cap)
+{
+    uint32_t k = 0;
+    uint16_t i = 0;
+    while (i < w) {
+        uint16_t run = 1;
+        while ((uint32_t)i + run < w && px[i + run] == px[i] && run < 129u) {
+            run++;
+        }
+        if (run >= 2u) {
+            if (k + 3u >= cap) {
+                return 0;
+            }
+            out[k] = (uint8_t)(0x80u + (run - 2u));
+            sr_link_put16(out + k + 1u, px[i]);
+            k += 3u;
+            i = (uint16_t)(i + run);
+        } else {
+            uint16_t start = i, n = 0, j;
+            while (i < w && n < 128u && !((uint32_t)i + 1u < w && px[i + 1u] == px[i])) {
+                i++;
+                n++;
+            }
+            if (k + 1u + 2u * n >= cap) {
+                return 0;
+            }
+            out[k++] = (uint8_t)(n - 1u);
+            for (j = 0; j < n; j++) {
+                sr_link_put16(out + k, px[start + j]);
+                k += 2u;
+            }
+        }
+    }
+    return k;
+}
+
+static void send_row(sr_app_t *app, const sr_link_packet_t *req, uint16_t y,
+                     const uint16_t *buf, uint16_t w)
+{
+    uint8_t yb[2];
+    uint32_t n = rle_encode(buf, w, app->rle, 2u * (uint32_t)w);
+    sr_link_put16(yb, y);
+    if (n != 0u) {
+        (void)sr_link_tx_begin(&app->tx, SR_PKT_LINES_RLE, req->seq, (uint16_t)(2u + n));
+        (void)sr_link_tx_data(&app->tx, yb, 2);
+        (void)sr_link_tx_data(&app->tx, app->rle, n);
+    } else {
+        (void)sr_link_tx_begin(&app->tx, SR_PKT_LINES, req->seq, (uint16_t)(2u + 2u * w));
+        (void)sr_link_tx_data(&app->tx, yb, 2);
+        send_pixels(app, buf, w);
+    }
+    (void)sr_link_tx_end(&app->tx);
+}
 
 static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
 {
@@ -556,7 +615,9 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
                 (void)app->panel->line(app->panel->ctx, y, buf, w);
             }
         }
-        if (k % lpp == 0u) {
+        if ((flags & CAPTURE_RLE) != 0u) {
+            send_row(app, req, y, buf, w);
+        } else if (k % lpp == 0u) {
             uint16_t n = (uint16_t)(count - k < lpp ? count - k : lpp);
             uint8_t yb[2];
             sr_link_put16(yb, y);
@@ -564,9 +625,11 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
                                    (uint16_t)(2u + (uint32_t)n * w * 2u));
             (void)sr_link_tx_data(&app->tx, yb, 2);
         }
-        send_pixels(app, buf, w);
-        if (k % lpp == lpp - 1u || y + 1u == y0 + count) {
-            (void)sr_link_tx_end(&app->tx);
+        if ((flags & CAPTURE_RLE) == 0u) {
+            send_pixels(app, buf, w);
+            if (k % lpp == lpp - 1u || y + 1u == y0 + count) {
+                (void)sr_link_tx_end(&app->tx);
+            }
         }
         if (app->closed) {
             return;

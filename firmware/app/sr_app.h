@@ -142,6 +142,7 @@ typedef struct {
     /* Rendering. */
     sr_render_t rc;
     uint16_t line[2][SR_APP_MAX_WIDTH];
+    uint8_t rle[2 * SR_APP_MAX_WIDTH + 4]; /* one run-length coded row */
 
     /* The last frame (STATS). */
     uint32_t st_ticks;             /* counter ticks inside sr_render_line*() */

@@ -42,6 +42,7 @@ enum sr_link_type {
     SR_PKT_RESPONSE = 0x80,     /* OR-ed into a request type */
     SR_PKT_LINES = 0xC0,        /* capture data: y u16, then lines of pixels */
     SR_PKT_PROGRESS = 0xC1,     /* keep-alive during a long render: y u16 */
+    SR_PKT_LINES_RLE = 0xC2,    /* capture data, run-length coded: y u16, one row */
     SR_PKT_ERROR = 0xFF         /* code u16, detail i16, text */
 };
 
@@ -75,6 +76,7 @@ enum sr_link_code {
 #define SR_LINK_FEAT_GLASS 0x04u        /* CAPTURE streams what the glass shows */
 #define SR_LINK_FEAT_INSTRUCTIONS 0x08u /* STATS counts instructions, not time */
 #define SR_LINK_FEAT_CAMERA 0x10u       /* CAMERA is supported */
+#define SR_LINK_FEAT_RLE 0x20u          /* CAPTURE flag 0x02 sends LINES_RLE rows */
 
 enum sr_link_error {
     SR_ELINK_NULL = -60,     /* a NULL argument */

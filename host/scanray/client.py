@@ -439,12 +439,13 @@ class Client:
     def capture(self, width: int = 0, height: int = 0, lines_per_packet: int = 0,
                 show: bool = False,
                 progress: Callable[[int], None] | None = None,
-                line_timeout: float | None = None) -> Frame:
+                line_timeout: float | None = None, rle: bool | None = None) -> Frame:
         """Render on the device and stream the frame back; rows lost on the way
         are asked for again. width/height 0: the device's default.
         line_timeout: the longest silence between packets (default: the
         client's timeout, at least 2 s, since a slow board may take that
-        long for a row, or for a whole frame before streaming its glass)."""
+        long for a row, or for a whole frame before streaming its glass).
+        rle: run-length coded rows (default: when the device offers them)."""
         assert self.info is not None
         w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
                       else self.info.scene_width)
@@ -471,8 +472,10 @@ class Client:
             if attempts:
                 self.resends += 1
                 frame.retries += 1
-            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet,
-                                  1 if show else 0, 0)
+            if rle is None:
+                rle = self.info.has(link.FEAT_RLE)
+            flags = (1 if show else 0) | (2 if rle else 0)
+            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet, flags, 0)
             self._send("capture", T.CAPTURE, seq, payload)
             attempts += 1
             deadline = time.monotonic() + line_timeout * (1.5 ** (attempts - 1)) + h * 0.002
@@ -492,6 +495,21 @@ class Client:
                     raise _device_error("capture", pkt.payload)
                 if pkt.type == T.PROGRESS:
                     deadline = time.monotonic() + line_timeout
+                    continue
+                if pkt.type == T.LINES_RLE:
+                    got_any = True
+                    deadline = time.monotonic() + line_timeout
+                    if len(pkt.payload) < 2:
+                        continue
+                    (y,) = struct.unpack_from("<H", pkt.payload)
+                    row = link.rle_decode(pkt.payload[2:], w)
+                    if row is None or y >= h:
+                        continue
+                    frame.payload_bytes += len(row)
+                    if rows[y] is None:
+                        rows[y] = row
+                        if progress:
+                            progress(1)
                     continue
                 if pkt.type == T.LINES:
                     got_any = True

@@ -115,6 +115,7 @@ def info(lk: Link) -> tuple[str, Info]:
 def info_lines(port: str, i: Info) -> list[tuple[str, str]]:
     feats = [n for bit, n in ((link.FEAT_CAPTURE, "capture"), (link.FEAT_PANEL, "panel"),
                               (link.FEAT_GLASS, "glass"), (link.FEAT_CAMERA, "camera"),
+                              (link.FEAT_RLE, "rle"),
                               (link.FEAT_INSTRUCTIONS, "instruction-count"))
              if i.features & bit]
     panel = f"{i.panel_width} x {i.panel_height} RGB565" if i.has(link.FEAT_PANEL) else "none"
@@ -237,7 +238,7 @@ class CaptureResult:
 
 
 def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: bool = True,
-            show: bool = False) -> CaptureResult:
+            show: bool = False, rle: bool | None = None) -> CaptureResult:
     """Render on the device, stream the frame back, write it as PNG."""
     from .commands import write_atomic
 
@@ -250,7 +251,7 @@ def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: b
         bar = tqdm(total=h, unit="line", desc="capture", disable=None if progress else True,
                    leave=False, file=sys.stderr)
         try:
-            f = c.capture(width, height, show=show, progress=bar.update)
+            f = c.capture(width, height, show=show, progress=bar.update, rle=rle)
         finally:
             bar.close()
     write_atomic(output, _png_bytes(Image.fromarray(rgb565_to_rgb888(f.rows, f.width), "RGB")))
@@ -445,7 +446,7 @@ def _run_upload(args: argparse.Namespace) -> int:
 
 def _run_capture(args: argparse.Namespace) -> int:
     r = capture(_lk(args), args.output, args.width or 0, args.height or 0,
-                not args.no_progress, args.show)
+                not args.no_progress, args.show, False if args.raw else None)
     extra = f", {r.retries} resent range(s)" if r.retries else ""
     print(f"{r.port} -> {r.output}: {r.width} x {r.height} RGB565{extra}")
     return 0
@@ -510,6 +511,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    "on boards that stream their glass)")
     p.add_argument("--height", type=_dim, metavar="H")
     p.add_argument("--show", action="store_true", help="also draw the frame on the panel")
+    p.add_argument("--raw", action="store_true",
+                   help="no run-length coding of rows (used by default when the device "
+                        "offers it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _link_args(p)
     p.set_defaults(func=_run_capture)

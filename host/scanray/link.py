@@ -46,6 +46,7 @@ class T(IntEnum):
     RESPONSE = 0x80
     LINES = 0xC0
     PROGRESS = 0xC1
+    LINES_RLE = 0xC2
     ERROR = 0xFF
 
 
@@ -96,6 +97,53 @@ FEAT_PANEL = 0x02
 FEAT_GLASS = 0x04
 FEAT_INSTRUCTIONS = 0x08
 FEAT_CAMERA = 0x10
+FEAT_RLE = 0x20
+
+
+def rle_decode(data: bytes, width: int) -> bytes | None:
+    """One LINES_RLE row (PackBits on 16-bit pixels: c < 0x80 then c + 1 literal
+    pixels, c >= 0x80 then one pixel repeated c - 0x80 + 2 times) back to
+    width little-endian RGB565 pixels; None if it is not exactly that."""
+    out = bytearray()
+    want = 2 * width
+    i = 0
+    while i < len(data):
+        c = data[i]
+        i += 1
+        if c < 0x80:
+            n = 2 * (c + 1)
+            if i + n > len(data):
+                return None
+            out += data[i:i + n]
+            i += n
+        else:
+            if i + 2 > len(data):
+                return None
+            out += data[i:i + 2] * (c - 0x80 + 2)
+            i += 2
+        if len(out) > want:
+            return None
+    return bytes(out) if len(out) == want else None
+
+
+def rle_encode(row: bytes) -> bytes:
+    """The device's encoder, for tests: row is little-endian RGB565."""
+    px = [row[i:i + 2] for i in range(0, len(row), 2)]
+    out = bytearray()
+    i = 0
+    while i < len(px):
+        run = 1
+        while i + run < len(px) and px[i + run] == px[i] and run < 129:
+            run += 1
+        if run >= 2:
+            out += bytes([0x80 + run - 2]) + px[i]
+            i += run
+        else:
+            start = i
+            while i < len(px) and i - start < 128 and not (i + 1 < len(px) and px[i + 1] == px[i]):
+                i += 1
+            out += bytes([i - start - 1]) + b"".join(px[start:i])
+    return bytes(out)
 
 
 class FrameError(Exception):

@@ -9,7 +9,7 @@
  * -DSR_APP_* values and EXPECT_* to prove their spelling); CAPTURE rows
  * equal sr_render_line_rgb565() of the same scene, packed as asked; RENDER
  * drives the panel seam in order with the two line buffers alternating;
- * a glass panel's rows are what CAPTURE streams; CAMERA's binary32 to
+ * a glass panel's rows are what CAPTURE streams, raw or run-length coded; CAMERA's binary32 to
  * Q16.16 conversion at several scene scales (scale_log2 -20 .. +10: a
  * kilometre and a millimetre scene), its rounding and its range checks;
  * a bad upload leaves the old scene; a failing write closes the loop.
@@ -227,7 +227,32 @@ static void test_garbage(void)
 
 /* Capture w x h with lpp rows per packet; rows into out[h][w]. Returns the
  * number of LINES packets, or -1. */
-static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
+static int rle_rows;
+
+/* Decode one LINES_RLE row (PackBits on 16-bit pixels) into out; -1 if it
+ * is not exactly w pixels. */
+static int unrle(const uint8_t *p, uint32_t n, uint16_t *out, uint16_t w)
+{
+    uint32_t i = 0, k = 0;
+    while (i < n) {
+        uint8_t c = p[i++];
+        uint32_t j, m = c < 0x80u ? c + 1u : c - 0x80u + 2u;
+        if (k + m > w) {
+            return -1;
+        }
+        for (j = 0; j < m; j++) {
+            uint32_t at = c < 0x80u ? i + 2u * j : i;
+            if (at + 2u > n) {
+                return -1;
+            }
+            out[k++] = sr_link_get16(p + at);
+        }
+        i += c < 0x80u ? 2u * m : 2u;
+    }
+    return k == w ? 0 : -1;
+}
+
+static int capture_flags(uint16_t w, uint16_t h, uint8_t lpp, uint8_t flags, uint16_t out[][64])
 {
     uint8_t req[12];
     int i, lines = 0;
@@ -236,7 +261,7 @@ static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
     sr_link_put16(req + 4, 0);
     sr_link_put16(req + 6, 0);
     req[8] = lpp;
-    req[9] = 0;
+    req[9] = flags;
     sr_link_put16(req + 10, 0);
     call(SR_PKT_CAPTURE, 20, req, 12);
     if (n_got == 0 || got[n_got - 1].type != (SR_PKT_CAPTURE | SR_PKT_RESPONSE)) {
@@ -244,7 +269,12 @@ static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
     }
     w = sr_link_get16(got[n_got - 1].payload); /* the size the device chose */
     for (i = 0; i < n_got; i++) {
-        if (got[i].type == SR_PKT_LINES) {
+        if (got[i].type == SR_PKT_LINES_RLE) {
+            uint16_t y = sr_link_get16(got[i].payload);
+            CHECK(unrle(got[i].payload + 2, got[i].len - 2u, out[y], w) == 0, "RLE row %u", y);
+            rle_rows++;
+            lines++;
+        } else if (got[i].type == SR_PKT_LINES) {
             uint16_t y = sr_link_get16(got[i].payload), k, x;
             uint16_t n = (uint16_t)((got[i].len - 2u) / (2u * w));
             for (k = 0; k < n; k++) {
@@ -256,6 +286,11 @@ static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
         }
     }
     return lines;
+}
+
+static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
+{
+    return capture_flags(w, h, lpp, 0, out);
 }
 
 static uint16_t rows[64][64], direct[64][64];
@@ -279,6 +314,10 @@ static void test_capture(void)
     n = capture(10, 7, 3, rows);
     CHECK(n == 3, "7 rows at 3 per packet: %d packets", n);
     CHECK(memcmp(rows, direct, sizeof rows) == 0, "captured rows differ from a direct render");
+    memset(rows, 0, sizeof rows);
+    rle_rows = 0;
+    CHECK(capture_flags(10, 7, 3, 0x02, rows) == 7 && rle_rows > 0, "RLE capture");
+    CHECK(memcmp(rows, direct, sizeof rows) == 0, "RLE rows differ from a direct render");
     call(SR_PKT_STATS, 21, NULL, 0);
     CHECK(n_got == 1 && got[0].payload[0] == 1 && got[0].payload[1] == 2, "stats valid");
     CHECK(sr_link_get16(got[0].payload + 8) == 7, "stats lines");
@@ -359,6 +398,19 @@ static void test_glass(void)
         }
     }
     CHECK(1, "glass rows");
+    /* run-length coded: rows with runs shrink, noisy rows go raw, all arrive intact */
+    for (y = 0; y < 40; y++) {
+        for (x = 0; x < 16; x++) {
+            fp.glass[y][x] = (uint16_t)((y & 1) ? (unsigned)x / 5u : (unsigned)x * 977u + (unsigned)y);
+        }
+    }
+    memset(rows, 0, sizeof rows);
+    rle_rows = 0;
+    n = capture_flags(0, 0, 4, 0x02, rows);
+    CHECK(n == 40 && rle_rows == 20, "RLE: one row per packet (%d), 20 coded (%d)", n, rle_rows);
+    for (y = 0; y < 40; y++) {
+        CHECK(memcmp(rows[y], fp.glass[y], 32) == 0, "RLE row %d", y);
+    }
 }
 
 /* CAMERA with position p (user units, binary32) and look_at l. */
