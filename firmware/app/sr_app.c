@@ -27,6 +27,12 @@
  * refusing NaN, infinities and anything past SR_COORD_MAX, so a kilometre
  * scene and a millimetre scene both land where the compiler put them.
  *
+ * CAPTURE streams each row as soon as it is rendered: the streaming encoder
+ * takes the pixels straight from the line buffer, so no frame (and no
+ * packet) is ever held in RAM. With the RLE flag each row is first
+ * PackBits-coded into a one-row buffer and sent coded only if that is
+ * shorter.
+ *
  * STATS: the board's counter is read around each sr_render_line*() call
  * only, so the figure is rendering work, not link or bus time.
  */
