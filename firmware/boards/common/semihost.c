@@ -25,7 +25,7 @@ void sr_sh_put_dec(const char *label, uint32_t v)
     char buf[48];
     char digits[12];
     uint32_t i = 0, k = 0;
-    while (label[i] != '\0' && i < 30u) {
+    while (i < 30u && label[i] != '\0') {
         buf[i] = label[i];
         i++;
     }

@@ -31,21 +31,25 @@ static void fault_handler(void)
     }
 }
 
+/* Word-wise over [from, to): the linker symbols are only addresses, so the
+ * loops run on integers (comparing pointers to different objects is not C). */
+static void fill(uintptr_t from, uintptr_t to, uint32_t value)
+{
+    for (; from < to; from += 4u) {
+        *(volatile uint32_t *)from = value;
+    }
+}
+
 void Reset_Handler(void)
 {
-    uint32_t *src = &_sidata, *dst;
-    volatile uint32_t *p;
-    uint32_t sp;
-    for (dst = &_sdata; dst < &_edata;) {
-        *dst++ = *src++;
+    uintptr_t src = (uintptr_t)&_sidata, dst = (uintptr_t)&_sdata;
+    uintptr_t sp;
+    for (; dst < (uintptr_t)&_edata; dst += 4u, src += 4u) {
+        *(volatile uint32_t *)dst = *(const volatile uint32_t *)src;
     }
-    for (dst = &_sbss; dst < &_ebss;) {
-        *dst++ = 0;
-    }
+    fill((uintptr_t)&_sbss, (uintptr_t)&_ebss, 0u);
     __asm__ volatile("mov %0, sp" : "=r"(sp));
-    for (p = &_sstack; (uint32_t)p < sp - 64u; p++) {
-        *p = STACK_PAINT;
-    }
+    fill((uintptr_t)&_sstack, sp - 64u, STACK_PAINT);
     (void)main();
     sr_board_fault(0);
 }
@@ -54,11 +58,11 @@ void Reset_Handler(void)
 uint32_t sr_stack_high_water(void);
 uint32_t sr_stack_high_water(void)
 {
-    const uint32_t *p = &_sstack;
-    while (p < &_estack && *p == STACK_PAINT) {
-        p++;
+    uintptr_t p = (uintptr_t)&_sstack, top = (uintptr_t)&_estack;
+    while (p < top && *(const volatile uint32_t *)p == STACK_PAINT) {
+        p += 4u;
     }
-    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)p);
+    return (uint32_t)(top - p);
 }
 
 static void systick_handler(void)
