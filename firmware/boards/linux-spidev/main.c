@@ -17,11 +17,12 @@
 #include "lx_spi.h"
 #include "sr_app.h"
 #include "sr_panel.h"
+#include "sr_vpanel.h"
 
 typedef struct {
     const char *spi, *chip, *panel, *link;
     long speed, mode, bufsiz, dc, reset, backlight, rotation, baud;
-    int check;
+    int check, virt;
 } options_t;
 
 static void usage(FILE *to)
@@ -47,6 +48,8 @@ static void usage(FILE *to)
             "  --link SPEC        tty:DEVICE, pty or tcp:PORT (127.0.0.1) [tcp:4444]\n"
             "  --baud N           tty baud rate [115200]\n"
             "  --check            set the panel up, draw the boot scene once, exit\n"
+            "  --virtual          no SPI or GPIO: drive a virtual panel (try the link\n"
+            "                     without hardware; CAPTURE streams its glass)\n"
             "  -h, --help         this text\n"
             "\n"
             "example (Raspberry Pi, ST7789 240x240 on SPI0 CE0):\n"
@@ -86,6 +89,7 @@ static int parse(int argc, char **argv, options_t *o)
     o->rotation = 0;
     o->baud = 115200;
     o->check = 0;
+    o->virt = 0;
     for (i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         int r = 0;
@@ -95,6 +99,10 @@ static int parse(int argc, char **argv, options_t *o)
         }
         if (!strcmp(a, "--check")) {
             o->check = 1;
+            continue;
+        }
+        if (!strcmp(a, "--virtual")) {
+            o->virt = 1;
             continue;
         }
         if (a[0] != '-' || v == NULL) {
@@ -143,13 +151,50 @@ static uint32_t counter_us(void)
 
 static sr_app_t app;
 
+/* The GPIO lines and spidev, joined into the panel bus. Prints the reason
+ * and returns -1 on failure. */
+static int open_hardware(const options_t *o, lx_spi_t *spi, lx_bus_t *lbus, sr_bus_t *bus)
+{
+    static const lx_pins_t pins = { NULL, pin_set };
+    char err[256];
+    gpio = lx_gpio_open(o->chip, "scanray", err, sizeof err);
+    if (gpio == NULL ||
+        lx_gpio_output(gpio, LX_PIN_DC, (unsigned int)o->dc, 1, err, sizeof err) < 0 ||
+        (o->reset >= 0 &&
+         lx_gpio_output(gpio, LX_PIN_RESET, (unsigned int)o->reset, 1, err, sizeof err) < 0) ||
+        (o->backlight >= 0 &&
+         lx_gpio_output(gpio, LX_PIN_BL, (unsigned int)o->backlight, 0, err, sizeof err) < 0)) {
+        fprintf(stderr, "scanray-spidev: %s\n", err);
+        lx_gpio_close(gpio);
+        return -1;
+    }
+    if (lx_spi_open(spi, &lx_sys_posix, o->spi, (uint8_t)o->mode, (uint32_t)o->speed,
+                    (uint32_t)o->bufsiz, err, sizeof err) < 0) {
+        fprintf(stderr, "scanray-spidev: %s\n", err);
+        lx_gpio_close(gpio);
+        return -1;
+    }
+    lx_bus_init(lbus, spi, &pins, bus);
+    return 0;
+}
+
+/* --virtual: the driver into a virtual panel, its glass read back. */
+static uint16_t vgram[240u * 320u];
+static sr_vpanel_t vp;
+static sr_mipi_t *vdev;
+
+static int virtual_glass(void *ctx, uint16_t y, uint16_t *px, uint16_t w)
+{
+    (void)ctx;
+    return sr_vpanel_view_line(&vp, vdev->rotation, y, px, w) ? SR_EPANEL_ARG : 0;
+}
+
 int main(int argc, char **argv)
 {
     options_t o;
     const sr_panel_desc_t *desc;
     lx_spi_t spi;
     lx_bus_t lbus;
-    lx_pins_t pins = { NULL, pin_set };
     sr_bus_t bus;
     sr_mipi_t dev;
     sr_panel_t panel;
@@ -159,6 +204,8 @@ int main(int argc, char **argv)
     char err[256];
     int e;
 
+    memset(&spi, 0, sizeof spi);
+    spi.fd = -1;
     if (parse(argc, argv, &o)) {
         return 2;
     }
@@ -176,38 +223,35 @@ int main(int argc, char **argv)
         o.speed = desc->max_spi_hz < 32000000u ? (long)desc->max_spi_hz : 32000000L;
     }
     signal(SIGPIPE, SIG_IGN);
-    gpio = lx_gpio_open(o.chip, "scanray", err, sizeof err);
-    if (gpio == NULL ||
-        lx_gpio_output(gpio, LX_PIN_DC, (unsigned int)o.dc, 1, err, sizeof err) < 0 ||
-        (o.reset >= 0 &&
-         lx_gpio_output(gpio, LX_PIN_RESET, (unsigned int)o.reset, 1, err, sizeof err) < 0) ||
-        (o.backlight >= 0 &&
-         lx_gpio_output(gpio, LX_PIN_BL, (unsigned int)o.backlight, 0, err, sizeof err) < 0)) {
-        fprintf(stderr, "scanray-spidev: %s\n", err);
-        lx_gpio_close(gpio);
+    panel.glass_line = NULL;
+    if (o.virt) {
+        if (sr_vpanel_init(&vp, sr_vpanel_model_find(o.panel), vgram, 240u * 320u) != 0) {
+            fprintf(stderr, "scanray-spidev: --virtual: no virtual model of %s\n", o.panel);
+            return 2;
+        }
+        sr_vpanel_bus(&vp, &bus);
+        vdev = &dev;
+        panel.glass_line = virtual_glass;
+    } else if (open_hardware(&o, &spi, &lbus, &bus) != 0) {
         return 1;
     }
-    if (lx_spi_open(&spi, &lx_sys_posix, o.spi, (uint8_t)o.mode, (uint32_t)o.speed,
-                    (uint32_t)o.bufsiz, err, sizeof err) < 0) {
-        fprintf(stderr, "scanray-spidev: %s\n", err);
-        lx_gpio_close(gpio);
-        return 1;
-    }
-    lx_bus_init(&lbus, &spi, &pins, &bus);
     e = sr_mipi_init(&dev, desc, &bus, (uint8_t)o.rotation);
     if (e) {
         fprintf(stderr, "scanray-spidev: panel %s: %s\n", o.panel, sr_mipi_strerror(e));
         return 1;
     }
-    fprintf(stderr, "scanray-spidev: %s on %s at %ld Hz, mode %ld, %s\n", o.panel, o.spi,
-            o.speed, o.mode, lx_gpio_api());
+    if (o.virt) {
+        fprintf(stderr, "scanray-spidev: %s, virtual (no SPI, no GPIO)\n", o.panel);
+    } else {
+        fprintf(stderr, "scanray-spidev: %s on %s at %ld Hz, mode %ld, %s\n", o.panel, o.spi,
+                o.speed, o.mode, lx_gpio_api());
+    }
     panel.ctx = &dev;
     panel.width = dev.width;
     panel.height = dev.height;
     panel.begin = sr_mipi_seam_begin;
     panel.line = sr_mipi_seam_line;
     panel.end = sr_mipi_seam_end;
-    panel.glass_line = NULL;
     if (o.check) {
         static uint16_t line[2][320];
         sr_scene_t scene;
@@ -248,7 +292,9 @@ int main(int argc, char **argv)
         sr_app_reset_link(&app);
     }
     lx_link_close(&link);
-    lx_spi_close(&spi);
-    lx_gpio_close(gpio);
+    if (!o.virt) {
+        lx_spi_close(&spi);
+        lx_gpio_close(gpio);
+    }
     return 0;
 }
