@@ -4,7 +4,8 @@
 Flash = .text + .ARM.exidx + .data (initial values). Static RAM = .data +
 .bss; the scene memory inside it (the app's two scene arenas and its upload
 staging buffer) is read from the image's .sr_info facts, and "RAM beyond the
-scenes" is static RAM - scene memory + worst-case stack. The virtual panel's
+scenes" is static RAM - scene memory + the reserved stack (which must hold
+the worst case). The virtual panel's
 GRAM (.vpanel, mps2-an385 only) stands for the LCD's own memory and is shown
 apart.
 
@@ -150,7 +151,8 @@ def report(build: Path, board: str, verbose: bool) -> bool:
     static = s.get(".data", 0) + s.get(".bss", 0)
     scenes = arena + staging
     stack, path, notes = worst_stack(build / board / "obj", elf)
-    beyond = static - scenes + stack
+    reserved = s.get(".stack", 0)
+    beyond = static - scenes + reserved
     chip_flash, chip_ram = CHIPS[board]
     ram_total = static + s.get(".stack", 0) + s.get(".vpanel", 0)
     ok = flash <= FLASH_TARGET and beyond <= RAM_TARGET and flash <= chip_flash and \
@@ -162,8 +164,8 @@ def report(build: Path, board: str, verbose: bool) -> bool:
     print(f"    scene memory   {scenes:7d} B  {kib(scenes):>10}   (2 arenas {arena} B + upload "
           f"staging {staging} B: scenes up to {staging // 1024} KiB)")
     print(f"  worst-case stack {stack:7d} B  {kib(stack):>10}   (reserved {s.get('.stack', 0)} B)")
-    print(f"  RAM beyond scenes{beyond:7d} B  {kib(beyond):>10}   (static - scenes + stack; "
-          f"target <= 8 KiB)")
+    print(f"  RAM beyond scenes{beyond:7d} B  {kib(beyond):>10}   (static - scenes + reserved "
+          f"stack; target <= 8 KiB)")
     if gram:
         print(f"  virtual panel    {gram:7d} B  {kib(gram):>10}   (.vpanel: the LCD's GRAM, "
               "not board RAM)")
