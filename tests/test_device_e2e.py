@@ -16,7 +16,12 @@ from conftest import require_file
 from device_helpers import SCENES, SimDevice, cli, pixels
 from PIL import Image
 
-W, H = 80, 60
+
+def _scene_size(scene: Path) -> tuple[int, int]:
+    import tomllib
+
+    r = tomllib.loads(scene.read_text()).get("render", {})
+    return r.get("width", 240), r.get("height", 240)
 
 
 @pytest.fixture(scope="module", params=["pty", "tcp"])
@@ -55,11 +60,13 @@ def test_upload_capture_equals_render(device: SimDevice, reference: Callable[[Pa
     assert up.returncode == 0, up.stderr
     assert "committed" in up.stdout
     out = tmp_path / "cap.png"
-    cap = cli("capture", "--port", device.url, "-o", str(out), "--width", str(W),
-              "--height", str(H), "--no-progress")
+    cap = cli("capture", "--port", device.url, "-o", str(out), "--no-progress")  # scene's size
     assert cap.returncode == 0, cap.stderr
-    got, want = pixels(out), pixels(reference(scene, W, H))
-    assert got.shape == want.shape == (H, W, 3)
+    got = pixels(out)
+    h, w = got.shape[:2]
+    assert (w, h) == _scene_size(scene), "the capture is not at the scene's own size"
+    want = pixels(reference(scene, w, h))
+    assert got.shape == want.shape
     diff = np.argwhere(got != want)
     assert diff.size == 0, f"{len(diff)} channel values differ, first at {diff[:3].tolist()}"
 
