@@ -12,9 +12,10 @@
  * The pty server keeps its own descriptor of the slave open, so the master
  * never sees a hang-up when a host closes the port: the next host that
  * opens the path finds the same device, scene and all, as a board on a USB
- * serial adapter would be. Over TCP one connection is served at a time; a
- * closed connection resets the link state (an upload in progress is
- * abandoned, the running scene stays) and the next one is accepted.
+ * serial adapter would be. Over TCP one connection is served at a time
+ * (a second host is answered with a BUSY error and hung up on); a closed
+ * connection resets the link state (an upload in progress is abandoned,
+ * the running scene stays) and the next one is accepted.
  *
  * STATS counts microseconds (CLOCK_MONOTONIC).
  */
@@ -42,6 +43,7 @@
 typedef struct {
     int fd;
     int is_socket;
+    int listen_fd;       /* TCP: further hosts are told the device is busy */
     uint8_t out[4096];
     uint32_t n_out;
     int failed;
@@ -97,6 +99,88 @@ static int32_t link_write(void *ctx, const uint8_t *buf, uint32_t n)
     return (int32_t)n;
 }
 
+/* A second host is told, in one ERROR packet, that the device is taken,
+ * and hung up on. The packet goes out only once that host has sent its
+ * first request (pyserial empties its input buffer right after connecting,
+ * which would swallow an earlier one), and the socket is closed only a
+ * while later: closing with unread input resets the connection, and a reset
+ * can throw the packet away before it is read. */
+#define REFUSED_MAX 4
+static struct {
+    int fd;
+    int told;
+    struct timespec at;
+} refused[REFUSED_MAX];
+static int n_refused;
+
+static long age_ms(const struct timespec *t)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (now.tv_sec - t->tv_sec) * 1000L + (now.tv_nsec - t->tv_nsec) / 1000000L;
+}
+
+static void tell_busy(int c)
+{
+    static const char text[] = "busy: another host is connected to this device";
+    uint8_t p[4 + sizeof text], w[SR_LINK_WIRE_MAX(4 + sizeof text)];
+    int32_t n;
+    sr_link_put16(p, SR_LINK_ERR_BUSY);
+    sr_link_put16(p + 2, 0);
+    memcpy(p + 4, text, sizeof text - 1u);
+    n = sr_link_encode(SR_PKT_ERROR, SR_LINK_SEQ_UNKNOWN, p, (uint16_t)(4u + sizeof text - 1u), w,
+                       sizeof w);
+    if (n > 0) {
+        (void)send(c, w, (size_t)n, MSG_NOSIGNAL);
+    }
+    (void)shutdown(c, SHUT_WR);
+}
+
+/* Read what refused hosts sent; tell each once; close the old ones. */
+static void service_refused(int all)
+{
+    int i = 0;
+    while (i < n_refused) {
+        uint8_t junk[256];
+        ssize_t r;
+        int gone = 0;
+        while ((r = read(refused[i].fd, junk, sizeof junk)) > 0) {
+            if (!refused[i].told) {
+                tell_busy(refused[i].fd);
+                refused[i].told = 1;
+                refused[i].at.tv_sec = 0;
+                clock_gettime(CLOCK_MONOTONIC, &refused[i].at);
+            }
+        }
+        if (r == 0) {
+            gone = 1; /* the host hung up */
+        }
+        if (all || gone || (refused[i].told && age_ms(&refused[i].at) > 500) ||
+            age_ms(&refused[i].at) > 5000) {
+            close(refused[i].fd);
+            refused[i] = refused[--n_refused];
+        } else {
+            i++;
+        }
+    }
+}
+
+static void refuse_busy(int listen_fd)
+{
+    int c = accept(listen_fd, NULL, NULL);
+    if (c < 0) {
+        return;
+    }
+    (void)fcntl(c, F_SETFL, fcntl(c, F_GETFL) | O_NONBLOCK);
+    if (n_refused == REFUSED_MAX) {
+        service_refused(1);
+    }
+    refused[n_refused].fd = c;
+    refused[n_refused].told = 0;
+    clock_gettime(CLOCK_MONOTONIC, &refused[n_refused].at);
+    n_refused++;
+}
+
 static int32_t link_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
 {
     fd_link_t *l = ctx;
@@ -109,7 +193,35 @@ static int32_t link_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_m
     p.fd = l->fd;
     p.events = POLLIN;
     p.revents = 0;
-    pr = poll(&p, 1, (int)timeout_ms);
+    if (l->listen_fd >= 0) {
+        struct pollfd ps[2 + REFUSED_MAX];
+        int i, np = 2;
+        ps[0] = p;
+        ps[1].fd = l->listen_fd;
+        ps[1].events = POLLIN;
+        ps[1].revents = 0;
+        for (i = 0; i < n_refused; i++, np++) {
+            ps[np].fd = refused[i].fd;
+            ps[np].events = POLLIN;
+            ps[np].revents = 0;
+        }
+        if (n_refused > 0 && timeout_ms > 100u) {
+            timeout_ms = 100u; /* come back to hang up on them */
+        }
+        pr = poll(ps, (nfds_t)np, (int)timeout_ms);
+        if (pr > 0 && (ps[1].revents & POLLIN) && ps[0].revents == 0) {
+            /* (with input or a hang-up pending on the current host, serve that
+             * first: the newcomer may simply be its successor) */
+            refuse_busy(l->listen_fd);
+        }
+        if (n_refused > 0) {
+            service_refused(0);
+        }
+        p = ps[0];
+        pr = (pr > 0 && p.revents != 0) ? 1 : (pr < 0 ? pr : 0);
+    } else {
+        pr = poll(&p, 1, (int)timeout_ms);
+    }
     if (pr < 0) {
         return errno == EINTR ? 0 : -1;
     }
@@ -221,6 +333,7 @@ static int serve_pty(const sr_transport_t *t, fd_link_t *l)
     (void)fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
     l->fd = master;
     l->is_socket = 0;
+    l->listen_fd = -1;
     printf("scanray-sim: serving on %s\n", name);
     fflush(stdout);
     for (;;) {
@@ -277,6 +390,7 @@ static int serve_tcp(const char *spec, fd_link_t *l)
         (void)setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
         l->fd = c;
         l->is_socket = 1;
+        l->listen_fd = s;
         l->failed = 0;
         l->n_out = 0;
         sr_app_reset_link(&app);

@@ -242,3 +242,20 @@ def test_auto_without_boards(tmp_path: Path) -> None:
     if any(p.likely for p in list_ports()):
         pytest.skip("this machine has a USB serial port; auto would probe it")
     assert_user_error(cli("info", "--port", "auto"), "no serial port looks like a board")
+
+
+def test_second_host_is_told_busy() -> None:
+    """The simulator serves one host at a time; a second one hears BUSY at once."""
+    require_file(SIM, "run `make` first")
+    from scanray.client import Client
+
+    with SimDevice("tcp") as d, Client(d.url) as first:
+        t0 = time.monotonic()
+        p = cli("info", "--port", d.url)
+        assert_user_error(p, "busy", "another host")
+        assert time.monotonic() - t0 < 10
+        assert first.ping(b"still mine") == b"still mine"
+    with SimDevice("tcp") as d:
+        for _ in range(5):  # one host after another is not "busy"
+            with Client(d.url) as c:
+                assert c.ping(b"x") == b"x"

@@ -67,7 +67,8 @@ enum sr_link_code {
     SR_LINK_ERR_SIZE = 13,      /* a frame size the device cannot render */
     SR_LINK_ERR_PANEL = 14,     /* no panel, or the panel failed */
     SR_LINK_ERR_RENDER = 15,    /* the renderer failed (detail: SR_ERENDER_*) */
-    SR_LINK_ERR_ARENA = 16      /* the scene needs more memory than the arena */
+    SR_LINK_ERR_ARENA = 16,     /* the scene needs more memory than the arena */
+    SR_LINK_ERR_BUSY = 17       /* another host holds the device (sent by a server, seq 0xFFFF) */
 };
 
 /* Feature bits of HELLO. */

@@ -42,8 +42,9 @@ _READ_SLICE = 0.02
 class LinkError(ScanrayError):
     """The link failed: nothing answers, the port vanished, garbage only."""
 
-    def __init__(self, message: str) -> None:
+    def __init__(self, message: str, busy: bool = False) -> None:
         super().__init__(message, EXIT_FAILURE)
+        self.busy = busy
 
 
 class DeviceError(ScanrayError):
@@ -222,26 +223,45 @@ class Client:
         self.resends = 0
         self.rx_bytes = 0
         self._pending: list[link.Packet] = []
-        # Ports with a descriptor (ttys, ptys, socket://) are read non-blocking
-        # after select(); others (loop://, rfc2217://) with a short timeout.
         self._fd: int | None = None
+        self._setup_reads()
+        if "://" not in port:
+            # a tty may hold stale output of an earlier session; a fresh socket
+            # holds nothing, or the device's first word (BUSY) - keep that
+            try:
+                self.ser.reset_input_buffer()
+            except (serial.SerialException, OSError, NotImplementedError):
+                pass
+        if handshake:
+            for attempt in range(3):
+                try:
+                    self.hello()
+                    break
+                except LinkError as e:
+                    if not e.busy or attempt == 2:
+                        self.close()
+                        raise
+                    # the previous host may be on its way out: try again shortly
+                    self.close()
+                    time.sleep(0.25)
+                    self.ser = open_port(port, baudrate)
+                    self.decoder.reset()
+                    self._pending.clear()
+                    self._setup_reads()
+                except BaseException:
+                    self.close()
+                    raise
+
+    # ---------------------------------------------------------- plumbing
+
+    def _setup_reads(self) -> None:
+        """Ports with a descriptor (ttys, ptys, socket://) are read non-blocking
+        after select(); others (loop://, rfc2217://) with a short timeout."""
         try:
             self._fd = self.ser.fileno()
             self.ser.timeout = 0
         except (AttributeError, NotImplementedError, serial.SerialException, OSError):
             self._fd = None
-        try:
-            self.ser.reset_input_buffer()
-        except (serial.SerialException, OSError, NotImplementedError):
-            pass
-        if handshake:
-            try:
-                self.hello()
-            except BaseException:
-                self.close()
-                raise
-
-    # ---------------------------------------------------------- plumbing
 
     def close(self) -> None:
         sock = getattr(self.ser, "_socket", None)
@@ -328,6 +348,9 @@ class Client:
                 if pkt is None:
                     break  # timeout: resend
                 if pkt.type == T.ERROR and pkt.seq == link.SEQ_UNKNOWN:
+                    if _is_busy(pkt):
+                        raise LinkError(f"{what}: {self.port_name} is busy: another host is "
+                                        f"connected to that device; close it first", busy=True)
                     # The device saw a damaged frame - maybe ours; resend after a beat.
                     time.sleep(0.01)
                     break
@@ -538,6 +561,10 @@ class Client:
         frame.rows = [r for r in rows if r is not None]
         frame.wire_bytes = self.rx_bytes - start_rx
         return frame
+
+
+def _is_busy(pkt: link.Packet) -> bool:
+    return len(pkt.payload) >= 2 and struct.unpack_from("<H", pkt.payload)[0] == link.Code.BUSY
 
 
 def _device_error(what: str, payload: bytes) -> DeviceError:

@@ -69,6 +69,7 @@ class Code(IntEnum):
     PANEL = 14
     RENDER = 15
     ARENA = 16
+    BUSY = 17
 
 
 #: What each code means, for messages to the user.
@@ -89,6 +90,7 @@ CODE_TEXT = {
     Code.PANEL: "the panel is missing or failed",
     Code.RENDER: "the renderer failed",
     Code.ARENA: "the scene needs more memory than the device has",
+    Code.BUSY: "the device is busy: another host is connected to it",
 }
 
 # Feature bits of HELLO.
