@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "host"))
-from scanray import link  # noqa: E402
+from scanray import link
 
 OUT = Path(__file__).with_name("link_vectors.json")
 
