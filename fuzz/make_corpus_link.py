@@ -15,8 +15,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "host"))
-from scanray.blob import compile_scene
-from scanray.scene import load_scene
+from scanray.blob import compile_scene  # noqa: E402
+from scanray.scene import load_scene  # noqa: E402
 
 OUT = ROOT / "fuzz" / "corpus_link"
 

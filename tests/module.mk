@@ -68,3 +68,9 @@ bench-core: ## host instructions/pixel per scene (culling on/off), core size, re
 
 BENCH_TARGETS += bench-core
 .PHONY: bench-core
+
+lint: venv ## ruff over every Python file (host/, tests/, tools/, fuzz/, boards)
+	$(VENV)/bin/ruff check host tests tools fuzz firmware
+
+TEST_TARGETS += lint
+.PHONY: lint

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from conftest import require_file  # noqa: E402
 from reference import load_scene, render  # noqa: E402
 from reference.explain import classify, describe  # noqa: E402
 from reference.harness import (  # noqa: E402
@@ -33,8 +34,6 @@ from reference.harness import (  # noqa: E402
     load_png,
     run_sim,
 )
-
-from conftest import require_file  # noqa: E402
 
 SIZE = 240
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))

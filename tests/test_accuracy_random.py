@@ -39,6 +39,10 @@ def _material(r: random.Random, scale: float) -> str:
     return "\n".join(keys)
 
 
+def _vec(r: random.Random, s: float, *ranges: tuple[float, float]) -> list[float]:
+    return [round(r.uniform(lo, hi), 2) * s for lo, hi in ranges]
+
+
 def random_scene(seed: int) -> str:
     r = random.Random(seed)
     s = r.choice([0.01, 1.0, 1.0, 7.3, 1000.0])
@@ -46,17 +50,18 @@ def random_scene(seed: int) -> str:
            f"shadows = {str(r.random() < 0.8).lower()}",
            f"ambient = {round(r.uniform(0, 0.3), 3)}", f"bias = {0.001 * s * r.choice([1, 10])}",
            "[camera]",
-           f"position = {[round(r.uniform(-6, 6), 2) * s, round(r.uniform(0.3, 5), 2) * s, round(r.uniform(4, 9), 2) * s]}",
-           f"look_at = {[round(r.uniform(-1, 1), 2) * s, round(r.uniform(0, 1.5), 2) * s, round(r.uniform(-1, 1), 2) * s]}",
+           f"position = {_vec(r, s, (-6, 6), (0.3, 5), (4, 9))}",
+           f"look_at = {_vec(r, s, (-1, 1), (0, 1.5), (-1, 1))}",
            f"fov = {r.choice([30, 45, 60, 75, 90])}", "[background]"]
-    out.append(f"color = {_col(r)}" if r.random() < 0.5 else f"horizon = {_col(r)}\nzenith = {_col(r)}")
+    out.append(f"color = {_col(r)}" if r.random() < 0.5
+               else f"horizon = {_col(r)}\nzenith = {_col(r)}")
     for _ in range(r.randint(0, 3)):
         out += ["[[light]]",
-                f"position = {[round(r.uniform(-6, 6), 2) * s, round(r.uniform(1, 8), 2) * s, round(r.uniform(-4, 8), 2) * s]}",
+                f"position = {_vec(r, s, (-6, 6), (1, 8), (-4, 8))}",
                 f"color = {_col(r)}", f"intensity = {round(r.uniform(0.3, 1.5), 2)}"]
     for _ in range(r.randint(1, 6)):
         out += ["[[sphere]]",
-                f"center = {[round(r.uniform(-3, 3), 2) * s, round(r.uniform(0, 2.5), 2) * s, round(r.uniform(-3, 3), 2) * s]}",
+                f"center = {_vec(r, s, (-3, 3), (0, 2.5), (-3, 3))}",
                 f"radius = {round(r.uniform(0.1, 1.5), 2) * s}", _material(r, s)]
     for _ in range(r.randint(0, 2)):
         n = r.choice([[0, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 0], [0.1, 1, 0.2], [0, 2, 1]])

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 import serial
+
 from conftest import require_file, require_tool
 from device_helpers import ROOT, SIM, SimDevice, assert_user_error, cli
 from scanray import link

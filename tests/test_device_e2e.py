@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
+
 from conftest import require_file
 from device_helpers import SCENES, SimDevice, cli, pixels
-from PIL import Image
 
 
 def _scene_size(scene: Path) -> tuple[int, int]:
@@ -53,7 +54,8 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path, int, 
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
-def test_upload_capture_equals_render(device: SimDevice, reference: Callable[[Path, int, int], Path],
+def test_upload_capture_equals_render(device: SimDevice,
+                                      reference: Callable[[Path, int, int], Path],
                                       scene: Path,
                                       tmp_path: Path) -> None:
     up = cli("upload", str(scene), "--port", device.url, "--no-progress")

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import serial
+
 from conftest import require_file
 from device_helpers import ROOT, SIM, SimDevice
 from scanray import link

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
+
 from conftest import require_file
 from device_helpers import ROOT, SIM, SimDevice, cli
 from scanray import link

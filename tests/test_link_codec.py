@@ -11,6 +11,7 @@ import random
 import subprocess
 
 import pytest
+
 from conftest import require_file
 from device_helpers import BUILD, ROOT
 from scanray import link

@@ -43,13 +43,16 @@ def callgrind_ir(args: list[str], out: Path) -> int:
 
 
 def sim_stats(args: list[str]) -> dict[str, int]:
-    r = subprocess.run([*args, "--stats"], check=True, capture_output=True, text=True)
+    r = subprocess.run([*args, "--stats"], check=True, capture_output=True,
+                       text=True)
     return {k: int(v) for k, v in re.findall(r"^(\w+): (\d+)$", r.stderr, re.M)}
 
 
 def host_table(scenes: list[Path], size: int, tmp: Path) -> None:
-    print(f"## Host instructions per pixel at {size}x{size} (callgrind, x86-64, -O2, render only)")
-    print(f"{'scene':<16}{'cull on':>10}{'cull off':>10}{'off/on':>8}{'rays/px':>9}{'tests/px':>10}")
+    print(f"## Host instructions per pixel at {size}x{size} "
+          "(callgrind, x86-64, -O2, render only)")
+    print(f"{'scene':<16}{'cull on':>10}{'cull off':>10}{'off/on':>8}{'rays/px':>9}"
+          f"{'tests/px':>10}")
     for scene in scenes:
         blob = tmp / (scene.stem + ".srb")
         subprocess.run([str(SCANRAY), "compile", str(scene), "-o", str(blob)], check=True,

@@ -7,7 +7,7 @@ the exact linear->8-bit encode thresholds. Run from the repository root:
 import math
 
 
-def rows(vals, per=8):
+def rows(vals: list[str], per: int = 8) -> str:
     out = []
     for i in range(0, len(vals), per):
         out.append("    " + ", ".join(vals[i:i + per]) + ",")

@@ -21,10 +21,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-from PIL import Image
-from tqdm import tqdm
+if TYPE_CHECKING:  # numpy, Pillow and tqdm load on first use: every CLI call would pay for them
+    import numpy as np
+    from PIL import Image
 
 from . import link
 from .client import DEFAULT_BAUD, DEFAULT_RETRIES, DEFAULT_TIMEOUT, Camera, Client, Info, LinkError
@@ -184,6 +185,7 @@ def upload(lk: Link, scene: Path, progress: bool = True, show: bool = False) -> 
 
 
 def upload_blob(lk: Link, blob: bytes, progress: bool = True, show: bool = False) -> UploadResult:
+    from tqdm import tqdm
     with connect(lk) as c:
         assert c.info is not None
         bar = tqdm(total=len(blob), unit="B", unit_scale=True, desc="upload",
@@ -205,6 +207,7 @@ def upload_blob(lk: Link, blob: bytes, progress: bool = True, show: bool = False
 def rgb565_to_rgb888(rows: list[bytes], width: int) -> np.ndarray:
     """Rows of little-endian RGB565 to an (h, w, 3) uint8 array, expanded as the
     simulator's --format rgb565 does: r8 = (r5*255+15)//31, g8 = (g6*255+31)//63."""
+    import numpy as np
     a = np.frombuffer(b"".join(rows), dtype="<u2").astype(np.uint32).reshape(len(rows), width)
     r = ((a >> 11) & 31) * 255 + 15
     g = ((a >> 5) & 63) * 255 + 31
@@ -240,6 +243,9 @@ class CaptureResult:
 def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: bool = True,
             show: bool = False, rle: bool | None = None) -> CaptureResult:
     """Render on the device, stream the frame back, write it as PNG."""
+    from PIL import Image
+    from tqdm import tqdm
+
     from .commands import write_atomic
 
     _check_output(output, (".png",))
@@ -321,6 +327,9 @@ def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
     """Move the camera around a vertical axis through `center` (default: the
     camera's target) and capture each frame into an animated GIF or APNG. The
     camera is put back afterwards."""
+    from PIL import Image
+    from tqdm import tqdm
+
     from .commands import write_atomic
 
     if not 1 <= frames <= 720:

@@ -94,7 +94,8 @@ def streams() -> list[dict]:
         {"name": "delimiters only", "wire": "000000", "results": []},
         {"name": "two packets back to back", "wire": (a + b).hex(),
          "results": ["ok:1:1", "ok:2:2"]},
-        {"name": "duplicated byte then packet", "wire": (cobs.encode(bytes(dup)) + b"\x00" + a).hex(),
+        {"name": "duplicated byte then packet",
+         "wire": (cobs.encode(bytes(dup)) + b"\x00" + a).hex(),
          "results": ["length", "ok:1:1"]},
         {"name": "packet without its delimiter joins the next", "wire": (a[:-1] + b).hex(),
          "results": ["length"]},
@@ -102,7 +103,8 @@ def streams() -> list[dict]:
          "results": ["length"]},
         {"name": "code byte past the end", "wire": (b"\x05\x41\x42" + b"\x00" + b).hex(),
          "results": ["cobs", "ok:2:2"]},
-        {"name": "bytes after a full block", "wire": (b"\xff" + bytes(range(1, 255)) + b"\x00").hex(),
+        {"name": "bytes after a full block",
+         "wire": (b"\xff" + bytes(range(1, 255)) + b"\x00").hex(),
          "results": ["length"]},
     ]
 
