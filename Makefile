@@ -63,3 +63,7 @@ clean: ## remove the build directory
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort -u | \
 	  awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
+
+# Keep intermediate objects (pattern-rule chains would delete them after
+# each run and rebuild them the next).
+.SECONDARY:
