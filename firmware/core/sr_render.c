@@ -23,8 +23,8 @@
  * scaled by H is  H f + (2x + 1 - W) t r + (H - 2y - 1) t u,  an exact
  * integer combination of per-frame constants in Q18.46 (see
  * sr_render_begin), normalised once per pixel with the table-and-Newton
- * reciprocal square root. The frame is rejected when W t + H t + H could
- * overflow that sum (never for W, H <= 4096 and t <= 8).
+ * reciprocal square root. Each component is below (W t + H t + H) 2^46,
+ * under 2^63 for W, H <= 4096 and t < 8.
  *
  * Divides and square roots are kept off the common path: a sphere takes its
  * square root only when the ray passes the closest-approach test and could
@@ -42,7 +42,9 @@
  *    a grazing angle), its reflection is the background in the mirror
  *    direction (what a ray leaving the scene's far outskirts sees), and
  *    beyond t = 24000 the hit is placed at t = 24000 along the ray. The
- *    pixels this touches are the rows a hair above the horizon.
+ *    pixels this touches are the rows next to a plane's horizon.
+ *  - The sphere's d^2 = |c-o|^2 - tca^2 is computed as |(c-o) - tca d|^2,
+ *    the same number for a unit d, but stable in fixed point.
  *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
  *    lit point.
  *  - The sphere normal is (p - c) / rho as the spec says, computed as
@@ -58,9 +60,13 @@
 #define SR_FAR     ((sr_fx_t)8192 * SR_FX_ONE)
 #define SR_T_CLAMP ((sr_fx_t)24000 * SR_FX_ONE)
 #define SR_T_INF   INT32_MAX
-/* Culling margin, scene units: covers the fixed-point sphere test's error
- * (its d^2 may be off by up to 2^-7, i.e. a radius by up to 2^-3.5) and the
- * cull test's own rounding, so culling never drops an object a ray hits. */
+/* Culling margin, scene units. A fixed-point ray can hit an object a
+ * little outside its exact silhouette: the sphere test's d^2 is within a
+ * few 2^-16 |q| of exact, the bound test (misses_bound) allows 4 |tca| + 16
+ * raw units of d^2, i.e. at most 2^-3.5 in radius for a tiny bound at
+ * distance 256. The cull test's own rounding is below 2^-8. A quarter unit
+ * covers all of it, so culling never drops an object a ray hits (and the
+ * culling-off test proves the images identical). */
 #define SR_CULL_MARGIN (SR_FX_ONE / 4)
 
 enum { KIND_NONE = 0, KIND_SPHERE, KIND_PLANE, KIND_TRIANGLE };
