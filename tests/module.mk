@@ -69,8 +69,15 @@ bench-core: ## host instructions/pixel per scene (culling on/off), core size, re
 BENCH_TARGETS += bench-core
 .PHONY: bench-core
 
-lint: venv ## ruff over every Python file (host/, tests/, tools/, fuzz/, boards)
+CPPCHECK ?= cppcheck
+lint: venv ## ruff over every Python file; cppcheck over the portable C (core, app, drivers)
 	$(VENV)/bin/ruff check host tests tools fuzz firmware
+	@if ! command -v $(CPPCHECK) >/dev/null; then \
+	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "lint: FAIL: $(CPPCHECK) not found"; exit 1; fi; \
+	  echo "lint: SKIP cppcheck: $(CPPCHECK) not found"; exit 0; fi; \
+	$(CPPCHECK) --std=c99 --enable=warning,portability,performance --inline-suppr --quiet \
+	  --error-exitcode=1 -USR_CONFIG $(CORE_INC) $(APP_INC) $(DRIVERS_INC) \
+	  $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) && echo "lint: cppcheck clean"
 
 TEST_TARGETS += lint
 .PHONY: lint

@@ -189,12 +189,15 @@ static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
     sr_link_put16(p + 28, SR_APP_MAX_HEIGHT);
     p[30] = (uint8_t)app->scene.scale_log2;
     p[31] = 0u;
-    for (i = 0; board[i] != '\0' && i < 32u; i++) {
+    for (i = 0; i < 32u && board[i] != '\0'; i++) {
         p[k + 1u + i] = (uint8_t)board[i];
     }
     p[k] = (uint8_t)i;
     k += 1u + i;
-    for (i = 0; fw[i] != '\0' && i < 16u; i++) {
+    /* fw is NUL-terminated; the loop stops there (cppcheck assumes 16) */
+    /* cppcheck-suppress arrayIndexOutOfBoundsCond */
+    for (i = 0; i < 16u && fw[i] != '\0'; i++) {
+        /* cppcheck-suppress arrayIndexOutOfBounds */
         p[k + 1u + i] = (uint8_t)fw[i];
     }
     p[k] = (uint8_t)i;

@@ -82,6 +82,12 @@ typedef struct {
     uint16_t index;
 } hit_t;
 
+/* Component i (0, 1, 2) of v. */
+static int32_t component(const sr_vec3_t *v, int i)
+{
+    return i == 0 ? v->x : i == 1 ? v->y : v->z;
+}
+
 /* Number of bits needed for |v| (v >= 0). */
 static int32_t bit_length64(uint64_t v)
 {
@@ -93,7 +99,6 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     int i;
     int64_t t;
     uint64_t bound;
-    const int32_t *fp, *rp, *up;
     if (rc == NULL || scene == NULL) {
         return SR_ERENDER_NULL;
     }
@@ -111,14 +116,11 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     rc->rays = 0;
     rc->tests = 0;
     rc->n_active = 0;
-    fp = &scene->camera.f.x;
-    rp = &scene->camera.r.x;
-    up = &scene->camera.u.x;
     for (i = 0; i < 3; i++) {
         /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
-        rc->tr[i] = (t * rp[i]) >> 12;
-        rc->tu[i] = (t * up[i]) >> 12;
-        rc->hf[i] = (int64_t)fp[i] * 65536 * height;
+        rc->tr[i] = (t * component(&scene->camera.r, i)) >> 12;
+        rc->tu[i] = (t * component(&scene->camera.u, i)) >> 12;
+        rc->hf[i] = (int64_t)component(&scene->camera.f, i) * 65536 * height;
     }
     t >>= 12; /* Q16.16 for the bound below */
     /* |component| <= (W t + H t + H) 2^46 + rounding; find the shift that
