@@ -5,7 +5,7 @@ SIM_SRC    := $(sort $(wildcard sim/*.c)) $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC)
 SIM_INC    := $(CORE_INC) $(APP_INC) $(DRIVERS_INC) -Isim -I$(BUILD)/sim
 SIM_OBJ    := $(patsubst %.c,$(BUILD)/sim/obj/%.o,$(SIM_SRC))
 SIM_LIBS   := $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng) -lutil
-SIM_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null)
+SIM_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null) -DSR_CONFIG='"sim_config.h"'
 DEMO_SCENE := scenes/demo.toml
 DEMO_BLOB_C := $(BUILD)/sim/demo_blob.c
 
@@ -17,7 +17,7 @@ $(DEMO_BLOB_C): $(DEMO_SCENE) $(VENV)/.stamp $(wildcard host/scanray/*.py)
 	@mkdir -p $(dir $@)
 	$(SCANRAY) compile $(DEMO_SCENE) --c-array sr_demo_blob -o $@
 
-$(BUILD)/sim/obj/%.o: %.c
+$(BUILD)/sim/obj/%.o: %.c sim/sim_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(SIM_INC) $(SIM_CFLAGS) -MMD -MP -c $< -o $@
 

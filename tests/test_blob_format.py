@@ -576,11 +576,17 @@ def test_repo_units_scenes_nearly_same() -> None:
 def test_limits_match_sr_config() -> None:
     from scanray import scene
 
-    text = (ROOT / "firmware" / "core" / "sr_config.h").read_text()
-    for name in ("LIGHTS", "MATERIALS", "SPHERES", "PLANES", "TRIANGLES", "SIZE"):
-        m = re.search(rf"#define SR_MAX_{name} (\d+)", text)
+    board = (ROOT / "firmware" / "core" / "sr_config.h").read_text()
+    sim = (ROOT / "sim" / "sim_config.h").read_text()
+    for name in ("LIGHTS", "MATERIALS", "SPHERES", "PLANES", "TRIANGLES"):
+        m = re.search(rf"#define SR_MAX_{name} (\d+)", sim)
         assert m, name
         assert int(m.group(1)) == getattr(scene, f"MAX_{name}"), name
+        m = re.search(rf"#define SR_MAX_{name} (\d+)", board)
+        assert m, name
+        assert int(m.group(1)) == scene.BOARD_MAX[name.lower()], name
+    m = re.search(r"#define SR_MAX_SIZE (\d+)", board)
+    assert m and int(m.group(1)) == scene.MAX_SIZE
 
 
 def test_c_array_matches_blob(tmp_path: Path) -> None:

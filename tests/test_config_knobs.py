@@ -73,7 +73,7 @@ def test_config_header_hook(tmp_path: Path) -> None:
 def test_illegal_combination_is_stopped(tmp_path: Path) -> None:
     cc = require_tool("cc")
     r = subprocess.run([cc, "-std=c99", "-fsyntax-only", f"-I{ROOT}/firmware/core",
-                        "-DSR_MAX_SPHERES=200", "-DSR_MAX_TRIANGLES=100",
+                        "-DSR_MAX_SPHERES=40000", "-DSR_MAX_TRIANGLES=30000",
                         str(ROOT / "firmware" / "core" / "sr_render.c")],
                        capture_output=True, text=True)
-    assert r.returncode != 0 and "must be <= 255" in r.stderr
+    assert r.returncode != 0 and "must be <= 65535" in r.stderr

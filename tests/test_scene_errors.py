@@ -60,7 +60,7 @@ def planes(n: int) -> str:
 def coloured_triangles(n: int) -> str:
     return "".join(
         f"[[triangle]]\nvertices = [[{i % 8}, 0, 0], [{i % 8 + 1}, 0, 0], [{i % 8}, 1, {i // 8}]]\n"
-        f"color = [{i / 100:.2f}, 0.5, 0.5]\n" for i in range(n))
+        f"color = [{i % 32 / 31:.4f}, {i // 32 % 33 / 32:.4f}, 0.5]\n" for i in range(n))
 
 
 # (id, file name, scene text, key path, reason word)
@@ -189,13 +189,13 @@ CASES: list[tuple[str, str, str, str, str]] = [
     ("up-zero", "s.toml", CAM + "up = [0, 0, 0]\n", "camera.up", "zero"),
     ("background-both", "s.toml", CAM + '[background]\ncolor = "#000000"\nzenith = [0, 0, 1]\n',
      "background.zenith", "conflicting"),
-    # --- limits of sr_config.h
-    ("9-lights", "s.toml", CAM + lights(9), "light", "too many"),
-    ("65-spheres", "s.toml", CAM + spheres(65), "sphere", "too many"),
-    ("17-planes", "s.toml", CAM + planes(17), "plane", "too many"),
-    ("129-triangles", "s.toml", CAM + "[[triangle]]\nvertices = [[0,0,0],[1,0,0],[0,1,0]]\n"
-     * 129, "triangle", "too many"),
-    ("65-materials", "s.toml", CAM + coloured_triangles(65), "triangle[64]",
+    # --- limits of the simulator's core (sim/sim_config.h)
+    ("33-lights", "s.toml", CAM + lights(33), "light", "too many"),
+    ("1025-spheres", "s.toml", CAM + spheres(1025), "sphere", "too many"),
+    ("65-planes", "s.toml", CAM + planes(65), "plane", "too many"),
+    ("4097-triangles", "s.toml", CAM + "[[triangle]]\nvertices = [[0,0,0],[1,0,0],[0,1,0]]\n"
+     * 4097, "triangle", "too many"),
+    ("1025-materials", "s.toml", CAM + coloured_triangles(1025), "triangle[1024]",
      "too many materials"),
     # --- not representable in fixed point (compiler)
     ("bias-below-lsb", "s.toml", CAM + "[render]\nbias = 1e-9\n", "render.bias",

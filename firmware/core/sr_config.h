@@ -13,8 +13,10 @@
 #include SR_CONFIG
 #endif
 
-/* Largest number of objects of each kind a scene may hold. The per-line cull
- * list stores object indices in uint8_t, so the sum must stay below 256. */
+/* Largest number of objects of each kind a scene may hold. These defaults
+ * suit a board (the per-line cull list then stores indices in uint8_t and
+ * the renderer's RAM stays under 1 KiB); the simulator raises them
+ * (sim/sim_config.h). The sum may reach 65535. */
 #ifndef SR_MAX_LIGHTS
 #define SR_MAX_LIGHTS 8
 #endif
@@ -49,11 +51,14 @@
 #define SR_ASSERTS 0
 #endif
 
-#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES) > 255
-#error "SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES must be <= 255 (cull list is uint8_t); lower one of them"
+#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES) > 65535
+#error "SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES must be <= 65535 (cull list indices are 16-bit at most); lower one of them"
 #endif
-#if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 255
-#error "SR_MAX_LIGHTS must be 0..255"
+#if SR_MAX_SPHERES > 65535 || SR_MAX_PLANES > 65535 || SR_MAX_TRIANGLES > 65535
+#error "SR_MAX_SPHERES, SR_MAX_PLANES and SR_MAX_TRIANGLES must each be <= 65535 (u16 counts in the blob)"
+#endif
+#if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 65535
+#error "SR_MAX_LIGHTS must be 0..65535"
 #endif
 #if SR_MAX_MATERIALS < 1 || SR_MAX_MATERIALS > 65535
 #error "SR_MAX_MATERIALS must be 1..65535"

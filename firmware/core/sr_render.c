@@ -290,7 +290,7 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t n_sp = s->n_spheres, n_pl = s->n_planes;
-    uint8_t a;
+    uint16_t a;
     for (a = 0; a < rc->n_active; a++) {
         uint16_t i = rc->active[a];
         if (i < n_sp) {
@@ -558,23 +558,23 @@ static void build_active(sr_render_t *rc, uint16_t y)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t i, n_sp = s->n_spheres, n_pl = s->n_planes;
-    uint8_t n = 0;
+    uint16_t n = 0;
     int64_t b = (int64_t)rc->height - 2 * (int64_t)y - 1;
     /* sigma = b t / H in Q16.16 (t is Q4.28): one divide per line */
     sr_fx_t sigma = (sr_fx_t)((b * s->camera.tan_half_fov / rc->height) >> 12);
     int64_t one_sigma2 = SR_FX_ONE + (((int64_t)sigma * sigma) >> 16) + 1;
     for (i = 0; i < n_sp; i++) {
         if (!rc->culling || cull_keep(rc, &s->spheres[i].center, s->spheres[i].radius, sigma, one_sigma2)) {
-            rc->active[n++] = (uint8_t)i;
+            rc->active[n++] = (sr_obj_index_t)i;
         }
     }
     for (i = 0; i < n_pl; i++) {
-        rc->active[n++] = (uint8_t)(n_sp + i);
+        rc->active[n++] = (sr_obj_index_t)(n_sp + i);
     }
     for (i = 0; i < s->n_triangles; i++) {
         const sr_triangle_t *t = &s->triangles[i];
         if (!rc->culling || cull_keep(rc, &t->bound_center, t->bound_radius, sigma, one_sigma2)) {
-            rc->active[n++] = (uint8_t)(n_sp + n_pl + i);
+            rc->active[n++] = (sr_obj_index_t)(n_sp + n_pl + i);
         }
     }
     rc->n_active = n;

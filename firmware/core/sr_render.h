@@ -26,6 +26,13 @@ enum sr_render_error {
 
 #define SR_MAX_OBJECTS (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES)
 
+/* Index into the per-line cull list: a byte while the limits allow it. */
+#if SR_MAX_OBJECTS <= 255
+typedef uint8_t sr_obj_index_t;
+#else
+typedef uint16_t sr_obj_index_t;
+#endif
+
 typedef struct {
     const sr_scene_t *scene;
     uint16_t width, height;
@@ -34,8 +41,8 @@ typedef struct {
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
     int32_t dir_shift;        /* right shift that brings a primary ray into int32 */
-    uint8_t active[SR_MAX_OBJECTS]; /* objects the current line tests */
-    uint8_t n_active;
+    sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests */
+    uint16_t n_active;
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;

@@ -22,6 +22,7 @@ from . import __version__, commands
 from .blob import VERSION as BLOB_VERSION
 from .blob import Compiled
 from .errors import ScanrayError
+from .scene import BOARD_MAX
 
 PROG = "scanray"
 
@@ -58,7 +59,18 @@ def summary(source: str, c: Compiled) -> str:
         f"  materials  {c.n_materials} (distinct, after inline overrides)",
         f"  scale      2^{c.scale_log2} (scene space = units x {scale:g})",
         f"  blob       {len(c.blob)} bytes",
+        *board_notes(c),
     ])
+
+
+def board_notes(c: Compiled) -> list[str]:
+    """Lines saying where a scene is over a default board's limits (the
+    simulator renders it; such a board refuses the upload)."""
+    counts = {"lights": c.n_lights, "materials": c.n_materials, "spheres": c.n_spheres,
+              "planes": c.n_planes, "triangles": c.n_triangles}
+    return [f"  note       {n} {kind}: more than a board built with the defaults takes "
+            f"({BOARD_MAX[kind]}, SR_MAX_{kind.upper()}); the simulator renders it"
+            for kind, n in counts.items() if n > BOARD_MAX[kind]]
 
 
 def _size(text: str) -> int:

@@ -30,13 +30,16 @@ from .errors import SceneError
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]  # sRGB-encoded, each 0..1
 
-# Limits mirrored from firmware/core/sr_config.h (SR_MAX_*); a test checks
-# that they agree with the header.
-MAX_LIGHTS = 8
-MAX_MATERIALS = 64
-MAX_SPHERES = 64
-MAX_PLANES = 16
-MAX_TRIANGLES = 128
+# Object limits: what the simulator's core accepts (sim/sim_config.h), the
+# most a scene may hold; and what a board built with the defaults of
+# firmware/core/sr_config.h accepts (`check` notes a scene over those). A
+# test checks both sets against the headers.
+MAX_LIGHTS = 32
+MAX_MATERIALS = 1024
+MAX_SPHERES = 1024
+MAX_PLANES = 64
+MAX_TRIANGLES = 4096
+BOARD_MAX = {"lights": 8, "materials": 64, "spheres": 64, "planes": 16, "triangles": 128}
 MAX_SIZE = 4096
 MAX_BOUNCES = 8
 MAX_FOV = 165.0  # degrees; tan(82.5 deg) = 7.6 <= 8, the blob's limit
