@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "sr_render.h"
 #include "sr_scene.h"
@@ -149,6 +150,8 @@ int sim_write_png(const char *path, uint16_t w, uint16_t h, sim_row_fn row, void
     uint8_t *line;
     uint16_t y;
     volatile int ok = 0;
+    /* progress on a terminal only, and only for frames that take a while */
+    int progress = isatty(2) && (uint32_t)w * h >= 1024u * 1024u;
     if (strlen(path) + 5 > sizeof tmp) {
         fprintf(stderr, "scanray-sim: %s: path too long\n", path);
         return -1;
@@ -176,6 +179,12 @@ int sim_write_png(const char *path, uint16_t w, uint16_t h, sim_row_fn row, void
                 break;
             }
             png_write_row(png, line);
+            if (progress && (y % 16u == 15u || y + 1u == h)) {
+                fprintf(stderr, "\rscanray-sim: %s: line %u of %u", path, y + 1u, h);
+            }
+        }
+        if (progress) {
+            fputc('\n', stderr);
         }
         if (y == h) {
             png_write_end(png, NULL);
