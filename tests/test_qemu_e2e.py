@@ -10,29 +10,19 @@ fixed point; the driver's byte stream is checked on the target on the way.
 from __future__ import annotations
 
 import re
-import socket
 import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
 import pytest
-from PIL import Image
+from qemu_helpers import cli as _cli
+from qemu_helpers import qemu_runner
+from qemu_helpers import rgb as _rgb
 
 from conftest import BUILD, ROOT, SCENES, require_tool
 
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
-RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
 SIZE = 240
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -43,39 +33,11 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]
     require_tool("qemu-system-arm")
     subprocess.run(["make", "--no-print-directory", "-s", "fw-mps2-an385"], cwd=ROOT, check=True,
                    capture_output=True)
-    port = _free_port()
     log = tmp_path_factory.mktemp("qemu") / "qemu.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--port", str(port),
-                                 "--timeout", "600", str(ELF)], stdout=f, stderr=f, cwd=ROOT)
-    try:
-        deadline = time.monotonic() + 20
-        while "link on socket://" not in log.read_text():
-            assert proc.poll() is None, log.read_text()
-            assert time.monotonic() < deadline, "QEMU runner did not come up: " + log.read_text()
-            time.sleep(0.05)
-        yield f"socket://127.0.0.1:{port}", log
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    with qemu_runner(ELF, log, timeout=600) as url:
+        yield url, log
     text = log.read_text()
     assert "fault" not in text and "virtual panel:" not in text, text
-
-
-def _cli(*args: str, timeout: float = 180) -> str:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=timeout,
-                       check=False)
-    assert r.returncode == 0, f"scanray {' '.join(args)} failed:\n{r.stdout}\n{r.stderr}"
-    return r.stdout
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
 
 
 def test_info_reports_the_board(board: tuple[str, Path]) -> None:

@@ -10,56 +10,20 @@ expansion, to 4 bits by (Y*15 + 127) / 255; QEMU shows level g as g*17,
 render to the bit as well."""
 from __future__ import annotations
 
-import json
-import socket
 import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
+from qemu_helpers import Qmp, qemu_runner
+from qemu_helpers import cli as _cli
+from qemu_helpers import rgb as _rgb
 
 from conftest import BUILD, ROOT, require_tool
 
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 ELF = BUILD / "fw" / "lm3s6965evb" / "firmware.elf"
-RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
 SCENES = ["classic", "sky", "lights"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Qmp:
-    def __init__(self, path: Path) -> None:
-        deadline = time.monotonic() + 20
-        while True:
-            try:
-                self.sock = socket.socket(socket.AF_UNIX)
-                self.sock.connect(str(path))
-                break
-            except OSError:
-                self.sock.close()
-                assert time.monotonic() < deadline, "no QMP socket"
-                time.sleep(0.05)
-        self.f = self.sock.makefile("rw")
-        assert "QMP" in json.loads(self.f.readline())
-        self.run("qmp_capabilities")
-
-    def run(self, cmd: str, **args: object) -> dict:
-        self.f.write(json.dumps({"execute": cmd, "arguments": args}) + "\n")
-        self.f.flush()
-        while True:
-            r = json.loads(self.f.readline())
-            if "return" in r or "error" in r:
-                assert "error" not in r, r
-                return r
 
 
 @pytest.fixture(scope="module")
@@ -69,42 +33,17 @@ def oled(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Qmp]]:
     subprocess.run(["make", "--no-print-directory", "-s", "-C", str(ROOT), "fw-lm3s6965evb"],
                    check=True, capture_output=True)
     tmp = tmp_path_factory.mktemp("oled")
-    port, qmp_path, log = _free_port(), tmp / "qmp.sock", tmp / "qemu.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, str(RUNNER), "--machine", "lm3s6965evb", "--keep",
-                                 "--qmp", str(qmp_path), "--port", str(port), "--timeout", "300",
-                                 str(ELF)], stdout=f, stderr=f)
-    try:
-        deadline = time.monotonic() + 20
-        while "link on socket://" not in log.read_text():
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(0.05)
-        url = f"socket://127.0.0.1:{port}"
+    qmp_path, log = tmp / "qmp.sock", tmp / "qemu.log"
+    with qemu_runner(ELF, log, "--machine", "lm3s6965evb", "--qmp", str(qmp_path)) as url:
         _cli("info", "--port", url)  # the guest starts with the first client
-        yield url, Qmp(qmp_path)
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
-def _cli(*args: str) -> str:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=120,
-                       check=False)
-    assert r.returncode == 0, f"scanray {' '.join(args)}: {r.stderr}"
-    return r.stdout
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB")).astype(np.int64)
+        qmp = Qmp(qmp_path)
+        yield url, qmp
+        qmp.close()
 
 
 def grey4(rgb8: np.ndarray) -> np.ndarray:
-    y = (77 * rgb8[..., 0] + 150 * rgb8[..., 1] + 29 * rgb8[..., 2] + 128) >> 8
+    c = rgb8.astype(np.int64)
+    y = (77 * c[..., 0] + 150 * c[..., 1] + 29 * c[..., 2] + 128) >> 8
     return (y * 15 + 127) // 255
 
 

@@ -7,57 +7,20 @@ really used (the painted stack read back over QMP after the frames) is
 within the worst-case bound `make size` computes."""
 from __future__ import annotations
 
-import json
 import re
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
+from qemu_helpers import Qmp, qemu_runner
+from qemu_helpers import cli as _cli
+from qemu_helpers import rgb as _rgb
 
 from conftest import BUILD, ROOT, require_tool
 
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
-RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
 PAINT = 0xC0FFEE11
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _cli(*args: str) -> str:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=180,
-                       check=False)
-    assert r.returncode == 0, f"scanray {' '.join(args)}: {r.stderr}"
-    return r.stdout
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
-
-
-def _qmp(path: Path, cmd: str, **args: object) -> dict:
-    with socket.socket(socket.AF_UNIX) as s:
-        s.connect(str(path))
-        f = s.makefile("rw")
-        f.readline()
-        for c, a in (("qmp_capabilities", {}), (cmd, args)):
-            f.write(json.dumps({"execute": c, "arguments": a}) + "\n")
-            f.flush()
-            while True:
-                r = json.loads(f.readline())
-                if "return" in r or "error" in r:
-                    break
-        assert "error" not in r, r
-        return r
 
 
 @pytest.mark.parametrize("panel, rotation, size", [
@@ -74,17 +37,8 @@ def test_target_driver_glass(sim: Path, tmp_path: Path, panel: str, rotation: in
                     f"BUILD={build}", f"PANEL={panel}", f"ROTATION={rotation}"], check=True,
                    capture_output=True)
     elf = build / "fw" / "mps2-an385" / "firmware.elf"
-    port, qmp, log = _free_port(), tmp_path / "qmp.sock", tmp_path / "qemu.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--qmp", str(qmp),
-                                 "--port", str(port), "--timeout", "300", str(elf)],
-                                stdout=f, stderr=f)
-    try:
-        deadline = time.monotonic() + 20
-        while "link on socket://" not in log.read_text():
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(0.05)
-        url = f"socket://127.0.0.1:{port}"
+    qmp, log = tmp_path / "qmp.sock", tmp_path / "qemu.log"
+    with qemu_runner(elf, log, "--qmp", str(qmp)) as url:
         info = _cli("info", "--port", url)
         assert f"panel: {size[0]} x {size[1]}" in info, info
         scene = ROOT / "scenes" / "classic.toml"
@@ -97,17 +51,12 @@ def test_target_driver_glass(sim: Path, tmp_path: Path, panel: str, rotation: in
             check=True).stdout.splitlines()) if len(p) == 3}
         lo, hi = syms["_sstack"], syms["_estack"]
         dump = tmp_path / "stack.bin"
-        _qmp(qmp, "pmemsave", val=lo, size=hi - lo, filename=str(dump))
+        q = Qmp(qmp)
+        q.run("pmemsave", val=lo, size=hi - lo, filename=str(dump))
+        q.close()
         words = np.frombuffer(dump.read_bytes(), dtype="<u4")
         untouched = int(np.argmax(words != PAINT)) if (words != PAINT).any() else len(words)
         used = (hi - lo) - 4 * untouched
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
     assert "virtual panel:" not in log.read_text() and "fault" not in log.read_text()
     blob = tmp_path / "s.srb"
     _cli("compile", str(scene), "-o", str(blob))
