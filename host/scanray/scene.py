@@ -66,6 +66,8 @@ class Material:
     specular: float = 0.0
     shininess: int = 32
     reflect: float = 0.0
+    transparency: float = 0.0
+    ior: float = 1.5
     checker: tuple[RGB, RGB] | None = None
     checker_size: float = 1.0
     #: where each field came from (key path), for error messages
@@ -83,6 +85,8 @@ class Render:
     shadows: bool = True
     ambient: float = 0.1
     bias: float = 0.01
+    samples: int = 1  # 1, 4, 9 or 16 rays per pixel
+    dither: bool = False  # ordered (Bayer 4x4) dither of RGB565 output
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,7 @@ class Sphere:
     center: Vec3
     radius: float
     material: Material
+    name: str | None = None
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,7 @@ class Plane:
     offset: float | None
     point: Vec3 | None
     material: Material
+    name: str | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,49 @@ class Triangle:
     vertices: tuple[Vec3, Vec3, Vec3]
     double_sided: bool
     material: Material
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class Box:
+    """Centre, edge lengths and rotation (degrees about x, then y, then z)."""
+
+    path: str
+    center: Vec3
+    size: Vec3
+    rotate: Vec3
+    material: Material
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """The solid cylinder from `a` (key `from`) to `b` (key `to`), capped."""
+
+    path: str
+    a: Vec3
+    b: Vec3
+    radius: float
+    material: Material
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class Csg:
+    """A csg node: `a` op `b`, operands named by object or node name.
+
+    `material` is None when the node sets no material key; else the node's
+    resolved material (defaults, named material, inline keys), which
+    replaces the materials of every leaf below it unless a node further out
+    sets one too.
+    """
+
+    path: str
+    op: str  # "union" | "intersection" | "difference"
+    a: str
+    b: str
+    material: Material | None
+    name: str | None = None
 
 
 @dataclass(frozen=True)
@@ -145,6 +194,9 @@ class Scene:
     spheres: tuple[Sphere, ...]
     planes: tuple[Plane, ...]
     triangles: tuple[Triangle, ...]
+    boxes: tuple[Box, ...] = ()
+    cylinders: tuple[Cylinder, ...] = ()
+    csgs: tuple[Csg, ...] = ()
 
     def error(self, path: str, reason: str) -> SceneError:
         return SceneError(self.source, path, reason)
