@@ -55,11 +55,8 @@
 #include <stddef.h>
 #include "sr_render.h"
 #include "sr_fx_tables.h"
+#include "sr_geom.h"
 
-#define SR_T_NEAR  ((sr_fx_t)4096 * SR_FX_ONE)
-#define SR_FAR     ((sr_fx_t)8192 * SR_FX_ONE)
-#define SR_T_CLAMP ((sr_fx_t)24000 * SR_FX_ONE)
-#define SR_T_INF   INT32_MAX
 /* Culling margin, scene units. A fixed-point ray can hit an object a
  * little outside its exact silhouette: the sphere test's d^2 is within a
  * few 2^-16 |q| of exact, the bound test (misses_bound) allows 4 |tca| + 16
@@ -69,16 +66,12 @@
  * culling-off test proves the images identical). */
 #define SR_CULL_MARGIN (SR_FX_ONE / 4)
 
-enum { KIND_NONE = 0, KIND_SPHERE, KIND_PLANE, KIND_TRIANGLE };
-
-typedef struct {
-    sr_vec3_t o; /* Q16.16 */
-    sr_vec3_t d; /* Q2.30 unit */
-} ray_t;
+typedef sr_ray_t ray_t;
 
 typedef struct {
     sr_fx_t t;
-    uint8_t kind;
+    uint8_t kind;  /* SR_KIND_* */
+    uint8_t part;  /* which surface of the object (sr_geom.h) */
     uint16_t index;
 } hit_t;
 
@@ -115,7 +108,9 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     rc->culling = SR_CULLING;
     rc->rays = 0;
     rc->tests = 0;
-    rc->n_active = 0;
+    for (i = 0; i < SR_KIND_END - 1; i++) {
+        rc->n_active[i] = 0;
+    }
     for (i = 0; i < 3; i++) {
         /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
         rc->tr[i] = (t * component(&scene->camera.r, i)) >> 12;
@@ -143,168 +138,49 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 
 /* ---- intersection ---------------------------------------------------- */
 
-/* First t > 0 where ray meets the sphere, if below tmax; else -1. */
-static sr_fx_t hit_sphere(const sr_sphere_t *s, const ray_t *ray, sr_fx_t tmax)
-{
-    sr_vec3_t oc, q;
-    sr_fx_t tca, thc, t;
-    int64_t d2, r2;
-    oc.x = s->center.x - ray->o.x;
-    oc.y = s->center.y - ray->o.y;
-    oc.z = s->center.z - ray->o.z;
-    tca = sr_dot_unit(&oc, &ray->d);
-    /* Both roots lie in [tca - r, tca + r]. */
-    if (tca <= -s->radius || tca - s->radius >= tmax) {
-        return -1;
-    }
-    /* d^2 = |oc|^2 - tca^2 computed as |oc - tca d|^2: the perpendicular
-     * part is insensitive to tca's rounding (first order), where the
-     * difference of squares would carry 2 |tca| 2^-16 of error into thc and
-     * pull every hit point inside the sphere. */
-    q.x = oc.x - sr_mul_unit(tca, ray->d.x);
-    q.y = oc.y - sr_mul_unit(tca, ray->d.y);
-    q.z = oc.z - sr_mul_unit(tca, ray->d.z);
-    d2 = sr_dot_fx64(&q, &q);
-    r2 = (int64_t)s->radius * s->radius;
-    if (d2 > r2) {
-        return -1;
-    }
-    thc = (sr_fx_t)sr_sqrt_u64((uint64_t)(r2 - d2));
-    t = tca - thc;
-    if (t <= 0) {
-        t = tca + thc;
-        if (t <= 0) {
-            return -1;
-        }
-    }
-    return t < tmax ? t : -1;
-}
+/* Each loop below is generated from the kind table (sr_kinds.h) and calls
+ * the kind's functions of sr_geom.h, in table order. */
 
-/* t of the plane n.p = k if 0 < t < tmax, else -1; a t beyond SR_T_CLAMP
- * is returned as SR_T_CLAMP (only planes get that far). *dn_out gets d.n. */
-static sr_fx_t hit_plane(const sr_vec3_t *n, sr_fx_t k, const ray_t *ray, sr_fx_t tmax,
-                         sr_unit_t *dn_out)
-{
-    sr_unit_t dn = sr_dot_unit(&ray->d, n);
-    sr_fx_t num;
-    uint32_t an, ad;
-    *dn_out = dn;
-    if (dn == 0) {
-        return -1;
-    }
-    num = k - sr_dot_unit(&ray->o, n);
-    if (num == 0 || (num > 0) != (dn > 0)) {
-        return -1;
-    }
-    an = num < 0 ? (uint32_t)(-num) : (uint32_t)num;
-    ad = dn < 0 ? (uint32_t)(-dn) : (uint32_t)dn;
-    /* t = an / ad (Q16.16 over Q2.30); t < x <=> an 2^30 < x ad. */
-    if (((uint64_t)an << 30) >= (uint64_t)SR_T_CLAMP * ad) {
-        num = SR_T_CLAMP;
-    } else if (((uint64_t)an << 30) >= (uint64_t)tmax * ad) {
-        return -1;
-    } else {
-        num = sr_div_q((int32_t)an, (int32_t)ad, 30);
-    }
-    return num > 0 && num < tmax ? num : -1;
-}
-
-/* 1 when the ray certainly misses the sphere (c, r) before tmax. tca is
- * within 2^-15 of exact, so d^2 = |oc|^2 - tca^2 is within 4 |tca_raw| + 1
- * (Q32.32 units) of exact; the test allows for that, so it never rejects a
- * ray that the exact geometry (or the triangle test) would let through. */
-static int misses_bound(const sr_vec3_t *c, sr_fx_t r, const ray_t *ray, sr_fx_t tmax)
-{
-    sr_vec3_t oc;
-    sr_fx_t tca;
-    int64_t d2, slack;
-    oc.x = c->x - ray->o.x;
-    oc.y = c->y - ray->o.y;
-    oc.z = c->z - ray->o.z;
-    tca = sr_dot_unit(&oc, &ray->d);
-    if (tca < -r - 2 || tca - r - 2 >= tmax) {
-        return 1;
-    }
-    d2 = sr_dot_fx64(&oc, &oc) - (int64_t)tca * tca;
-    slack = 4 * (int64_t)(tca < 0 ? -tca : tca) + 16;
-    return d2 > (int64_t)r * r + slack;
-}
-
-static sr_fx_t hit_triangle(const sr_triangle_t *tr, const ray_t *ray, sr_fx_t tmax)
-{
-    sr_unit_t dn;
-    sr_fx_t t;
-    sr_vec3_t q, w;
-    int i;
-    if (misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
-        return -1;
-    }
-    t = hit_plane(&tr->n, tr->k, ray, tmax, &dn);
-    if (t < 0 || (!(tr->flags & SR_TRI_DOUBLE_SIDED) && dn >= 0)) {
-        return -1;
-    }
-    q.x = ray->o.x + sr_mul_unit(t, ray->d.x);
-    q.y = ray->o.y + sr_mul_unit(t, ray->d.y);
-    q.z = ray->o.z + sr_mul_unit(t, ray->d.z);
-    for (i = 0; i < 3; i++) {
-        w.x = q.x - tr->v[i].x;
-        w.y = q.y - tr->v[i].y;
-        w.z = q.z - tr->v[i].z;
-        /* ((v[i+1] - v[i]) x (q - v[i])) . n = (n x (v[i+1] - v[i])) . (q - v[i]) */
-        if (sr_dot_fx64(&w, &tr->e[i]) < 0) {
-            return -1;
-        }
-    }
-    return t;
-}
-
-static void consider(hit_t *best, sr_fx_t t, uint8_t kind, uint16_t index)
-{
-    if (t >= 0) {
-        best->t = t;
-        best->kind = kind;
-        best->index = index;
-    }
-}
+#define CONSIDER(NAME, name, obj, i)                                        \
+    do {                                                                    \
+        uint8_t part_ = 0;                                                  \
+        sr_fx_t t_ = sr_geom_hit_##name(s, (obj), ray, best->t, &part_);   \
+        if (t_ >= 0) {                                                      \
+            best->t = t_;                                                   \
+            best->kind = SR_KIND_##NAME;                                    \
+            best->part = part_;                                             \
+            best->index = (i);                                              \
+        }                                                                   \
+    } while (0)
 
 /* Nearest hit over every object (secondary rays). */
 static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t i;
-    for (i = 0; i < s->n_spheres; i++) {
-        consider(best, hit_sphere(&s->spheres[i], ray, best->t), KIND_SPHERE, i);
-    }
-    for (i = 0; i < s->n_planes; i++) {
-        sr_unit_t dn;
-        consider(best, hit_plane(&s->planes[i].n, s->planes[i].k, ray, best->t, &dn), KIND_PLANE, i);
-    }
-    for (i = 0; i < s->n_triangles; i++) {
-        consider(best, hit_triangle(&s->triangles[i], ray, best->t), KIND_TRIANGLE, i);
-    }
-    rc->tests += (uint32_t)s->n_spheres + s->n_planes + s->n_triangles;
+#define SR_X_ALL(NAME, name, plural, ...)                  \
+    for (i = 0; i < s->n_##plural; i++) {                  \
+        CONSIDER(NAME, name, &s->plural[i], i);            \
+    }                                                      \
+    rc->tests += s->n_##plural;
+    SR_OBJECT_KINDS(SR_X_ALL)
+#undef SR_X_ALL
 }
 
-/* Nearest hit over the objects the current line's cull list keeps. */
+/* Nearest hit over the objects the current line's cull list keeps: the
+ * list holds each kind's indices in a run of its own, kinds in table order. */
 static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t n_sp = s->n_spheres, n_pl = s->n_planes;
-    uint16_t a;
-    for (a = 0; a < rc->n_active; a++) {
-        uint16_t i = rc->active[a];
-        if (i < n_sp) {
-            consider(best, hit_sphere(&s->spheres[i], ray, best->t), KIND_SPHERE, i);
-        } else if (i < n_sp + n_pl) {
-            sr_unit_t dn;
-            i = (uint16_t)(i - n_sp);
-            consider(best, hit_plane(&s->planes[i].n, s->planes[i].k, ray, best->t, &dn), KIND_PLANE, i);
-        } else {
-            i = (uint16_t)(i - n_sp - n_pl);
-            consider(best, hit_triangle(&s->triangles[i], ray, best->t), KIND_TRIANGLE, i);
-        }
+    uint16_t a = 0, end;
+#define SR_X_ACTIVE(NAME, name, plural, ...)                     \
+    for (end = (uint16_t)(a + rc->n_active[SR_KIND_##NAME - 1]); a < end; a++) { \
+        uint16_t i = rc->active[a];                              \
+        CONSIDER(NAME, name, &s->plural[i], i);                  \
     }
-    rc->tests += rc->n_active;
+    SR_OBJECT_KINDS(SR_X_ACTIVE)
+#undef SR_X_ACTIVE
+    rc->tests += a;
 }
 
 /* 1 when anything lies along ray at 0 < t < dist. */
@@ -312,30 +188,35 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t i;
-    for (i = 0; i < s->n_spheres; i++) {
-        if (hit_sphere(&s->spheres[i], ray, dist) >= 0) {
-            return 1;
-        }
+#define SR_X_OCC(NAME, name, plural, ...)                            \
+    for (i = 0; i < s->n_##plural; i++) {                            \
+        if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {  \
+            return 1;                                                \
+        }                                                            \
     }
-    for (i = 0; i < s->n_planes; i++) {
-        const sr_plane_t *p = &s->planes[i];
-        sr_unit_t dn = sr_dot_unit(&ray->d, &p->n);
-        sr_fx_t num = p->k - sr_dot_unit(&ray->o, &p->n);
-        /* 0 < num/dn < dist without dividing */
-        if (dn != 0 && num != 0 && (num > 0) == (dn > 0)) {
-            uint64_t an = num < 0 ? (uint64_t)(-(int64_t)num) : (uint64_t)num;
-            uint64_t ad = dn < 0 ? (uint64_t)(-(int64_t)dn) : (uint64_t)dn;
-            if ((an << 30) < (uint64_t)dist * ad) {
-                return 1;
-            }
-        }
-    }
-    for (i = 0; i < s->n_triangles; i++) {
-        if (hit_triangle(&s->triangles[i], ray, dist) >= 0) {
-            return 1;
-        }
-    }
+    SR_OBJECT_KINDS(SR_X_OCC)
+#undef SR_X_OCC
     return 0;
+}
+
+/* Geometric normal and material of hit h at p. */
+static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const sr_vec3_t *p,
+                                    sr_vec3_t *gn)
+{
+    switch (h->kind) {
+#define SR_X_SURF(NAME, name, plural, ...)                                 \
+    case SR_KIND_##NAME:                                                   \
+        sr_geom_normal_##name(&s->plural[h->index], p, h->part, gn);       \
+        return &s->materials[s->plural[h->index].material];
+    SR_OBJECT_KINDS(SR_X_SURF)
+#undef SR_X_SURF
+    default:
+        break;
+    }
+    SR_ASSERT(0);
+    gn->x = gn->y = 0;
+    gn->z = SR_UNIT_ONE;
+    return &s->materials[0];
 }
 
 /* ---- shading ---------------------------------------------------------- */
@@ -457,7 +338,8 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         sr_fx_t kr, wl;
         int far;
         h.t = SR_T_INF;
-        h.kind = KIND_NONE;
+        h.kind = SR_KIND_NONE;
+        h.part = 0;
         h.index = 0;
         rc->rays++;
         if (depth == 0) {
@@ -465,33 +347,18 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         } else {
             nearest_all(rc, ray, &h);
         }
-        if (h.kind == KIND_NONE) {
+        if (h.kind == SR_KIND_NONE) {
             background(s, &ray->d, &bg);
             colour->x += sr_fx_mul(w, bg.x);
             colour->y += sr_fx_mul(w, bg.y);
             colour->z += sr_fx_mul(w, bg.z);
             return;
         }
-        p.x = ray->o.x + sr_mul_unit(h.t, ray->d.x);
-        p.y = ray->o.y + sr_mul_unit(h.t, ray->d.y);
-        p.z = ray->o.z + sr_mul_unit(h.t, ray->d.z);
+        sr_geom_at(&p, ray, h.t);
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
-        SR_ASSERT(!far || h.kind == KIND_PLANE);
-        if (h.kind == KIND_SPHERE) {
-            const sr_sphere_t *sp = &s->spheres[h.index];
-            /* (p - c) / rho in Q2.30; |p - c| ~ rho keeps the product < 2^54 */
-            gn.x = (int32_t)(((int64_t)(p.x - sp->center.x) * sp->inv_radius) >> sp->inv_shift);
-            gn.y = (int32_t)(((int64_t)(p.y - sp->center.y) * sp->inv_radius) >> sp->inv_shift);
-            gn.z = (int32_t)(((int64_t)(p.z - sp->center.z) * sp->inv_radius) >> sp->inv_shift);
-            mat = &s->materials[sp->material];
-        } else if (h.kind == KIND_PLANE) {
-            gn = s->planes[h.index].n;
-            mat = &s->materials[s->planes[h.index].material];
-        } else {
-            gn = s->triangles[h.index].n;
-            mat = &s->materials[s->triangles[h.index].material];
-        }
+        SR_ASSERT(!far || h.kind == SR_KIND_PLANE);
+        mat = surface(s, &h, &p, &gn);
         n = gn;
         dn = sr_dot_unit(&n, &ray->d);
         if (dn > 0) {
@@ -557,27 +424,25 @@ static int cull_keep(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho, sr_
 static void build_active(sr_render_t *rc, uint16_t y)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t i, n_sp = s->n_spheres, n_pl = s->n_planes;
-    uint16_t n = 0;
+    uint16_t i, n = 0, start;
+    sr_vec3_t c;
+    sr_fx_t r;
     int64_t b = (int64_t)rc->height - 2 * (int64_t)y - 1;
     /* sigma = b t / H in Q16.16 (t is Q4.28): one divide per line */
     sr_fx_t sigma = (sr_fx_t)((b * s->camera.tan_half_fov / rc->height) >> 12);
     int64_t one_sigma2 = SR_FX_ONE + (((int64_t)sigma * sigma) >> 16) + 1;
-    for (i = 0; i < n_sp; i++) {
-        if (!rc->culling || cull_keep(rc, &s->spheres[i].center, s->spheres[i].radius, sigma, one_sigma2)) {
-            rc->active[n++] = (sr_obj_index_t)i;
-        }
-    }
-    for (i = 0; i < n_pl; i++) {
-        rc->active[n++] = (sr_obj_index_t)(n_sp + i);
-    }
-    for (i = 0; i < s->n_triangles; i++) {
-        const sr_triangle_t *t = &s->triangles[i];
-        if (!rc->culling || cull_keep(rc, &t->bound_center, t->bound_radius, sigma, one_sigma2)) {
-            rc->active[n++] = (sr_obj_index_t)(n_sp + n_pl + i);
-        }
-    }
-    rc->n_active = n;
+    /* Each kind's run; unbounded objects (planes) are always kept. */
+#define SR_X_CULL(NAME, name, plural, ...)                                              \
+    start = n;                                                                          \
+    for (i = 0; i < s->n_##plural; i++) {                                               \
+        if (!rc->culling || !sr_geom_bound_##name(&s->plural[i], &c, &r) ||             \
+            cull_keep(rc, &c, r, sigma, one_sigma2)) {                                  \
+            rc->active[n++] = (sr_obj_index_t)i;                                        \
+        }                                                                               \
+    }                                                                                   \
+    rc->n_active[SR_KIND_##NAME - 1] = (uint16_t)(n - start);
+    SR_OBJECT_KINDS(SR_X_CULL)
+#undef SR_X_CULL
 }
 
 /* Linear Q16.16 -> 8-bit: encode (sqrt) and round, exactly as the spec's

@@ -24,9 +24,8 @@ enum sr_render_error {
     SR_ERENDER_FOV = -44     /* field of view x aspect out of range */
 };
 
-#define SR_MAX_OBJECTS (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES)
-
-/* Index into the per-line cull list: a byte while the limits allow it. */
+/* Index into the per-line cull list (an index within one kind): a byte
+ * while the limits allow it. */
 #if SR_MAX_OBJECTS <= 255
 typedef uint8_t sr_obj_index_t;
 #else
@@ -41,8 +40,8 @@ typedef struct {
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
     int32_t dir_shift;        /* right shift that brings a primary ray into int32 */
-    sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests */
-    uint16_t n_active;
+    sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests, */
+    uint16_t n_active[SR_KIND_END - 1];    /* a run of n_active[k] per kind */
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;

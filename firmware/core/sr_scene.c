@@ -16,12 +16,23 @@
 #include "sr_scene.h"
 #include "sr_render.h"
 
-enum { TAG_RENDER = 1, TAG_CAMERA, TAG_BACKGROUND, TAG_LIGHT, TAG_MATERIAL,
-       TAG_SPHERE, TAG_PLANE, TAG_TRIANGLE, TAG_COUNT };
-
-static const uint8_t rec_size[TAG_COUNT] = {0, 16, 76, 24, 24, 44, 20, 20, 108};
-static const uint16_t rec_max[TAG_COUNT] = {0, 1, 1, 1, SR_MAX_LIGHTS, SR_MAX_MATERIALS,
-                                            SR_MAX_SPHERES, SR_MAX_PLANES, SR_MAX_TRIANGLES};
+/* Record size and largest count of each tag, from the table in sr_kinds.h. */
+static const uint8_t rec_size[SR_TAG_COUNT] = {
+#define SR_X_SIZE(NAME, tag, size, max) [tag] = size,
+    SR_SECTIONS(SR_X_SIZE)
+#undef SR_X_SIZE
+#define SR_X_SIZE(NAME, name, plural, tag, size, max) [tag] = size,
+    SR_OBJECT_KINDS(SR_X_SIZE)
+#undef SR_X_SIZE
+};
+static const uint16_t rec_max[SR_TAG_COUNT] = {
+#define SR_X_MAX(NAME, tag, size, max) [tag] = max,
+    SR_SECTIONS(SR_X_MAX)
+#undef SR_X_MAX
+#define SR_X_MAX(NAME, name, plural, tag, size, max) [tag] = max,
+    SR_OBJECT_KINDS(SR_X_MAX)
+#undef SR_X_MAX
+};
 
 #define FX_MAX(v) ((int32_t)(v) * 65536)
 
@@ -84,15 +95,15 @@ static int is_unit(const sr_vec3_t *u)
 }
 
 typedef struct {
-    uint32_t off[TAG_COUNT];   /* body offset of each tag, 0 when absent */
-    uint16_t count[TAG_COUNT];
+    uint32_t off[SR_TAG_COUNT];   /* body offset of each tag, 0 when absent */
+    uint16_t count[SR_TAG_COUNT];
 } sections_t;
 
 static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
 {
     uint32_t off = SR_BLOB_HEADER_SIZE;
     uint32_t i;
-    for (i = 0; i < TAG_COUNT; i++) {
+    for (i = 0; i < (uint32_t)SR_TAG_COUNT; i++) {
         s->off[i] = 0;
         s->count[i] = 0;
     }
@@ -106,7 +117,7 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         tag = blob[off];
         count = rd16(blob + off + 2);
         size = rd32(blob + off + 4);
-        if (tag == 0 || tag >= TAG_COUNT) {
+        if (tag >= SR_TAG_COUNT || rec_size[tag] == 0) {
             return SR_EBLOB_TAG;
         }
         if (blob[off + 1] != 0) {
@@ -121,14 +132,14 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         if (size > len - off - 8u) {
             return SR_EBLOB_SECTION;
         }
-        if (count > rec_max[tag] || (tag <= TAG_BACKGROUND && count != 1)) {
+        if (count > rec_max[tag] || (tag <= SR_TAG_BACKGROUND && count != 1)) {
             return SR_EBLOB_COUNT;
         }
         s->off[tag] = off + 8u;
         s->count[tag] = count;
         off += 8u + size;
     }
-    if (s->off[TAG_RENDER] == 0 || s->off[TAG_CAMERA] == 0) {
+    if (s->off[SR_TAG_RENDER] == 0 || s->off[SR_TAG_CAMERA] == 0) {
         return SR_EBLOB_MISSING;
     }
     return 0;
@@ -136,12 +147,13 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
 
 static uint32_t arena_need(const sections_t *s)
 {
-    return (uint32_t)s->count[TAG_LIGHT] * (uint32_t)sizeof(sr_light_t) +
-           (uint32_t)s->count[TAG_MATERIAL] * (uint32_t)sizeof(sr_material_t) +
-           (uint32_t)s->count[TAG_SPHERE] * (uint32_t)sizeof(sr_sphere_t) +
-           (uint32_t)s->count[TAG_PLANE] * (uint32_t)sizeof(sr_plane_t) +
-           (uint32_t)s->count[TAG_TRIANGLE] * (uint32_t)sizeof(sr_triangle_t) +
-           8u; /* worst-case alignment of the arena start */
+    return (uint32_t)s->count[SR_TAG_LIGHT] * (uint32_t)sizeof(sr_light_t) +
+           (uint32_t)s->count[SR_TAG_MATERIAL] * (uint32_t)sizeof(sr_material_t)
+#define SR_X_NEED(NAME, name, plural, ...) \
+           + (uint32_t)s->count[SR_TAG_##NAME] * (uint32_t)sizeof(sr_##name##_t)
+           SR_OBJECT_KINDS(SR_X_NEED)
+#undef SR_X_NEED
+           + 8u; /* worst-case alignment of the arena start */
 }
 
 static int check_header(const uint8_t *blob, uint32_t len)
@@ -279,7 +291,7 @@ static int within(const sr_vec3_t *a, const sr_vec3_t *c, sr_fx_t r)
     return sr_dot_fx64(&d, &d) <= (int64_t)r * r;
 }
 
-static int load_triangle(sr_triangle_t *t, const uint8_t *p, uint16_t n_mat)
+static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *sc)
 {
     int i;
     for (i = 0; i < 3; i++) {
@@ -315,7 +327,49 @@ static int load_triangle(sr_triangle_t *t, const uint8_t *p, uint16_t n_mat)
     if (!is_unit(&t->n)) {
         return SR_EBLOB_NORMAL;
     }
-    if (t->material >= n_mat) {
+    if (t->material >= sc->n_materials) {
+        return SR_EBLOB_INDEX;
+    }
+    return 0;
+}
+
+static int load_sphere(sr_sphere_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    rdvec(&o->center, p);
+    o->radius = rdi32(p + 12);
+    o->material = rd16(p + 16);
+    if (rd16(p + 18) != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    if (!vec_in(&o->center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(o->radius, 16, FX_MAX(64))) {
+        return SR_EBLOB_RANGE;
+    }
+    if (o->material >= sc->n_materials) {
+        return SR_EBLOB_INDEX;
+    }
+    /* 1/r with 30 significant bits: the normal (p - c)/r needs them
+     * (a reflection off a curved mirror doubles the normal's error). */
+    o->inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)o->radius));
+    o->inv_radius = sr_div_q(1, o->radius, 30 + o->inv_shift);
+    return 0;
+}
+
+static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    rdvec(&o->n, p);
+    o->k = rdi32(p + 12);
+    o->material = rd16(p + 16);
+    if (rd16(p + 18) != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    if (!in_range(o->k, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
+        return SR_EBLOB_RANGE;
+    }
+    if (!is_unit(&o->n)) {
+        return SR_EBLOB_NORMAL;
+    }
+    if (o->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
     return 0;
@@ -332,9 +386,6 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     int err;
     sr_light_t *lights;
     sr_material_t *mats;
-    sr_sphere_t *sph;
-    sr_plane_t *pl;
-    sr_triangle_t *tri;
 
     if (scene == NULL || arena == NULL) {
         return SR_EBLOB_NULL;
@@ -356,17 +407,12 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     pad = (uint32_t)((8u - ((uintptr_t)arena & 7u)) & 7u);
     mem = (uint8_t *)arena + pad;
     lights = (sr_light_t *)(void *)mem;
-    mem += s.count[TAG_LIGHT] * sizeof(sr_light_t);
+    mem += s.count[SR_TAG_LIGHT] * sizeof(sr_light_t);
     mats = (sr_material_t *)(void *)mem;
-    mem += s.count[TAG_MATERIAL] * sizeof(sr_material_t);
-    sph = (sr_sphere_t *)(void *)mem;
-    mem += s.count[TAG_SPHERE] * sizeof(sr_sphere_t);
-    pl = (sr_plane_t *)(void *)mem;
-    mem += s.count[TAG_PLANE] * sizeof(sr_plane_t);
-    tri = (sr_triangle_t *)(void *)mem;
+    mem += s.count[SR_TAG_MATERIAL] * sizeof(sr_material_t);
 
     /* RENDER */
-    p = blob + s.off[TAG_RENDER];
+    p = blob + s.off[SR_TAG_RENDER];
     sc.width = rd16(p);
     sc.height = rd16(p + 2);
     sc.max_bounces = p[4];
@@ -384,7 +430,7 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     }
 
     /* CAMERA */
-    p = blob + s.off[TAG_CAMERA];
+    p = blob + s.off[SR_TAG_CAMERA];
     rdvec(&sc.camera.position, p);
     rdvec(&sc.camera.look_at, p + 12);
     rdvec(&sc.camera.up, p + 24);
@@ -400,8 +446,8 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     /* BACKGROUND */
     sc.horizon.x = sc.horizon.y = sc.horizon.z = 0;
     sc.zenith = sc.horizon;
-    if (s.off[TAG_BACKGROUND]) {
-        p = blob + s.off[TAG_BACKGROUND];
+    if (s.off[SR_TAG_BACKGROUND]) {
+        p = blob + s.off[SR_TAG_BACKGROUND];
         rdvec(&sc.horizon, p);
         rdvec(&sc.zenith, p + 12);
         if (!vec_in(&sc.horizon, 0, SR_FX_ONE) || !vec_in(&sc.zenith, 0, SR_FX_ONE)) {
@@ -410,9 +456,9 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     }
 
     /* LIGHT */
-    sc.n_lights = s.count[TAG_LIGHT];
+    sc.n_lights = s.count[SR_TAG_LIGHT];
     for (i = 0; i < sc.n_lights; i++) {
-        p = blob + s.off[TAG_LIGHT] + 24u * i;
+        p = blob + s.off[SR_TAG_LIGHT] + 24u * i;
         rdvec(&lights[i].position, p);
         rdvec(&lights[i].color, p + 12);
         if (!vec_in(&lights[i].position, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
@@ -422,72 +468,34 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     }
 
     /* MATERIAL */
-    sc.n_materials = s.count[TAG_MATERIAL];
+    sc.n_materials = s.count[SR_TAG_MATERIAL];
     for (i = 0; i < sc.n_materials; i++) {
-        err = load_material(&mats[i], blob + s.off[TAG_MATERIAL] + 44u * i);
+        err = load_material(&mats[i], blob + s.off[SR_TAG_MATERIAL] + 44u * i);
         if (err) {
             return err;
         }
     }
 
-    /* SPHERE */
-    sc.n_spheres = s.count[TAG_SPHERE];
-    for (i = 0; i < sc.n_spheres; i++) {
-        p = blob + s.off[TAG_SPHERE] + 20u * i;
-        rdvec(&sph[i].center, p);
-        sph[i].radius = rdi32(p + 12);
-        sph[i].material = rd16(p + 16);
-        if (rd16(p + 18) != 0) {
-            return SR_EBLOB_RESERVED;
-        }
-        if (!vec_in(&sph[i].center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
-            !in_range(sph[i].radius, 16, FX_MAX(64))) {
-            return SR_EBLOB_RANGE;
-        }
-        if (sph[i].material >= sc.n_materials) {
-            return SR_EBLOB_INDEX;
-        }
-        /* 1/r with 30 significant bits: the normal (p - c)/r needs them
-         * (a reflection off a curved mirror doubles the normal's error). */
-        sph[i].inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)sph[i].radius));
-        sph[i].inv_radius = sr_div_q(1, sph[i].radius, 30 + sph[i].inv_shift);
+    /* Object kinds: each array follows the last in the arena; every
+     * struct holds int32 fields, so 4-byte alignment carries over. */
+#define SR_X_LOAD(NAME, name, plural, tag, size, max)                                   \
+    {                                                                                   \
+        sr_##name##_t *arr = (sr_##name##_t *)(void *)mem;                              \
+        mem += s.count[tag] * sizeof(sr_##name##_t);                                    \
+        sc.n_##plural = s.count[tag];                                                   \
+        for (i = 0; i < sc.n_##plural; i++) {                                           \
+            err = load_##name(&arr[i], blob + s.off[tag] + (uint32_t)(size) * i, &sc);  \
+            if (err) {                                                                  \
+                return err;                                                             \
+            }                                                                           \
+        }                                                                               \
+        sc.plural = arr;                                                                \
     }
-
-    /* PLANE */
-    sc.n_planes = s.count[TAG_PLANE];
-    for (i = 0; i < sc.n_planes; i++) {
-        p = blob + s.off[TAG_PLANE] + 20u * i;
-        rdvec(&pl[i].n, p);
-        pl[i].k = rdi32(p + 12);
-        pl[i].material = rd16(p + 16);
-        if (rd16(p + 18) != 0) {
-            return SR_EBLOB_RESERVED;
-        }
-        if (!in_range(pl[i].k, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
-            return SR_EBLOB_RANGE;
-        }
-        if (!is_unit(&pl[i].n)) {
-            return SR_EBLOB_NORMAL;
-        }
-        if (pl[i].material >= sc.n_materials) {
-            return SR_EBLOB_INDEX;
-        }
-    }
-
-    /* TRIANGLE */
-    sc.n_triangles = s.count[TAG_TRIANGLE];
-    for (i = 0; i < sc.n_triangles; i++) {
-        err = load_triangle(&tri[i], blob + s.off[TAG_TRIANGLE] + 108u * i, sc.n_materials);
-        if (err) {
-            return err;
-        }
-    }
+    SR_OBJECT_KINDS(SR_X_LOAD)
+#undef SR_X_LOAD
 
     sc.lights = lights;
     sc.materials = mats;
-    sc.spheres = sph;
-    sc.planes = pl;
-    sc.triangles = tri;
     *scene = sc;
     return 0;
 }

@@ -12,6 +12,7 @@
 #include <stdint.h>
 #include "sr_config.h"
 #include "sr_fx.h"
+#include "sr_kinds.h"
 
 #define SR_BLOB_VERSION 1u
 #define SR_BLOB_HEADER_SIZE 16u
@@ -117,12 +118,16 @@ typedef struct {
     sr_fx_t bias;            /* Q16.16 scene space */
     sr_camera_t camera;
     sr_vec3_t horizon, zenith; /* decoded Q16.16 */
-    uint16_t n_lights, n_materials, n_spheres, n_planes, n_triangles;
+    uint16_t n_lights, n_materials;
     const sr_light_t *lights;
     const sr_material_t *materials;
-    const sr_sphere_t *spheres;
-    const sr_plane_t *planes;
-    const sr_triangle_t *triangles;
+    /* One array and count per object kind (sr_kinds.h): spheres and
+     * n_spheres, planes and n_planes, ... */
+#define SR_X_FIELDS(NAME, name, plural, ...) \
+    const sr_##name##_t *plural;           \
+    uint16_t n_##plural;
+    SR_OBJECT_KINDS(SR_X_FIELDS)
+#undef SR_X_FIELDS
 } sr_scene_t;
 
 /* Bytes of arena the loader needs for the counts in a blob; computed from
@@ -130,11 +135,12 @@ typedef struct {
  * SR_EBLOB_* code when the headers cannot be read. */
 int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 
-/* Largest arena any valid blob can need (the SR_MAX_* limits). */
-#define SR_SCENE_ARENA_MAX \
-    ((uint32_t)(SR_MAX_LIGHTS * sizeof(sr_light_t) + SR_MAX_MATERIALS * sizeof(sr_material_t) + \
-                SR_MAX_SPHERES * sizeof(sr_sphere_t) + SR_MAX_PLANES * sizeof(sr_plane_t) + \
-                SR_MAX_TRIANGLES * sizeof(sr_triangle_t) + 8u))
+/* Largest arena any valid blob can need (the SR_MAX_* limits). Each term
+ * is cast before it is multiplied: size_t is 16 bits on AVR. */
+#define SR_X_ARENA(NAME, name, plural, tag, size, max) +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t)
+#define SR_SCENE_ARENA_MAX                                                                   \
+    ((uint32_t)SR_MAX_LIGHTS * (uint32_t)sizeof(sr_light_t) +                                \
+     (uint32_t)SR_MAX_MATERIALS * (uint32_t)sizeof(sr_material_t) SR_OBJECT_KINDS(SR_X_ARENA) + 8u)
 
 /* Validate blob[0..len) and build *scene with its arrays in arena (any
  * alignment; arena_size bytes). Returns 0, or a negative SR_EBLOB_* code;

@@ -51,25 +51,32 @@ MAGIC = b"SRAY"
 VERSION = 1
 HEADER_SIZE = 16
 
-TAG_RENDER = 1
-TAG_CAMERA = 2
-TAG_BACKGROUND = 3
-TAG_LIGHT = 4
-TAG_MATERIAL = 5
-TAG_SPHERE = 6
-TAG_PLANE = 7
-TAG_TRIANGLE = 8
+@dataclass(frozen=True)
+class Section:
+    """One section kind of the blob: its tag and record size, and for an
+    object kind the Scene attribute that lists its objects (`plural`)."""
 
-RECORD_SIZE = {
-    TAG_RENDER: 16,
-    TAG_CAMERA: 76,
-    TAG_BACKGROUND: 24,
-    TAG_LIGHT: 24,
-    TAG_MATERIAL: 44,
-    TAG_SPHERE: 20,
-    TAG_PLANE: 20,
-    TAG_TRIANGLE: 108,
-}
+    name: str
+    tag: int
+    size: int
+    plural: str | None = None  # set for drawable object kinds
+
+
+#: The one table of sections, in tag order; firmware/core/sr_kinds.h holds
+#: the same in C (tests/test_blob_format.py checks that the two agree).
+#: Object kinds are compiled and tested in this order.
+SECTIONS: tuple[Section, ...] = (
+    Section("render", 1, 16),
+    Section("camera", 2, 76),
+    Section("background", 3, 24),
+    Section("light", 4, 24),
+    Section("material", 5, 44),
+    Section("sphere", 6, 20, "spheres"),
+    Section("plane", 7, 20, "planes"),
+    Section("triangle", 8, 108, "triangles"),
+)
+SECTION = {s.name: s for s in SECTIONS}
+OBJECT_KINDS = tuple(s for s in SECTIONS if s.plural)
 
 FX_ONE = 1 << 16
 UNIT_ONE = 1 << 30
@@ -347,26 +354,25 @@ class _Writer:
 
     def build(self) -> bytes:
         sc = self.scene
-        sections: list[tuple[int, list[bytes]]] = [
-            (TAG_RENDER, [self.render()]),
-            (TAG_CAMERA, [self.camera()]),
-            (TAG_BACKGROUND, [self.background()]),
-            (TAG_LIGHT, [self.light(i) for i in range(len(sc.lights))]),
-        ]
+        recs: dict[str, list[bytes]] = {
+            "render": [self.render()],
+            "camera": [self.camera()],
+            "background": [self.background()],
+            "light": [self.light(i) for i in range(len(sc.lights))],
+        }
         # Objects first: they fill self.materials; MATERIAL still goes in tag order.
-        spheres = [self.sphere(i) for i in range(len(sc.spheres))]
-        planes = [self.plane(i) for i in range(len(sc.planes))]
-        triangles = [self.triangle(i) for i in range(len(sc.triangles))]
-        sections += [(TAG_MATERIAL, self.materials), (TAG_SPHERE, spheres),
-                     (TAG_PLANE, planes), (TAG_TRIANGLE, triangles)]
+        for kind in OBJECT_KINDS:
+            write = getattr(self, kind.name)
+            recs[kind.name] = [write(i) for i in range(len(getattr(sc, kind.plural or "")))]
+        recs["material"] = self.materials
         body = bytearray()
-        for tag, recs in sections:
-            if not recs:
+        for sec in SECTIONS:
+            rs = recs[sec.name]
+            if not rs:
                 continue
-            size = RECORD_SIZE[tag]
-            assert all(len(r) == size for r in recs), tag
-            body += struct.pack("<BBHI", tag, 0, len(recs), size * len(recs))
-            for r in recs:
+            assert all(len(r) == sec.size for r in rs), sec.name
+            body += struct.pack("<BBHI", sec.tag, 0, len(rs), sec.size * len(rs))
+            for r in rs:
                 body += r
         length = HEADER_SIZE + len(body)
         header = MAGIC + struct.pack("<HHII", VERSION, 0, length, zlib.crc32(body))

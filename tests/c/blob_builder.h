@@ -23,9 +23,23 @@ static void set32(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
 }
-static void section(blob_t *w, uint8_t tag, uint16_t count, uint32_t rec)
+/* Record size of each tag, from the core's table (sr_kinds.h). */
+static uint32_t rec_size_of(uint8_t tag)
 {
-    put8(w, tag); put8(w, 0); put16(w, count); put32(w, count * rec);
+    switch (tag) {
+#define X_SEC(NAME, tag_, size, max) case tag_: return size;
+    SR_SECTIONS(X_SEC)
+#undef X_SEC
+#define X_OBJ(NAME, name, plural, tag_, size, max) case tag_: return size;
+    SR_OBJECT_KINDS(X_OBJ)
+#undef X_OBJ
+    default: return 0;
+    }
+}
+/* A section header for count records of tag. */
+static void section(blob_t *w, uint8_t tag, uint16_t count)
+{
+    put8(w, tag); put8(w, 0); put16(w, count); put32(w, count * rec_size_of(tag));
 }
 #define ONE 65536
 #define U1 (1 << 30)

@@ -27,16 +27,15 @@ static int loads_with(uint8_t tag, uint16_t n)
 {
     sr_scene_t s;
     uint16_t i;
-    static const uint32_t size[9] = {0, 16, 76, 24, 24, 44, 20, 20, 108};
     w.n = 0;
     put8(&w, 'S'); put8(&w, 'R'); put8(&w, 'A'); put8(&w, 'Y'); put16(&w, 1); put16(&w, 0);
     put32(&w, 0); put32(&w, 0);
-    section(&w, 1, 1, 16); rec_render(&w);
-    section(&w, 2, 1, 76); rec_camera(&w);
+    section(&w, SR_TAG_RENDER, 1); rec_render(&w);
+    section(&w, SR_TAG_CAMERA, 1); rec_camera(&w);
     if (tag != 5) {
-        section(&w, 5, 1, 44); rec_material(&w);
+        section(&w, SR_TAG_MATERIAL, 1); rec_material(&w);
     }
-    section(&w, tag, n, size[tag]);
+    section(&w, tag, n);
     for (i = 0; i < n; i++) {
         switch (tag) {
         case 4: rec_light(&w); break;

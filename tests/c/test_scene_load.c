@@ -30,14 +30,14 @@ static void build(blob_t *w)
 {
     w->n = 0;
     put8(w, 'S'); put8(w, 'R'); put8(w, 'A'); put8(w, 'Y'); put16(w, 1); put16(w, 0); put32(w, 0); put32(w, 0);
-    section(w, 1, 1, 16); rec_render(w);
-    section(w, 2, 1, 76); off_camera = w->n; rec_camera(w);
-    section(w, 4, 1, 24); off_light = w->n; rec_light(w);
-    section(w, 5, 1, 44); off_mat = w->n; rec_material(w);
+    section(w, 1, 1); rec_render(w);
+    section(w, 2, 1); off_camera = w->n; rec_camera(w);
+    section(w, 4, 1); off_light = w->n; rec_light(w);
+    section(w, 5, 1); off_mat = w->n; rec_material(w);
     off_sphere_sec = w->n;
-    section(w, 6, 1, 20); off_sphere = w->n; rec_sphere(w);
-    section(w, 7, 1, 20); off_plane = w->n; rec_plane(w);
-    section(w, 8, 1, 108); off_tri = w->n; rec_triangle(w);
+    section(w, 6, 1); off_sphere = w->n; rec_sphere(w);
+    section(w, 7, 1); off_plane = w->n; rec_plane(w);
+    section(w, 8, 1); off_tri = w->n; rec_triangle(w);
     finish(w);
 }
 
@@ -233,7 +233,7 @@ static void test_counts(void)
     /* more spheres than SR_MAX_SPHERES, really present: COUNT */
     build(&w);
     w.n = off_sphere_sec;
-    section(&w, 6, SR_MAX_SPHERES + 1, 20);
+    section(&w, 6, SR_MAX_SPHERES + 1);
     for (i = 0; i < SR_MAX_SPHERES + 1u; i++) {
         rec_sphere(&w);
     }
@@ -248,22 +248,22 @@ static void test_counts(void)
     /* duplicate and unknown tags, missing camera */
     build(&w);
     w.n = off_tri + 108;
-    section(&w, 7, 1, 20);
+    section(&w, 7, 1);
     rec_plane(&w);
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_DUPLICATE, "duplicate plane section");
     build(&w);
     w.n = off_tri + 108;
-    section(&w, 9, 0, 0);
+    section(&w, SR_TAG_COUNT, 0);
     finish(&w);
-    CHECK(load(&w) == SR_EBLOB_TAG, "unknown tag 9");
+    CHECK(load(&w) == SR_EBLOB_TAG, "unknown tag");
     build(&w);
     w.b[off_camera - 8] = 3; /* camera section relabelled background: size mismatch first */
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_SIZE, "relabelled camera");
     build(&w);
     w.n = 16;
-    section(&w, 1, 1, 16);
+    section(&w, 1, 1);
     rec_render(&w);
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_MISSING, "no camera");

@@ -1,0 +1,64 @@
+/*
+ * sr_kinds.h - the one table of the blob's sections and of object kinds.
+ *
+ * Every list of sections or object kinds in the core is derived from the
+ * two X-macro tables below (the loader's record sizes and limits, the
+ * scene's arrays, the renderer's intersection loops and cull list, the
+ * arena size); nothing else spells them out again. The host compiler keeps
+ * the same table in Python (host/scanray/blob.py, SECTIONS), and
+ * tests/test_blob_format.py parses this file and holds the two equal.
+ *
+ * SR_SECTIONS(X): the sections that are not drawable objects,
+ *   X(NAME, tag, record bytes, largest count)
+ * SR_OBJECT_KINDS(X): the drawable object kinds, in the order their hits
+ * are tested (which decides exact ties between kinds),
+ *   X(NAME, name, plural, tag, record bytes, largest count)
+ * For each object kind `name`, the core has a struct sr_<name>_t
+ * (sr_scene.h), a record loader load_<name>() (sr_scene.c) and the geometry
+ * functions of sr_geom.h: hit_<name>(), occludes_<name>(), normal_<name>()
+ * and bound_<name>().
+ */
+#ifndef SR_KINDS_H
+#define SR_KINDS_H
+
+#include "sr_config.h"
+
+#define SR_SECTIONS(X)                     \
+    X(RENDER, 1, 16, 1)                    \
+    X(CAMERA, 2, 76, 1)                    \
+    X(BACKGROUND, 3, 24, 1)                \
+    X(LIGHT, 4, 24, SR_MAX_LIGHTS)         \
+    X(MATERIAL, 5, 44, SR_MAX_MATERIALS)
+
+#define SR_OBJECT_KINDS(X)                                         \
+    X(SPHERE, sphere, spheres, 6, 20, SR_MAX_SPHERES)             \
+    X(PLANE, plane, planes, 7, 20, SR_MAX_PLANES)                 \
+    X(TRIANGLE, triangle, triangles, 8, 108, SR_MAX_TRIANGLES)
+
+/* SR_TAG_<NAME> for every section, SR_TAG_COUNT one past the largest. */
+enum sr_tag {
+    SR_TAG_NONE = 0,
+#define SR_X_TAG(NAME, tag, ...) SR_TAG_##NAME = tag,
+    SR_SECTIONS(SR_X_TAG)
+#undef SR_X_TAG
+#define SR_X_TAG(NAME, name, plural, tag, ...) SR_TAG_##NAME = tag,
+    SR_OBJECT_KINDS(SR_X_TAG)
+#undef SR_X_TAG
+    SR_TAG_END
+};
+#define SR_TAG_COUNT ((int)SR_TAG_END)
+
+/* SR_KIND_<NAME>: 1.. for each object kind (0 is "no object"). */
+enum sr_kind {
+    SR_KIND_NONE = 0,
+#define SR_X_KIND(NAME, ...) SR_KIND_##NAME,
+    SR_OBJECT_KINDS(SR_X_KIND)
+#undef SR_X_KIND
+    SR_KIND_END
+};
+
+/* Sum of the object limits (the per-line cull list's size). */
+#define SR_X_SUM(NAME, name, plural, tag, size, max) +(max)
+#define SR_MAX_OBJECTS (0 SR_OBJECT_KINDS(SR_X_SUM))
+
+#endif /* SR_KINDS_H */
