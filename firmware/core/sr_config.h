@@ -32,6 +32,21 @@
 #ifndef SR_MAX_TRIANGLES
 #define SR_MAX_TRIANGLES 128
 #endif
+#ifndef SR_MAX_BOXES
+#define SR_MAX_BOXES 16
+#endif
+#ifndef SR_MAX_CYLINDERS
+#define SR_MAX_CYLINDERS 16
+#endif
+/* csg nodes in a scene (all trees together), and leaves (solids and
+ * half-spaces) in one tree: a ray's interval ends of one tree are sorted
+ * in a stack array of 2 x SR_MAX_CSG_LEAVES entries. */
+#ifndef SR_MAX_CSG_NODES
+#define SR_MAX_CSG_NODES 16
+#endif
+#ifndef SR_MAX_CSG_LEAVES
+#define SR_MAX_CSG_LEAVES 8
+#endif
 
 /* Largest image width and height sr_render_begin() accepts. */
 #ifndef SR_MAX_SIZE
@@ -51,12 +66,19 @@
 #define SR_ASSERTS 0
 #endif
 
-#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES) > 65535
-#error "SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES must be <= 65535 (cull list indices are 16-bit at most); lower one of them"
+#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES + SR_MAX_BOXES + SR_MAX_CYLINDERS + SR_MAX_CSG_NODES) > 65535
+#error "the sum of SR_MAX_SPHERES, _PLANES, _TRIANGLES, _BOXES, _CYLINDERS and _CSG_NODES must be <= 65535 (cull list indices are 16-bit at most); lower one of them"
 #endif
-#if SR_MAX_SPHERES > 65535 || SR_MAX_PLANES > 65535 || SR_MAX_TRIANGLES > 65535
-#error "SR_MAX_SPHERES, SR_MAX_PLANES and SR_MAX_TRIANGLES must each be <= 65535 (u16 counts in the blob)"
+#if SR_MAX_SPHERES > 65535 || SR_MAX_PLANES > 65535 || SR_MAX_TRIANGLES > 65535 || SR_MAX_BOXES > 65535 || SR_MAX_CYLINDERS > 65535
+#error "SR_MAX_SPHERES, _PLANES, _TRIANGLES, _BOXES and _CYLINDERS must each be <= 65535 (u16 counts in the blob)"
 #endif
+#if SR_MAX_CSG_NODES < 0 || SR_MAX_CSG_NODES > 4096
+#error "SR_MAX_CSG_NODES must be 0..4096"
+#endif
+#if SR_MAX_CSG_LEAVES < 2 || SR_MAX_CSG_LEAVES > 32
+#error "SR_MAX_CSG_LEAVES must be 2..32 (a tree's inside-state is a 32-bit mask)"
+#endif
+
 #if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 65535
 #error "SR_MAX_LIGHTS must be 0..65535"
 #endif

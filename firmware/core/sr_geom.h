@@ -8,15 +8,23 @@
  * sr_render.c, and a test includes this header to call them directly.
  *
  * For every kind `name` (sr_<name>_t in sr_scene.h):
- *   sr_fx_t sr_geom_hit_<name>(s, o, ray, tmax, part)
- *       t of the first hit with 0 < t < tmax, or -1 for none; *part gets
- *       which surface was hit where the kind has several (else 0).
+ *   sr_fx_t sr_geom_hit_<name>(s, o, ray, tmax, sf)
+ *       t of the first hit with 0 < t < tmax, or -1 for none; *sf (may be
+ *       NULL) gets which surface was hit where the kind has several.
  *   int sr_geom_occludes_<name>(s, o, ray, dist)
  *       1 when the object lies along the ray at some 0 < t < dist.
  *   void sr_geom_normal_<name>(o, p, part, gn)
  *       the geometric (outward, unflipped) unit normal at hit point p.
  *   int sr_geom_bound_<name>(o, c, r)
- *       1 and a bounding sphere (c, r) when the object is bounded, else 0.
+ *       1 and a bounding sphere (c, r) when the object is bounded, 0 when
+ *       it is not (a plane), -1 when it is never drawn by itself (a csg
+ *       node that is not a root).
+ *   sr_fx_t sr_geom_transmit_<name>(s, o, ray, dist)
+ *       the product of the material's kt over every surface crossing in
+ *       0 < t < dist (a solid at each interval end, a surface once): the
+ *       shadow ray's visibility through the object, Q16.16.
+ * Solids and half-spaces (csg leaves) also have sr_geom_span_<name>(o, ray,
+ * span): the interval along the whole line.
  *
  * Formats and ranges are those of sr_render.c's header: ray origins Q16.16
  * within +-8192 (raw < 2^29), directions Q2.30 unit, t Q16.16; scene
@@ -35,10 +43,56 @@
 #define SR_T_CLAMP ((sr_fx_t)24000 * SR_FX_ONE)
 #define SR_T_INF   INT32_MAX
 
+#define SR_T_NINF  (-INT32_MAX)
+
 typedef struct {
     sr_vec3_t o; /* Q16.16 */
     sr_vec3_t d; /* Q2.30 unit */
 } sr_ray_t;
+
+/* Which surface of an object a hit is on: `part` as each kind defines it
+ * (box: axis | 4 when the normal is -e_axis; cylinder: 0 side, 1 the cap
+ * at `from`, 2 the cap at `to`); for a csg tree, also the leaf hit. */
+typedef struct {
+    uint8_t part;
+    uint8_t kind;   /* csg: SR_KIND_* of the leaf */
+    uint16_t index; /* csg: the leaf's index */
+} sr_surf_t;
+
+/* An interval [t0, t1] along the whole line (t0 <= t1, SR_T_NINF/SR_T_INF
+ * for an open end), with the surface part at each end. */
+typedef struct {
+    sr_fx_t t0, t1;
+    uint8_t p0, p1;
+} sr_span_t;
+
+/* The solid rule: t0 if > 0, else t1 if > 0 (the ray starts inside); only
+ * below tmax. Returns t or -1. */
+static inline sr_fx_t sr_geom_span_hit(const sr_span_t *sp, sr_fx_t tmax, uint8_t *part)
+{
+    if (sp->t0 > 0) {
+        *part = sp->p0;
+        return sp->t0 < tmax ? sp->t0 : -1;
+    }
+    if (sp->t1 > 0 && sp->t1 < tmax) {
+        *part = sp->p1;
+        return sp->t1;
+    }
+    return -1;
+}
+
+/* Product of kt over the ends of sp in (0, dist). */
+static inline sr_fx_t sr_geom_span_transmit(const sr_span_t *sp, sr_fx_t dist, sr_fx_t kt)
+{
+    sr_fx_t v = SR_FX_ONE;
+    if (sp->t0 > 0 && sp->t0 < dist) {
+        v = kt;
+    }
+    if (sp->t1 > 0 && sp->t1 < dist) {
+        v = sr_fx_mul(v, kt);
+    }
+    return v;
+}
 
 /* o + t d, Q16.16 (t Q16.16; the caller keeps the result in range). */
 static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
@@ -52,13 +106,13 @@ static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
 
 /* First t > 0 where ray meets the sphere, if below tmax; else -1. */
 static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t *s,
-                                         const sr_ray_t *ray, sr_fx_t tmax, uint8_t *part)
+                                         const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
 {
     sr_vec3_t oc, q;
     sr_fx_t tca, thc, t;
     int64_t d2, r2;
     (void)sc;
-    (void)part;
+    (void)sf;
     oc.x = s->center.x - ray->o.x;
     oc.y = s->center.y - ray->o.y;
     oc.z = s->center.z - ray->o.z;
@@ -93,8 +147,8 @@ static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t
 static inline int sr_geom_occludes_sphere(const sr_scene_t *sc, const sr_sphere_t *s,
                                           const sr_ray_t *ray, sr_fx_t dist)
 {
-    uint8_t part;
-    return sr_geom_hit_sphere(sc, s, ray, dist, &part) >= 0;
+    sr_surf_t sf;
+    return sr_geom_hit_sphere(sc, s, ray, dist, &sf) >= 0;
 }
 
 /* (p - c) / rho in Q2.30; |p - c| ~ rho keeps the product < 2^54. */
@@ -112,6 +166,42 @@ static inline int sr_geom_bound_sphere(const sr_sphere_t *s, sr_vec3_t *c, sr_fx
     *c = s->center;
     *r = s->radius;
     return 1;
+}
+
+/* The whole-line interval tca -+ thc (the same numbers hit_sphere takes);
+ * 0 on a miss. */
+static inline int sr_geom_span_sphere(const sr_sphere_t *s, const sr_ray_t *ray, sr_span_t *sp)
+{
+    sr_vec3_t oc, q;
+    sr_fx_t tca, thc;
+    int64_t d2, r2;
+    oc.x = s->center.x - ray->o.x;
+    oc.y = s->center.y - ray->o.y;
+    oc.z = s->center.z - ray->o.z;
+    tca = sr_dot_unit(&oc, &ray->d);
+    q.x = oc.x - sr_mul_unit(tca, ray->d.x);
+    q.y = oc.y - sr_mul_unit(tca, ray->d.y);
+    q.z = oc.z - sr_mul_unit(tca, ray->d.z);
+    d2 = sr_dot_fx64(&q, &q);
+    r2 = (int64_t)s->radius * s->radius;
+    if (d2 > r2) {
+        return 0;
+    }
+    thc = (sr_fx_t)sr_sqrt_u64((uint64_t)(r2 - d2));
+    sp->t0 = tca - thc;
+    sp->t1 = tca + thc;
+    sp->p0 = sp->p1 = 0;
+    return 1;
+}
+
+static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sphere_t *s,
+                                              const sr_ray_t *ray, sr_fx_t dist)
+{
+    sr_span_t sp;
+    if (sr_geom_hit_sphere(sc, s, ray, dist, NULL) < 0 || !sr_geom_span_sphere(s, ray, &sp)) {
+        return SR_FX_ONE;
+    }
+    return sr_geom_span_transmit(&sp, dist, sc->materials[s->material].kt);
 }
 
 /* ---- plane ------------------------------------------------------------- */
@@ -146,11 +236,11 @@ static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray
 }
 
 static inline sr_fx_t sr_geom_hit_plane(const sr_scene_t *sc, const sr_plane_t *o,
-                                        const sr_ray_t *ray, sr_fx_t tmax, uint8_t *part)
+                                        const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
 {
     sr_unit_t dn;
     (void)sc;
-    (void)part;
+    (void)sf;
     return sr_geom_hit_nk(&o->n, o->k, ray, tmax, &dn);
 }
 
@@ -187,6 +277,32 @@ static inline int sr_geom_bound_plane(const sr_plane_t *o, sr_vec3_t *c, sr_fx_t
     return 0;
 }
 
+/* The half-space n.p <= k along the line: t dn <= k - o.n; the boundary t
+ * is clamped to +-SR_T_CLAMP (as a plane hit is). 0 when the line misses. */
+static inline int sr_geom_span_plane(const sr_plane_t *o, const sr_ray_t *ray, sr_span_t *sp)
+{
+    sr_unit_t dn = sr_dot_unit(&ray->d, &o->n);
+    sr_fx_t num = o->k - sr_dot_unit(&ray->o, &o->n);
+    sr_fx_t t;
+    sp->p0 = sp->p1 = 0;
+    if (dn == 0) {
+        sp->t0 = SR_T_NINF;
+        sp->t1 = SR_T_INF;
+        return num >= 0;
+    }
+    t = sr_div_q(num, dn, 30);
+    t = t > SR_T_CLAMP ? SR_T_CLAMP : t < -SR_T_CLAMP ? -SR_T_CLAMP : t;
+    sp->t0 = dn > 0 ? SR_T_NINF : t;
+    sp->t1 = dn > 0 ? t : SR_T_INF;
+    return 1;
+}
+
+static inline sr_fx_t sr_geom_transmit_plane(const sr_scene_t *sc, const sr_plane_t *o,
+                                             const sr_ray_t *ray, sr_fx_t dist)
+{
+    return sr_geom_occludes_plane(sc, o, ray, dist) ? sc->materials[o->material].kt : SR_FX_ONE;
+}
+
 /* ---- triangle ---------------------------------------------------------- */
 
 /* 1 when the ray certainly misses the sphere (c, r) before tmax. tca is
@@ -212,14 +328,14 @@ static inline int sr_geom_misses_bound(const sr_vec3_t *c, sr_fx_t r, const sr_r
 }
 
 static inline sr_fx_t sr_geom_hit_triangle(const sr_scene_t *sc, const sr_triangle_t *tr,
-                                           const sr_ray_t *ray, sr_fx_t tmax, uint8_t *part)
+                                           const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
 {
     sr_unit_t dn;
     sr_fx_t t;
     sr_vec3_t q, w;
     int i;
     (void)sc;
-    (void)part;
+    (void)sf;
     if (sr_geom_misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
         return -1;
     }
@@ -243,8 +359,8 @@ static inline sr_fx_t sr_geom_hit_triangle(const sr_scene_t *sc, const sr_triang
 static inline int sr_geom_occludes_triangle(const sr_scene_t *sc, const sr_triangle_t *tr,
                                             const sr_ray_t *ray, sr_fx_t dist)
 {
-    uint8_t part;
-    return sr_geom_hit_triangle(sc, tr, ray, dist, &part) >= 0;
+    sr_surf_t sf;
+    return sr_geom_hit_triangle(sc, tr, ray, dist, &sf) >= 0;
 }
 
 static inline void sr_geom_normal_triangle(const sr_triangle_t *o, const sr_vec3_t *p,
@@ -260,6 +376,225 @@ static inline int sr_geom_bound_triangle(const sr_triangle_t *o, sr_vec3_t *c, s
     *c = o->bound_center;
     *r = o->bound_radius;
     return 1;
+}
+
+static inline sr_fx_t sr_geom_transmit_triangle(const sr_scene_t *sc, const sr_triangle_t *o,
+                                                const sr_ray_t *ray, sr_fx_t dist)
+{
+    return sr_geom_occludes_triangle(sc, o, ray, dist) ? sc->materials[o->material].kt
+                                                       : SR_FX_ONE;
+}
+
+/* ---- box, cylinder (sr_geom.c) ------------------------------------------ */
+
+/* The slab interval of box b along the whole line (the spec's t_in, t_out
+ * and the axis and sign of each end's normal); 0 on a miss. */
+int sr_geom_span_box(const sr_box_t *b, const sr_ray_t *ray, sr_span_t *sp);
+/* The interval of the capped cylinder: side range and cap range
+ * intersected (the side wins ties); 0 on a miss. */
+int sr_geom_span_cylinder(const sr_cylinder_t *c, const sr_ray_t *ray, sr_span_t *sp);
+
+static inline sr_fx_t sr_geom_hit_box(const sr_scene_t *sc, const sr_box_t *o,
+                                      const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
+{
+    sr_span_t sp;
+    uint8_t part = 0;
+    sr_fx_t t;
+    (void)sc;
+    if (sr_geom_misses_bound(&o->center, o->bound_radius, ray, tmax) ||
+        !sr_geom_span_box(o, ray, &sp)) {
+        return -1;
+    }
+    t = sr_geom_span_hit(&sp, tmax, &part);
+    if (sf != NULL) {
+        sf->part = part;
+    }
+    return t;
+}
+
+static inline int sr_geom_occludes_box(const sr_scene_t *sc, const sr_box_t *o,
+                                       const sr_ray_t *ray, sr_fx_t dist)
+{
+    return sr_geom_hit_box(sc, o, ray, dist, NULL) >= 0;
+}
+
+/* +-e_axis as the part says. */
+static inline void sr_geom_normal_box(const sr_box_t *o, const sr_vec3_t *p, uint8_t part,
+                                      sr_vec3_t *gn)
+{
+    (void)p;
+    *gn = o->e[part & 3u];
+    if (part & 4u) {
+        gn->x = -gn->x;
+        gn->y = -gn->y;
+        gn->z = -gn->z;
+    }
+}
+
+static inline int sr_geom_bound_box(const sr_box_t *o, sr_vec3_t *c, sr_fx_t *r)
+{
+    *c = o->center;
+    *r = o->bound_radius;
+    return 1;
+}
+
+static inline sr_fx_t sr_geom_transmit_box(const sr_scene_t *sc, const sr_box_t *o,
+                                           const sr_ray_t *ray, sr_fx_t dist)
+{
+    sr_span_t sp;
+    if (sr_geom_misses_bound(&o->center, o->bound_radius, ray, dist) ||
+        !sr_geom_span_box(o, ray, &sp)) {
+        return SR_FX_ONE;
+    }
+    return sr_geom_span_transmit(&sp, dist, sc->materials[o->material].kt);
+}
+
+static inline sr_fx_t sr_geom_hit_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
+                                           const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
+{
+    sr_span_t sp;
+    uint8_t part = 0;
+    sr_fx_t t;
+    (void)sc;
+    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, tmax) ||
+        !sr_geom_span_cylinder(o, ray, &sp)) {
+        return -1;
+    }
+    t = sr_geom_span_hit(&sp, tmax, &part);
+    if (sf != NULL) {
+        sf->part = part;
+    }
+    return t;
+}
+
+static inline int sr_geom_occludes_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
+                                            const sr_ray_t *ray, sr_fx_t dist)
+{
+    return sr_geom_hit_cylinder(sc, o, ray, dist, NULL) >= 0;
+}
+
+/* Side: (q - a - ((q - a).w) w) / rho, through 1/rho as for spheres; caps
+ * -w (at `from`) and +w (at `to`). */
+static inline void sr_geom_normal_cylinder(const sr_cylinder_t *o, const sr_vec3_t *p,
+                                           uint8_t part, sr_vec3_t *gn)
+{
+    sr_vec3_t v;
+    sr_fx_t vw;
+    if (part != 0) {
+        *gn = o->w;
+        if (part == 1) {
+            gn->x = -gn->x;
+            gn->y = -gn->y;
+            gn->z = -gn->z;
+        }
+        return;
+    }
+    v.x = p->x - o->a.x;
+    v.y = p->y - o->a.y;
+    v.z = p->z - o->a.z;
+    vw = sr_dot_unit(&v, &o->w);
+    v.x -= sr_mul_unit(vw, o->w.x);
+    v.y -= sr_mul_unit(vw, o->w.y);
+    v.z -= sr_mul_unit(vw, o->w.z);
+    gn->x = (int32_t)(((int64_t)v.x * o->inv_radius) >> o->inv_shift);
+    gn->y = (int32_t)(((int64_t)v.y * o->inv_radius) >> o->inv_shift);
+    gn->z = (int32_t)(((int64_t)v.z * o->inv_radius) >> o->inv_shift);
+}
+
+static inline int sr_geom_bound_cylinder(const sr_cylinder_t *o, sr_vec3_t *c, sr_fx_t *r)
+{
+    *c = o->bound_center;
+    *r = o->bound_radius;
+    return 1;
+}
+
+static inline sr_fx_t sr_geom_transmit_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
+                                                const sr_ray_t *ray, sr_fx_t dist)
+{
+    sr_span_t sp;
+    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist) ||
+        !sr_geom_span_cylinder(o, ray, &sp)) {
+        return SR_FX_ONE;
+    }
+    return sr_geom_span_transmit(&sp, dist, sc->materials[o->material].kt);
+}
+
+/* ---- csg (sr_geom.c) ---------------------------------------------------- */
+
+/* The combined interval ends of the csg tree whose root is node `root`.
+ * With vis == NULL: the first end with 0 < t < tmax, its leaf in *sf
+ * (part, kind, index), or -1. With vis: multiplies *vis by the kt of the
+ * leaf material of every end in (0, tmax), stopping at 0; returns 0. */
+sr_fx_t sr_geom_csg_walk(const sr_scene_t *sc, uint16_t root, const sr_ray_t *ray, sr_fx_t tmax,
+                         sr_surf_t *sf, sr_fx_t *vis);
+
+/* The outward normal of leaf (kind, index) at p: the leaf's own normal
+ * (the half-space's n for a plane), negated when it lies on the b side of
+ * an odd number of differences; and the leaf's material index. */
+uint16_t sr_geom_csg_normal(const sr_scene_t *sc, const sr_surf_t *sf, const sr_vec3_t *p,
+                            sr_vec3_t *gn);
+
+/* sr_geom_surface_<name>(s, o, p, sf, gn): the geometric normal at hit
+ * point p and the material index of what was hit. */
+#define SR_GEOM_SURFACE(name)                                                              \
+    static inline uint16_t sr_geom_surface_##name(const sr_scene_t *sc, const sr_##name##_t *o, \
+                                                  const sr_vec3_t *p, const sr_surf_t *sf,     \
+                                                  sr_vec3_t *gn)                               \
+    {                                                                                      \
+        (void)sc;                                                                          \
+        sr_geom_normal_##name(o, p, sf->part, gn);                                         \
+        return o->material;                                                                \
+    }
+SR_GEOM_SURFACE(sphere)
+SR_GEOM_SURFACE(plane)
+SR_GEOM_SURFACE(triangle)
+SR_GEOM_SURFACE(box)
+SR_GEOM_SURFACE(cylinder)
+
+static inline uint16_t sr_geom_surface_csg(const sr_scene_t *sc, const sr_csg_t *o,
+                                           const sr_vec3_t *p, const sr_surf_t *sf, sr_vec3_t *gn)
+{
+    (void)o;
+    return sr_geom_csg_normal(sc, sf, p, gn);
+}
+
+static inline sr_fx_t sr_geom_hit_csg(const sr_scene_t *sc, const sr_csg_t *o,
+                                      const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
+{
+    sr_surf_t local;
+    if (!(o->flags & SR_OBJ_ROOT) ||
+        (o->bound_radius > 0 && sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, tmax))) {
+        return -1;
+    }
+    return sr_geom_csg_walk(sc, (uint16_t)(o - sc->csgs), ray, tmax, sf != NULL ? sf : &local, NULL);
+}
+
+static inline int sr_geom_occludes_csg(const sr_scene_t *sc, const sr_csg_t *o,
+                                       const sr_ray_t *ray, sr_fx_t dist)
+{
+    return sr_geom_hit_csg(sc, o, ray, dist, NULL) >= 0;
+}
+
+static inline int sr_geom_bound_csg(const sr_csg_t *o, sr_vec3_t *c, sr_fx_t *r)
+{
+    if (!(o->flags & SR_OBJ_ROOT)) {
+        return -1;
+    }
+    *c = o->bound_center;
+    *r = o->bound_radius;
+    return o->bound_radius > 0;
+}
+
+static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t *o,
+                                           const sr_ray_t *ray, sr_fx_t dist)
+{
+    sr_fx_t vis = SR_FX_ONE;
+    if (!(o->flags & SR_OBJ_ROOT) ||
+        (o->bound_radius > 0 && sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist))) {
+        return SR_FX_ONE;
+    }
+    sr_geom_csg_walk(sc, (uint16_t)(o - sc->csgs), ray, dist, NULL, &vis);
+    return vis;
 }
 
 #endif /* SR_GEOM_H */

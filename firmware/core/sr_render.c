@@ -68,12 +68,23 @@
 
 typedef sr_ray_t ray_t;
 
+#define SR_MAX_BOUNCES 8                  /* the blob's limit on max_bounces */
+#define SR_L_MAX ((sr_fx_t)16384 * SR_FX_ONE) /* cap on a local colour L */
+
 typedef struct {
     sr_fx_t t;
     uint8_t kind;  /* SR_KIND_* */
-    uint8_t part;  /* which surface of the object (sr_geom.h) */
     uint16_t index;
+    sr_surf_t sf;  /* which surface of the object (sr_geom.h) */
 } hit_t;
+
+/* 1 for the kinds that are solids (sr_kinds.h). */
+static const uint8_t kind_solid[SR_KIND_END] = {
+    0,
+#define SR_X_SOLID(NAME, name, plural, tag, size, max, solid) solid,
+    SR_OBJECT_KINDS(SR_X_SOLID)
+#undef SR_X_SOLID
+};
 
 /* Component i (0, 1, 2) of v. */
 static int32_t component(const sr_vec3_t *v, int i)
@@ -87,11 +98,39 @@ static int32_t bit_length64(uint64_t v)
     return 64 - sr_clz64(v);
 }
 
+/* The per-frame primary-ray constants for n x n samples: the ray grid is
+ * (n W) x (n H) and the direction of grid point (xx, yy), scaled by n H,
+ * is  n H f + (2 xx + 1 - n W) t r + (n H - 2 yy - 1) t u  (the camera
+ * formula at (x + (i + 1/2)/n, y + (j + 1/2)/n), times n H). Q18.46 for
+ * n = 1; for n > 1 every constant is divided by 4 (exactly, for hf), which
+ * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
+static void setup_primary(sr_render_t *rc)
+{
+    const sr_scene_t *scene = rc->scene;
+    int64_t t = scene->camera.tan_half_fov; /* Q4.28, (0, 8) */
+    int e = rc->n > 1 ? 2 : 0, i;
+    uint64_t bound;
+    uint32_t ww = (uint32_t)rc->width * rc->n, hh = (uint32_t)rc->height * rc->n;
+    for (i = 0; i < 3; i++) {
+        /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
+        rc->tr[i] = (t * component(&scene->camera.r, i)) >> (12 + e);
+        rc->tu[i] = (t * component(&scene->camera.u, i)) >> (12 + e);
+        rc->hf[i] = ((int64_t)component(&scene->camera.f, i) * 65536 * hh) >> e;
+    }
+    t >>= 12; /* Q16.16 for the bound below */
+    /* |component| <= (W' t + H' t + H') 2^(46 - e) + rounding; find the
+     * shift that brings it below 2^31 for the int32 normalisation. */
+    bound = ((uint64_t)ww * (uint64_t)t + (uint64_t)hh * (uint64_t)t + ((uint64_t)hh << 16))
+            << (30 - e);
+    rc->dir_shift = bit_length64(bound) - 30;
+    if (rc->dir_shift < 0) {
+        rc->dir_shift = 0;
+    }
+}
+
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
 {
     int i;
-    int64_t t;
-    uint64_t bound;
     if (rc == NULL || scene == NULL) {
         return SR_ERENDER_NULL;
     }
@@ -101,32 +140,39 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     if (sr_camera_check(&scene->camera) != 0) {
         return SR_ERENDER_CAMERA;
     }
-    t = scene->camera.tan_half_fov; /* Q4.28, (0, 8) */
     rc->scene = scene;
     rc->width = width;
     rc->height = height;
     rc->culling = SR_CULLING;
+    rc->dither = (scene->flags & SR_SCENE_DITHER) ? 1u : 0u;
+    rc->n = scene->samples == 16 ? 4 : scene->samples == 9 ? 3 : scene->samples == 4 ? 2 : 1;
     rc->rays = 0;
     rc->tests = 0;
     for (i = 0; i < SR_KIND_END - 1; i++) {
         rc->n_active[i] = 0;
     }
-    for (i = 0; i < 3; i++) {
-        /* t (Q4.28, < 2^31) x unit (Q2.30, <= 2^30) >> 12: Q18.46, < 2^49. */
-        rc->tr[i] = (t * component(&scene->camera.r, i)) >> 12;
-        rc->tu[i] = (t * component(&scene->camera.u, i)) >> 12;
-        rc->hf[i] = (int64_t)component(&scene->camera.f, i) * 65536 * height;
-    }
-    t >>= 12; /* Q16.16 for the bound below */
-    /* |component| <= (W t + H t + H) 2^46 + rounding; find the shift that
-     * brings it below 2^31 for the int32 normalisation. */
-    bound = ((uint64_t)width * (uint64_t)t + (uint64_t)height * (uint64_t)t +
-             ((uint64_t)height << 16)) << 30;
-    rc->dir_shift = bit_length64(bound) - 30;
-    if (rc->dir_shift < 0) {
-        rc->dir_shift = 0;
-    }
+    setup_primary(rc);
     return 0;
+}
+
+int sr_render_set_samples(sr_render_t *rc, uint8_t samples)
+{
+    if (rc == NULL || rc->scene == NULL) {
+        return SR_ERENDER_NULL;
+    }
+    if (samples != 1 && samples != 4 && samples != 9 && samples != 16) {
+        return SR_ERENDER_SAMPLES;
+    }
+    rc->n = samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1;
+    setup_primary(rc);
+    return 0;
+}
+
+void sr_render_set_dither(sr_render_t *rc, int on)
+{
+    if (rc != NULL) {
+        rc->dither = on ? 1u : 0u;
+    }
 }
 
 void sr_render_set_culling(sr_render_t *rc, int on)
@@ -143,12 +189,14 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 
 #define CONSIDER(NAME, name, obj, i)                                        \
     do {                                                                    \
-        uint8_t part_ = 0;                                                  \
-        sr_fx_t t_ = sr_geom_hit_##name(s, (obj), ray, best->t, &part_);   \
+        sr_surf_t sf_;                                                      \
+        sr_fx_t t_;                                                         \
+        sf_.part = 0;                                                       \
+        t_ = sr_geom_hit_##name(s, (obj), ray, best->t, &sf_);              \
         if (t_ >= 0) {                                                      \
             best->t = t_;                                                   \
             best->kind = SR_KIND_##NAME;                                    \
-            best->part = part_;                                             \
+            best->sf = sf_;                                                 \
             best->index = (i);                                              \
         }                                                                   \
     } while (0)
@@ -159,10 +207,10 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t i;
 #define SR_X_ALL(NAME, name, plural, ...)                  \
-    for (i = 0; i < s->n_##plural; i++) {                  \
+    for (i = 0; i < s->n_##plural##_drawn; i++) {          \
         CONSIDER(NAME, name, &s->plural[i], i);            \
     }                                                      \
-    rc->tests += s->n_##plural;
+    rc->tests += s->n_##plural##_drawn;
     SR_OBJECT_KINDS(SR_X_ALL)
 #undef SR_X_ALL
 }
@@ -189,7 +237,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
     const sr_scene_t *s = rc->scene;
     uint16_t i;
 #define SR_X_OCC(NAME, name, plural, ...)                            \
-    for (i = 0; i < s->n_##plural; i++) {                            \
+    for (i = 0; i < s->n_##plural##_drawn; i++) {                    \
         if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {  \
             return 1;                                                \
         }                                                            \
@@ -199,15 +247,36 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
     return 0;
 }
 
+/* The shadow ray's visibility in a scene with glass: the product of kt
+ * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked). */
+static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
+{
+    const sr_scene_t *s = rc->scene;
+    sr_fx_t vis = SR_FX_ONE;
+    uint16_t i;
+#define SR_X_VIS(NAME, name, plural, ...)                                        \
+    for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
+        sr_fx_t v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);       \
+        if (v_ != SR_FX_ONE) {                                                   \
+            vis = sr_fx_mul(vis, v_);                                            \
+            if (vis == 0) {                                                      \
+                return 0;                                                        \
+            }                                                                    \
+        }                                                                        \
+    }
+    SR_OBJECT_KINDS(SR_X_VIS)
+#undef SR_X_VIS
+    return vis;
+}
+
 /* Geometric normal and material of hit h at p. */
 static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const sr_vec3_t *p,
                                     sr_vec3_t *gn)
 {
     switch (h->kind) {
-#define SR_X_SURF(NAME, name, plural, ...)                                 \
-    case SR_KIND_##NAME:                                                   \
-        sr_geom_normal_##name(&s->plural[h->index], p, h->part, gn);       \
-        return &s->materials[s->plural[h->index].material];
+#define SR_X_SURF(NAME, name, plural, ...)                                             \
+    case SR_KIND_##NAME:                                                               \
+        return &s->materials[sr_geom_surface_##name(s, &s->plural[h->index], p, &h->sf, gn)];
     SR_OBJECT_KINDS(SR_X_SURF)
 #undef SR_X_SURF
     default:
@@ -275,7 +344,16 @@ static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
     out->z = s->horizon.z + sr_mul_unit(s->zenith.z - s->horizon.z, dy);
 }
 
-/* Local shading L at p with facing normal n, base colour c, mirror m. */
+/* Saturating Q16.16 sum of two non-negative terms. */
+static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
+{
+    return a > INT32_MAX - b ? INT32_MAX : a + b;
+}
+
+/* Local shading L at p with facing normal n, base colour c, mirror m.
+ * Each light's term is below 64 x (16 + 16) = 2^11; the sum saturates (32
+ * white lights of intensity 64 on a material with kd = ks = 16 reach 2^16)
+ * and is capped at SR_L_MAX below. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                   const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
 {
@@ -290,8 +368,8 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     sh.o.z = p->z + sr_mul_unit(s->bias, n->z);
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
-        sr_vec3_t lv;
-        sr_fx_t dist, diff, spec;
+        sr_vec3_t lv, term;
+        sr_fx_t dist, diff, spec, vis = SR_FX_ONE;
         sr_unit_t ndl, mdl;
         lv.x = lt->position.x - p->x;
         lv.y = lt->position.y - p->y;
@@ -303,7 +381,12 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         }
         if ((s->flags & SR_SCENE_SHADOWS) && !far) {
             rc->rays++;
-            if (occluded(rc, &sh, dist)) {
+            if (s->flags & SR_SCENE_GLASS) {
+                vis = visibility(rc, &sh, dist);
+                if (vis == 0) {
+                    continue;
+                }
+            } else if (occluded(rc, &sh, dist)) {
                 continue;
             }
         }
@@ -317,47 +400,109 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 spec = sr_mul_unit(mat->ks, pow_unit(mdl, mat->shininess));
             }
         }
-        L->x += sr_fx_mul(lt->color.x, sr_fx_mul(diff, c->x) + spec);
-        L->y += sr_fx_mul(lt->color.y, sr_fx_mul(diff, c->y) + spec);
-        L->z += sr_fx_mul(lt->color.z, sr_fx_mul(diff, c->z) + spec);
+        term.x = sr_fx_mul(lt->color.x, sr_fx_mul(diff, c->x) + spec);
+        term.y = sr_fx_mul(lt->color.y, sr_fx_mul(diff, c->y) + spec);
+        term.z = sr_fx_mul(lt->color.z, sr_fx_mul(diff, c->z) + spec);
+        if (vis != SR_FX_ONE) {
+            term.x = sr_fx_mul(vis, term.x);
+            term.y = sr_fx_mul(vis, term.y);
+            term.z = sr_fx_mul(vis, term.z);
+        }
+        L->x = add_sat(L->x, term.x);
+        L->y = add_sat(L->y, term.y);
+        L->z = add_sat(L->z, term.z);
     }
+    /* Cap: the weights of a ray tree sum to 1, so a capped L keeps every
+     * colour sum below 2^14 (1 + rounding); a pixel differs from the
+     * uncapped one only where L's weight is below 2^-14. */
+    L->x = L->x > SR_L_MAX ? SR_L_MAX : L->x;
+    L->y = L->y > SR_L_MAX ? SR_L_MAX : L->y;
+    L->z = L->z > SR_L_MAX ? SR_L_MAX : L->z;
 }
 
-/* Linear colour of the ray (the spec's bounce loop, iteratively). */
-static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
+/* colour += w bg(d) */
+static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, sr_vec3_t *colour)
+{
+    sr_vec3_t bg;
+    background(s, d, &bg);
+    colour->x += sr_fx_mul(w, bg.x);
+    colour->y += sr_fx_mul(w, bg.y);
+    colour->z += sr_fx_mul(w, bg.z);
+}
+
+/* The transmitted direction through a solid's surface (the spec's
+ * Transmission): facing normal n, dn = d.n <= 0, e = eta_in/eta_out in
+ * Q16.16 (1/3..3). Returns 0 on total internal reflection. With c = -dn
+ * in [0, 1], k = 1 - e^2 (1 - c^2) is computed in 64 bits (e^2 <= 9), and
+ * T = e d + (e c - sqrt k) n (|T| = 1 in exact arithmetic; renormalised). */
+static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t e, sr_vec3_t *t)
+{
+    int64_t c = -(int64_t)dn;                                  /* Q2.30 */
+    int64_t one_c2 = SR_UNIT_ONE - ((c * c) >> 30);           /* Q2.30, 0..1 */
+    int64_t e2 = ((int64_t)e * e) >> 16;                      /* Q16.16, <= 9 */
+    int64_t k = SR_UNIT_ONE - ((e2 * one_c2) >> 16);          /* Q2.30 */
+    int64_t coef;
+    sr_vec3_t v;
+    if (k < 0) {
+        return 0;
+    }
+    coef = ((e * c) >> 16) - (int64_t)sr_sqrt_u64((uint64_t)k << 30);
+    v.x = (int32_t)((((int64_t)e * d->x) >> 16) + ((coef * n->x) >> 30));
+    v.y = (int32_t)((((int64_t)e * d->y) >> 16) + ((coef * n->y) >> 30));
+    v.z = (int32_t)((((int64_t)e * d->z) >> 16) + ((coef * n->z) >> 30));
+    if (sr_unit_normalize(t, &v) == 0) {
+        return 0;
+    }
+    return 1;
+}
+
+/* One ray of the ray tree: where it starts, its weight and depth. */
+typedef struct {
+    ray_t ray;
+    sr_fx_t w;     /* Q16.16, (0, 1] */
+    uint8_t depth; /* 0..max_bounces */
+} node_t;
+
+/* Linear colour of a primary ray: the spec's ray tree, walked depth-first
+ * with an explicit stack. Each node pushes at most two children of depth
+ * + 1, the reflected one last (popped first), so the stack holds at most
+ * one pending child per depth: max_bounces + 1 entries. */
+static void trace(sr_render_t *rc, const ray_t *primary, sr_vec3_t *colour)
 {
     const sr_scene_t *s = rc->scene;
-    sr_fx_t w = SR_FX_ONE;
-    uint8_t depth;
+    node_t stack[SR_MAX_BOUNCES + 1];
+    int sp = 1;
     colour->x = colour->y = colour->z = 0;
-    for (depth = 0; depth <= s->max_bounces; depth++) {
+    stack[0].ray = *primary;
+    stack[0].w = SR_FX_ONE;
+    stack[0].depth = 0;
+    while (sp > 0) {
+        node_t nd = stack[--sp];
+        const ray_t *ray = &nd.ray;
         hit_t h;
-        sr_vec3_t p, gn, n, m, L, bg;
+        sr_vec3_t p, gn, n, m, L;
         const sr_material_t *mat;
         sr_unit_t dn;
-        sr_fx_t kr, wl;
+        sr_fx_t kr, kt, wl;
         int far;
         h.t = SR_T_INF;
         h.kind = SR_KIND_NONE;
-        h.part = 0;
+        h.sf.part = 0;
         h.index = 0;
         rc->rays++;
-        if (depth == 0) {
+        if (nd.depth == 0) {
             nearest_active(rc, ray, &h);
         } else {
             nearest_all(rc, ray, &h);
         }
         if (h.kind == SR_KIND_NONE) {
-            background(s, &ray->d, &bg);
-            colour->x += sr_fx_mul(w, bg.x);
-            colour->y += sr_fx_mul(w, bg.y);
-            colour->z += sr_fx_mul(w, bg.z);
-            return;
+            add_background(s, &ray->d, nd.w, colour);
+            continue;
         }
         sr_geom_at(&p, ray, h.t);
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
-        SR_ASSERT(!far || h.kind == SR_KIND_PLANE);
+        SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
         mat = surface(s, &h, &p, &gn);
         n = gn;
         dn = sr_dot_unit(&n, &ray->d);
@@ -373,27 +518,54 @@ static void trace(sr_render_t *rc, ray_t *ray, sr_vec3_t *colour)
         m.y = (int32_t)(ray->d.y - (((int64_t)dn * n.y) >> 29));
         m.z = (int32_t)(ray->d.z - (((int64_t)dn * n.z) >> 29));
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
-        kr = depth < s->max_bounces ? mat->kr : 0;
-        wl = sr_fx_mul(w, SR_FX_ONE - kr);
+        kr = nd.depth < s->max_bounces ? mat->kr : 0;
+        kt = nd.depth < s->max_bounces ? mat->kt : 0;
+        wl = sr_fx_mul(nd.w, SR_FX_ONE - kr - kt);
         colour->x += sr_fx_mul(wl, L.x);
         colour->y += sr_fx_mul(wl, L.y);
         colour->z += sr_fx_mul(wl, L.z);
-        if (kr == 0) {
-            return;
+        if (kt > 0) {
+            node_t *c = &stack[sp];
+            if (far) {
+                /* no ray can start out there: take what it would see */
+                add_background(s, &ray->d, sr_fx_mul(nd.w, kt), colour);
+            } else if (!kind_solid[h.kind]) {
+                /* no thickness: straight on */
+                c->ray.d = ray->d;
+                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
+                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
+                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
+                c->w = sr_fx_mul(nd.w, kt);
+                c->depth = (uint8_t)(nd.depth + 1);
+                sp++;
+            } else if (refract(&ray->d, &n, dn,
+                               sr_dot_unit(&ray->d, &gn) < 0 ? mat->inv_ior : mat->ior,
+                               &c->ray.d)) {
+                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
+                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
+                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
+                c->w = sr_fx_mul(nd.w, kt);
+                c->depth = (uint8_t)(nd.depth + 1);
+                sp++;
+            } else {
+                kr += kt; /* total internal reflection */
+            }
         }
-        w = sr_fx_mul(w, kr);
-        if (far) {
-            /* no ray can start out there: take what it would see */
-            background(s, &m, &bg);
-            colour->x += sr_fx_mul(w, bg.x);
-            colour->y += sr_fx_mul(w, bg.y);
-            colour->z += sr_fx_mul(w, bg.z);
-            return;
+        if (kr > 0) {
+            sr_fx_t w = sr_fx_mul(nd.w, kr);
+            node_t *c = &stack[sp];
+            if (far) {
+                add_background(s, &m, w, colour);
+                continue;
+            }
+            c->ray.o.x = p.x + sr_mul_unit(s->bias, n.x);
+            c->ray.o.y = p.y + sr_mul_unit(s->bias, n.y);
+            c->ray.o.z = p.z + sr_mul_unit(s->bias, n.z);
+            c->ray.d = m;
+            c->w = w;
+            c->depth = (uint8_t)(nd.depth + 1);
+            sp++;
         }
-        ray->o.x = p.x + sr_mul_unit(s->bias, n.x);
-        ray->o.y = p.y + sr_mul_unit(s->bias, n.y);
-        ray->o.z = p.z + sr_mul_unit(s->bias, n.z);
-        ray->d = m;
     }
 }
 
@@ -421,22 +593,60 @@ static int cull_keep(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho, sr_
     return (int64_t)e * e <= r2 * one_sigma2;
 }
 
+/* sigma of ray-grid row yy (0..n H - 1), Q16.16: b t / H' (t Q4.28). */
+static sr_fx_t row_sigma(const sr_render_t *rc, int32_t yy)
+{
+    int64_t hh = (int64_t)rc->height * rc->n;
+    int64_t b = hh - 2 * (int64_t)yy - 1;
+    return (sr_fx_t)((b * rc->scene->camera.tan_half_fov / hh) >> 12);
+}
+
+/* With n x n samples a pixel row's rays lie between the planes of its
+ * first and last sub-row (sigma_lo >= sigma_hi). A bounding sphere that
+ * meets a ray of the band is within rho of one of those planes or has its
+ * centre between them (e changes sign): the distance to a wedge of planes
+ * through the eye is at least the distance to its nearer face. One sub-row
+ * (n = 1) is exactly the single-plane test. */
+static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho,
+                          sr_fx_t s0, int64_t q0, sr_fx_t s1, int64_t q1)
+{
+    sr_vec3_t oc;
+    sr_fx_t cu, cf, e0, e1;
+    if (cull_keep(rc, c, rho, s0, q0) || (s1 != s0 && cull_keep(rc, c, rho, s1, q1))) {
+        return 1;
+    }
+    if (s1 == s0) {
+        return 0;
+    }
+    oc.x = c->x - rc->scene->camera.position.x;
+    oc.y = c->y - rc->scene->camera.position.y;
+    oc.z = c->z - rc->scene->camera.position.z;
+    cu = sr_dot_unit(&oc, &rc->scene->camera.u);
+    cf = sr_dot_unit(&oc, &rc->scene->camera.f);
+    e0 = cu - sr_fx_mul(s0, cf);
+    e1 = cu - sr_fx_mul(s1, cf);
+    return (e0 <= 0) != (e1 <= 0);
+}
+
 static void build_active(sr_render_t *rc, uint16_t y)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t i, n = 0, start;
     sr_vec3_t c;
     sr_fx_t r;
-    int64_t b = (int64_t)rc->height - 2 * (int64_t)y - 1;
-    /* sigma = b t / H in Q16.16 (t is Q4.28): one divide per line */
-    sr_fx_t sigma = (sr_fx_t)((b * s->camera.tan_half_fov / rc->height) >> 12);
-    int64_t one_sigma2 = SR_FX_ONE + (((int64_t)sigma * sigma) >> 16) + 1;
-    /* Each kind's run; unbounded objects (planes) are always kept. */
+    /* sigma of the pixel row's first and last sub-row: one divide each */
+    sr_fx_t s0 = row_sigma(rc, (int32_t)y * rc->n);
+    sr_fx_t s1 = rc->n == 1 ? s0 : row_sigma(rc, (int32_t)y * rc->n + rc->n - 1);
+    int64_t q0 = SR_FX_ONE + (((int64_t)s0 * s0) >> 16) + 1;
+    int64_t q1 = SR_FX_ONE + (((int64_t)s1 * s1) >> 16) + 1;
+    /* Each kind's run; unbounded objects (planes) are always kept, csg
+     * nodes that are not roots never. */
 #define SR_X_CULL(NAME, name, plural, ...)                                              \
     start = n;                                                                          \
-    for (i = 0; i < s->n_##plural; i++) {                                               \
-        if (!rc->culling || !sr_geom_bound_##name(&s->plural[i], &c, &r) ||             \
-            cull_keep(rc, &c, r, sigma, one_sigma2)) {                                  \
+    for (i = 0; i < s->n_##plural##_drawn; i++) {                                       \
+        int b_ = sr_geom_bound_##name(&s->plural[i], &c, &r);                           \
+        if (b_ == 0 || (b_ > 0 && (!rc->culling ||                                      \
+                                   cull_keep_band(rc, &c, r, s0, q0, s1, q1)))) {       \
             rc->active[n++] = (sr_obj_index_t)i;                                        \
         }                                                                               \
     }                                                                                   \
@@ -465,13 +675,57 @@ uint8_t sr_encode8(sr_fx_t c)
     return (uint8_t)v;
 }
 
-/* Renders row y, calling back per pixel through a tiny switch on format. */
+/* n / 255 for 0 <= n < 65536, exactly, without a divide. */
+static uint32_t div255(uint32_t n)
+{
+    return (n + 1u + (n >> 8)) >> 8;
+}
+
+/* The spec's ordered dither of one 8-bit channel to `max` (31 or 63) at
+ * Bayer value m (0..15): min(max, floor(v max / 255 + (m + 1/2) / 16)) =
+ * floor((v max 32 + (2m + 1) 255) / 8160), and floor(floor(a / 32) / 255)
+ * = floor(a / 8160) lets div255 do it exactly (a / 32 < 8200). */
+static uint32_t dither_channel(uint32_t v, uint32_t max, uint32_t m)
+{
+    uint32_t q = div255((v * max * 32u + (2u * m + 1u) * 255u) >> 5);
+    return q > max ? max : q;
+}
+
+uint16_t sr_rgb565_dither(uint8_t r, uint8_t g, uint8_t b, uint16_t x, uint16_t y)
+{
+    static const uint8_t bayer[4][4] = {{0, 8, 2, 10}, {12, 4, 14, 6}, {3, 11, 1, 9}, {15, 7, 13, 5}};
+    uint32_t m = bayer[y & 3u][x & 3u];
+    return (uint16_t)((dither_channel(r, 31, m) << 11) | (dither_channel(g, 63, m) << 5) |
+                      dither_channel(b, 31, m));
+}
+
+/* Linear colour of the sample at ray-grid column xx of the row whose
+ * direction before the column term is v0 (see sr_render_begin). */
+static void sample(sr_render_t *rc, const int64_t *v0, int32_t xx, sr_vec3_t *col)
+{
+    ray_t ray;
+    sr_vec3_t dv;
+    int64_t a = 2 * (int64_t)xx + 1 - (int64_t)rc->width * rc->n;
+    dv.x = (int32_t)((v0[0] + a * rc->tr[0]) >> rc->dir_shift);
+    dv.y = (int32_t)((v0[1] + a * rc->tr[1]) >> rc->dir_shift);
+    dv.z = (int32_t)((v0[2] + a * rc->tr[2]) >> rc->dir_shift);
+    ray.o = rc->scene->camera.position;
+    sr_unit_normalize(&ray.d, &dv);
+    trace(rc, &ray, col);
+}
+
+static sr_fx_t clamp01(sr_fx_t v)
+{
+    return v < 0 ? 0 : v > SR_FX_ONE ? SR_FX_ONE : v;
+}
+
+/* Renders row y into rgb (3 bytes a pixel) or px565. */
 static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
     ray_t ray;
-    int64_t v[3], step[3];
+    int64_t v[3], step[3], rows[4][3];
     uint16_t x;
-    int i;
+    int i, j;
     int64_t b, a0;
     if (rc == NULL || rc->scene == NULL || (rgb == NULL && px565 == NULL)) {
         return SR_ERENDER_NULL;
@@ -482,22 +736,49 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
     build_active(rc, y);
     b = (int64_t)rc->height - 2 * (int64_t)y - 1;
     a0 = 1 - (int64_t)rc->width;
+    if (rc->n > 1) {
+        int64_t hh = (int64_t)rc->height * rc->n;
+        for (j = 0; j < rc->n; j++) {
+            int64_t bj = hh - 2 * ((int64_t)y * rc->n + j) - 1;
+            for (i = 0; i < 3; i++) {
+                rows[j][i] = rc->hf[i] + bj * rc->tu[i];
+            }
+        }
+    }
     for (i = 0; i < 3; i++) {
         v[i] = rc->hf[i] + b * rc->tu[i] + a0 * rc->tr[i];
         step[i] = 2 * rc->tr[i];
     }
     for (x = 0; x < rc->width; x++) {
-        sr_vec3_t dv, col;
+        sr_vec3_t col;
         uint8_t r8, g8, b8;
-        dv.x = (int32_t)(v[0] >> rc->dir_shift);
-        dv.y = (int32_t)(v[1] >> rc->dir_shift);
-        dv.z = (int32_t)(v[2] >> rc->dir_shift);
-        for (i = 0; i < 3; i++) {
-            v[i] += step[i];
+        if (rc->n == 1) {
+            sr_vec3_t dv;
+            dv.x = (int32_t)(v[0] >> rc->dir_shift);
+            dv.y = (int32_t)(v[1] >> rc->dir_shift);
+            dv.z = (int32_t)(v[2] >> rc->dir_shift);
+            for (i = 0; i < 3; i++) {
+                v[i] += step[i];
+            }
+            ray.o = rc->scene->camera.position;
+            sr_unit_normalize(&ray.d, &dv);
+            trace(rc, &ray, &col);
+        } else {
+            /* the mean of the clamped samples, rounded (sums < 2^21) */
+            int32_t sum[3] = {0, 0, 0}, nn = rc->n * rc->n;
+            for (j = 0; j < rc->n; j++) {
+                for (i = 0; i < rc->n; i++) {
+                    sr_vec3_t sc;
+                    sample(rc, rows[j], (int32_t)x * rc->n + i, &sc);
+                    sum[0] += clamp01(sc.x);
+                    sum[1] += clamp01(sc.y);
+                    sum[2] += clamp01(sc.z);
+                }
+            }
+            col.x = (sum[0] + nn / 2) / nn;
+            col.y = (sum[1] + nn / 2) / nn;
+            col.z = (sum[2] + nn / 2) / nn;
         }
-        ray.o = rc->scene->camera.position;
-        sr_unit_normalize(&ray.d, &dv);
-        trace(rc, &ray, &col);
         r8 = sr_encode8(col.x);
         g8 = sr_encode8(col.y);
         b8 = sr_encode8(col.z);
@@ -506,6 +787,8 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
             rgb[1] = g8;
             rgb[2] = b8;
             rgb += 3;
+        } else if (rc->dither) {
+            *px565++ = sr_rgb565_dither(r8, g8, b8, x, y);
         } else {
             *px565++ = sr_rgb565(r8, g8, b8);
         }
@@ -527,12 +810,6 @@ int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out)
         return SR_ERENDER_NULL;
     }
     return render_row(rc, y, NULL, out);
-}
-
-/* n / 255 for 0 <= n < 65536, exactly, without a divide. */
-static uint32_t div255(uint32_t n)
-{
-    return (n + 1u + (n >> 8)) >> 8;
 }
 
 uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b)

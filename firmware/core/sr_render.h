@@ -21,7 +21,8 @@ enum sr_render_error {
     SR_ERENDER_SIZE = -41,   /* width/height 0 or > SR_MAX_SIZE */
     SR_ERENDER_LINE = -42,   /* y >= height */
     SR_ERENDER_CAMERA = -43, /* camera at its target, up parallel to view */
-    SR_ERENDER_FOV = -44     /* field of view x aspect out of range */
+    SR_ERENDER_FOV = -44,    /* field of view x aspect out of range */
+    SR_ERENDER_SAMPLES = -45 /* samples not 1, 4, 9 or 16 */
 };
 
 /* Index into the per-line cull list (an index within one kind): a byte
@@ -36,6 +37,8 @@ typedef struct {
     const sr_scene_t *scene;
     uint16_t width, height;
     uint8_t culling;          /* 1: per-scanline culling on */
+    uint8_t dither;           /* 1: ordered dither of RGB565 output */
+    uint8_t n;                /* samples per pixel along each axis: 1..4 */
     int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
@@ -53,6 +56,16 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
 /* Switch per-scanline culling (on != 0) for the lines rendered next. */
 void sr_render_set_culling(sr_render_t *rc, int on);
 
+/* Rays per pixel for the lines rendered next, in place of the scene's
+ * `samples`: 1, 4, 9 or 16 (n x n sub-pixel points, the mean of their
+ * clamped colours). Returns 0, SR_ERENDER_SAMPLES or SR_ERENDER_NULL (call
+ * after sr_render_begin). */
+int sr_render_set_samples(sr_render_t *rc, uint8_t samples);
+
+/* Ordered (4x4 Bayer) dither of the RGB565 lines rendered next (on != 0),
+ * in place of the scene's `dither`. RGB888 lines are never dithered. */
+void sr_render_set_dither(sr_render_t *rc, int on);
+
 /* Render row y (0 = top) into out: width pixels of 3 bytes R, G, B
  * (sr_render_line_rgb888) or width native uint16_t RGB565 values, red in
  * bits 15..11 (sr_render_line_rgb565). Returns 0 or SR_ERENDER_*. */
@@ -65,5 +78,8 @@ uint8_t sr_encode8(sr_fx_t c);
 
 /* RGB565 from 8-bit channels per the Render spec: r5 = (r8*31+127)/255. */
 uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b);
+
+/* RGB565 with the spec's ordered dither at image pixel (x, y). */
+uint16_t sr_rgb565_dither(uint8_t r, uint8_t g, uint8_t b, uint16_t x, uint16_t y);
 
 #endif /* SR_RENDER_H */

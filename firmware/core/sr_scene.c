@@ -21,7 +21,7 @@ static const uint8_t rec_size[SR_TAG_COUNT] = {
 #define SR_X_SIZE(NAME, tag, size, max) [tag] = size,
     SR_SECTIONS(SR_X_SIZE)
 #undef SR_X_SIZE
-#define SR_X_SIZE(NAME, name, plural, tag, size, max) [tag] = size,
+#define SR_X_SIZE(NAME, name, plural, tag, size, ...) [tag] = size,
     SR_OBJECT_KINDS(SR_X_SIZE)
 #undef SR_X_SIZE
 };
@@ -29,7 +29,7 @@ static const uint16_t rec_max[SR_TAG_COUNT] = {
 #define SR_X_MAX(NAME, tag, size, max) [tag] = max,
     SR_SECTIONS(SR_X_MAX)
 #undef SR_X_MAX
-#define SR_X_MAX(NAME, name, plural, tag, size, max) [tag] = max,
+#define SR_X_MAX(NAME, name, plural, tag, size, max, ...) [tag] = max,
     SR_OBJECT_KINDS(SR_X_MAX)
 #undef SR_X_MAX
 };
@@ -117,11 +117,19 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         tag = blob[off];
         count = rd16(blob + off + 2);
         size = rd32(blob + off + 4);
-        if (tag >= SR_TAG_COUNT || rec_size[tag] == 0) {
-            return SR_EBLOB_TAG;
-        }
         if (blob[off + 1] != 0) {
             return SR_EBLOB_RESERVED;
+        }
+        if (tag >= SR_TAG_COUNT || rec_size[tag] == 0) {
+            if (!(tag & SR_BLOB_TAG_OPTIONAL)) {
+                return SR_EBLOB_TAG;
+            }
+            /* a later minor version's optional section: skip it */
+            if (size > len - off - 8u) {
+                return SR_EBLOB_SECTION;
+            }
+            off += 8u + size;
+            continue;
         }
         if (s->off[tag] != 0) {
             return SR_EBLOB_DUPLICATE;
@@ -170,9 +178,8 @@ static int check_header(const uint8_t *blob, uint32_t len)
     if (rd16(blob + 4) != SR_BLOB_VERSION) {
         return SR_EBLOB_VERSION;
     }
-    if (rd16(blob + 6) != 0) {
-        return SR_EBLOB_FLAGS;
-    }
+    /* blob + 6: the minor version. Any minor of this major loads: later
+     * minors only add optional sections (SR_BLOB_TAG_OPTIONAL). */
     if (rd32(blob + 8) != len) {
         return SR_EBLOB_LENGTH;
     }
@@ -267,14 +274,18 @@ static int load_material(sr_material_t *m, const uint8_t *p)
     m->checker_inv = rdi32(p + 36);
     m->shininess = rd16(p + 40);
     m->flags = p[42];
+    m->kt = rdi32(p + 44);
+    m->ior = rdi32(p + 48);
     if ((m->flags & ~SR_MAT_CHECKER) != 0 || p[43] != 0) {
         return SR_EBLOB_RESERVED;
     }
     if (!vec_in(&m->color[0], 0, SR_FX_ONE) || !vec_in(&m->color[1], 0, SR_FX_ONE) ||
         !in_range(m->kd, 0, FX_MAX(16)) || !in_range(m->ks, 0, FX_MAX(16)) ||
-        !in_range(m->kr, 0, SR_FX_ONE) || m->shininess > 1024) {
+        !in_range(m->kr, 0, SR_FX_ONE) || m->shininess > 1024 || !in_range(m->kt, 0, SR_FX_ONE) ||
+        m->kr + m->kt > SR_FX_ONE || !in_range(m->ior, SR_FX_ONE, FX_MAX(3))) {
         return SR_EBLOB_RANGE;
     }
+    m->inv_ior = sr_div_q(1, m->ior, 32);
     if ((m->flags & SR_MAT_CHECKER) && !in_range(m->checker_inv, 1, FX_MAX(32767))) {
         return SR_EBLOB_RANGE;
     }
@@ -303,10 +314,10 @@ static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *s
     rdvec(&t->bound_center, p + 88);
     t->bound_radius = rdi32(p + 100);
     t->material = rd16(p + 104);
-    t->flags = p[106];
-    if ((t->flags & ~SR_TRI_DOUBLE_SIDED) != 0 || p[107] != 0) {
+    if ((p[106] & ~1u) != 0 || p[107] != 0) {
         return SR_EBLOB_RESERVED;
     }
+    t->flags = (p[106] & 1u) ? SR_TRI_DOUBLE_SIDED : 0u;
     for (i = 0; i < 3; i++) {
         if (!vec_in(&t->v[i], -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
             !vec_in(&t->e[i], -FX_MAX(128), FX_MAX(128))) {
@@ -338,9 +349,10 @@ static int load_sphere(sr_sphere_t *o, const uint8_t *p, const sr_scene_t *sc)
     rdvec(&o->center, p);
     o->radius = rdi32(p + 12);
     o->material = rd16(p + 16);
-    if (rd16(p + 18) != 0) {
+    if (rd16(p + 18) & ~SR_OBJ_OPERAND) {
         return SR_EBLOB_RESERVED;
     }
+    o->flags = (uint8_t)rd16(p + 18);
     if (!vec_in(&o->center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
         !in_range(o->radius, 16, FX_MAX(64))) {
         return SR_EBLOB_RANGE;
@@ -360,9 +372,10 @@ static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
     rdvec(&o->n, p);
     o->k = rdi32(p + 12);
     o->material = rd16(p + 16);
-    if (rd16(p + 18) != 0) {
+    if (rd16(p + 18) & ~SR_OBJ_OPERAND) {
         return SR_EBLOB_RESERVED;
     }
+    o->flags = (uint8_t)rd16(p + 18);
     if (!in_range(o->k, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
         return SR_EBLOB_RANGE;
     }
@@ -372,6 +385,235 @@ static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
     if (o->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
+    return 0;
+}
+
+/* Orthonormal within the loader's tolerances: |e_i . e_j| <= 2^-20. */
+static int orthogonal(const sr_vec3_t *a, const sr_vec3_t *b)
+{
+    const int32_t tol = SR_UNIT_ONE >> 20;
+    return in_range(sr_dot_unit(a, b), -tol, tol);
+}
+
+static int load_box(sr_box_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    int i;
+    int64_t h2;
+    rdvec(&o->center, p);
+    for (i = 0; i < 3; i++) {
+        rdvec(&o->e[i], p + 12 + 12 * i);
+    }
+    rdvec(&o->h, p + 48);
+    o->bound_radius = rdi32(p + 60);
+    o->material = rd16(p + 64);
+    if (rd16(p + 66) & ~SR_OBJ_OPERAND) {
+        return SR_EBLOB_RESERVED;
+    }
+    o->flags = (uint8_t)rd16(p + 66);
+    if (!vec_in(&o->center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !vec_in(&o->h, 1, FX_MAX(64)) || !in_range(o->bound_radius, 1, FX_MAX(128))) {
+        return SR_EBLOB_RANGE;
+    }
+    /* culling relies on the bound covering every corner: |h| <= r */
+    h2 = sr_dot_fx64(&o->h, &o->h);
+    if (h2 > (int64_t)o->bound_radius * o->bound_radius) {
+        return SR_EBLOB_RANGE;
+    }
+    if (!is_unit(&o->e[0]) || !is_unit(&o->e[1]) || !is_unit(&o->e[2]) ||
+        !orthogonal(&o->e[0], &o->e[1]) || !orthogonal(&o->e[0], &o->e[2]) ||
+        !orthogonal(&o->e[1], &o->e[2])) {
+        return SR_EBLOB_NORMAL;
+    }
+    if (o->material >= sc->n_materials) {
+        return SR_EBLOB_INDEX;
+    }
+    return 0;
+}
+
+static int load_cylinder(sr_cylinder_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    sr_vec3_t b, wh;
+    rdvec(&o->a, p);
+    rdvec(&o->w, p + 12);
+    o->h = rdi32(p + 24);
+    o->radius = rdi32(p + 28);
+    rdvec(&o->bound_center, p + 32);
+    o->bound_radius = rdi32(p + 44);
+    o->material = rd16(p + 48);
+    if (rd16(p + 50) & ~SR_OBJ_OPERAND) {
+        return SR_EBLOB_RESERVED;
+    }
+    o->flags = (uint8_t)rd16(p + 50);
+    if (!vec_in(&o->a, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(o->h, 1, FX_MAX(128)) || !in_range(o->radius, 16, FX_MAX(64)) ||
+        !vec_in(&o->bound_center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(o->bound_radius, 1, FX_MAX(128))) {
+        return SR_EBLOB_RANGE;
+    }
+    if (!is_unit(&o->w)) {
+        return SR_EBLOB_NORMAL;
+    }
+    /* the other end within +-64 too, and the bound covering both end discs
+     * (|end - c| + radius <= r, which covers every point of the solid) */
+    wh.x = sr_mul_unit(o->h, o->w.x);
+    wh.y = sr_mul_unit(o->h, o->w.y);
+    wh.z = sr_mul_unit(o->h, o->w.z);
+    b.x = o->a.x + wh.x;
+    b.y = o->a.y + wh.y;
+    b.z = o->a.z + wh.z;
+    if (!vec_in(&b, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        o->bound_radius - o->radius <= 0 ||
+        !within(&o->a, &o->bound_center, o->bound_radius - o->radius) ||
+        !within(&b, &o->bound_center, o->bound_radius - o->radius)) {
+        return SR_EBLOB_RANGE;
+    }
+    if (o->material >= sc->n_materials) {
+        return SR_EBLOB_INDEX;
+    }
+    o->inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)o->radius));
+    o->inv_radius = sr_div_q(1, o->radius, 30 + o->inv_shift);
+    return 0;
+}
+
+/* Object kind of a section tag, or SR_KIND_NONE. */
+static uint8_t kind_of_tag(uint8_t tag)
+{
+    switch (tag) {
+#define SR_X_KOT(NAME, name, plural, tag_, ...) case tag_: return SR_KIND_##NAME;
+    SR_OBJECT_KINDS(SR_X_KOT)
+#undef SR_X_KOT
+    default: return SR_KIND_NONE;
+    }
+}
+
+static int load_csg(sr_csg_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    (void)sc;
+    o->op = p[0];
+    o->a_kind = kind_of_tag(p[2]);
+    o->b_kind = kind_of_tag(p[3]);
+    o->a = rd16(p + 4);
+    o->b = rd16(p + 6);
+    rdvec(&o->bound_center, p + 8);
+    o->bound_radius = rdi32(p + 20);
+    o->flags = 0;
+    o->size = 1;
+    o->leaves = 0;
+    if (p[1] != 0) {
+        return SR_EBLOB_RESERVED;
+    }
+    if (o->op < SR_CSG_UNION || o->op > SR_CSG_DIFFERENCE || o->a_kind == SR_KIND_NONE ||
+        o->b_kind == SR_KIND_NONE) {
+        return SR_EBLOB_CSG;
+    }
+    if (!vec_in(&o->bound_center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
+        !in_range(o->bound_radius, 0, FX_MAX(128))) {
+        return SR_EBLOB_RANGE;
+    }
+    return 0;
+}
+
+/* Writable views of the object arrays while the scene is being built. */
+typedef struct {
+#define SR_X_W(NAME, name, plural, ...) sr_##name##_t *plural;
+    SR_OBJECT_KINDS(SR_X_W)
+#undef SR_X_W
+} objects_t;
+
+/* The flags byte of object (kind, index) that may be a csg leaf, or NULL
+ * when there is no such object or its kind cannot be an operand. */
+static uint8_t *leaf_flags(objects_t *w, const sr_scene_t *sc, uint8_t kind, uint16_t index)
+{
+    switch (kind) {
+    case SR_KIND_SPHERE: return index < sc->n_spheres ? &w->spheres[index].flags : NULL;
+    case SR_KIND_PLANE: return index < sc->n_planes ? &w->planes[index].flags : NULL;
+    case SR_KIND_BOX: return index < sc->n_boxes ? &w->boxes[index].flags : NULL;
+    case SR_KIND_CYLINDER: return index < sc->n_cylinders ? &w->cylinders[index].flags : NULL;
+    default: return NULL; /* triangles have no inside; csg nodes are not leaves */
+    }
+}
+
+/* One operand of node i: a csg node at the index post-order puts it (its
+ * subtree ends at `expect`), or a leaf flagged as an operand; each used once. */
+static int link_operand(objects_t *w, const sr_scene_t *sc, sr_csg_t *node, uint8_t kind,
+                        uint16_t index, int32_t expect)
+{
+    uint8_t *f;
+    if (kind == SR_KIND_CSG) {
+        sr_csg_t *c;
+        if ((int32_t)index != expect || expect < 0) {
+            return SR_EBLOB_CSG;
+        }
+        c = &w->csgs[index];
+        if (c->flags & SR_OBJ_USED) {
+            return SR_EBLOB_CSG;
+        }
+        c->flags |= SR_OBJ_USED;
+        node->size = (uint16_t)(node->size + c->size);
+        node->leaves = (uint8_t)(node->leaves + c->leaves);
+        return 0;
+    }
+    f = leaf_flags(w, sc, kind, index);
+    if (f == NULL || !(*f & SR_OBJ_OPERAND) || (*f & SR_OBJ_USED)) {
+        return SR_EBLOB_CSG;
+    }
+    *f |= SR_OBJ_USED;
+    node->leaves++;
+    return 0;
+}
+
+/* Set FLIP on a csg operand (leaf or node) to parity. */
+static void set_flip(objects_t *w, const sr_scene_t *sc, uint8_t kind, uint16_t index, int parity)
+{
+    uint8_t *f = kind == SR_KIND_CSG ? &w->csgs[index].flags : leaf_flags(w, sc, kind, index);
+    if (f != NULL) {
+        *f = (uint8_t)(parity ? (*f | SR_OBJ_FLIP) : (*f & ~SR_OBJ_FLIP));
+    }
+}
+
+/* Check the csg forest and derive what the renderer needs: each node's
+ * subtree size and leaf count (post-order, contiguous trees: a node's b
+ * operand, if a node, is the node just before it, and its a operand the
+ * node before b's subtree), roots, and each operand's difference parity. */
+static int link_csg(objects_t *w, const sr_scene_t *sc)
+{
+    uint16_t i;
+    int err;
+    for (i = 0; i < sc->n_csgs; i++) {
+        sr_csg_t *n = &w->csgs[i];
+        int32_t b_size;
+        err = link_operand(w, sc, n, n->b_kind, n->b, (int32_t)i - 1);
+        if (err) {
+            return err;
+        }
+        b_size = n->b_kind == SR_KIND_CSG ? w->csgs[n->b].size : 0;
+        err = link_operand(w, sc, n, n->a_kind, n->a, (int32_t)i - 1 - b_size);
+        if (err) {
+            return err;
+        }
+        if (n->leaves > SR_MAX_CSG_LEAVES) {
+            return SR_EBLOB_CSG;
+        }
+    }
+    for (i = sc->n_csgs; i-- > 0;) {
+        sr_csg_t *n = &w->csgs[i];
+        int parity;
+        if (!(n->flags & SR_OBJ_USED)) {
+            n->flags = (uint8_t)((n->flags | SR_OBJ_ROOT) & ~SR_OBJ_FLIP);
+        }
+        parity = (n->flags & SR_OBJ_FLIP) != 0;
+        set_flip(w, sc, n->a_kind, n->a, parity);
+        set_flip(w, sc, n->b_kind, n->b, parity ^ (n->op == SR_CSG_DIFFERENCE));
+    }
+    /* every object flagged as an operand belongs to a tree */
+#define SR_X_USED(NAME, name, plural, ...)                                          \
+    for (i = 0; i < sc->n_##plural; i++) {                                          \
+        if ((w->plural[i].flags & (SR_OBJ_OPERAND | SR_OBJ_USED)) == SR_OBJ_OPERAND) { \
+            return SR_EBLOB_CSG;                                                    \
+        }                                                                           \
+    }
+    SR_OBJECT_KINDS(SR_X_USED)
+#undef SR_X_USED
     return 0;
 }
 
@@ -386,6 +628,7 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     int err;
     sr_light_t *lights;
     sr_material_t *mats;
+    objects_t w;
 
     if (scene == NULL || arena == NULL) {
         return SR_EBLOB_NULL;
@@ -420,8 +663,12 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     sc.scale_log2 = (int8_t)(p[6] < 128 ? (int)p[6] : (int)p[6] - 256);
     sc.ambient = rdi32(p + 8);
     sc.bias = rdi32(p + 12);
-    if ((sc.flags & ~SR_SCENE_SHADOWS) != 0 || p[7] != 0) {
+    sc.samples = p[7];
+    if ((sc.flags & ~(SR_SCENE_SHADOWS | SR_SCENE_DITHER)) != 0) {
         return SR_EBLOB_RESERVED;
+    }
+    if (sc.samples != 1 && sc.samples != 4 && sc.samples != 9 && sc.samples != 16) {
+        return SR_EBLOB_RANGE;
     }
     if (!in_range(sc.width, 1, 4096) || !in_range(sc.height, 1, 4096) || sc.max_bounces > 8 ||
         !in_range(sc.scale_log2, -64, 64) || !in_range(sc.ambient, 0, FX_MAX(16)) ||
@@ -470,29 +717,43 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     /* MATERIAL */
     sc.n_materials = s.count[SR_TAG_MATERIAL];
     for (i = 0; i < sc.n_materials; i++) {
-        err = load_material(&mats[i], blob + s.off[SR_TAG_MATERIAL] + 44u * i);
+        err = load_material(&mats[i], blob + s.off[SR_TAG_MATERIAL] + (uint32_t)rec_size[SR_TAG_MATERIAL] * i);
         if (err) {
             return err;
         }
+        if (mats[i].kt > 0) {
+            sc.flags |= SR_SCENE_GLASS;
+        }
     }
 
-    /* Object kinds: each array follows the last in the arena; every
-     * struct holds int32 fields, so 4-byte alignment carries over. */
-#define SR_X_LOAD(NAME, name, plural, tag, size, max)                                   \
-    {                                                                                   \
-        sr_##name##_t *arr = (sr_##name##_t *)(void *)mem;                              \
-        mem += s.count[tag] * sizeof(sr_##name##_t);                                    \
-        sc.n_##plural = s.count[tag];                                                   \
-        for (i = 0; i < sc.n_##plural; i++) {                                           \
-            err = load_##name(&arr[i], blob + s.off[tag] + (uint32_t)(size) * i, &sc);  \
-            if (err) {                                                                  \
-                return err;                                                             \
-            }                                                                           \
+    /* Object kinds, in table order: each array follows the last in the
+     * arena (every struct holds int32 fields, so 4-byte alignment carries
+     * over). Objects drawn on their own come first, csg operands last. */
+#define SR_X_LOAD(NAME, name, plural, tag, size, ...)                                    \
+    w.plural = (sr_##name##_t *)(void *)mem;                                            \
+    mem += s.count[tag] * sizeof(sr_##name##_t);                                        \
+    sc.plural = w.plural;                                                               \
+    sc.n_##plural = s.count[tag];                                                       \
+    sc.n_##plural##_drawn = s.count[tag];                                               \
+    for (i = 0; i < sc.n_##plural; i++) {                                               \
+        err = load_##name(&w.plural[i], blob + s.off[tag] + (uint32_t)(size) * i, &sc); \
+        if (err) {                                                                      \
+            return err;                                                                 \
         }                                                                               \
-        sc.plural = arr;                                                                \
+        if (w.plural[i].flags & SR_OBJ_OPERAND) {                                       \
+            if (sc.n_##plural##_drawn == sc.n_##plural) {                               \
+                sc.n_##plural##_drawn = (uint16_t)i;                                    \
+            }                                                                           \
+        } else if (sc.n_##plural##_drawn != sc.n_##plural) {                            \
+            return SR_EBLOB_CSG;                                                        \
+        }                                                                               \
     }
     SR_OBJECT_KINDS(SR_X_LOAD)
 #undef SR_X_LOAD
+    err = link_csg(&w, &sc);
+    if (err) {
+        return err;
+    }
 
     sc.lights = lights;
     sc.materials = mats;
@@ -507,7 +768,7 @@ const char *sr_scene_strerror(int err)
     case SR_EBLOB_NULL: return "NULL argument";
     case SR_EBLOB_SHORT: return "blob shorter than its header";
     case SR_EBLOB_MAGIC: return "not a scene blob (bad magic)";
-    case SR_EBLOB_VERSION: return "unsupported blob version";
+    case SR_EBLOB_VERSION: return "blob version not supported (this firmware reads version 2)";
     case SR_EBLOB_FLAGS: return "reserved header flags set";
     case SR_EBLOB_LENGTH: return "length in header does not match the data";
     case SR_EBLOB_CRC: return "CRC-32 mismatch (corrupted blob)";
@@ -523,6 +784,7 @@ const char *sr_scene_strerror(int err)
     case SR_EBLOB_INDEX: return "material index out of range";
     case SR_EBLOB_NORMAL: return "normal or up vector not unit length";
     case SR_EBLOB_CAMERA: return "camera at its target or up parallel to the view";
+    case SR_EBLOB_CSG: return "csg tree not well formed";
     default: return "unknown error";
     }
 }

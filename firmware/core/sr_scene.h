@@ -14,7 +14,8 @@
 #include "sr_fx.h"
 #include "sr_kinds.h"
 
-#define SR_BLOB_VERSION 1u
+#define SR_BLOB_VERSION 2u      /* the major version this loader reads */
+#define SR_BLOB_TAG_OPTIONAL 0x80u /* a tag with this bit may be skipped */
 #define SR_BLOB_HEADER_SIZE 16u
 #define SR_COORD_MAX 64 /* scene-space bound on every finite coordinate */
 
@@ -22,8 +23,8 @@ enum sr_blob_error {
     SR_EBLOB_NULL = -1,        /* a NULL pointer argument */
     SR_EBLOB_SHORT = -2,       /* fewer bytes than a header */
     SR_EBLOB_MAGIC = -3,       /* magic is not "SRAY" */
-    SR_EBLOB_VERSION = -4,     /* unsupported version */
-    SR_EBLOB_FLAGS = -5,       /* reserved header flags set */
+    SR_EBLOB_VERSION = -4,     /* major version is not SR_BLOB_VERSION */
+    SR_EBLOB_FLAGS = -5,       /* (version 1 only: header flags; unused) */
     SR_EBLOB_LENGTH = -6,      /* header length != bytes given */
     SR_EBLOB_CRC = -7,         /* CRC-32 mismatch */
     SR_EBLOB_SECTION = -8,     /* section header truncated or past the end */
@@ -37,7 +38,8 @@ enum sr_blob_error {
     SR_EBLOB_RANGE = -16,      /* a value outside its documented range */
     SR_EBLOB_INDEX = -17,      /* material index out of range */
     SR_EBLOB_NORMAL = -18,     /* a unit vector that is not unit length */
-    SR_EBLOB_CAMERA = -19      /* camera at its target or up parallel to view */
+    SR_EBLOB_CAMERA = -19,     /* camera at its target or up parallel to view */
+    SR_EBLOB_CSG = -20         /* a csg tree that is not well formed */
 };
 
 /* The camera: the pose as the user gave it (position, look_at, up), and
@@ -77,26 +79,37 @@ typedef struct {
 typedef struct {
     sr_vec3_t color[2];      /* decoded, Q16.16 0..1; [1] only with checker */
     sr_fx_t kd, ks, kr;      /* Q16.16 */
+    sr_fx_t kt;              /* transparency, Q16.16, kr + kt <= 1 */
+    sr_fx_t ior, inv_ior;    /* eta and 1/eta, Q16.16, eta in [1, 3] */
     sr_fx_t checker_inv;     /* 1/checker_size in scene space, Q16.16 */
     uint16_t shininess;
     uint8_t flags;
 } sr_material_t;
+
+/* Object flags (the low byte of each record's flags field, and bits the
+ * loader adds). */
+#define SR_OBJ_OPERAND 0x01u /* a csg operand: not drawn by itself */
+#define SR_OBJ_FLIP    0x02u /* loader: on the b side of an odd number of differences */
+#define SR_OBJ_USED    0x04u /* loader: referenced by a csg node */
+#define SR_OBJ_ROOT    0x08u /* loader: a csg node no other node uses (drawn) */
 
 typedef struct {
     sr_vec3_t center;        /* Q16.16 */
     sr_fx_t radius;          /* Q16.16, [2^-12, 64] */
     int32_t inv_radius;      /* 2^(30 + inv_shift) / radius_raw, in (2^29, 2^30]: */
     uint8_t inv_shift;       /* (p - c) * inv_radius >> inv_shift is Q2.30 */
+    uint8_t flags;           /* SR_OBJ_* */
     uint16_t material;
 } sr_sphere_t;
 
 typedef struct {
-    sr_vec3_t n;             /* Q2.30 unit */
+    sr_vec3_t n;             /* Q2.30 unit; as a csg operand, the half-space n.p <= k */
     sr_fx_t k;               /* Q16.16: the plane is n.p = k */
     uint16_t material;
+    uint8_t flags;           /* SR_OBJ_* */
 } sr_plane_t;
 
-#define SR_TRI_DOUBLE_SIDED 0x01u
+#define SR_TRI_DOUBLE_SIDED 0x10u /* (the blob's flag bit 0, moved off SR_OBJ_OPERAND) */
 typedef struct {
     sr_vec3_t v[3];          /* Q16.16 */
     sr_vec3_t n;             /* Q2.30 unit geometric normal */
@@ -108,11 +121,53 @@ typedef struct {
     uint8_t flags;
 } sr_triangle_t;
 
+typedef struct {
+    sr_vec3_t center;        /* Q16.16 */
+    sr_vec3_t e[3];          /* Q2.30 unit axes (columns of the rotation) */
+    sr_vec3_t h;             /* Q16.16 half edge lengths, (0, 64] */
+    sr_fx_t bound_radius;    /* Q16.16, >= |h| */
+    uint16_t material;
+    uint8_t flags;           /* SR_OBJ_* */
+} sr_box_t;
+
+typedef struct {
+    sr_vec3_t a;             /* Q16.16, the `from` end */
+    sr_vec3_t w;             /* Q2.30 unit axis, towards `to` */
+    sr_fx_t h;               /* Q16.16 length, (0, 128] */
+    sr_fx_t radius;          /* Q16.16, [2^-12, 64] */
+    int32_t inv_radius;      /* as sr_sphere_t */
+    uint8_t inv_shift;
+    uint8_t flags;           /* SR_OBJ_* */
+    sr_vec3_t bound_center;  /* Q16.16 */
+    sr_fx_t bound_radius;    /* Q16.16 */
+    uint16_t material;
+} sr_cylinder_t;
+
+#define SR_CSG_UNION 1u
+#define SR_CSG_INTERSECTION 2u
+#define SR_CSG_DIFFERENCE 3u
+/* A csg node: a op b. Nodes are stored in post-order, each tree's nodes
+ * contiguous and ending with its root: the node at index i with subtree
+ * size n owns nodes i - n + 1 .. i (the loader checks this). */
+typedef struct {
+    uint8_t op;              /* SR_CSG_* */
+    uint8_t a_kind, b_kind;  /* SR_KIND_* of each operand */
+    uint8_t flags;           /* SR_OBJ_ROOT, SR_OBJ_FLIP, SR_OBJ_USED */
+    uint16_t a, b;           /* index of each operand in its kind's array */
+    uint16_t size;           /* nodes in this subtree, itself included */
+    uint8_t leaves;          /* leaves in this subtree */
+    sr_vec3_t bound_center;  /* Q16.16 */
+    sr_fx_t bound_radius;    /* Q16.16; 0: unbounded (a half-space in a union) */
+} sr_csg_t;
+
 #define SR_SCENE_SHADOWS 0x01u
+#define SR_SCENE_DITHER  0x02u /* ordered dither of RGB565 output */
+#define SR_SCENE_GLASS   0x80u /* loader: some material has kt > 0 */
 typedef struct {
     uint16_t width, height;  /* default image size */
     uint8_t max_bounces;     /* 0..8 */
-    uint8_t flags;           /* SR_SCENE_SHADOWS */
+    uint8_t flags;           /* SR_SCENE_* */
+    uint8_t samples;         /* rays per pixel: 1, 4, 9 or 16 */
     int8_t scale_log2;       /* scene space = user units x 2^scale_log2 */
     sr_fx_t ambient;         /* Q16.16 */
     sr_fx_t bias;            /* Q16.16 scene space */
@@ -122,10 +177,12 @@ typedef struct {
     const sr_light_t *lights;
     const sr_material_t *materials;
     /* One array and count per object kind (sr_kinds.h): spheres and
-     * n_spheres, planes and n_planes, ... */
+     * n_spheres, planes and n_planes, ... The objects a ray can hit on
+     * their own come first: n_<plural>_drawn of them (csg operands follow;
+     * for csg nodes, every node is counted and only roots are drawn). */
 #define SR_X_FIELDS(NAME, name, plural, ...) \
     const sr_##name##_t *plural;           \
-    uint16_t n_##plural;
+    uint16_t n_##plural, n_##plural##_drawn;
     SR_OBJECT_KINDS(SR_X_FIELDS)
 #undef SR_X_FIELDS
 } sr_scene_t;
@@ -137,7 +194,7 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 
 /* Largest arena any valid blob can need (the SR_MAX_* limits). Each term
  * is cast before it is multiplied: size_t is 16 bits on AVR. */
-#define SR_X_ARENA(NAME, name, plural, tag, size, max) +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t)
+#define SR_X_ARENA(NAME, name, plural, tag, size, max, solid) +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t)
 #define SR_SCENE_ARENA_MAX                                                                   \
     ((uint32_t)SR_MAX_LIGHTS * (uint32_t)sizeof(sr_light_t) +                                \
      (uint32_t)SR_MAX_MATERIALS * (uint32_t)sizeof(sr_material_t) SR_OBJECT_KINDS(SR_X_ARENA) + 8u)

@@ -42,13 +42,20 @@ from .scene import (
     MAX_MATERIALS,
     PARALLEL_EPS,
     RGB,
+    Box,
+    Csg,
+    Cylinder,
     Material,
+    Plane,
     Scene,
+    Sphere,
+    Triangle,
     Vec3,
 )
 
 MAGIC = b"SRAY"
-VERSION = 1
+VERSION = 2  # major; the u16 after it is the minor version
+MINOR = 0
 HEADER_SIZE = 16
 
 @dataclass(frozen=True)
@@ -70,10 +77,13 @@ SECTIONS: tuple[Section, ...] = (
     Section("camera", 2, 76),
     Section("background", 3, 24),
     Section("light", 4, 24),
-    Section("material", 5, 44),
+    Section("material", 5, 52),
     Section("sphere", 6, 20, "spheres"),
     Section("plane", 7, 20, "planes"),
     Section("triangle", 8, 108, "triangles"),
+    Section("box", 9, 68, "boxes"),
+    Section("cylinder", 10, 52, "cylinders"),
+    Section("csg", 11, 24, "csgs"),
 )
 SECTION = {s.name: s for s in SECTIONS}
 OBJECT_KINDS = tuple(s for s in SECTIONS if s.plural)
@@ -91,8 +101,13 @@ TAN_ONE = 1 << 28  # tan(fov/2) is Q4.28
 BOUND_SLACK_RAW = 2
 
 RENDER_SHADOWS = 0x01
+RENDER_DITHER = 0x02
 MAT_CHECKER = 0x01
 TRI_DOUBLE_SIDED = 0x01
+OBJ_OPERAND = 0x01  # a csg operand: not drawn by itself
+CSG_OPS = {"union": 1, "intersection": 2, "difference": 3}
+#: LSBs added to computed bounding radii (boxes, cylinders, csg trees).
+BOUND_SLACK = 8
 
 
 def rnd(x: float) -> int:
@@ -138,6 +153,38 @@ def _scale(v: Vec3, s: float) -> Vec3:
     return (v[0] * s, v[1] * s, v[2] * s)
 
 
+def box_axes(rotate: Vec3) -> tuple[Vec3, Vec3, Vec3]:
+    """The columns e0, e1, e2 of R = Rz(rz) Ry(ry) Rx(rx) (degrees)."""
+    ax, ay, az = (math.radians(a) for a in rotate)
+    cx, sx, cy, sy, cz, sz = (math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay),
+                              math.cos(az), math.sin(az))
+    rows = ((cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx),
+            (sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx),
+            (-sy, cy * sx, cy * cx))
+    return tuple((rows[0][j], rows[1][j], rows[2][j]) for j in range(3))  # type: ignore[return-value]
+
+
+def _norm(v: Vec3) -> float:
+    return math.hypot(*v)
+
+
+Bound = tuple[Vec3, float] | None  # a bounding sphere, or None: unbounded
+
+
+def _enclose(a: tuple[Vec3, float], b: tuple[Vec3, float]) -> tuple[Vec3, float]:
+    """The smallest sphere holding spheres a and b."""
+    (ca, ra), (cb, rb) = a, b
+    d = _norm(_sub(cb, ca))
+    if d + rb <= ra:
+        return a
+    if d + ra <= rb:
+        return b
+    r = (d + ra + rb) / 2
+    t = (r - ra) / d
+    return ((ca[0] + (cb[0] - ca[0]) * t, ca[1] + (cb[1] - ca[1]) * t,
+             ca[2] + (cb[2] - ca[2]) * t), r)
+
+
 @dataclass(frozen=True)
 class Compiled:
     """The blob and what `scanray check` reports about it."""
@@ -181,6 +228,13 @@ def coordinates(scene: Scene) -> list[tuple[float, str]]:
     for t in scene.triangles:
         for i, v in enumerate(t.vertices):
             out += [(c, f"{t.path}.vertices[{i}]") for c in v]
+    for b in scene.boxes:
+        half = _norm(b.size) / 2
+        out += [(abs(c) + half, f"{b.path}.center" if abs(c) >= half else f"{b.path}.size")
+                for c in b.center]
+    for cy in scene.cylinders:
+        for key, end in (("from", cy.a), ("to", cy.b)):
+            out += [(abs(c) + cy.radius, f"{cy.path}.{key}") for c in end]
     return out
 
 
@@ -230,9 +284,9 @@ class _Writer:
             raise self.err("render.bias", f"out of range: {r.bias:g} is {bias:.3g} in scene "
                            f"space (scale 2^{self.s}), more than {BIAS_MAX:g}; lower render.bias "
                            f"to suit the scene's size")
-        flags = RENDER_SHADOWS if r.shadows else 0
-        return struct.pack("<HHBBbBii", r.width, r.height, r.max_bounces, flags, self.s, 0,
-                           fx(r.ambient), fx(bias))
+        flags = (RENDER_SHADOWS if r.shadows else 0) | (RENDER_DITHER if r.dither else 0)
+        return struct.pack("<HHBBbBii", r.width, r.height, r.max_bounces, flags, self.s,
+                           r.samples, fx(r.ambient), fx(bias))
 
     def camera(self) -> bytes:
         c = self.scene.camera
@@ -293,9 +347,11 @@ class _Writer:
             a, b = decode(m.color), (0.0, 0.0, 0.0)
             inv_raw = 0
             flags = 0
-        rec = struct.pack("<3i3iiiiiHBB", *(fx(x) for x in a), *(fx(x) for x in b),
-                          fx(m.diffuse), fx(m.specular), fx(m.reflect), inv_raw, m.shininess,
-                          flags, 0)
+        kr = fx(m.reflect)
+        kt = min(fx(m.transparency), FX_ONE - kr)  # kr + kt <= 1 after rounding too
+        rec = struct.pack("<3i3iiiiiHBBii", *(fx(x) for x in a), *(fx(x) for x in b),
+                          fx(m.diffuse), fx(m.specular), kr, inv_raw, m.shininess,
+                          flags, 0, kt, fx(m.ior))
         idx = self.material_index.get(rec)
         if idx is None:
             if len(self.materials) >= MAX_MATERIALS:
@@ -307,25 +363,54 @@ class _Writer:
             self.material_index[rec] = idx
         return idx
 
-    def sphere(self, i: int) -> bytes:
-        s = self.scene.spheres[i]
-        r = fx(s.radius * self.k)
+    def sphere(self, sp: Sphere) -> bytes:
+        r = fx(sp.radius * self.k)
         if r < RADIUS_MIN_RAW:
-            raise self.err(f"{s.path}.radius", f"out of range: radius {s.radius:g} is "
-                           f"{s.radius * self.k:.3g} in scene space (scale 2^{self.s}), below "
+            raise self.err(f"{sp.path}.radius", f"out of range: radius {sp.radius:g} is "
+                           f"{sp.radius * self.k:.3g} in scene space (scale 2^{self.s}), below "
                            f"2^-12; the sphere is too small next to the rest of the scene")
-        m = self.material(s.material, s.path)
-        return struct.pack("<3iiHH", *self.pos(s.center), r, m, 0)
+        m = self.material(self.leaf_material(sp), sp.path)
+        return struct.pack("<3iiHH", *self.pos(sp.center), r, m, self.flags(sp))
 
-    def plane(self, i: int) -> bytes:
-        p = self.scene.planes[i]
+    def plane(self, p: Plane) -> bytes:
         n = _normalize(p.normal)
         k = plane_k(p.normal, p.offset, p.point) * self.k
-        m = self.material(p.material, p.path)
-        return struct.pack("<3iiHH", *(unit(x) for x in n), fx(k), m, 0)
+        m = self.material(self.leaf_material(p), p.path)
+        return struct.pack("<3iiHH", *(unit(x) for x in n), fx(k), m, self.flags(p))
 
-    def triangle(self, i: int) -> bytes:
-        t = self.scene.triangles[i]
+    def box(self, b: Box) -> bytes:
+        h = [fx(c * self.k / 2) for c in b.size]
+        if min(h) < 1:
+            raise self.err(f"{b.path}.size", f"out of range: size {list(b.size)} is below one "
+                           f"Q16.16 step in scene space (scale 2^{self.s}); the box is too "
+                           f"small next to the rest of the scene")
+        axes = box_axes(b.rotate)
+        brad = math.ceil(math.sqrt(sum(x * x for x in h))) + BOUND_SLACK
+        m = self.material(self.leaf_material(b), b.path)
+        return struct.pack("<3i9i3iiHH", *self.pos(b.center),
+                           *(unit(x) for e in axes for x in e), *h, brad, m, self.flags(b))
+
+    def cylinder(self, c: Cylinder) -> bytes:
+        a = self.pos(c.a)
+        axis = _sub(c.b, c.a)
+        w = _normalize(axis)
+        h = fx(_norm(axis) * self.k)
+        r = fx(c.radius * self.k)
+        if h < 1:
+            raise self.err(f"{c.path}.to", f"degenerate cylinder: from and to coincide at "
+                           f"the fixed-point scale (scale 2^{self.s})")
+        if r < RADIUS_MIN_RAW:
+            raise self.err(f"{c.path}.radius", f"out of range: radius {c.radius:g} is "
+                           f"{c.radius * self.k:.3g} in scene space (scale 2^{self.s}), below "
+                           f"2^-12; the cylinder is too thin next to the rest of the scene")
+        wq = [unit(x) for x in w]
+        bc = [a[j] + rnd(h * wq[j] / UNIT_ONE / 2) for j in range(3)]
+        brad = math.ceil(h / 2 + r) + BOUND_SLACK
+        m = self.material(self.leaf_material(c), c.path)
+        return struct.pack("<3i3iii3iiHH", *a, *wq, h, r, *bc, brad, m, self.flags(c))
+
+    def triangle(self, t: object) -> bytes:
+        assert isinstance(t, Triangle)
         raw = [self.pos(v) for v in t.vertices]
         v = [tuple(c / FX_ONE for c in r) for r in raw]
         v0, v1, v2 = v  # type: ignore[misc]
@@ -352,8 +437,101 @@ class _Writer:
 
     # ---- assembly
 
+    # ---- csg trees
+
+    def plan_csg(self) -> None:
+        """Order every kind's objects (drawn first, csg operands last), lay the
+        csg nodes out in post-order tree by tree, and resolve each leaf's
+        material (the outermost node on the way down that sets one)."""
+        sc = self.scene
+        by_name: dict[str, tuple[str, object]] = {}
+        for kind in OBJECT_KINDS:
+            for o in getattr(sc, kind.plural or ""):
+                name = getattr(o, "name", None)
+                if name is not None:
+                    by_name[name] = (kind.name, o)
+        used = {n.a for n in sc.csgs} | {n.b for n in sc.csgs}
+        self.operand_ids = {id(by_name[n][1]) for n in used if n in by_name}
+        self.leaf_mat: dict[int, Material] = {}
+        self.csg_order: list[Csg] = []
+        roots = [n for n in sc.csgs if n.name is None or n.name not in used]
+
+        def visit(node: Csg, override: Material | None) -> None:
+            inner = override if override is not None else node.material
+            for operand in (node.a, node.b):
+                kind, obj = by_name[operand]
+                if kind == "csg":
+                    assert isinstance(obj, Csg)
+                    visit(obj, inner)
+                elif inner is not None:
+                    self.leaf_mat[id(obj)] = inner
+            self.csg_order.append(node)
+
+        for root in roots:
+            visit(root, None)
+        self.by_name = by_name
+        self.ordered: dict[str, list[object]] = {}
+        self.index: dict[int, int] = {}
+        for kind in OBJECT_KINDS:
+            objs = list(getattr(sc, kind.plural or ""))
+            if kind.name == "csg":
+                objs = list(self.csg_order)
+            else:
+                objs = ([o for o in objs if id(o) not in self.operand_ids] +
+                        [o for o in objs if id(o) in self.operand_ids])
+            self.ordered[kind.name] = objs
+            for i, o in enumerate(objs):
+                self.index[id(o)] = i
+
+    def flags(self, obj: object) -> int:
+        return OBJ_OPERAND if id(obj) in self.operand_ids else 0
+
+    def leaf_material(self, obj: Sphere | Plane | Box | Cylinder) -> Material:
+        return self.leaf_mat.get(id(obj), obj.material)
+
+    def bound(self, kind: str, obj: object) -> Bound:
+        """A bounding sphere (scene space) of a csg operand, None if unbounded."""
+        k = self.k
+        if isinstance(obj, Sphere):
+            return (_scale(obj.center, k), obj.radius * k)
+        if isinstance(obj, Box):
+            return (_scale(obj.center, k), _norm(obj.size) * k / 2)
+        if isinstance(obj, Cylinder):
+            mid = _scale((obj.a[0] + obj.b[0], obj.a[1] + obj.b[1], obj.a[2] + obj.b[2]), k / 2)
+            return (mid, (_norm(_sub(obj.b, obj.a)) / 2 + obj.radius) * k)
+        if isinstance(obj, Plane):
+            return None
+        assert isinstance(obj, Csg)
+        a = self.bound(*self.by_name[obj.a])
+        b = self.bound(*self.by_name[obj.b])
+        if obj.op == "union":
+            return None if a is None or b is None else _enclose(a, b)
+        if obj.op == "intersection":
+            if a is None or b is None:
+                return a if b is None else b
+            return a if a[1] <= b[1] else b
+        return a
+
+    def csg(self, node: object) -> bytes:
+        assert isinstance(node, Csg)
+        ops = []
+        for operand in (node.a, node.b):
+            kind, obj = self.by_name[operand]
+            ops.append((SECTION[kind].tag, self.index[id(obj)]))
+        bnd = self.bound("csg", node)
+        if bnd is None:
+            cen, rad = [0, 0, 0], 0
+        else:
+            cen = [fx(c) for c in bnd[0]]
+            rad = math.ceil(bnd[1] * FX_ONE) + BOUND_SLACK
+        return struct.pack("<BBBBHH3ii", CSG_OPS[node.op], 0, ops[0][0], ops[1][0], ops[0][1],
+                           ops[1][1], *cen, rad)
+
+    # ---- assembly
+
     def build(self) -> bytes:
         sc = self.scene
+        self.plan_csg()
         recs: dict[str, list[bytes]] = {
             "render": [self.render()],
             "camera": [self.camera()],
@@ -363,7 +541,7 @@ class _Writer:
         # Objects first: they fill self.materials; MATERIAL still goes in tag order.
         for kind in OBJECT_KINDS:
             write = getattr(self, kind.name)
-            recs[kind.name] = [write(i) for i in range(len(getattr(sc, kind.plural or "")))]
+            recs[kind.name] = [write(o) for o in self.ordered[kind.name]]
         recs["material"] = self.materials
         body = bytearray()
         for sec in SECTIONS:
@@ -375,7 +553,7 @@ class _Writer:
             for r in rs:
                 body += r
         length = HEADER_SIZE + len(body)
-        header = MAGIC + struct.pack("<HHII", VERSION, 0, length, zlib.crc32(body))
+        header = MAGIC + struct.pack("<HHII", VERSION, MINOR, length, zlib.crc32(body))
         return bytes(header + body)
 
 

@@ -30,7 +30,7 @@ static uint32_t rec_size_of(uint8_t tag)
 #define X_SEC(NAME, tag_, size, max) case tag_: return size;
     SR_SECTIONS(X_SEC)
 #undef X_SEC
-#define X_OBJ(NAME, name, plural, tag_, size, max) case tag_: return size;
+#define X_OBJ(NAME, name, plural, tag_, size, ...) case tag_: return size;
     SR_OBJECT_KINDS(X_OBJ)
 #undef X_OBJ
     default: return 0;
@@ -44,7 +44,7 @@ static void section(blob_t *w, uint8_t tag, uint16_t count)
 #define ONE 65536
 #define U1 (1 << 30)
 
-static void rec_render(blob_t *w) { put16(w, 64); put16(w, 48); put8(w, 1); put8(w, 1); put8(w, 0); put8(w, 0); puti(w, ONE / 10); puti(w, ONE / 100); }
+static void rec_render(blob_t *w) { put16(w, 64); put16(w, 48); put8(w, 1); put8(w, 1); put8(w, 0); put8(w, 1); puti(w, ONE / 10); puti(w, ONE / 100); }
 static void rec_camera(blob_t *w)
 {
     putv(w, 0, 0, 5 * ONE); putv(w, 0, 0, 0); putv(w, 0, U1, 0);
@@ -54,6 +54,7 @@ static void rec_material(blob_t *w)
 {
     putv(w, ONE / 2, ONE / 2, ONE / 2); putv(w, 0, 0, 0);
     puti(w, ONE); puti(w, 0); puti(w, 0); puti(w, ONE); put16(w, 32); put8(w, 0); put8(w, 0);
+    puti(w, 0); puti(w, ONE + ONE / 2); /* kt 0, ior 1.5 */
 }
 static void rec_sphere(blob_t *w) { putv(w, 0, 0, 0); puti(w, ONE); put16(w, 0); put16(w, 0); }
 static void rec_plane(blob_t *w) { putv(w, 0, U1, 0); puti(w, -ONE); put16(w, 0); put16(w, 0); }
@@ -68,6 +69,14 @@ static void rec_triangle(blob_t *w)
     putv(w, ONE, 0, 0);             /* n x (v0 - v2) = z x (0,-1,0) = (1,0,0) */
     putv(w, ONE / 3, ONE / 3, 0); puti(w, ONE);
     put16(w, 0); put8(w, 1); put8(w, 0);
+}
+
+/* The 16-byte header of the blob version this core reads (CRC and length
+ * are filled in by finish). */
+static void header(blob_t *w)
+{
+    put8(w, 'S'); put8(w, 'R'); put8(w, 'A'); put8(w, 'Y'); put16(w, SR_BLOB_VERSION); put16(w, 0);
+    put32(w, 0); put32(w, 0);
 }
 
 static void finish(blob_t *w)

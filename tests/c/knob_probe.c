@@ -28,8 +28,7 @@ static int loads_with(uint8_t tag, uint16_t n)
     sr_scene_t s;
     uint16_t i;
     w.n = 0;
-    put8(&w, 'S'); put8(&w, 'R'); put8(&w, 'A'); put8(&w, 'Y'); put16(&w, 1); put16(&w, 0);
-    put32(&w, 0); put32(&w, 0);
+    header(&w);
     section(&w, SR_TAG_RENDER, 1); rec_render(&w);
     section(&w, SR_TAG_CAMERA, 1); rec_camera(&w);
     if (tag != 5) {

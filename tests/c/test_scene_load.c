@@ -29,7 +29,7 @@ static uint32_t off_camera, off_light, off_mat, off_sphere, off_plane, off_tri, 
 static void build(blob_t *w)
 {
     w->n = 0;
-    put8(w, 'S'); put8(w, 'R'); put8(w, 'A'); put8(w, 'Y'); put16(w, 1); put16(w, 0); put32(w, 0); put32(w, 0);
+    header(w);
     section(w, 1, 1); rec_render(w);
     section(w, 2, 1); off_camera = w->n; rec_camera(w);
     section(w, 4, 1); off_light = w->n; rec_light(w);
@@ -77,7 +77,7 @@ static void test_good(void)
     CHECK(s.n_spheres == 1 && s.n_planes == 1 && s.n_triangles == 1 && s.n_lights == 1 &&
           s.n_materials == 1, "counts");
     CHECK(s.width == 64 && s.height == 48 && s.max_bounces == 1 && (s.flags & SR_SCENE_SHADOWS), "render");
-    CHECK(s.spheres[0].radius == ONE && s.planes[0].k == -ONE && s.triangles[0].flags == 1, "records");
+    CHECK(s.spheres[0].radius == ONE && s.planes[0].k == -ONE && s.triangles[0].flags == SR_TRI_DOUBLE_SIDED, "records");
     CHECK(sr_render_begin(&rc, &s, 64, 48) == 0 && sr_render_line_rgb888(&rc, 24, line) == 0, "renders");
     CHECK(sr_render_line_rgb888(&rc, 48, line) == SR_ERENDER_LINE, "line out of range");
     CHECK(sr_render_begin(&rc, &s, 0, 48) == SR_ERENDER_SIZE, "zero width");
@@ -108,14 +108,18 @@ static void test_header(void)
     w.b[0] = 'X';
     CHECK(load(&w) == SR_EBLOB_MAGIC, "magic");
     build(&w);
-    w.b[4] = 2;
-    CHECK(load(&w) == SR_EBLOB_VERSION, "version 2");
+    w.b[4] = 1;
+    CHECK(load(&w) == SR_EBLOB_VERSION, "version 1 (older)");
+    build(&w);
+    w.b[4] = 3;
+    CHECK(load(&w) == SR_EBLOB_VERSION, "version 3 (newer)");
     build(&w);
     w.b[4] = 0;
     CHECK(load(&w) == SR_EBLOB_VERSION, "version 0");
     build(&w);
-    w.b[6] = 1;
-    CHECK(load(&w) == SR_EBLOB_FLAGS, "flags");
+    w.b[6] = 7;
+    w.b[7] = 1;
+    CHECK(load(&w) == 0, "any minor version of this major loads");
     build(&w);
     set32(w.b + 8, w.n + 1);
     CHECK(load(&w) == SR_EBLOB_LENGTH, "length too big");
@@ -181,6 +185,12 @@ static void test_bitflips(void)
         build(&w);
         w.b[bit / 8] ^= (uint8_t)(1u << (bit % 8));
         err = load(&w);
+        if (bit >= 6 * 8 && bit < 8 * 8) {
+            /* the minor version: any value loads (later minors only add
+             * optional sections) */
+            CHECK(err == 0, "flip of minor-version bit %u: %d", bit, err);
+            continue;
+        }
         CHECK(err < 0, "flip of bit %u not caught", bit);
         if (err < 0) {
             caught++;
@@ -285,7 +295,11 @@ static void test_fields(void)
     expect_field(OFF_RENDER + 4, 0x00000109u, SR_EBLOB_RANGE, "max_bounces 9");
     expect_field(OFF_RENDER + 4, 0x00410101u, SR_EBLOB_RANGE, "scale_log2 65");
     expect_field(OFF_RENDER + 0, 0, SR_EBLOB_RANGE, "width 0 height 0");
-    expect_field(OFF_RENDER + 4, 0x00000201u, SR_EBLOB_RESERVED, "render flag bit 1");
+    expect_field(OFF_RENDER + 4, 0x01000201u, 0, "render flag bit 1 (dither)");
+    expect_field(OFF_RENDER + 4, 0x01000401u, SR_EBLOB_RESERVED, "render flag bit 2");
+    expect_field(OFF_RENDER + 4, 0x00000101u, SR_EBLOB_RANGE, "samples 0");
+    expect_field(OFF_RENDER + 4, 0x09000101u, 0, "samples 9");
+    expect_field(OFF_RENDER + 4, 0x05000101u, SR_EBLOB_RANGE, "samples 5");
     expect_field(off_camera + 0, (uint32_t)(65 * ONE), SR_EBLOB_RANGE, "camera x beyond 64");
     expect_field(off_camera + 72, 0, SR_EBLOB_RANGE, "tan 0");
     expect_field(off_camera + 36, (uint32_t)U1, SR_EBLOB_NORMAL, "f not unit");
@@ -301,7 +315,13 @@ static void test_fields(void)
     expect_field(off_sphere + 12, 0, SR_EBLOB_RANGE, "radius 0");
     expect_field(off_sphere + 12, (uint32_t)-ONE, SR_EBLOB_RANGE, "radius < 0");
     expect_field(off_sphere + 16, 1, SR_EBLOB_INDEX, "sphere material 1");
-    expect_field(off_sphere + 16, 0x00010000u, SR_EBLOB_RESERVED, "sphere reserved");
+    expect_field(off_sphere + 16, 0x00020000u, SR_EBLOB_RESERVED, "sphere flag bit 1");
+    expect_field(off_sphere + 16, 0x00010000u, SR_EBLOB_CSG, "sphere flagged operand, used by no csg node");
+    expect_field(off_mat + 44, (uint32_t)(ONE / 2), 0, "transparency 0.5");
+    expect_field(off_mat + 44, (uint32_t)(ONE + 1), SR_EBLOB_RANGE, "transparency > 1");
+    expect_fields(off_mat + 44, (uint32_t)(ONE / 2), off_mat + 32, (uint32_t)(ONE / 2 + 1), SR_EBLOB_RANGE, "reflect + transparency > 1");
+    expect_field(off_mat + 48, (uint32_t)(ONE - 1), SR_EBLOB_RANGE, "ior below 1");
+    expect_field(off_mat + 48, (uint32_t)(3 * ONE + 1), SR_EBLOB_RANGE, "ior above 3");
     expect_field(off_plane + 4, (uint32_t)(U1 / 2), SR_EBLOB_NORMAL, "plane normal short");
     expect_field(off_plane + 16, 7, SR_EBLOB_INDEX, "plane material 7");
     expect_field(off_tri + 44, (uint32_t)(U1 / 2), SR_EBLOB_NORMAL, "triangle normal short");
