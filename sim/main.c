@@ -41,6 +41,8 @@ static void usage(FILE *to)
             "  --demo                 render the built-in scene (scenes/demo.toml)\n"
             "  --width W, --height H  image size (default: the scene's)\n"
             "  --format rgb888|rgb565 rgb565: what a 16-bit panel shows (default rgb888)\n"
+            "  --samples N            rays per pixel, 1, 4, 9 or 16 (default: the scene's)\n"
+            "  --dither, --no-dither  ordered dither of RGB565 output (default: the scene's)\n"
             "  --no-cull              test every object on every line (same image, slower)\n"
             "  --stats                print rays cast and ray-object tests to stderr\n"
             "  --panel NAME           draw through the panel driver into a virtual panel\n"
@@ -239,6 +241,8 @@ int main(int argc, char **argv)
     const char *panel = NULL;
     long rotation = 0;
     const char *serve = NULL;
+    long samples = 0;   /* 0: the scene's */
+    int dither = -1;    /* -1: the scene's */
 
     memset(&opt, 0, sizeof opt);
     for (i = 1; i < argc; i++) {
@@ -251,6 +255,20 @@ int main(int argc, char **argv)
             opt.demo = 1;
         } else if (!strcmp(a, "--no-cull")) {
             opt.no_cull = 1;
+        } else if (!strcmp(a, "--dither") || !strcmp(a, "--no-dither")) {
+            dither = !strcmp(a, "--dither");
+        } else if (!strcmp(a, "--samples")) {
+            char *end;
+            if (val == NULL) {
+                fprintf(stderr, "scanray-sim: %s needs a value (see --help)\n", a);
+                return 2;
+            }
+            i++;
+            samples = strtol(val, &end, 10);
+            if (*end || !*val || (samples != 1 && samples != 4 && samples != 9 && samples != 16)) {
+                fprintf(stderr, "scanray-sim: --samples: '%s' is not 1, 4, 9 or 16\n", val);
+                return 2;
+            }
         } else if (!strcmp(a, "--stats")) {
             opt.stats = 1;
         } else if (!strcmp(a, "--panel") || !strcmp(a, "--rotation") || !strcmp(a, "--serve")) {
@@ -318,6 +336,13 @@ int main(int argc, char **argv)
     }
     if (sim_load_scene(&scene, opt.scene, opt.demo)) {
         return 2;
+    }
+    /* the options override the scene's render settings for every path */
+    if (samples) {
+        scene.samples = (uint8_t)samples;
+    }
+    if (dither >= 0) {
+        scene.flags = (uint8_t)(dither ? (scene.flags | SR_SCENE_DITHER) : (scene.flags & ~SR_SCENE_DITHER));
     }
     if (panel != NULL) {
         if (!sim_vpanel_known(panel)) {

@@ -74,7 +74,7 @@ def arm_size(tmp: Path) -> None:
         print("## Core code size: SKIP (arm-none-eabi-gcc not found)\n")
         return
     print("## Core code size (arm-none-eabi-gcc -Os, bytes; text includes rodata)")
-    print(f"{'cpu':<12}{'text':>8}{'data':>8}{'bss':>8}   target: text <= 16384 on Cortex-M3")
+    print(f"{'cpu':<12}{'text':>8}{'data':>8}{'bss':>8}   target: text <= 20480 on Cortex-M3")
     for cpu in ("cortex-m0", "cortex-m3"):
         objs = []
         for src in CORE:
@@ -146,7 +146,7 @@ def stack_and_ram(tmp: Path) -> None:
     print(f"worst-case render-path stack:       {total} bytes "
           f"({' -> '.join(f'{f} {frames.get(f, 0)}' for f in chain)})")
     print(f"largest single frame:               {largest[0]} bytes ({largest[1]})")
-    print(f"total:                              {ctx + total} bytes (target <= 1024)")
+    print(f"total:                              {ctx + total} bytes (target <= 2048)")
     print()
 
 

@@ -154,7 +154,7 @@ void sr_app_reset_link(sr_app_t *app)
 
 static uint32_t features(const sr_app_t *app)
 {
-    uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA | SR_LINK_FEAT_RLE;
+    uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA | SR_LINK_FEAT_RLE | SR_LINK_FEAT_OPTIONS;
     if (app->panel != NULL) {
         f |= SR_LINK_FEAT_PANEL;
         if (app->panel->glass_line != NULL) {
@@ -564,12 +564,22 @@ static void send_row(sr_app_t *app, const sr_link_packet_t *req, uint16_t y,
 static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
 {
     uint8_t p[20];
-    uint16_t w, h, y0, count, lpp, y;
+    uint16_t w, h, y0, count, lpp, y, opts, samples, dither;
     uint8_t flags;
     int glass;
     uint32_t t0;
     if (req->len != 12u) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAPTURE needs 12 bytes");
+        return;
+    }
+    opts = sr_link_get16(req->payload + 10);
+    samples = (uint16_t)(opts & SR_LINK_OPT_SAMPLES_MASK);
+    dither = (uint16_t)((opts >> SR_LINK_OPT_DITHER_SHIFT) & 3u);
+    if ((opts & ~(SR_LINK_OPT_SAMPLES_MASK | (3u << SR_LINK_OPT_DITHER_SHIFT))) != 0u ||
+        dither == 3u || (samples != 0u && samples != 1u && samples != 4u && samples != 9u &&
+                         samples != 16u)) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, (int16_t)opts,
+                   "CAPTURE options: samples 1, 4, 9 or 16; dither 0..2");
         return;
     }
     w = sr_link_get16(req->payload);
@@ -595,6 +605,12 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     }
     if (begin_frame(app, req, w, h) != 0) {
         return;
+    }
+    if (samples != 0u) {
+        (void)sr_render_set_samples(&app->rc, (uint8_t)samples);
+    }
+    if (dither != 0u) {
+        sr_render_set_dither(&app->rc, dither == SR_LINK_OPT_DITHER_ON);
     }
     stats_begin(app, 2u, w, h);
     t0 = ticks_now(app);

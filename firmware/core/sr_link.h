@@ -78,6 +78,15 @@ enum sr_link_code {
 #define SR_LINK_FEAT_INSTRUCTIONS 0x08u /* STATS counts instructions, not time */
 #define SR_LINK_FEAT_CAMERA 0x10u       /* CAMERA is supported */
 #define SR_LINK_FEAT_RLE 0x20u          /* CAPTURE flag 0x02 sends LINES_RLE rows */
+#define SR_LINK_FEAT_OPTIONS 0x40u      /* CAPTURE's last u16 holds render options */
+
+/* CAPTURE render options (its last u16): samples in bits 0-4 (0: the
+ * scene's, else 1, 4, 9 or 16), dither in bits 5-6 (0: the scene's, 1 off,
+ * 2 on); other bits 0. */
+#define SR_LINK_OPT_SAMPLES_MASK 0x001Fu
+#define SR_LINK_OPT_DITHER_SHIFT 5u
+#define SR_LINK_OPT_DITHER_OFF 1u
+#define SR_LINK_OPT_DITHER_ON 2u
 
 enum sr_link_error {
     SR_ELINK_NULL = -60,     /* a NULL argument */

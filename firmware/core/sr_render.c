@@ -344,28 +344,40 @@ static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
     out->z = s->horizon.z + sr_mul_unit(s->zenith.z - s->horizon.z, dy);
 }
 
-/* Saturating Q16.16 sum of two non-negative terms. */
+/* Shading sums. A light's term is at most 64 (colour x intensity) x (16
+ * kd + 16 ks) = 2^11 and ambient x colour at most 16, so with up to 15
+ * lights L < 16 + 15 x 2^11 < 2^15 fits Q16.16, and a pixel's colour (the
+ * ray tree's weights, each rounded down, sum to at most 1) stays below L's
+ * bound. With more lights (the simulator takes 32) the sum saturates and L
+ * is capped at SR_L_MAX = 2^14, which differs from the exact colour only
+ * where L's weight is below 2^-14. */
+#define SR_SHADE_SATURATE (SR_MAX_LIGHTS > 15)
+#if SR_SHADE_SATURATE
 static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
 {
     return a > INT32_MAX - b ? INT32_MAX : a + b;
 }
+#define SHADE_ADD(a, b) ((a) = add_sat((a), (b)))
+#else
+#define SHADE_ADD(a, b) ((a) += (b))
+#endif
 
-/* Local shading L at p with facing normal n, base colour c, mirror m.
- * Each light's term is below 64 x (16 + 16) = 2^11; the sum saturates (32
- * white lights of intensity 64 on a material with kd = ks = 16 reach 2^16)
- * and is capped at SR_L_MAX below. */
+/* Local shading L at p with facing normal n, base colour c, mirror m. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                   const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
 {
     const sr_scene_t *s = rc->scene;
     ray_t sh;
     uint16_t i;
+    int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
     L->x = sr_fx_mul(s->ambient, c->x);
     L->y = sr_fx_mul(s->ambient, c->y);
     L->z = sr_fx_mul(s->ambient, c->z);
-    sh.o.x = p->x + sr_mul_unit(s->bias, n->x);
-    sh.o.y = p->y + sr_mul_unit(s->bias, n->y);
-    sh.o.z = p->z + sr_mul_unit(s->bias, n->z);
+    if (shadows) {
+        sh.o.x = p->x + sr_mul_unit(s->bias, n->x);
+        sh.o.y = p->y + sr_mul_unit(s->bias, n->y);
+        sh.o.z = p->z + sr_mul_unit(s->bias, n->z);
+    }
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
         sr_vec3_t lv, term;
@@ -379,7 +391,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         if (ndl <= 0) {
             continue;
         }
-        if ((s->flags & SR_SCENE_SHADOWS) && !far) {
+        if (shadows) {
             rc->rays++;
             if (s->flags & SR_SCENE_GLASS) {
                 vis = visibility(rc, &sh, dist);
@@ -408,16 +420,15 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
             term.y = sr_fx_mul(vis, term.y);
             term.z = sr_fx_mul(vis, term.z);
         }
-        L->x = add_sat(L->x, term.x);
-        L->y = add_sat(L->y, term.y);
-        L->z = add_sat(L->z, term.z);
+        SHADE_ADD(L->x, term.x);
+        SHADE_ADD(L->y, term.y);
+        SHADE_ADD(L->z, term.z);
     }
-    /* Cap: the weights of a ray tree sum to 1, so a capped L keeps every
-     * colour sum below 2^14 (1 + rounding); a pixel differs from the
-     * uncapped one only where L's weight is below 2^-14. */
+#if SR_SHADE_SATURATE
     L->x = L->x > SR_L_MAX ? SR_L_MAX : L->x;
     L->y = L->y > SR_L_MAX ? SR_L_MAX : L->y;
     L->z = L->z > SR_L_MAX ? SR_L_MAX : L->z;
+#endif
 }
 
 /* colour += w bg(d) */
@@ -456,6 +467,15 @@ static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t
     return 1;
 }
 
+/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
+ * d = -n, though m itself is a unit vector. */
+static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
+{
+    m->x = (int32_t)(d->x - (((int64_t)dn * n->x) >> 29));
+    m->y = (int32_t)(d->y - (((int64_t)dn * n->y) >> 29));
+    m->z = (int32_t)(d->z - (((int64_t)dn * n->z) >> 29));
+}
+
 /* One ray of the ray tree: where it starts, its weight and depth. */
 typedef struct {
     ray_t ray;
@@ -464,21 +484,18 @@ typedef struct {
 } node_t;
 
 /* Linear colour of a primary ray: the spec's ray tree, walked depth-first
- * with an explicit stack. Each node pushes at most two children of depth
- * + 1, the reflected one last (popped first), so the stack holds at most
- * one pending child per depth: max_bounces + 1 entries. */
-static void trace(sr_render_t *rc, const ray_t *primary, sr_vec3_t *colour)
+ * with an explicit stack. A node's reflected child is walked next without
+ * a push (it would be pushed last and popped first), its transmitted child
+ * is pushed; so the stack holds at most one pending child per depth
+ * 1..max_bounces, and a mirror chain never touches it. */
+static void trace(sr_render_t *rc, node_t *cur, sr_vec3_t *colour)
 {
     const sr_scene_t *s = rc->scene;
-    node_t stack[SR_MAX_BOUNCES + 1];
-    int sp = 1;
+    node_t stack[SR_MAX_BOUNCES];
+    int sp = 0;
     colour->x = colour->y = colour->z = 0;
-    stack[0].ray = *primary;
-    stack[0].w = SR_FX_ONE;
-    stack[0].depth = 0;
-    while (sp > 0) {
-        node_t nd = stack[--sp];
-        const ray_t *ray = &nd.ray;
+    for (;;) {
+        const ray_t *ray = &cur->ray;
         hit_t h;
         sr_vec3_t p, gn, n, m, L;
         const sr_material_t *mat;
@@ -490,14 +507,14 @@ static void trace(sr_render_t *rc, const ray_t *primary, sr_vec3_t *colour)
         h.sf.part = 0;
         h.index = 0;
         rc->rays++;
-        if (nd.depth == 0) {
+        if (cur->depth == 0) {
             nearest_active(rc, ray, &h);
         } else {
             nearest_all(rc, ray, &h);
         }
         if (h.kind == SR_KIND_NONE) {
-            add_background(s, &ray->d, nd.w, colour);
-            continue;
+            add_background(s, &ray->d, cur->w, colour);
+            goto next;
         }
         sr_geom_at(&p, ray, h.t);
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
@@ -512,60 +529,64 @@ static void trace(sr_render_t *rc, const ray_t *primary, sr_vec3_t *colour)
             n.z = -n.z;
             dn = -dn;
         }
-        /* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31
-         * when d = -n, though m itself is a unit vector */
-        m.x = (int32_t)(ray->d.x - (((int64_t)dn * n.x) >> 29));
-        m.y = (int32_t)(ray->d.y - (((int64_t)dn * n.y) >> 29));
-        m.z = (int32_t)(ray->d.z - (((int64_t)dn * n.z) >> 29));
+        kr = 0;
+        kt = 0;
+        if (cur->depth < s->max_bounces) {
+            kr = mat->kr;
+            kt = mat->kt;
+        }
+        /* m (for highlights and the reflected ray) only when used */
+        if (mat->ks != 0 || kr > 0 || kt > 0) {
+            mirror(&m, &ray->d, &n, dn);
+        }
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
-        kr = nd.depth < s->max_bounces ? mat->kr : 0;
-        kt = nd.depth < s->max_bounces ? mat->kt : 0;
-        wl = sr_fx_mul(nd.w, SR_FX_ONE - kr - kt);
+        wl = sr_fx_mul(cur->w, SR_FX_ONE - kr - kt);
         colour->x += sr_fx_mul(wl, L.x);
         colour->y += sr_fx_mul(wl, L.y);
         colour->z += sr_fx_mul(wl, L.z);
         if (kt > 0) {
             node_t *c = &stack[sp];
+            int go = 1;
             if (far) {
                 /* no ray can start out there: take what it would see */
-                add_background(s, &ray->d, sr_fx_mul(nd.w, kt), colour);
+                add_background(s, &ray->d, sr_fx_mul(cur->w, kt), colour);
+                go = 0;
             } else if (!kind_solid[h.kind]) {
-                /* no thickness: straight on */
-                c->ray.d = ray->d;
-                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
-                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
-                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
-                c->w = sr_fx_mul(nd.w, kt);
-                c->depth = (uint8_t)(nd.depth + 1);
-                sp++;
-            } else if (refract(&ray->d, &n, dn,
-                               sr_dot_unit(&ray->d, &gn) < 0 ? mat->inv_ior : mat->ior,
-                               &c->ray.d)) {
-                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
-                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
-                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
-                c->w = sr_fx_mul(nd.w, kt);
-                c->depth = (uint8_t)(nd.depth + 1);
-                sp++;
-            } else {
+                c->ray.d = ray->d; /* no thickness: straight on */
+            } else if (!refract(&ray->d, &n, dn,
+                                sr_dot_unit(&ray->d, &gn) < 0 ? mat->inv_ior : mat->ior,
+                                &c->ray.d)) {
                 kr += kt; /* total internal reflection */
+                go = 0;
+            }
+            if (go) {
+                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
+                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
+                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
+                c->w = sr_fx_mul(cur->w, kt);
+                c->depth = (uint8_t)(cur->depth + 1);
+                sp++;
             }
         }
         if (kr > 0) {
-            sr_fx_t w = sr_fx_mul(nd.w, kr);
-            node_t *c = &stack[sp];
+            sr_fx_t w = sr_fx_mul(cur->w, kr);
             if (far) {
                 add_background(s, &m, w, colour);
-                continue;
+                goto next;
             }
-            c->ray.o.x = p.x + sr_mul_unit(s->bias, n.x);
-            c->ray.o.y = p.y + sr_mul_unit(s->bias, n.y);
-            c->ray.o.z = p.z + sr_mul_unit(s->bias, n.z);
-            c->ray.d = m;
-            c->w = w;
-            c->depth = (uint8_t)(nd.depth + 1);
-            sp++;
+            cur->ray.o.x = p.x + sr_mul_unit(s->bias, n.x);
+            cur->ray.o.y = p.y + sr_mul_unit(s->bias, n.y);
+            cur->ray.o.z = p.z + sr_mul_unit(s->bias, n.z);
+            cur->ray.d = m;
+            cur->w = w;
+            cur->depth++;
+            continue;
         }
+    next:
+        if (sp == 0) {
+            return;
+        }
+        *cur = stack[--sp];
     }
 }
 
@@ -703,15 +724,17 @@ uint16_t sr_rgb565_dither(uint8_t r, uint8_t g, uint8_t b, uint16_t x, uint16_t 
  * direction before the column term is v0 (see sr_render_begin). */
 static void sample(sr_render_t *rc, const int64_t *v0, int32_t xx, sr_vec3_t *col)
 {
-    ray_t ray;
+    node_t nd;
     sr_vec3_t dv;
     int64_t a = 2 * (int64_t)xx + 1 - (int64_t)rc->width * rc->n;
     dv.x = (int32_t)((v0[0] + a * rc->tr[0]) >> rc->dir_shift);
     dv.y = (int32_t)((v0[1] + a * rc->tr[1]) >> rc->dir_shift);
     dv.z = (int32_t)((v0[2] + a * rc->tr[2]) >> rc->dir_shift);
-    ray.o = rc->scene->camera.position;
-    sr_unit_normalize(&ray.d, &dv);
-    trace(rc, &ray, col);
+    nd.ray.o = rc->scene->camera.position;
+    nd.w = SR_FX_ONE;
+    nd.depth = 0;
+    sr_unit_normalize(&nd.ray.d, &dv);
+    trace(rc, &nd, col);
 }
 
 static sr_fx_t clamp01(sr_fx_t v)
@@ -722,7 +745,7 @@ static sr_fx_t clamp01(sr_fx_t v)
 /* Renders row y into rgb (3 bytes a pixel) or px565. */
 static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
-    ray_t ray;
+    node_t nd;
     int64_t v[3], step[3], rows[4][3];
     uint16_t x;
     int i, j;
@@ -760,9 +783,11 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
             for (i = 0; i < 3; i++) {
                 v[i] += step[i];
             }
-            ray.o = rc->scene->camera.position;
-            sr_unit_normalize(&ray.d, &dv);
-            trace(rc, &ray, &col);
+            nd.ray.o = rc->scene->camera.position;
+            nd.w = SR_FX_ONE;
+            nd.depth = 0;
+            sr_unit_normalize(&nd.ray.d, &dv);
+            trace(rc, &nd, &col);
         } else {
             /* the mean of the clamped samples, rounded (sums < 2^21) */
             int32_t sum[3] = {0, 0, 0}, nn = rc->n * rc->n;

@@ -26,12 +26,14 @@ enum sr_render_error {
 };
 
 /* Index into the per-line cull list (an index within one kind): a byte
- * while the limits allow it. */
-#if SR_MAX_OBJECTS <= 255
+ * while every kind's limit allows it. */
+#define SR_X_BIG(NAME, name, plural, tag, size, max, solid) || ((max) > 256)
+#if !(0 SR_OBJECT_KINDS(SR_X_BIG))
 typedef uint8_t sr_obj_index_t;
 #else
 typedef uint16_t sr_obj_index_t;
 #endif
+#undef SR_X_BIG
 
 typedef struct {
     const sr_scene_t *scene;
