@@ -81,3 +81,39 @@ lint: venv ## ruff over every Python file; cppcheck over the portable C (core, a
 
 TEST_TARGETS += lint
 .PHONY: lint
+
+# The simulator built under ASan + UBSan (the shading-overflow regression
+# test renders through it) and both fuzz targets built once with the
+# simulator's configuration (its larger limits change array sizes and the
+# saturating shading path): `fuzz-simcfg` builds them and runs each briefly.
+SIM_SAN := $(BUILD)/san/scanray-sim
+SIM_SAN_OBJ := $(patsubst %.c,$(BUILD)/san/obj/%.o,$(SIM_SRC))
+
+$(BUILD)/san/obj/%.o: %.c sim/sim_config.h
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(TEST_SAN) -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(SIM_INC) $(SIM_CFLAGS) -MMD -MP -c $< -o $@
+
+$(SIM_SAN): $(SIM_SAN_OBJ) $(BUILD)/sim/obj/demo_blob.o
+	$(CC) $(CFLAGS) $(TEST_SAN) -o $@ $^ $(SIM_LIBS) -lm
+
+sim-san: $(SIM_SAN) ## build the simulator under ASan and UBSan (build/san/scanray-sim)
+ALL_TARGETS += $(SIM_SAN)
+-include $(SIM_SAN_OBJ:.o=.d)
+
+FUZZ_SIMCFG_FLAGS = -DSR_CONFIG='"sim_config.h"' -Isim
+fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits and run each for 5 s (skips without clang unless SCANRAY_REQUIRE_ALL=1)
+	@if ! command -v $(CLANG) >/dev/null; then \
+	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-simcfg: FAIL: $(CLANG) not found"; exit 1; fi; \
+	  echo "fuzz-simcfg: SKIP: $(CLANG) not found"; exit 0; fi; \
+	mkdir -p $(BUILD)/fuzz $(FUZZ_SCENE_CORPUS) && \
+	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_SIMCFG_FLAGS) -o $(BUILD)/fuzz/fuzz_scene_simcfg fuzz/fuzz_scene.c $(CORE_SRC) && \
+	$(CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(FUZZ_SIMCFG_FLAGS) \
+	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $(BUILD)/fuzz/fuzz_link_simcfg fuzz/fuzz_link.c \
+	  $(CORE_SRC) $(APP_SRC) $(DEMO_BLOB_C) && \
+	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
+	$(BUILD)/fuzz/fuzz_scene_simcfg -max_total_time=5 -max_len=8192 $(FUZZ_SCENE_CORPUS) > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
+	$(BUILD)/fuzz/fuzz_link_simcfg -max_total_time=5 -max_len=4096 -timeout=10 fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link_simcfg.log 2>&1 \
+	  && echo "fuzz-simcfg: ok" || { echo "fuzz-simcfg: FAIL (see $(BUILD)/fuzz/fuzz_*_simcfg.log)"; tail -30 $(BUILD)/fuzz/fuzz_*_simcfg.log; exit 1; }
+
+TEST_TARGETS += fuzz-simcfg
+.PHONY: sim-san fuzz-simcfg
