@@ -4,6 +4,15 @@
  * high-water mark can be measured), call main(). Faults land in
  * sr_board_fault() (report and stop) and interrupts in sr_board_irq(n),
  * both defined by each board.
+ *
+ * The first thing Reset_Handler does is point VTOR at this image's vector
+ * table. After a real reset VTOR is 0 and address 0 aliases the image, so
+ * that changes nothing; but a ROM bootloader that jumps to the image
+ * without a reset (the STM32 DFU ROM after `dfu-util ... :leave`) leaves
+ * VTOR, or the memory mapped at 0, pointing at its own table, and the
+ * first interrupt would run the ROM's handler. The table sits at the start
+ * of the image, so it has the 512-byte alignment VTOR needs for 112
+ * entries.
  */
 #include <stdint.h>
 #include "cortexm.h"
@@ -40,10 +49,30 @@ static void fill(uintptr_t from, uintptr_t to, uint32_t value)
     }
 }
 
+static void systick_handler(void)
+{
+    sr_systick_isr();
+}
+
+#define F fault_handler
+__attribute__((section(".vectors"), used)) static const sr_vectors_t vectors = {
+    &_estack,
+    { Reset_Handler, F, F, F, F, F, 0, 0, 0, 0, F, F, 0, F, systick_handler,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
+      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F }
+};
+#undef F
+
 void Reset_Handler(void)
 {
     uintptr_t src = (uintptr_t)&_sidata, dst = (uintptr_t)&_sdata;
     uintptr_t sp;
+    SCB_VTOR = (uint32_t)(uintptr_t)&vectors;
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
     for (; dst < (uintptr_t)&_edata; dst += 4u, src += 4u) {
         *(volatile uint32_t *)dst = *(const volatile uint32_t *)src;
     }
@@ -65,20 +94,3 @@ uint32_t sr_stack_high_water(void)
     return (uint32_t)(top - p);
 }
 
-static void systick_handler(void)
-{
-    sr_systick_isr();
-}
-
-#define F fault_handler
-__attribute__((section(".vectors"), used)) static const sr_vectors_t vectors = {
-    &_estack,
-    { Reset_Handler, F, F, F, F, F, 0, 0, 0, 0, F, F, 0, F, systick_handler,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F,
-      F, F, F, F, F, F, F, F, F, F, F, F, F, F, F, F }
-};
-#undef F
