@@ -1,6 +1,9 @@
 # Board stm32f411-blackpill: WeAct Black Pill (STM32F411CE, 25 MHz HSE).
 #   make firmware BOARD=stm32f411-blackpill [PANEL=...] [ROTATION=0] [LINK_BAUD=115200]
-# (LINK_BAUD=921600 captures 8x faster; then give the host --baud 921600)
+#                 [SPI_HZ=...]
+# (LINK_BAUD=921600 captures 8x faster; then give the host --baud 921600;
+# SPI_HZ caps the panel clock below the panel's limit, e.g. 25000000 over
+# long jumper wires: the fastest of 100 MHz / 2, 4, ... 256 not above it)
 #   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash]
 # Built (and size-checked) in CI; flashing and running need the board.
 include firmware/boards/boards.mk
@@ -8,9 +11,10 @@ include firmware/boards/boards.mk
 F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
 LINK_BAUD ?= 115200
+SPI_HZ ?= 0
 
 fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
-	@$(call fw_make,stm32f411-blackpill) LINK_BAUD=$(LINK_BAUD)
+	@$(call fw_make,stm32f411-blackpill) LINK_BAUD=$(LINK_BAUD) SPI_HZ=$(SPI_HZ)
 
 # dfu-util: hold BOOT0, tap NRST, release BOOT0 (the ROM bootloader's DFU
 # on the USB-C port), then flash; st-flash: an ST-Link on SWDIO/SWCLK.
