@@ -3,7 +3,8 @@
 - linux-spidev against libgpiod v1 (the installed libgpiod-dev) and against
   the v2 API (libgpiod 2.x C sources as vendored in PyPI's `gpiod` sdist,
   compiled here into a static library) - both link and run far enough to
-  report their GPIO API and a clear error for a missing chip;
+  report their GPIO API and a clear error for a missing chip, a label no
+  chip has, and (on a machine without GPIO chips) the default chip;
 - stm32f411-blackpill links and fits the STM32F411CE (512 KiB flash,
   128 KiB RAM) with a 16 KiB scene capacity; mps2-an385 links; lm3s6965evb
   fits its 256 KiB / 64 KiB with an 8 KiB scene capacity;
@@ -55,6 +56,7 @@ def test_linux_spidev_libgpiod_v1() -> None:
     r = _run([str(exe), "--gpiochip", "gpiochip77"])
     assert r.returncode == 1
     assert "GPIO chip gpiochip77" in r.stderr and "gpiodetect" in r.stderr
+    _check_chip_choice(exe)
 
 
 @pytest.fixture(scope="module")
@@ -107,6 +109,20 @@ def test_linux_spidev_libgpiod_v2(libgpiod_v2: tuple[Path, Path]) -> None:
     r = _run([str(exe), "--gpiochip", "gpiochip77"])
     assert r.returncode == 1
     assert "/dev/gpiochip77" in r.stderr and "gpiodetect" in r.stderr
+    r = _run([str(exe), "--gpiochip", "pinctrl-nowhere"])
+    assert r.returncode == 1
+    assert "GPIO chip pinctrl-nowhere: no chip has that name or label" in r.stderr, r.stderr
+    _check_chip_choice(exe)
+
+
+def _check_chip_choice(exe: Path) -> None:
+    """--help names the label order and mode 3; with no chips in /dev the
+    default falls back to gpiochip0 and says so."""
+    out = _run([str(exe), "--help"]).stdout
+    assert "pinctrl-rp1" in out and "SPI mode 0..3 [3" in out, out
+    if not list(Path("/dev").glob("gpiochip*")):
+        r = _run([str(exe)])
+        assert r.returncode == 1 and "gpiochip0" in r.stderr, r.stderr
 
 
 def test_linux_spidev_rejects_bad_options() -> None:

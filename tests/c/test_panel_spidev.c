@@ -5,14 +5,22 @@
  * GPIO lines. The fake spidev feeds every byte, with the DC level the fake
  * GPIO holds at that moment, into the virtual panel decoder, so the whole
  * path - sr_mipi -> lx_bus -> lx_spi -> ioctl - must produce a correct
- * glass, for a bufsiz that splits lines and commands oddly.
+ * glass, for a bufsiz that splits lines and commands oddly (an odd bufsiz
+ * is rounded down to even: no pixel split between transfers, where CS may
+ * toggle). The default GPIO chip is chosen by label (lx_gpio_pick) over
+ * the chip lists of real boards, and the /dev scan (lx_gpio_list) over a
+ * scratch directory.
  */
 #include <errno.h>
 #include <linux/spi/spidev.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "../../firmware/boards/linux-spidev/lx_spi.c"
 #include "../../firmware/boards/linux-spidev/lx_bus.c"
+#include "../../firmware/boards/linux-spidev/lx_gpio_chips.c"
 #include "sr_panel.h"
 #include "sr_vpanel.h"
 #include "sr_test.h"
@@ -29,6 +37,8 @@ static struct {
     int dc, reset, bl;    /* fake GPIO levels */
     int pin_fail;
     uint32_t bytes;
+    uint8_t last_cmd;
+    uint32_t odd_pixel_transfers; /* pixel data (after RAMWR) of odd length */
 } fk;
 
 static int f_open(const char *path, int flags)
@@ -86,8 +96,12 @@ static int f_ioctl(int fd, unsigned long req, void *arg)
         if (fk.dc == 0) {
             for (i = 0; i < t->len; i++) {
                 sr_vpanel_cmd(&vp, p[i]);
+                fk.last_cmd = p[i];
             }
         } else {
+            if (fk.last_cmd == 0x2Cu && (t->len & 1u)) {
+                fk.odd_pixel_transfers++;
+            }
             sr_vpanel_data(&vp, p, t->len);
         }
         return (int)t->len;
@@ -189,6 +203,76 @@ static long run(const char *name, uint8_t r, uint32_t bufsiz, int *err_out)
     return bad;
 }
 
+/* lx_gpio_pick over the chips of real boards (gpiodetect's names and labels). */
+static void test_gpio_pick(void)
+{
+    /* Raspberry Pi 5, kernel before ~6.6.45: the header is gpiochip4 */
+    static const char *const pi5_names[] = { "gpiochip0", "gpiochip1", "gpiochip2", "gpiochip3",
+                                             "gpiochip4" };
+    static const char *const pi5_labels[] = { "gpio-brcmstb@107d508500", "gpio-brcmstb@107d508520",
+                                              "gpio-brcmstb@107d517c00", "gpio-brcmstb@107d517c20",
+                                              "pinctrl-rp1" };
+    /* Raspberry Pi 5, later kernels: renumbered, the header is gpiochip0 */
+    static const char *const pi5n_names[] = { "gpiochip0", "gpiochip10", "gpiochip11" };
+    static const char *const pi5n_labels[] = { "pinctrl-rp1", "gpio-brcmstb@107d508500",
+                                               "gpio-brcmstb@107d508520" };
+    /* Raspberry Pi 4: the expander comes first on some kernels */
+    static const char *const pi4_names[] = { "gpiochip0", "gpiochip1" };
+    static const char *const pi4_labels[] = { "raspberrypi-exp-gpio", "pinctrl-bcm2711" };
+    /* Raspberry Pi 3 */
+    static const char *const pi3_names[] = { "gpiochip0", "gpiochip1" };
+    static const char *const pi3_labels[] = { "pinctrl-bcm2835", "raspberrypi-exp-gpio" };
+    /* another SBC: no known label, gpiochip0 */
+    static const char *const other_names[] = { "gpiochip1", "gpiochip0" };
+    static const char *const other_labels[] = { "1f02c00.pinctrl", "300b000.pinctrl" };
+    /* a label unreadable (NULL), and no gpiochip0 */
+    static const char *const none_names[] = { "gpiochip2", "gpiochip3" };
+    static const char *const none_labels[] = { NULL, "foo" };
+    /* both an RP1 and a BCM2711 label: the RP1 (the Pi 5) wins */
+    static const char *const both_names[] = { "gpiochip0", "gpiochip1" };
+    static const char *const both_labels[] = { "pinctrl-bcm2711", "pinctrl-rp1" };
+    CHECK(lx_gpio_pick(pi5_names, pi5_labels, 5) == 4, "Pi 5, old kernel: gpiochip4");
+    CHECK(lx_gpio_pick(pi5n_names, pi5n_labels, 3) == 0, "Pi 5, new kernel: gpiochip0");
+    CHECK(lx_gpio_pick(pi4_names, pi4_labels, 2) == 1, "Pi 4: the pinctrl-bcm2711 chip");
+    CHECK(lx_gpio_pick(pi3_names, pi3_labels, 2) == 0, "Pi 3: pinctrl-bcm2835");
+    CHECK(lx_gpio_pick(other_names, other_labels, 2) == 1, "other: the one named gpiochip0");
+    CHECK(lx_gpio_pick(none_names, none_labels, 2) == -1, "none: -1 (the caller tries gpiochip0)");
+    CHECK(lx_gpio_pick(both_names, both_labels, 2) == 1, "pinctrl-rp1 before pinctrl-bcm2711");
+    CHECK(lx_gpio_pick(pi5_names, pi5_labels, 0) == -1, "no chips");
+}
+
+/* lx_gpio_list: only gpiochipN entries, in numeric order. */
+static void test_gpio_list(void)
+{
+    static const char *const files[] = { "gpiochip10", "gpiochip4", "gpiomem", "gpiochip0",
+                                         "gpiochipX", "gpiochip", "gpiochip2x" };
+    char dir[] = "/tmp/test_gpio_list.XXXXXX";
+    char path[96];
+    char names[8][LX_GPIO_NAME_MAX];
+    size_t i, n;
+    CHECK(mkdtemp(dir) != NULL, "mkdtemp");
+    for (i = 0; i < sizeof files / sizeof files[0]; i++) {
+        FILE *f;
+        snprintf(path, sizeof path, "%s/%s", dir, files[i]);
+        f = fopen(path, "w");
+        CHECK(f != NULL, "create %s", path);
+        if (f != NULL) {
+            fclose(f);
+        }
+    }
+    n = lx_gpio_list(dir, names, 8);
+    CHECK(n == 3 && !strcmp(names[0], "gpiochip0") && !strcmp(names[1], "gpiochip4") &&
+          !strcmp(names[2], "gpiochip10"), "listed %zu: %s %s %s", n, n > 0 ? names[0] : "",
+          n > 1 ? names[1] : "", n > 2 ? names[2] : "");
+    CHECK(lx_gpio_list(dir, names, 2) == 2, "at most max");
+    CHECK(lx_gpio_list("/nonexistent-dir", names, 8) == 0, "no directory: none");
+    for (i = 0; i < sizeof files / sizeof files[0]; i++) {
+        snprintf(path, sizeof path, "%s/%s", dir, files[i]);
+        unlink(path);
+    }
+    rmdir(dir);
+}
+
 int main(void)
 {
     lx_spi_t spi;
@@ -227,6 +311,18 @@ int main(void)
           fk.max_len);
     bad = run("st7789-135x240", 2, 4096u, &err);
     CHECK(err == 0 && bad == 0, "st7789-135x240 rot 2 bufsiz 4096: err %d, %ld differ", err, bad);
+    bad = run("st7789-240x240", 0, 333u, &err);
+    CHECK(err == 0 && bad == 0, "st7789 bufsiz 333: err %d, %ld differ", err, bad);
+    CHECK(fk.max_len == 332u && fk.odd_pixel_transfers == 0,
+          "bufsiz 333 is used as 332: no pixel split (largest %u, %u odd pixel transfers)",
+          fk.max_len, fk.odd_pixel_transfers);
+    bad = run("ili9341-240x320", 0, 101u, &err);
+    CHECK(err == 0 && bad == 0 && fk.max_len == 100u && fk.odd_pixel_transfers == 0,
+          "bufsiz 101: err %d, %ld differ, largest %u, %u odd pixel transfers", err, bad,
+          fk.max_len, fk.odd_pixel_transfers);
+
+    test_gpio_pick();
+    test_gpio_list();
 
     /* failures surface as bus errors */
     memset(&fk, 0, sizeof fk);

@@ -11,7 +11,7 @@ GPIOD_LIBS ?= $(or $(shell pkg-config --libs libgpiod 2>/dev/null),-lgpiod)
 LX_OUT     ?= $(FW)/linux-spidev
 LX_BIN     := $(LX_OUT)/scanray-spidev
 LX_SRC     := $(LX_DIR)/main.c $(LX_DIR)/lx_bus.c $(LX_DIR)/lx_link.c $(LX_DIR)/lx_spi.c \
-              $(LX_DIR)/lx_gpio_v$(GPIOD_API).c
+              $(LX_DIR)/lx_gpio_chips.c $(LX_DIR)/lx_gpio_v$(GPIOD_API).c
 HAVE_GPIOD := $(shell pkg-config --exists libgpiod 2>/dev/null && echo 1)
 
 # One compiler run over every source (the portable lists are only known

@@ -13,9 +13,14 @@
 
 typedef struct lx_gpio lx_gpio_t;
 
-/* Open chip ("gpiochip0", "/dev/gpiochip0" or, with v1, a label). Returns
- * NULL with a sentence in err. */
+/* Open chip: a name ("gpiochip4"), a path ("/dev/gpiochip4") or a label
+ * ("pinctrl-rp1"); NULL: the default chip, lx_gpio_pick over the chips
+ * there are. Returns NULL with a sentence in err (also when the chip's
+ * info cannot be read). */
 lx_gpio_t *lx_gpio_open(const char *chip, const char *consumer, char *err, size_t errlen);
+
+/* What was opened, for the start-up line: "gpiochip4 [pinctrl-rp1], 54 lines". */
+const char *lx_gpio_describe(const lx_gpio_t *g);
 
 /* Request line `offset` as an output at `initial` in `slot` (0..3).
  * Returns 0, or -1 with a sentence in err (no such line, line busy and
@@ -31,5 +36,23 @@ void lx_gpio_close(lx_gpio_t *g);
 
 /* "libgpiod v1" or "libgpiod v2". */
 const char *lx_gpio_api(void);
+
+/* ---- shared by both APIs (lx_gpio_chips.c) ---- */
+
+/* The default chip among n (names[i] "gpiochipN", labels[i] its label,
+ * NULL if unreadable): the header's GPIOs are the SoC's pin controller,
+ * so the first label of LX_GPIO_LABELS any chip has (lowest index on a
+ * tie), else the chip named gpiochip0, else -1. On a Raspberry Pi 5 with
+ * a kernel before ~6.6.45 the header is gpiochip4 (pinctrl-rp1), and
+ * gpiochip0 (gpio-brcmstb) has lines 18, 25 and 27 too, so a fixed
+ * "gpiochip0" would open without error and drive nothing on the header. */
+#define LX_GPIO_LABELS { "pinctrl-rp1", "pinctrl-bcm2711", "pinctrl-bcm2835" }
+int lx_gpio_pick(const char *const *names, const char *const *labels, size_t n);
+
+/* The GPIO chips in dir (normally "/dev"): up to max names "gpiochipN"
+ * into names[i] (LX_GPIO_NAME_MAX each), in order of N. Returns how many. */
+#define LX_GPIO_NAME_MAX 32
+#define LX_GPIO_CHIPS_MAX 32
+size_t lx_gpio_list(const char *dir, char (*names)[LX_GPIO_NAME_MAX], size_t max);
 
 #endif

@@ -63,7 +63,9 @@ int lx_spi_open(lx_spi_t *spi, const lx_sys_t *sys, const char *path, uint8_t mo
         return -1;
     }
     spi->speed_hz = speed_hz;
-    spi->bufsiz = bufsiz ? bufsiz : lx_spi_bufsiz();
+    /* even: a transfer boundary (where the controller's CS may toggle)
+     * never falls inside an RGB565 pixel */
+    spi->bufsiz = (bufsiz ? bufsiz : lx_spi_bufsiz()) & ~1u;
     return 0;
 }
 

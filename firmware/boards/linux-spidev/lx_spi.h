@@ -30,7 +30,8 @@ typedef struct {
 } lx_spi_t;
 
 /* Open path (e.g. /dev/spidev0.0) in mode 0..3 at speed_hz, transfers of at
- * most bufsiz bytes (0: read the spidev module parameter, else 4096).
+ * most bufsiz bytes (0: read the spidev module parameter, else 4096),
+ * rounded down to even so that no pixel is split between transfers.
  * Returns 0, or -1 with a sentence in err. */
 int lx_spi_open(lx_spi_t *spi, const lx_sys_t *sys, const char *path, uint8_t mode,
                 uint32_t speed_hz, uint32_t bufsiz, char *err, size_t errlen);

@@ -36,9 +36,13 @@ static void usage(FILE *to)
             "options (defaults in brackets):\n"
             "  --spi DEV          spidev device [/dev/spidev0.0]\n"
             "  --speed HZ         SPI clock [the panel's limit, at most 32000000]\n"
-            "  --mode N           SPI mode 0..3 [0; 3 for ST7789 modules without CS]\n"
-            "  --bufsiz N         largest SPI transfer [spidev's bufsiz, usually 4096]\n"
-            "  --gpiochip CHIP    GPIO chip [gpiochip0]\n"
+            "  --mode N           SPI mode 0..3 [3: ST7789 modules without CS need it,\n"
+            "                     the ILI9341 takes it too (as on the STM32 port)]\n"
+            "  --bufsiz N         largest SPI transfer, rounded down to even [spidev's\n"
+            "                     bufsiz, usually 4096]\n"
+            "  --gpiochip CHIP    GPIO chip: name, path or label [the chip labelled\n"
+            "                     pinctrl-rp1, else pinctrl-bcm2711, else pinctrl-bcm2835\n"
+            "                     (the Raspberry Pi 5, 4, 3 header), else gpiochip0]\n"
             "  --dc N             DC line offset [25]\n"
             "  --reset N          RESET line offset, -1 for none [27]\n"
             "  --backlight N      backlight line offset, -1 for none [18]\n"
@@ -77,11 +81,11 @@ static int parse(int argc, char **argv, options_t *o)
 {
     int i;
     o->spi = "/dev/spidev0.0";
-    o->chip = "gpiochip0";
+    o->chip = NULL; /* lx_gpio_pick's choice */
     o->panel = "st7789-240x240";
     o->link = "tcp:4444";
     o->speed = 0;
-    o->mode = 0;
+    o->mode = 3;
     o->bufsiz = 0;
     o->dc = 25;
     o->reset = 27;
@@ -243,8 +247,8 @@ int main(int argc, char **argv)
     if (o.virt) {
         fprintf(stderr, "scanray-spidev: %s, virtual (no SPI, no GPIO)\n", o.panel);
     } else {
-        fprintf(stderr, "scanray-spidev: %s on %s at %ld Hz, mode %ld, %s\n", o.panel, o.spi,
-                o.speed, o.mode, lx_gpio_api());
+        fprintf(stderr, "scanray-spidev: %s on %s at %ld Hz, mode %ld; GPIO %s (%s)\n", o.panel,
+                o.spi, o.speed, o.mode, lx_gpio_describe(gpio), lx_gpio_api());
     }
     panel.ctx = &dev;
     panel.width = dev.width;
