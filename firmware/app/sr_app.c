@@ -31,7 +31,13 @@
  * takes the pixels straight from the line buffer, so no frame (and no
  * packet) is ever held in RAM. With the RLE flag each row is first
  * PackBits-coded into a one-row buffer and sent coded only if that is
- * shorter.
+ * shorter. With SHOW (and a panel that is not glass, where the frame is
+ * drawn first and then read back) each row also goes to the panel; a
+ * panel frame has to start at row 0, so rows above y0 (a host asking
+ * again for rows it lost) are rendered to the panel first, unstreamed,
+ * with PROGRESS. Every way out of a capture - a render or panel error, a
+ * closed link - ends the panel frame it began, so the next RENDER or
+ * CAPTURE finds the panel idle.
  *
  * STATS: the board's counter is read around each sr_render_line*() call
  * only, so the figure is rendering work, not link or bus time.
@@ -561,12 +567,39 @@ static void send_row(sr_app_t *app, const sr_link_packet_t *req, uint16_t y,
     (void)sr_link_tx_end(&app->tx);
 }
 
+/* SHOW: begin the panel frame and draw rows 0..y0-1 into it (rendered,
+ * not streamed). 0, or -1 with the error sent and no frame left open. */
+static int show_begin(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h,
+                      uint16_t y0)
+{
+    sr_panel_t *pn = app->panel;
+    uint16_t y;
+    if (pn->begin(pn->ctx, w, h) != 0) {
+        send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "panel begin failed");
+        return -1;
+    }
+    for (y = 0; y < y0; y++) {
+        uint16_t *buf = app->line[y & 1u];
+        if (render_line(app, y, buf) != 0 || pn->line(pn->ctx, y, buf, w) != 0) {
+            (void)pn->end(pn->ctx);
+            send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "rendering to the panel failed");
+            return -1;
+        }
+        if ((y % LINES_PER_PROGRESS) == LINES_PER_PROGRESS - 1u) {
+            uint8_t p[2];
+            sr_link_put16(p, y);
+            send(app, SR_PKT_PROGRESS, req->seq, p, 2);
+        }
+    }
+    return 0;
+}
+
 static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
 {
     uint8_t p[20];
     uint16_t w, h, y0, count, lpp, y;
     uint8_t flags;
-    int glass;
+    int glass, show;
     uint32_t t0;
     if (req->len != 12u) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAPTURE needs 12 bytes");
@@ -601,6 +634,11 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     if (glass && frame_to_panel(app, req, w, h, 1) != 0) {
         return;
     }
+    /* show: a panel frame is open and must be ended on every way out */
+    show = !glass && (flags & CAPTURE_SHOW) != 0u;
+    if (show && show_begin(app, req, w, h, y0) != 0) {
+        return;
+    }
     for (y = y0; y < y0 + count; y++) {
         uint16_t *buf = app->line[y & 1u];
         uint16_t k = (uint16_t)(y - y0);
@@ -614,14 +652,19 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
                 if (app->tx.open) {
                     (void)sr_link_tx_end(&app->tx); /* short: the host drops it */
                 }
+                if (show) {
+                    (void)app->panel->end(app->panel->ctx);
+                }
                 send_error(app, req->seq, SR_LINK_ERR_RENDER, 0, "render_line failed");
                 return;
             }
-            if ((flags & CAPTURE_SHOW) != 0u) {
-                if (k == 0u) {
-                    (void)app->panel->begin(app->panel->ctx, w, h);
+            if (show && app->panel->line(app->panel->ctx, y, buf, w) != 0) {
+                if (app->tx.open) {
+                    (void)sr_link_tx_end(&app->tx);
                 }
-                (void)app->panel->line(app->panel->ctx, y, buf, w);
+                (void)app->panel->end(app->panel->ctx);
+                send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "drawing on the panel failed");
+                return;
             }
         }
         if ((flags & CAPTURE_RLE) != 0u) {
@@ -641,11 +684,15 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
             }
         }
         if (app->closed) {
+            if (show) {
+                (void)app->panel->end(app->panel->ctx);
+            }
             return;
         }
     }
-    if (!glass && (flags & CAPTURE_SHOW) != 0u) {
-        (void)app->panel->end(app->panel->ctx);
+    if (show && app->panel->end(app->panel->ctx) != 0) {
+        send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "panel end failed");
+        return;
     }
     if (!glass) {
         app->st_frame_ticks = ticks_now(app) - t0;

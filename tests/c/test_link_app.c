@@ -13,6 +13,12 @@
  * Q16.16 conversion at several scene scales (scale_log2 -20 .. +10: a
  * kilometre and a millimetre scene), its rounding and its range checks;
  * a bad upload leaves the old scene; a failing write closes the loop.
+ * CAPTURE with SHOW, on a fake panel as strict as the real driver (begin
+ * refused while a frame is open, rows only in order from 0): a capture cut
+ * off by a closed link leaves the panel idle for the next RENDER, a
+ * capture of rows y0.. (a host asking again) still draws the whole frame
+ * from row 0, and a panel error during SHOW is reported and the frame
+ * ended.
  */
 #include <math.h>
 #include <stdint.h>
@@ -42,6 +48,7 @@ static sr_app_t app;
 static uint8_t in_buf[1 << 16];
 static uint32_t in_n, in_pos;
 static int fail_writes;
+static long write_budget = -1; /* bytes until writes start failing (-1: never) */
 static sr_link_rx_t out_rx;
 static uint8_t out_rxbuf[70000];
 
@@ -76,6 +83,14 @@ static int32_t t_write(void *ctx, const uint8_t *buf, uint32_t n)
     (void)ctx;
     if (fail_writes) {
         return -1;
+    }
+    if (write_budget >= 0) {
+        if ((long)n > write_budget) {
+            write_budget = 0;
+            fail_writes = 1;
+            return -1;
+        }
+        write_budget -= (long)n;
     }
     for (i = 0; i < n; i++) {
         sr_link_packet_t p;
@@ -133,6 +148,9 @@ typedef struct {
     uint16_t begun_w, begun_h, lines, next_y;
     const uint16_t *last_px;
     int order_ok, alternate_ok, ended;
+    int fail_line; /* line() of this row fails (-1: none) */
+    int open;      /* a frame is open: begin() refused, as the driver does */
+    int refused;   /* begin() or line() calls refused */
     uint16_t glass[64][64];
     uint16_t shown[64][64];
 } fpanel_t;
@@ -141,6 +159,11 @@ static fpanel_t fp;
 static int fp_begin(void *ctx, uint16_t w, uint16_t h)
 {
     fpanel_t *p = ctx;
+    if (p->open) {
+        p->refused++;
+        return -107; /* as SR_EPANEL_STATE */
+    }
+    p->open = 1;
     p->begun_w = w;
     p->begun_h = h;
     p->lines = 0;
@@ -155,8 +178,13 @@ static int fp_begin(void *ctx, uint16_t w, uint16_t h)
 static int fp_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
 {
     fpanel_t *p = ctx;
-    if (y != p->next_y || w != p->begun_w) {
+    if ((int)y == p->fail_line) {
+        return -1;
+    }
+    if (!p->open || y != p->next_y || w != p->begun_w) {
         p->order_ok = 0;
+        p->refused++;
+        return -108; /* as SR_EPANEL_LINE: the driver takes rows in order from 0 */
     }
     if (px == p->last_px) {
         p->alternate_ok = 0; /* must not reuse the buffer that may still be on the bus */
@@ -172,7 +200,9 @@ static int fp_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
 
 static int fp_end(void *ctx)
 {
-    ((fpanel_t *)ctx)->ended = 1;
+    fpanel_t *p = ctx;
+    p->ended = 1;
+    p->open = 0;
     return 0;
 }
 
@@ -252,14 +282,15 @@ static int unrle(const uint8_t *p, uint32_t n, uint16_t *out, uint16_t w)
     return k == w ? 0 : -1;
 }
 
-static int capture_flags(uint16_t w, uint16_t h, uint8_t lpp, uint8_t flags, uint16_t out[][64])
+static int capture_rows(uint16_t w, uint16_t h, uint16_t y0, uint16_t count, uint8_t lpp,
+                        uint8_t flags, uint16_t out[][64])
 {
     uint8_t req[12];
     int i, lines = 0;
     sr_link_put16(req, w);
     sr_link_put16(req + 2, h);
-    sr_link_put16(req + 4, 0);
-    sr_link_put16(req + 6, 0);
+    sr_link_put16(req + 4, y0);
+    sr_link_put16(req + 6, count);
     req[8] = lpp;
     req[9] = flags;
     sr_link_put16(req + 10, 0);
@@ -286,6 +317,11 @@ static int capture_flags(uint16_t w, uint16_t h, uint8_t lpp, uint8_t flags, uin
         }
     }
     return lines;
+}
+
+static int capture_flags(uint16_t w, uint16_t h, uint8_t lpp, uint8_t flags, uint16_t out[][64])
+{
+    return capture_rows(w, h, 0, 0, lpp, flags, out);
 }
 
 static int capture(uint16_t w, uint16_t h, uint8_t lpp, uint16_t out[][64])
@@ -575,8 +611,84 @@ static void test_write_failure_closes(void)
     CHECK(n_got == 1, "answers again after reset_link");
 }
 
+/* ---- CAPTURE with SHOW ---- */
+
+/* Rows of what the panel shows that differ from `direct` (w x h). */
+static int shown_differs(uint16_t w, uint16_t h)
+{
+    uint16_t y;
+    int bad = 0;
+    for (y = 0; y < h; y++) {
+        bad += memcmp(fp.shown[y], direct[y], (size_t)w * 2u) != 0;
+    }
+    return bad;
+}
+
+static void test_capture_show(void)
+{
+    static sr_panel_t panel;
+    uint8_t req[4];
+    int n, y, bad;
+    panel.ctx = &fp;
+    panel.width = 24;
+    panel.height = 20;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = NULL;
+    start(&panel);
+    render_direct(&app.scene, 24, 20);
+
+    /* the link closes mid-capture: the panel frame is ended all the same */
+    write_budget = 300; /* a few rows of 48 bytes */
+    capture_rows(24, 20, 0, 0, 1, 0x01, rows);
+    CHECK(app.closed, "the capture stopped on the failed write");
+    CHECK(!fp.open && fp.ended, "the panel frame was ended");
+    write_budget = -1;
+    fail_writes = 0;
+    sr_app_reset_link(&app);
+    sr_link_rx_reset(&out_rx); /* a new connection: the cut-off frame is gone */
+    memset(fp.shown, 0, sizeof fp.shown);
+    sr_link_put16(req, 24);
+    sr_link_put16(req + 2, 20);
+    call(SR_PKT_RENDER, 70, req, 4);
+    CHECK(n_got == 1 && got[0].type == (SR_PKT_RENDER | SR_PKT_RESPONSE),
+          "RENDER after a cut-off SHOW capture works (error %d)", last_error());
+    CHECK(shown_differs(24, 20) == 0 && fp.refused == 0, "and draws the frame");
+
+    /* rows 7.. only (a host asking again for rows it lost): streamed from
+     * row 7, drawn on the panel from row 0 */
+    memset(fp.shown, 0, sizeof fp.shown);
+    memset(rows, 0, sizeof rows);
+    n = capture_rows(24, 20, 7, 0, 4, 0x01, rows);
+    CHECK(n == 4, "rows 7..19 at 4 a packet: %d packets (error %d)", n, last_error());
+    for (y = 7, bad = 0; y < 20; y++) {
+        bad += memcmp(rows[y], direct[y], 48) != 0;
+    }
+    CHECK(bad == 0 && rows[6][0] == 0 && rows[6][1] == 0, "the rows streamed are 7..19");
+    bad = shown_differs(24, 20);
+    CHECK(bad == 0 && fp.lines == 20 && fp.refused == 0 && fp.ended,
+          "SHOW from row 7 draws the whole frame: %d rows differ, %u drawn, %d refused", bad,
+          fp.lines, fp.refused);
+
+    /* a panel error during SHOW is reported and the frame ended */
+    fp.fail_line = 5;
+    n = capture_rows(24, 20, 0, 0, 1, 0x01, rows);
+    CHECK(n == -1 && last_error() == SR_LINK_ERR_PANEL && fp.ended && !fp.open,
+          "panel line error: PANEL error (%d), frame ended (%d)", last_error(), fp.ended);
+    fp.fail_line = 3;
+    n = capture_rows(24, 20, 10, 0, 1, 0x01, rows);
+    CHECK(n == -1 && last_error() == SR_LINK_ERR_PANEL && fp.ended && !fp.open,
+          "panel error drawing rows above y0: PANEL error (%d), frame ended", last_error());
+    fp.fail_line = -1;
+    n = capture_rows(24, 20, 10, 0, 1, 0x01, rows);
+    CHECK(n == 10 && fp.lines == 20 && fp.order_ok && fp.ended && fp.refused == 0,
+          "rows 10.. with SHOW: 10 streamed (%d), 20 drawn in order (%u)", n, fp.lines);
+}
+
 int main(void)
 {
+    fp.fail_line = -1;
     test_hello();
     test_garbage();
     test_capture();
@@ -585,6 +697,7 @@ int main(void)
     test_camera_units();
     test_bad_upload_keeps_scene();
     test_write_failure_closes();
+    test_capture_show();
     CHECK(bad_out == 0, "the app never wrote a damaged frame");
     return sr_test_done("test_link_app");
 }
