@@ -31,7 +31,11 @@ PROBE_C = r"""
 
 void sr_board_fault(uint32_t exception);
 void sr_board_irq(uint32_t irq);
-void sr_board_fault(uint32_t exception) { sr_sh_put_dec("probe: fault ", exception); sr_sh_exit(0); }
+void sr_board_fault(uint32_t exception)
+{
+    sr_sh_put_dec("probe: fault ", exception);
+    sr_sh_exit(0);
+}
 void sr_board_irq(uint32_t irq) { sr_sh_put_dec("probe: irq ", irq); sr_sh_exit(0); }
 
 int main(void)
@@ -100,7 +104,8 @@ def _build(tmp_path: Path) -> tuple[Path, Path]:
     (tmp_path / "rom.S").write_text(ROM_S)
     rom_elf = tmp_path / "rom.elf"
     subprocess.run([cc, "-mcpu=cortex-m3", "-mthumb", "-nostdlib", "-nostartfiles",
-                    f"-Wl,-Ttext={ROM_AT:#x}", f"-Wl,--defsym=APP_RESET={syms['Reset_Handler'] | 1:#x}",
+                    f"-Wl,-Ttext={ROM_AT:#x}",
+                    f"-Wl,--defsym=APP_RESET={syms['Reset_Handler'] | 1:#x}",
                     "-Wl,-e,rom_reset", "-Wl,--no-warn-rwx-segments", str(tmp_path / "rom.S"),
                     "-o", str(rom_elf)], check=True)
     rom = tmp_path / "rom.bin"

@@ -10,6 +10,7 @@ include firmware/boards/boards.mk
 
 F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
+DFU_UTIL ?= dfu-util
 LINK_BAUD ?= 115200
 SPI_HZ ?= 0
 
@@ -17,14 +18,17 @@ fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
 	@$(call fw_make,stm32f411-blackpill) LINK_BAUD=$(LINK_BAUD) SPI_HZ=$(SPI_HZ)
 
 # dfu-util: hold BOOT0, tap NRST, release BOOT0 (the ROM bootloader's DFU
-# on the USB-C port), then flash; st-flash: an ST-Link on SWDIO/SWCLK.
+# on the USB-C port), then flash; the image starts at once (:leave), and
+# dfu_flash.py takes dfu-util 0.9's exit 74 after a complete download for
+# the success it is. st-flash: an ST-Link on SWDIO/SWCLK.
 flash-stm32f411-blackpill:
 ifeq ($(FLASH_TOOL),st-flash)
 	@command -v st-flash >/dev/null || { echo "flash: st-flash not found (apt-get install stlink-tools)"; exit 2; }
 	st-flash --reset write $(F411_BIN) 0x08000000
 else
-	@command -v dfu-util >/dev/null || { echo "flash: dfu-util not found (apt-get install dfu-util)"; exit 2; }
-	dfu-util -a 0 -d 0483:df11 -s 0x08000000:leave -D $(F411_BIN)
+	@command -v $(DFU_UTIL) >/dev/null || { echo "flash: $(DFU_UTIL) not found (apt-get install dfu-util)"; exit 2; }
+	$(PYTHON) firmware/boards/stm32f411-blackpill/dfu_flash.py --dfu-util $(DFU_UTIL) -- \
+	  -a 0 -d 0483:df11 -s 0x08000000:leave -D $(F411_BIN)
 endif
 
 .PHONY: fw-stm32f411-blackpill flash-stm32f411-blackpill
