@@ -24,7 +24,7 @@ static const uint8_t st7789_init[] = {
     0xB2, 5, 0x0C, 0x0C, 0x00, 0x33, 0x33, /* PORCTRL: porch setting (reset value) */
     0xB7, 1, 0x35,                      /* GCTRL: VGH 13.26 V, VGL -10.43 V */
     0xBB, 1, 0x19,                      /* VCOMS: 0.725 V */
-    0xC0, 1, 0x2C,                      /* LCMCTRL: XMY, XBGR, XMX, XMH reset bits */
+    0xC0, 1, 0x2C,                      /* LCMCTRL: XBGR, XMX, XMH (reset value; XMY, 0x40, clear) */
     0xC2, 1, 0x01,                      /* VDVVRHEN: VDV and VRH from commands */
     0xC3, 1, 0x12,                      /* VRHS: 4.45 V */
     0xC4, 1, 0x20,                      /* VDVS: 0 V */
