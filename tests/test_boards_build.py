@@ -184,3 +184,20 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     assert magic == 0x53524946
     assert staging == capacity, f"{board}: scene capacity {staging}, want {capacity}"
     assert arena >= 2 * staging
+
+
+def test_stm32_spi_hz_option_reaches_the_image() -> None:
+    """`make firmware BOARD=stm32f411-blackpill SPI_HZ=N` hands N to the image
+    build (as PANEL, ROTATION and LINK_BAUD are), which compiles it in as
+    SR_BOARD_SPI_HZ; without it the panel's own limit is used (0). Dry runs:
+    nothing is built."""
+    def dry(*args: str) -> str:
+        r = subprocess.run([*MAKE, "-n", *args], capture_output=True, text=True,
+                           check=False, cwd=ROOT)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    assert "SPI_HZ=12500000" in dry("fw-stm32f411-blackpill", "SPI_HZ=12500000")
+    image = ["-f", "firmware/boards/fw.mk", "FW_BOARD=stm32f411-blackpill", f"BUILD={BUILD}"]
+    assert "-DSR_BOARD_SPI_HZ=12500000u" in dry(*image, "SPI_HZ=12500000")
+    assert "-DSR_BOARD_SPI_HZ=0u" in dry(*image)
