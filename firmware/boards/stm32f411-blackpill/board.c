@@ -62,6 +62,8 @@
 #define RCC_APB2ENR  SR_REG(0x40023844u)
 #define FLASH_ACR    SR_REG(0x40023C00u)
 #define PWR_CR       SR_REG(0x40007000u)
+#define PWR_CSR      SR_REG(0x40007004u)
+#define PWR_CSR_VOSRDY (1u << 14)
 #define RCC_CR_HSION   (1u << 0)
 #define RCC_CR_HSIRDY  (1u << 1)
 #define RCC_CR_HSEON   (1u << 16)
@@ -191,6 +193,8 @@ static void clock_init(void)
     RCC_PLLCFGR = 13u | (104u << 6) | (0u << 16) | (1u << 22) | (5u << 24);
     RCC_CR |= RCC_CR_PLLON;
     clock_wait(&RCC_CR, RCC_CR_PLLRDY, RCC_CR_PLLRDY);
+    /* VOS takes effect with the PLL on: wait for scale 1 before 100 MHz */
+    clock_wait(&PWR_CSR, PWR_CSR_VOSRDY, PWR_CSR_VOSRDY);
     /* 3 wait states, prefetch, instruction and data caches */
     FLASH_ACR = 3u | (1u << 8) | (1u << 9) | (1u << 10);
     clock_wait(&FLASH_ACR, 15u, 3u);
