@@ -3,7 +3,8 @@
 - linux-spidev against libgpiod v1 (the installed libgpiod-dev) and against
   the v2 API (libgpiod 2.x C sources as vendored in PyPI's `gpiod` sdist,
   compiled here into a static library) - both link and run far enough to
-  report their GPIO API and a clear error for a missing chip;
+  report their GPIO API and a clear error for a missing chip, a label no
+  chip has, and (on a machine without GPIO chips) the default chip;
 - stm32f411-blackpill links and fits the STM32F411CE (512 KiB flash,
   128 KiB RAM) with a 16 KiB scene capacity; mps2-an385 links; lm3s6965evb
   fits its 256 KiB / 64 KiB with an 8 KiB scene capacity;
@@ -55,6 +56,7 @@ def test_linux_spidev_libgpiod_v1() -> None:
     r = _run([str(exe), "--gpiochip", "gpiochip77"])
     assert r.returncode == 1
     assert "GPIO chip gpiochip77" in r.stderr and "gpiodetect" in r.stderr
+    _check_chip_choice(exe)
 
 
 @pytest.fixture(scope="module")
@@ -107,6 +109,20 @@ def test_linux_spidev_libgpiod_v2(libgpiod_v2: tuple[Path, Path]) -> None:
     r = _run([str(exe), "--gpiochip", "gpiochip77"])
     assert r.returncode == 1
     assert "/dev/gpiochip77" in r.stderr and "gpiodetect" in r.stderr
+    r = _run([str(exe), "--gpiochip", "pinctrl-nowhere"])
+    assert r.returncode == 1
+    assert "GPIO chip pinctrl-nowhere: no chip has that name or label" in r.stderr, r.stderr
+    _check_chip_choice(exe)
+
+
+def _check_chip_choice(exe: Path) -> None:
+    """--help names the label order and mode 3; with no chips in /dev the
+    default falls back to gpiochip0 and says so."""
+    out = _run([str(exe), "--help"]).stdout
+    assert "pinctrl-rp1" in out and "SPI mode 0..3 [3" in out, out
+    if not list(Path("/dev").glob("gpiochip*")):
+        r = _run([str(exe)])
+        assert r.returncode == 1 and "gpiochip0" in r.stderr, r.stderr
 
 
 def test_linux_spidev_rejects_bad_options() -> None:
@@ -168,3 +184,20 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     assert magic == 0x53524946
     assert staging == capacity, f"{board}: scene capacity {staging}, want {capacity}"
     assert arena >= 2 * staging
+
+
+def test_stm32_spi_hz_option_reaches_the_image() -> None:
+    """`make firmware BOARD=stm32f411-blackpill SPI_HZ=N` hands N to the image
+    build (as PANEL, ROTATION and LINK_BAUD are), which compiles it in as
+    SR_BOARD_SPI_HZ; without it the panel's own limit is used (0). Dry runs:
+    nothing is built."""
+    def dry(*args: str) -> str:
+        r = subprocess.run([*MAKE, "-n", *args], capture_output=True, text=True,
+                           check=False, cwd=ROOT)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    assert "SPI_HZ=12500000" in dry("fw-stm32f411-blackpill", "SPI_HZ=12500000")
+    image = ["-f", "firmware/boards/fw.mk", "FW_BOARD=stm32f411-blackpill", f"BUILD={BUILD}"]
+    assert "-DSR_BOARD_SPI_HZ=12500000u" in dry(*image, "SPI_HZ=12500000")
+    assert "-DSR_BOARD_SPI_HZ=0u" in dry(*image)
