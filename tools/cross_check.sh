@@ -36,5 +36,8 @@ if need "$arm" "cortex-m0/m3"; then
 fi
 if need "$avr" "avr"; then
     build atmega2560 "$avr" "-mmcu=atmega2560"
+    # the simulator's larger limits on a 16-bit size_t: sr_scene.c's
+    # compile-time checks on SR_SCENE_ARENA_MAX must hold there too
+    build atmega2560-simcfg "$avr" "-mmcu=atmega2560 -DSR_CONFIG=\"sim_config.h\" -Isim"
 fi
 exit $status

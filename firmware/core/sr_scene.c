@@ -34,6 +34,14 @@ static const uint16_t rec_max[SR_TAG_COUNT] = {
 #undef SR_X_MAX
 };
 
+/* SR_SCENE_ARENA_MAX is summed in uint32_t term by term because size_t is
+ * 16 bits on AVR; this fails to compile if its largest terms wrapped
+ * (tools/cross_check.sh builds the core for AVR with the simulator's
+ * limits too). */
+typedef char sr_arena_max_does_not_wrap[SR_SCENE_ARENA_MAX >=
+                                        (uint32_t)SR_MAX_TRIANGLES * (uint32_t)sizeof(sr_triangle_t) +
+                                        (uint32_t)SR_MAX_SPHERES * (uint32_t)sizeof(sr_sphere_t) ? 1 : -1];
+
 #define FX_MAX(v) ((int32_t)(v) * 65536)
 
 static uint32_t rd32(const uint8_t *p)
