@@ -63,6 +63,58 @@ def coloured_triangles(n: int) -> str:
         f"color = [{i % 32 / 31:.4f}, {i // 32 % 33 / 32:.4f}, 0.5]\n" for i in range(n))
 
 
+BOX = """
+[[box]]
+center = [0, 0, 0]
+size = [1, 1, 1]
+"""
+
+# named operands for csg cases
+NAMED = """
+[[sphere]]
+name = "ball"
+center = [0, 1, 0]
+radius = 1
+[[box]]
+name = "bx"
+center = [0, 1, 0]
+size = [1.5, 1.5, 1.5]
+[[cylinder]]
+name = "cy"
+from = [0, 0, 0]
+to = [0, 2, 0]
+radius = 0.5
+[[triangle]]
+name = "tri"
+vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+"""
+
+CSG = """
+[[csg]]
+op = "union"
+a = "ball"
+b = "bx"
+"""
+
+
+def csg_chain(leaves: int) -> str:
+    """One csg tree with `leaves` spheres: a chain of leaves - 1 union nodes."""
+    out = "".join(f'[[sphere]]\nname = "s{i}"\ncenter = [{i}, 0, 0]\nradius = 0.5\n'
+                  for i in range(leaves))
+    for i in range(leaves - 1):
+        a = "s0" if i == 0 else f"n{i - 1}"
+        out += f'[[csg]]\nname = "n{i}"\nop = "union"\na = "{a}"\nb = "s{i + 1}"\n'
+    return out
+
+
+def csg_pairs(n: int) -> str:
+    """n csg nodes, each the union of its own two spheres."""
+    out = "".join(f'[[sphere]]\nname = "s{i}"\ncenter = [{i % 30}, 0, {i // 30}]\n'
+                  "radius = 0.25\n" for i in range(2 * n))
+    return out + "".join(f'[[csg]]\nop = "union"\na = "s{2 * i}"\nb = "s{2 * i + 1}"\n'
+                         for i in range(n))
+
+
 # (id, file name, scene text, key path, reason word)
 CASES: list[tuple[str, str, str, str, str]] = [
     # --- unknown keys, at every level
@@ -214,6 +266,80 @@ CASES: list[tuple[str, str, str, str, str]] = [
      "light[0].position", "out of range"),
     ("tiny-triangle", "s.toml", CAM + "[[triangle]]\nvertices = [[0,0,0],[1e-7,0,0],[0,1e-7,0]]\n",
      "triangle[0].vertices", "degenerate"),
+    # --- boxes, cylinders, csg, glass, sampling (issue 7)
+    ("box-size-zero", "s.toml", CAM + "[[box]]\ncenter = [0, 0, 0]\nsize = [1, 0, 1]\n",
+     "box[0].size[1]", "must be > 0"),
+    ("box-size-negative", "s.toml", CAM + "[[box]]\ncenter = [0, 0, 0]\nsize = [1, 1, -2]\n",
+     "box[0].size[2]", "must be > 0"),
+    ("box-size-short", "s.toml", CAM + "[[box]]\ncenter = [0, 0, 0]\nsize = [1, 1]\n",
+     "box[0].size", "3 numbers"),
+    ("box-rotate-long", "s.toml", CAM + BOX + "rotate = [0, 0, 0, 0]\n", "box[0].rotate",
+     "3 numbers"),
+    ("box-missing-size", "s.toml", CAM + "[[box]]\ncenter = [0, 0, 0]\n", "box[0].size",
+     "missing"),
+    ("box-unknown-key", "s.toml", CAM + BOX + "rotation = [0, 1, 0]\n", "box[0].rotation",
+     "did you mean 'rotate'"),
+    ("cylinder-ends-coincide", "s.toml", CAM + "[[cylinder]]\nfrom = [1, 2, 3]\nto = [1, 2, 3]\n"
+     "radius = 1\n", "cylinder[0].to", "same point"),
+    ("cylinder-radius-zero", "s.toml", CAM + "[[cylinder]]\nfrom = [0, 0, 0]\nto = [0, 1, 0]\n"
+     "radius = 0\n", "cylinder[0].radius", "must be > 0"),
+    ("cylinder-radius-negative", "s.toml", CAM + "[[cylinder]]\nfrom = [0, 0, 0]\n"
+     "to = [0, 1, 0]\nradius = -1\n", "cylinder[0].radius", "must be > 0"),
+    ("cylinder-missing-from", "s.toml", CAM + "[[cylinder]]\nto = [0, 1, 0]\nradius = 1\n",
+     "cylinder[0].from", "missing"),
+    ("csg-unknown-op", "s.toml", CAM + NAMED + CSG.replace("union", "unoin"), "csg[0].op",
+     "unknown op"),
+    ("csg-op-not-string", "s.toml", CAM + NAMED + CSG.replace('"union"', "1"), "csg[0].op",
+     "expected a string"),
+    ("csg-unknown-name", "s.toml", CAM + NAMED + CSG.replace('b = "bx"', 'b = "bxx"'),
+     "csg[0].b", "unknown object name"),
+    ("csg-operand-twice-same-node", "s.toml", CAM + NAMED + CSG.replace('b = "bx"', 'b = "ball"'),
+     "csg[0].b", "used twice"),
+    ("csg-operand-two-nodes", "s.toml", CAM + NAMED + CSG + CSG.replace('a = "ball"', 'a = "cy"'),
+     "csg[1].b", "used twice"),
+    ("csg-triangle-operand", "s.toml", CAM + NAMED + CSG.replace('b = "bx"', 'b = "tri"'),
+     "csg[0].b", "triangle"),
+    ("csg-cycle", "s.toml", CAM + NAMED + '[[csg]]\nname = "x"\nop = "union"\na = "y"\n'
+     'b = "ball"\n[[csg]]\nname = "y"\nop = "difference"\na = "x"\nb = "bx"\n', "csg[0].a",
+     "cycle"),
+    ("csg-self", "s.toml", CAM + NAMED + '[[csg]]\nname = "x"\nop = "union"\na = "x"\n'
+     'b = "ball"\n', "csg[0].a", "cycle"),
+    ("csg-too-many-leaves", "s.toml", CAM + csg_chain(17), "csg[15]", "too many leaves"),
+    ("csg-missing-b", "s.toml", CAM + NAMED + '[[csg]]\nop = "union"\na = "ball"\n',
+     "csg[0].b", "missing"),
+    ("duplicate-object-name", "s.toml", CAM + NAMED + '[[sphere]]\nname = "bx"\n'
+     "center = [3, 0, 0]\nradius = 1\n", "box[0].name", "duplicate object name"),
+    ("duplicate-name-same-kind", "s.toml", CAM + NAMED + '[[sphere]]\nname = "ball"\n'
+     "center = [3, 0, 0]\nradius = 1\n", "sphere[1].name", "duplicate object name"),
+    ("empty-object-name", "s.toml", CAM + SPHERE + 'name = ""\n', "sphere[0].name",
+     "must not be empty"),
+    ("kr-kt-inline", "s.toml", CAM + SPHERE + "reflect = 0.6\ntransparency = 0.5\n",
+     "sphere[0].transparency", "reflect + transparency"),
+    ("kr-kt-after-override", "s.toml", CAM + '[[material]]\nname = "m"\nreflect = 0.7\n'
+     + SPHERE + 'material = "m"\ntransparency = 0.4\n', "sphere[0].transparency",
+     "reflect + transparency"),
+    ("kr-kt-named", "s.toml", CAM + '[[material]]\nname = "m"\nreflect = 0.7\n'
+     "transparency = 0.7\n" + SPHERE + 'material = "m"\n', "sphere[0].material",
+     "reflect + transparency"),
+    ("kr-kt-csg-node", "s.toml", CAM + NAMED + CSG + "reflect = 0.5\ntransparency = 0.75\n",
+     "csg[0].transparency", "reflect + transparency"),
+    ("ior-below-1", "s.toml", CAM + SPHERE + "transparency = 0.5\nior = 0.9\n", "sphere[0].ior",
+     "out of range"),
+    ("ior-above-3", "s.toml", CAM + '[[material]]\nname = "g"\nior = 3.5\n', "material[0].ior",
+     "out of range"),
+    ("transparency-above-1", "s.toml", CAM + BOX + "transparency = 1.5\n",
+     "box[0].transparency", "out of range"),
+    ("transparency-negative", "s.toml", CAM + SPHERE + "transparency = -0.1\n",
+     "sphere[0].transparency", "out of range"),
+    ("samples-3", "s.toml", CAM + "[render]\nsamples = 3\n", "render.samples", "1, 4, 9, 16"),
+    ("samples-32", "s.toml", CAM + "[render]\nsamples = 32\n", "render.samples", "out of range"),
+    ("samples-float", "s.toml", CAM + "[render]\nsamples = 4.5\n", "render.samples",
+     "expected an integer"),
+    ("dither-not-bool", "s.toml", CAM + "[render]\ndither = 1\n", "render.dither",
+     "expected true or false"),
+    ("257-csg-nodes", "s.toml", CAM + csg_pairs(257), "csg", "too many"),
+    ("1025-boxes", "s.toml", CAM + "[[box]]\ncenter = [0, 0, 0]\nsize = [1, 1, 1]\n" * 1025,
+     "box", "too many"),
     # --- syntax errors and JSON
     ("toml-syntax", "s.toml", CAM + "[render\nwidth = 3\n", "line 5, column 8", "invalid TOML"),
     ("toml-bad-value", "s.toml", CAM + "[render]\nwidth = \n", "line 6, column 9",
@@ -272,6 +398,11 @@ def test_bad_scene(tmp_path: Path, name: str, text: str, keypath: str, reason: s
 
 def test_case_table_is_large_and_distinct() -> None:
     assert len(CASES) >= 30
+    # issue 7: at least 20 cases for the new kinds, glass and sampling
+    new = {c[0] for c in CASES if c[0].startswith(("box-", "cylinder-", "csg-", "kr-kt-", "ior-",
+                                                   "transparency-", "samples-", "dither-",
+                                                   "duplicate-", "empty-object"))}
+    assert len(new) >= 20, sorted(new)
     assert len({c[0] for c in CASES}) == len(CASES)
     assert len({c[2] for c in CASES}) == len(CASES), "two cases with the same scene text"
 

@@ -39,7 +39,22 @@ MAX_MATERIALS = 1024
 MAX_SPHERES = 1024
 MAX_PLANES = 64
 MAX_TRIANGLES = 4096
-BOARD_MAX = {"lights": 8, "materials": 64, "spheres": 64, "planes": 16, "triangles": 128}
+MAX_BOXES = 1024
+MAX_CYLINDERS = 1024
+MAX_CSG_NODES = 256
+MAX_CSG_LEAVES = 16  # solids and planes in one csg tree
+BOARD_MAX = {"lights": 8, "materials": 64, "spheres": 64, "planes": 16, "triangles": 128,
+             "boxes": 16, "cylinders": 16, "csg_nodes": 16, "csg_leaves": 8}
+#: the sr_config.h knob behind each BOARD_MAX entry (and sim_config.h's)
+KNOB = {"lights": "SR_MAX_LIGHTS", "materials": "SR_MAX_MATERIALS", "spheres": "SR_MAX_SPHERES",
+        "planes": "SR_MAX_PLANES", "triangles": "SR_MAX_TRIANGLES", "boxes": "SR_MAX_BOXES",
+        "cylinders": "SR_MAX_CYLINDERS", "csg_nodes": "SR_MAX_CSG_NODES",
+        "csg_leaves": "SR_MAX_CSG_LEAVES"}
+#: scene bytes a board built with the defaults holds (SR_APP_SCENE_CAPACITY in
+#: firmware/app/sr_app.h); `check` notes a blob over it
+BOARD_SCENE_CAPACITY = 16384
+#: the largest scene file read (a valid scene at every limit is far smaller)
+MAX_FILE_BYTES = 16 * 1024 * 1024
 MAX_SIZE = 4096
 MAX_BOUNCES = 8
 MAX_FOV = 165.0  # degrees; tan(82.5 deg) = 7.6 <= 8, the blob's limit
@@ -47,6 +62,9 @@ MAX_AMBIENT = 16.0
 MAX_K = 16.0  # diffuse, specular
 MAX_LIGHT = 64.0  # decoded colour x intensity, per channel
 MAX_SHININESS = 1024
+MAX_IOR = 3.0
+SAMPLES = (1, 4, 9, 16)
+CSG_OPS = ("union", "intersection", "difference")
 
 #: `up` closer than this (sine of the angle) to the view direction is refused.
 PARALLEL_EPS = 1e-3
@@ -85,6 +103,9 @@ class Render:
     shadows: bool = True
     ambient: float = 0.1
     bias: float = 0.01
+    #: True when the scene sets render.bias (else `bias` is the spec default and
+    #: the compiler may raise it to the smallest step its scale represents)
+    bias_given: bool = False
     samples: int = 1  # 1, 4, 9 or 16 rays per pixel
     dither: bool = False  # ordered (Bayer 4x4) dither of RGB565 output
 
@@ -197,6 +218,41 @@ class Scene:
     boxes: tuple[Box, ...] = ()
     cylinders: tuple[Cylinder, ...] = ()
     csgs: tuple[Csg, ...] = ()
+    #: remarks for `check` that do not stop the scene (e.g. a key with no effect)
+    notes: tuple[str, ...] = ()
+
+    def objects_by_name(self) -> dict[str, Sphere | Plane | Triangle | Box | Cylinder | Csg]:
+        """Every named object and csg node by its name (one namespace)."""
+        out: dict[str, Sphere | Plane | Triangle | Box | Cylinder | Csg] = {}
+        for group in (self.spheres, self.planes, self.triangles, self.boxes, self.cylinders,
+                      self.csgs):
+            for o in group:
+                if o.name is not None:
+                    out[o.name] = o
+        return out
+
+    def operands(self) -> set[str]:
+        """Names used as a csg operand (such objects are not drawn by themselves)."""
+        return {n for c in self.csgs for n in (c.a, c.b)}
+
+    def csg_roots(self) -> tuple[Csg, ...]:
+        """The csg nodes no other node uses: each is one drawn tree."""
+        used = self.operands()
+        return tuple(c for c in self.csgs if c.name is None or c.name not in used)
+
+    def csg_leaves(self, node: Csg) -> list[str]:
+        """Names of the solids and planes below `node`, left to right."""
+        by_name = self.objects_by_name()
+        out: list[str] = []
+        stack = [node.b, node.a]
+        while stack:
+            n = stack.pop()
+            o = by_name[n]
+            if isinstance(o, Csg):
+                stack += [o.b, o.a]
+            else:
+                out.append(n)
+        return out
 
     def error(self, path: str, reason: str) -> SceneError:
         return SceneError(self.source, path, reason)
@@ -313,9 +369,55 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
-_MAT_KEYS = ("color", "diffuse", "specular", "shininess", "reflect", "checker", "checker_size")
-_TOP_KEYS = ("render", "camera", "background", "light", "material", "sphere", "plane",
-             "triangle")
+#: Material keys, in a [[material]] table and inline in any object or csg node.
+MATERIAL_KEYS = ("color", "diffuse", "specular", "shininess", "reflect", "transparency", "ior",
+                 "checker", "checker_size")
+_MAT_KEYS = MATERIAL_KEYS
+_OBJ = ("name", "material", *MATERIAL_KEYS)  # keys every object and csg node takes
+
+#: Every section of a scene and the keys it takes: the one table the validator
+#: checks against (and the test of docs/scene-format.md reads).
+SECTION_KEYS: dict[str, tuple[str, ...]] = {
+    "render": ("width", "height", "max_bounces", "shadows", "ambient", "bias", "samples",
+               "dither"),
+    "camera": ("position", "look_at", "up", "fov"),
+    "background": ("color", "horizon", "zenith"),
+    "light": ("position", "color", "intensity"),
+    "material": ("name", *MATERIAL_KEYS),
+    "sphere": ("center", "radius", *_OBJ),
+    "plane": ("normal", "offset", "point", *_OBJ),
+    "triangle": ("vertices", "double_sided", *_OBJ),
+    "box": ("center", "size", "rotate", *_OBJ),
+    "cylinder": ("from", "to", "radius", *_OBJ),
+    "csg": ("op", "a", "b", *_OBJ),
+}
+#: The required keys of each section (the scene itself requires [camera]).
+REQUIRED_KEYS: dict[str, tuple[str, ...]] = {
+    "camera": ("position", "look_at"),
+    "light": ("position",),
+    "material": ("name",),
+    "sphere": ("center", "radius"),
+    "plane": ("normal",),
+    "triangle": ("vertices",),
+    "box": ("center", "size"),
+    "cylinder": ("from", "to", "radius"),
+    "csg": ("op", "a", "b"),
+}
+#: Sections that are arrays of tables ([[light]]); the others are single tables.
+ARRAY_SECTIONS = ("light", "material", "sphere", "plane", "triangle", "box", "cylinder", "csg")
+_TOP_KEYS = tuple(SECTION_KEYS)
+#: The most of each array section a scene may hold (the simulator's limits).
+SECTION_LIMIT = {"light": ("lights", MAX_LIGHTS), "sphere": ("spheres", MAX_SPHERES),
+                 "plane": ("planes", MAX_PLANES), "triangle": ("triangles", MAX_TRIANGLES),
+                 "box": ("boxes", MAX_BOXES), "cylinder": ("cylinders", MAX_CYLINDERS),
+                 "csg": ("csg_nodes", MAX_CSG_NODES)}
+
+
+def limit_text(kind: str, limit: int) -> str:
+    """Where a limit comes from, for messages: the simulator's, and a default board's."""
+    return (f"at most {limit} ({KNOB[kind]} in sim/sim_config.h, the simulator's limit; a "
+            f"board built with the defaults of firmware/core/sr_config.h takes "
+            f"{BOARD_MAX[kind]})")
 
 
 class _Validator:
@@ -363,8 +465,12 @@ class _Validator:
         return f
 
     def integer(self, v: object, path: str, lo: int, hi: int) -> int:
+        # 240.0 is an integer too (JSON writers often give whole numbers that way)
+        if isinstance(v, float) and math.isfinite(v) and v.is_integer():
+            v = int(v)
         if isinstance(v, bool) or not isinstance(v, int):
-            raise self.err(path, f"expected an integer, got {_kind(v)}")
+            what = f"a number with a fraction ({v:g})" if isinstance(v, float) else _kind(v)
+            raise self.err(path, f"expected an integer, got {what}")
         if not lo <= v <= hi:
             raise self.err(path, f"out of range: must be {lo}..{hi}, got {v}")
         return v
@@ -418,10 +524,20 @@ class _Validator:
 
     # ---- sections
 
+    def section(self, raw: object, name: str, path: str | None = None) -> dict[str, Any]:
+        """Table `raw` checked against SECTION_KEYS[name] and REQUIRED_KEYS[name]."""
+        return self.table(raw, name if path is None else path, SECTION_KEYS[name],
+                          REQUIRED_KEYS.get(name, ()))
+
     def render(self, raw: object) -> Render:
-        t = self.table(raw, "render", ("width", "height", "max_bounces", "shadows", "ambient",
-                                       "bias"))
+        t = self.section(raw, "render")
         d = Render()
+        samples = d.samples
+        if "samples" in t:
+            samples = self.integer(t["samples"], "render.samples", 1, SAMPLES[-1])
+            if samples not in SAMPLES:
+                raise self.err("render.samples", f"must be one of 1, 4, 9, 16 (n x n rays per "
+                               f"pixel), got {samples}")
         return Render(
             width=self.integer(t["width"], "render.width", 1, MAX_SIZE)
             if "width" in t else d.width,
@@ -435,11 +551,13 @@ class _Validator:
             if "ambient" in t else d.ambient,
             bias=self.ranged(t["bias"], "render.bias", 0.0, lo_open=True)
             if "bias" in t else d.bias,
+            bias_given="bias" in t,
+            samples=samples,
+            dither=self.boolean(t["dither"], "render.dither") if "dither" in t else d.dither,
         )
 
     def camera(self, raw: object) -> Camera:
-        t = self.table(raw, "camera", ("position", "look_at", "up", "fov"),
-                       ("position", "look_at"))
+        t = self.section(raw, "camera")
         pos = self.vec3(t["position"], "camera.position")
         look = self.vec3(t["look_at"], "camera.look_at")
         up = self.vec3(t["up"], "camera.up") if "up" in t else (0.0, 1.0, 0.0)
@@ -457,7 +575,7 @@ class _Validator:
         return Camera(pos, look, up, fov)
 
     def background(self, raw: object) -> Background:
-        t = self.table(raw, "background", ("color", "horizon", "zenith"))
+        t = self.section(raw, "background")
         if "color" in t:
             if "horizon" in t or "zenith" in t:
                 other = "horizon" if "horizon" in t else "zenith"
@@ -472,7 +590,7 @@ class _Validator:
         )
 
     def light(self, raw: object, path: str) -> Light:
-        t = self.table(raw, path, ("position", "color", "intensity"), ("position",))
+        t = self.section(raw, "light", path)
         pos = self.vec3(t["position"], _join(path, "position"))
         color = self.color(t["color"], _join(path, "color")) if "color" in t else (1.0, 1.0, 1.0)
         inten = self.ranged(t["intensity"], _join(path, "intensity"), 0.0) \
@@ -496,8 +614,10 @@ class _Validator:
                 val: Any = self.color(v, p)
             elif key in ("diffuse", "specular"):
                 val = self.ranged(v, p, 0.0, MAX_K)
-            elif key == "reflect":
+            elif key in ("reflect", "transparency"):
                 val = self.ranged(v, p, 0.0, 1.0)
+            elif key == "ior":
+                val = self.ranged(v, p, 1.0, MAX_IOR)
             elif key == "shininess":
                 val = self.integer(v, p, 0, MAX_SHININESS)
             elif key == "checker":
@@ -520,6 +640,25 @@ class _Validator:
             paths[k] = p
         return Material(paths=paths, **vals)
 
+    def check_kr_kt(self, m: Material, t: dict[str, Any], path: str) -> None:
+        """reflect + transparency <= 1 on a resolved material; blame what was written
+        last: the object's inline key, else its `material` name, else the key itself."""
+        total = m.reflect + m.transparency
+        if total <= 1.0 + 1e-12:
+            return
+        if "transparency" in t:
+            where = _join(path, "transparency")
+        elif "reflect" in t:
+            where = _join(path, "reflect")
+        elif "material" in t:
+            where = _join(path, "material")
+        else:
+            where = m.paths.get("transparency", path)
+        src = ", ".join(f"{m.paths.get(k, k + ' (default)')} = {_fmt(getattr(m, k))}"
+                        for k in ("reflect", "transparency"))
+        raise self.err(where, f"out of range: reflect + transparency must be <= 1, got "
+                       f"{_fmt(total)} ({src})")
+
     def object_material(self, t: dict[str, Any], path: str,
                         named: dict[str, Material]) -> Material:
         base = DEFAULT_MATERIAL
@@ -530,21 +669,47 @@ class _Validator:
                 known = ", ".join(sorted(named)) or "none defined"
                 raise self.err(p, f"unknown material '{name}' (known: {known})")
             base = named[name]
-        return self.resolve(base, self.material_keys(t, path))
+        m = self.resolve(base, self.material_keys(t, path))
+        self.check_kr_kt(m, t, path)
+        if m.checker is None and "checker_size" in m.paths:
+            self.note(m.paths["checker_size"], "checker_size has no effect without checker")
+        return m
+
+    def note(self, path: str, text: str) -> None:
+        line = f"{path}: {text}"
+        if line not in self.notes:
+            self.notes.append(line)
+
+    def name(self, t: dict[str, Any], path: str) -> str | None:
+        """The object's `name`, registered in the one object namespace."""
+        if "name" not in t:
+            return None
+        p = _join(path, "name")
+        n = self.string(t["name"], p)
+        if n in self.names:
+            raise self.err(p, f"duplicate object name '{n}' (also the name of "
+                           f"{self.names[n]}; object names are one namespace across every "
+                           f"kind of object and csg node)")
+        self.names[n] = path
+        return n
+
+    def positive(self, v: object, path: str, what: str) -> float:
+        f = self.number(v, path)
+        if f <= 0:
+            raise self.err(path, f"degenerate {what}: must be > 0, got {_fmt(f)}")
+        return f
 
     def sphere(self, raw: object, path: str, named: dict[str, Material]) -> Sphere:
-        t = self.table(raw, path, ("center", "radius", "material", *_MAT_KEYS),
-                       ("center", "radius"))
+        t = self.section(raw, "sphere", path)
         c = self.vec3(t["center"], _join(path, "center"))
         r = self.number(t["radius"], _join(path, "radius"))
         if r <= 0:
             raise self.err(_join(path, "radius"), f"degenerate sphere: radius must be > 0, "
                            f"got {_fmt(r)}")
-        return Sphere(path, c, r, self.object_material(t, path, named))
+        return Sphere(path, c, r, self.object_material(t, path, named), self.name(t, path))
 
     def plane(self, raw: object, path: str, named: dict[str, Material]) -> Plane:
-        t = self.table(raw, path, ("normal", "offset", "point", "material", *_MAT_KEYS),
-                       ("normal",))
+        t = self.section(raw, "plane", path)
         n = self.vec3(t["normal"], _join(path, "normal"))
         if math.hypot(*n) == 0.0:
             raise self.err(_join(path, "normal"), "degenerate plane: zero normal")
@@ -555,11 +720,11 @@ class _Validator:
         point = self.vec3(t["point"], _join(path, "point")) if "point" in t else None
         if offset is None and point is None:
             offset = 0.0
-        return Plane(path, n, offset, point, self.object_material(t, path, named))
+        return Plane(path, n, offset, point, self.object_material(t, path, named),
+                     self.name(t, path))
 
     def triangle(self, raw: object, path: str, named: dict[str, Material]) -> Triangle:
-        t = self.table(raw, path, ("vertices", "double_sided", "material", *_MAT_KEYS),
-                       ("vertices",))
+        t = self.section(raw, "triangle", path)
         p = _join(path, "vertices")
         v = t["vertices"]
         if not isinstance(v, list) or len(v) != 3:
@@ -571,10 +736,106 @@ class _Validator:
                            "are collinear)")
         ds = self.boolean(t["double_sided"], _join(path, "double_sided")) \
             if "double_sided" in t else True
-        return Triangle(path, (v0, v1, v2), ds, self.object_material(t, path, named))
+        return Triangle(path, (v0, v1, v2), ds, self.object_material(t, path, named),
+                        self.name(t, path))
+
+    def box(self, raw: object, path: str, named: dict[str, Material]) -> Box:
+        t = self.section(raw, "box", path)
+        c = self.vec3(t["center"], _join(path, "center"))
+        p = _join(path, "size")
+        size = self.vec3(t["size"], p)
+        for i, s in enumerate(size):
+            if s <= 0:
+                raise self.err(f"{p}[{i}]", f"degenerate box: every edge length must be > 0, "
+                               f"got {_fmt(s)}")
+        rot = self.vec3(t["rotate"], _join(path, "rotate")) if "rotate" in t else (0.0, 0.0, 0.0)
+        return Box(path, c, size, rot, self.object_material(t, path, named), self.name(t, path))
+
+    def cylinder(self, raw: object, path: str, named: dict[str, Material]) -> Cylinder:
+        t = self.section(raw, "cylinder", path)
+        a = self.vec3(t["from"], _join(path, "from"))
+        b = self.vec3(t["to"], _join(path, "to"))
+        if a == b:
+            raise self.err(_join(path, "to"), "degenerate cylinder: from and to are the same "
+                           "point (the axis has no length)")
+        r = self.number(t["radius"], _join(path, "radius"))
+        if r <= 0:
+            raise self.err(_join(path, "radius"), f"degenerate cylinder: radius must be > 0, "
+                           f"got {_fmt(r)}")
+        return Cylinder(path, a, b, r, self.object_material(t, path, named), self.name(t, path))
+
+    def csg(self, raw: object, path: str, named: dict[str, Material]) -> Csg:
+        t = self.section(raw, "csg", path)
+        p = _join(path, "op")
+        op = self.string(t["op"], p)
+        if op not in CSG_OPS:
+            hint = difflib.get_close_matches(op, CSG_OPS, n=1)
+            more = f"did you mean '{hint[0]}'? " if hint else ""
+            raise self.err(p, f"unknown op '{op}' ({more}one of {', '.join(CSG_OPS)})")
+        a = self.string(t["a"], _join(path, "a"))
+        b = self.string(t["b"], _join(path, "b"))
+        has_mat = "material" in t or any(k in t for k in MATERIAL_KEYS)
+        mat = self.object_material(t, path, named) if has_mat else None
+        return Csg(path, op, a, b, mat, self.name(t, path))
+
+    def check_csg(self, csgs: tuple[Csg, ...], kinds: dict[str, str]) -> None:
+        """Operands exist, are solids, planes or nodes, each is used once, no
+        cycles, and no tree has more leaves than the simulator takes."""
+        user: dict[str, str] = {}  # operand name -> the key path that uses it
+        node = {c.name: c for c in csgs if c.name is not None}
+        for c in csgs:
+            for side in ("a", "b"):
+                n = getattr(c, side)
+                p = f"{c.path}.{side}"
+                if n not in kinds:
+                    hint = difflib.get_close_matches(n, list(kinds), n=1)
+                    more = f" (did you mean '{hint[0]}'?)" if hint else \
+                        " (give the object a `name = ...` to use it here)"
+                    raise self.err(p, f"unknown object name '{n}'{more}")
+                if kinds[n] == "triangle":
+                    raise self.err(p, f"'{n}' is a triangle ({self.names[n]}); a csg operand "
+                                   f"must be a solid (sphere, box, cylinder), a plane or a csg "
+                                   f"node")
+                if n == c.name:
+                    raise self.err(p, f"cycle: csg node '{n}' uses itself")
+                if n in user:
+                    raise self.err(p, f"operand used twice: '{n}' is already used by "
+                                   f"{user[n]}; an object can be an operand of one csg node "
+                                   f"only (give a copy another name)")
+                user[n] = p
+        # With every operand used once, a cycle is a loop of nodes no root reaches.
+        for c in csgs:
+            seen = [c.path]
+            cur = c
+            while cur.name is not None and cur.name in user:
+                parent_path = user[cur.name].rsplit(".", 1)[0]
+                if parent_path == c.path:
+                    raise self.err(user[cur.name], f"cycle: csg nodes {' -> '.join(seen)} use "
+                                   f"each other in a loop")
+                if parent_path in seen:
+                    break  # a loop not through c; found from one of its members
+                seen.append(parent_path)
+                cur = next(x for x in csgs if x.path == parent_path)
+        used = set(user)
+        for c in csgs:
+            if c.name is not None and c.name in used:
+                continue
+            leaves = 0
+            stack = [c.a, c.b]
+            while stack:
+                n = stack.pop()
+                if n in node:
+                    stack += [node[n].a, node[n].b]
+                else:
+                    leaves += 1
+            if leaves > MAX_CSG_LEAVES:
+                raise self.err(c.path, f"too many leaves: this csg tree has {leaves} solids "
+                               f"and planes, {limit_text('csg_leaves', MAX_CSG_LEAVES)}")
 
     def scene(self, raw: dict[str, Any]) -> Scene:
         t = self.table(raw, "", _TOP_KEYS, ("camera",))
+        self.notes: list[str] = []
+        self.names: dict[str, str] = {}  # object name -> key path of its object
         render = self.render(t["render"]) if "render" in t else Render()
         camera = self.camera(t["camera"])
         background = self.background(t["background"]) if "background" in t else Background()
@@ -583,7 +844,7 @@ class _Validator:
         first: dict[str, str] = {}
         for i, m in enumerate(self.array_of_tables(t.get("material", []), "material")):
             path = f"material[{i}]"
-            mt = self.table(m, path, ("name", *_MAT_KEYS), ("name",))
+            mt = self.section(m, "material", path)
             name = self.string(mt["name"], f"{path}.name")
             if name in named:
                 raise self.err(f"{path}.name", f"duplicate material name '{name}' "
@@ -591,23 +852,31 @@ class _Validator:
             named[name] = self.resolve(DEFAULT_MATERIAL, self.material_keys(mt, path))
             first[name] = path
 
-        def objects(key: str, limit: int) -> list[Any]:
+        def objects(key: str) -> list[Any]:
             items = self.array_of_tables(t.get(key, []), key)
+            kind, limit = SECTION_LIMIT[key]
             if len(items) > limit:
-                raise self.err(key, f"too many: {len(items)} given, at most {limit} "
-                               f"(SR_MAX_{key.upper()}S in firmware/core/sr_config.h)")
+                raise self.err(key, f"too many: {len(items)} given, {limit_text(kind, limit)}")
             return items
 
-        lights = tuple(self.light(x, f"light[{i}]")
-                       for i, x in enumerate(objects("light", MAX_LIGHTS)))
+        lights = tuple(self.light(x, f"light[{i}]") for i, x in enumerate(objects("light")))
         spheres = tuple(self.sphere(x, f"sphere[{i}]", named)
-                        for i, x in enumerate(objects("sphere", MAX_SPHERES)))
+                        for i, x in enumerate(objects("sphere")))
         planes = tuple(self.plane(x, f"plane[{i}]", named)
-                       for i, x in enumerate(objects("plane", MAX_PLANES)))
+                       for i, x in enumerate(objects("plane")))
         triangles = tuple(self.triangle(x, f"triangle[{i}]", named)
-                          for i, x in enumerate(objects("triangle", MAX_TRIANGLES)))
+                          for i, x in enumerate(objects("triangle")))
+        boxes = tuple(self.box(x, f"box[{i}]", named) for i, x in enumerate(objects("box")))
+        cylinders = tuple(self.cylinder(x, f"cylinder[{i}]", named)
+                          for i, x in enumerate(objects("cylinder")))
+        csgs = tuple(self.csg(x, f"csg[{i}]", named) for i, x in enumerate(objects("csg")))
+        kinds = {n: p.split("[", 1)[0] for n, p in self.names.items()}
+        self.check_csg(csgs, kinds)
+        if not lights:
+            self.note("light", "the scene has no lights: only ambient light and the "
+                      "background show")
         return Scene(self.source, render, camera, background, lights, named, spheres, planes,
-                     triangles)
+                     triangles, boxes, cylinders, csgs, tuple(self.notes))
 
 
 def validate(raw: dict[str, Any], source: str) -> Scene:
