@@ -1,9 +1,11 @@
-"""The `scanray` command line: a thin argparse front end over commands.py.
+"""The `scanray` command line: every argparse definition of the tool.
 
 Each subcommand is one `_add_<name>(subparsers)` function that declares its
 arguments and sets `func` to a small runner taking the parsed arguments and
-returning the exit status. To add a subcommand, write one such pair and call
-it from `build_parser()`.
+returning the exit status. The work is done by typed functions in
+commands.py (scenes, the simulator) and device_commands.py (a board over a
+serial link), which never print. To add a subcommand, write one such pair
+and call it from `build_parser()`.
 
 `main()` is the only place that turns exceptions into messages: a
 `ScanrayError` prints `scanray: error: MESSAGE` on stderr and exits with its
@@ -13,90 +15,191 @@ status (2 for bad input, 1 when an outside tool such as the simulator fails).
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from types import FrameType
 
 from . import __version__, commands
 from .blob import VERSION as BLOB_VERSION
 from .blob import Compiled
 from .errors import ScanrayError
-from .scene import BOARD_MAX
+from .scene import BOARD_MAX, BOARD_SCENE_CAPACITY, KNOB, MAX_SIZE, SAMPLES, Scene
 
 PROG = "scanray"
+FORMAT_DOC = "docs/scene-format.md"
 
-_EPILOG = """\
+_EPILOG = f"""\
 examples:
   scanray check scenes/classic.toml            validate, print a summary
   scanray compile my.toml -o my.srb            write the binary scene blob
   scanray compile scenes/demo.toml --c-array sr_demo_blob -o demo_blob.c
   scanray render scenes/classic.toml -o classic.png --width 320 --height 240
+  scanray format                               the scene format reference
 
-Scenes are TOML (or JSON with the same structure, by the .json extension);
-the format is described in DESIGN.md, "Scene format". Errors name the file,
-the key path and the reason, e.g.
+Scenes are TOML (or JSON with the same structure, by the .json extension).
+Every key, its type, default and range is in {FORMAT_DOC} in the repository;
+`scanray format` prints it. Errors name the file, the key path and the
+reason, e.g.
   scanray: error: my.toml: sphere[2].radius: degenerate sphere: radius must be > 0, got 0
 Exit status: 0 ok, 2 bad scene or arguments (no output file is written),
-1 the simulator is missing or failed.
+1 the simulator or the device is missing or failed.
 """
 
 
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
+def _plural(n: int, word: str, words: str | None = None) -> str:
+    return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
-def summary(source: str, c: Compiled) -> str:
+def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
     """The `check` report for a compiled scene."""
     shadows = "on" if c.shadows else "off"
     scale = 2.0 ** c.scale_log2
+    objects = (f"{_plural(c.n_spheres, 'sphere')}, {_plural(c.n_planes, 'plane')}, "
+               f"{_plural(c.n_triangles, 'triangle')}")
+    image = f"{c.width} x {c.height}, max_bounces {c.max_bounces}, shadows {shadows}"
+    if scene is not None:
+        objects += (f", {_plural(len(scene.boxes), 'box', 'boxes')}, "
+                    f"{_plural(len(scene.cylinders), 'cylinder')}, "
+                    f"{_plural(len(scene.csgs), 'csg node')}")
+        r = scene.render
+        image += f", samples {r.samples}, dither {'on' if r.dither else 'off'}"
     return "\n".join([
         f"{source}: ok",
-        f"  image      {c.width} x {c.height}, max_bounces {c.max_bounces}, shadows {shadows}",
-        f"  objects    {_plural(c.n_spheres, 'sphere')}, {_plural(c.n_planes, 'plane')}, "
-        f"{_plural(c.n_triangles, 'triangle')}",
+        f"  image      {image}",
+        f"  objects    {objects}",
         f"  lights     {c.n_lights}",
         f"  materials  {c.n_materials} (distinct, after inline overrides)",
         f"  scale      2^{c.scale_log2} (scene space = units x {scale:g})",
         f"  blob       {len(c.blob)} bytes",
-        *board_notes(c),
+        *(f"  note       {n}" for n in _notes(c, scene)),
     ])
 
 
-def board_notes(c: Compiled) -> list[str]:
-    """Lines saying where a scene is over a default board's limits (the
-    simulator renders it; such a board refuses the upload)."""
+def _notes(c: Compiled, scene: Scene | None) -> list[str]:
+    out = list(scene.notes) if scene is not None else []
+    out += list(getattr(c, "notes", ()))  # the compiler's (e.g. a raised default bias)
+    return out + board_notes(c, scene)
+
+
+def board_notes(c: Compiled, scene: Scene | None = None) -> list[str]:
+    """Where a scene is over a default board's limits (the simulator renders
+    it; such a board refuses the upload)."""
     counts = {"lights": c.n_lights, "materials": c.n_materials, "spheres": c.n_spheres,
               "planes": c.n_planes, "triangles": c.n_triangles}
-    return [f"  note       {n} {kind}: more than a board built with the defaults takes "
-            f"({BOARD_MAX[kind]}, SR_MAX_{kind.upper()}); the simulator renders it"
-            for kind, n in counts.items() if n > BOARD_MAX[kind]]
+    if scene is not None:
+        counts |= {"boxes": len(scene.boxes), "cylinders": len(scene.cylinders),
+                   "csg_nodes": len(scene.csgs)}
+    out = [f"{n} {kind.replace('_', ' ')}: more than a board built with the defaults takes "
+           f"({BOARD_MAX[kind]}, {KNOB[kind]} in firmware/core/sr_config.h); the simulator "
+           f"renders it" for kind, n in counts.items() if n > BOARD_MAX[kind]]
+    if scene is not None:
+        for root in scene.csg_roots():
+            n = len(scene.csg_leaves(root))
+            if n > BOARD_MAX["csg_leaves"]:
+                out.append(f"{root.path}: a csg tree of {n} solids and planes, more than a "
+                           f"board built with the defaults takes ({BOARD_MAX['csg_leaves']}, "
+                           f"SR_MAX_CSG_LEAVES in firmware/core/sr_config.h); the simulator "
+                           f"renders it")
+    if len(c.blob) > BOARD_SCENE_CAPACITY:
+        out.append(f"the blob is {len(c.blob)} bytes, more than the {BOARD_SCENE_CAPACITY} a "
+                   f"board built with the defaults holds (SR_APP_SCENE_CAPACITY in "
+                   f"firmware/app/sr_app.h): `scanray upload` to such a board fails; the "
+                   f"simulator renders it from the file")
+    return out
+
+
+# ------------------------------------------------------------ argument types
 
 
 def _size(text: str) -> int:
+    """An image width or height."""
     try:
         v = int(text, 10)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
-    if not 1 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"must be 1..4096, got {v}")
+    if not 1 <= v <= MAX_SIZE:
+        raise argparse.ArgumentTypeError(f"must be 1..{MAX_SIZE}, got {v}")
+    return v
+
+
+def _samples(text: str) -> int:
+    try:
+        v = int(text, 10)
+    except ValueError:
+        v = -1
+    if v not in SAMPLES:
+        raise argparse.ArgumentTypeError(f"must be one of 1, 4, 9, 16 (n x n rays per pixel), "
+                                         f"got '{text}'")
     return v
 
 
 def _c_name(text: str) -> str:
-    from .blob import is_c_identifier
+    try:
+        return commands.check_c_name(text)
+    except ScanrayError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
-    if not is_c_identifier(text):
-        raise argparse.ArgumentTypeError(f"'{text}' is not a C identifier")
-    return text
+
+def _out(text: str) -> Path:
+    """An output path ('-' is standard output where the command allows it)."""
+    if not text:
+        raise argparse.ArgumentTypeError("the file name is empty")
+    return Path(text)
 
 
-# ------------------------------------------------------------ subcommands
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got '{text}'")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _number(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return v
+
+
+def _int_range(lo: int, hi: int):  # type: ignore[no-untyped-def]
+    def parse(text: str) -> int:
+        try:
+            v = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be {lo}..{hi}, got {v}")
+        return v
+    return parse
+
+
+def _dither_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--samples", type=_samples, metavar="N",
+                   help="rays per pixel, 1, 4, 9 or 16 (n x n supersampling; default: the "
+                        "scene's render.samples)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--dither", dest="dither", action="store_const", const=True, default=None,
+                   help="ordered dither of RGB565 output (default: the scene's render.dither)")
+    g.add_argument("--no-dither", dest="dither", action="store_const", const=False,
+                   help="plain rounding to RGB565, whatever the scene says")
+
+
+# ------------------------------------------------------------ scene subcommands
+
+
+_RAW = argparse.RawDescriptionHelpFormatter
 
 
 def _run_check(args: argparse.Namespace) -> int:
-    compiled = commands.check(args.scene)
-    print(summary(str(args.scene), compiled))
+    scene, compiled = commands.check(args.scene)
+    print(summary(str(args.scene), compiled, scene))
     return 0
 
 
@@ -104,10 +207,10 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "check", help="validate a scene and print a summary",
         description="Load and validate a scene, compile it in memory (so everything the "
-                    "blob cannot represent is reported too) and print a summary. Writes "
+                    "blob cannot represent is reported too) and print a summary, with a note "
+                    "for whatever a board built with the defaults would refuse. Writes "
                     "nothing.",
-        epilog="example:\n  scanray check scenes/classic.toml",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog="example:\n  scanray check scenes/classic.toml", formatter_class=_RAW)
     p.add_argument("scene", type=Path, metavar="FILE", help="scene file (.toml or .json)")
     p.set_defaults(func=_run_check)
 
@@ -129,9 +232,9 @@ def _add_compile(sub: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
                "  scanray compile my.toml -o my.srb\n"
                "  scanray compile scenes/demo.toml --c-array sr_demo_blob -o demo_blob.c",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        formatter_class=_RAW)
     p.add_argument("scene", type=Path, metavar="FILE", help="scene file (.toml or .json)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT",
+    p.add_argument("-o", "--output", type=_out, required=True, metavar="OUT",
                    help="output file (blob, or C source with --c-array)")
     p.add_argument("--c-array", type=_c_name, metavar="NAME",
                    help="write C source instead: const uint8_t NAME[] and "
@@ -141,33 +244,264 @@ def _add_compile(sub: argparse._SubParsersAction) -> None:
 
 def _run_render(args: argparse.Namespace) -> int:
     res = commands.render(args.scene, args.output, args.width, args.height, args.format,
-                          not args.no_cull)
-    print(f"{args.scene} -> {res.output}: {res.width} x {res.height} {res.fmt}")
+                          not args.no_cull, samples=args.samples, dither=args.dither,
+                          progress=not args.no_progress)
+    print(f"{args.scene} -> {'standard output' if str(res.output) == '-' else res.output}: "
+          f"{res.width} x {res.height} {res.fmt}",
+          file=sys.stderr if str(res.output) == "-" else sys.stdout)
     return 0
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "render", help="render a scene to PNG with the native simulator",
-        description="Compile a scene and render it with the native simulator "
-                    "(build/sim/scanray-sim; $SCANRAY_SIM overrides, else scanray-sim on "
-                    "PATH). Run `make` first to build the simulator.",
+        description="Compile a scene (or take a compiled .srb blob) and render it with the "
+                    "native simulator (build/sim/scanray-sim; $SCANRAY_SIM overrides, else "
+                    "scanray-sim on PATH). Run `make` first to build the simulator. On a "
+                    "terminal a progress bar shows the lines done.",
         epilog="examples:\n"
                "  scanray render scenes/classic.toml -o classic.png\n"
                "  scanray render scenes/classic.toml -o panel.png --width 320 --height 240 "
-               "--format rgb565",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scene", type=Path, metavar="FILE", help="scene file (.toml or .json)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.png",
-                   help="PNG file to write")
+               "--format rgb565 --dither\n"
+               "  scanray render scenes/classic.toml -o - --samples 4 > classic.png",
+        formatter_class=_RAW)
+    p.add_argument("scene", type=Path, metavar="FILE",
+                   help="scene file (.toml or .json), or a blob compiled by `scanray compile`")
+    p.add_argument("-o", "--output", type=_out, required=True, metavar="OUT.png",
+                   help="PNG file to write ('-': standard output)")
     p.add_argument("--width", type=_size, metavar="W", help="image width (default: the scene's)")
     p.add_argument("--height", type=_size, metavar="H",
                    help="image height (default: the scene's)")
     p.add_argument("--format", choices=commands.FORMATS, default="rgb888",
                    help="rgb888 (default), or rgb565: the picture as a 16-bit panel shows it")
+    _dither_arg(p)
     p.add_argument("--no-cull", action="store_true",
                    help="test every object for every primary ray (same image, slower)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run_render)
+
+
+def _run_format(args: argparse.Namespace) -> int:
+    sys.stdout.write(commands.format_reference())
+    return 0
+
+
+def _add_format(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "format", help="print the scene format reference (every key, default and range)",
+        description=f"Print {FORMAT_DOC}: every section and key of a scene file with its "
+                    "type, default, range and meaning, the colour forms, units, the board "
+                    "limits and an example of each kind of object.",
+        epilog="example:\n  scanray format | less", formatter_class=_RAW)
+    p.set_defaults(func=_run_format)
+
+
+# ------------------------------------------------------------ device subcommands
+
+
+def _link_args(p: argparse.ArgumentParser) -> None:
+    from .client import DEFAULT_BAUD, DEFAULT_RETRIES, DEFAULT_TIMEOUT
+
+    p.add_argument("--port", default=os.environ.get("SCANRAY_PORT") or "auto",
+                   help="device path (/dev/ttyACM0), 'auto', or a pyserial URL "
+                        "(socket://127.0.0.1:4444, rfc2217://, loop://); default "
+                        "$SCANRAY_PORT, else auto")
+    p.add_argument("--timeout", type=_positive, default=DEFAULT_TIMEOUT, metavar="S",
+                   help=f"seconds to wait for an answer before resending (default "
+                        f"{DEFAULT_TIMEOUT}; it grows 1.5x with each retry)")
+    p.add_argument("--retries", type=int, default=DEFAULT_RETRIES, metavar="N",
+                   help=f"resends before giving up (default {DEFAULT_RETRIES})")
+    p.add_argument("--baud", type=_int_range(50, 20_000_000), default=DEFAULT_BAUD,
+                   help="baud rate of a UART link")
+
+
+def _lk(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from .device_commands import Link
+
+    if args.retries < 0:
+        raise ScanrayError(f"--retries must be >= 0, got {args.retries}")
+    return Link(args.port, args.timeout, args.retries, args.baud)
+
+
+def _print_lines(lines: list[tuple[str, str]]) -> None:
+    for k, v in lines:
+        print(f"{k}: {v}")
+
+
+def _run_ports(args: argparse.Namespace) -> int:
+    from .device_commands import list_ports
+
+    ports = list_ports()
+    if not ports:
+        print("no serial ports found (the simulator is a port too: "
+              "build/sim/scanray-sim --serve tcp:4444, then --port socket://127.0.0.1:4444)")
+        return 0
+    for p in ports:
+        mark = "*" if p.likely else " "
+        print(f"{mark} {p.device}  {p.description}  {p.hwid}".rstrip())
+    print("(* looks like a board; --port auto tries those)")
+    return 0
+
+
+def _run_info(args: argparse.Namespace) -> int:
+    from .device_commands import info, info_lines
+
+    port, i = info(_lk(args))
+    _print_lines(info_lines(port, i))
+    return 0
+
+
+def _run_upload(args: argparse.Namespace) -> int:
+    from .device_commands import upload
+
+    r = upload(_lk(args), args.scene, not args.no_progress, args.show)
+    print(f"{args.scene} -> {r.port} ({r.board}): {r.size} of {r.capacity} bytes, "
+          f"committed; scene {r.width} x {r.height}, crc32 {r.crc:08x}")
+    return 0
+
+
+def _run_capture(args: argparse.Namespace) -> int:
+    from .device_commands import capture
+
+    r = capture(_lk(args), args.output, args.width or 0, args.height or 0,
+                not args.no_progress, args.show, False if args.raw else None,
+                samples=args.samples, dither=args.dither)
+    extra = f", {r.retries} resent range(s)" if r.retries else ""
+    print(f"{r.port} -> {r.output}: {r.width} x {r.height} RGB565{extra}")
+    return 0
+
+
+def _run_camera(args: argparse.Namespace) -> int:
+    from .device_commands import camera, camera_lines
+
+    pos = tuple(args.position) if args.position else None
+    look = tuple(args.look_at) if args.look_at else None
+    up = tuple(args.up) if args.up else None
+    cam = camera(_lk(args), pos, look, up, args.fov, args.show)
+    _print_lines(camera_lines(cam))
+    return 0
+
+
+def _run_stats(args: argparse.Namespace) -> int:
+    from .device_commands import stats
+
+    _print_lines(stats(_lk(args)))
+    return 0
+
+
+def _run_orbit(args: argparse.Namespace) -> int:
+    from .device_commands import orbit
+
+    r = orbit(_lk(args), args.frames, args.output, args.width or 0, args.height or 0,
+              tuple(args.center) if args.center else None, args.frame_ms,
+              not args.no_progress)
+    print(f"{r.port} -> {r.output}: {r.frames} frames of {r.width} x {r.height} around "
+          f"{' '.join(f'{x:g}' for x in r.center)}")
+    return 0
+
+
+def _add_devices(sub: argparse._SubParsersAction) -> None:
+    """ports, info, upload, capture, camera, stats, orbit."""
+    from .scene import MAX_FOV
+
+    p = sub.add_parser(
+        "ports", help="list serial ports, marking those that look like a board",
+        description="List this machine's serial ports; a * marks the ones that look like a "
+                    "board (a USB serial bridge or MCU), which --port auto tries in turn.",
+        epilog="example:\n  scanray ports", formatter_class=_RAW)
+    p.set_defaults(func=_run_ports)
+
+    p = sub.add_parser(
+        "info", help="board, panel, scene capacity, protocol, firmware version",
+        description="Ask the device who it is (the HELLO handshake): board, firmware and "
+                    "protocol version, panel, the largest scene and frame it takes, the "
+                    "scene it holds, and its features.",
+        epilog="example:\n  scanray info --port auto", formatter_class=_RAW)
+    _link_args(p)
+    p.set_defaults(func=_run_info)
+
+    p = sub.add_parser(
+        "upload", help="compile a scene, upload it to the device and commit it",
+        description="Compile the scene (or take a blob compiled by `scanray compile`), send "
+                    "it in chunks and commit it. The device checks it and swaps it in only "
+                    "if it is valid, so a failed upload leaves the old scene running.",
+        epilog="example:\n  scanray upload scenes/classic.toml --port /dev/ttyACM0",
+        formatter_class=_RAW)
+    p.add_argument("scene", type=Path, metavar="FILE",
+                   help="scene file (.toml or .json) or compiled blob (.srb)")
+    _link_args(p)
+    p.add_argument("--show", action="store_true", help="render it to the panel afterwards")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_upload)
+
+    p = sub.add_parser(
+        "capture", help="render on the device and stream the frame back to PNG",
+        description="Have the device render its scene and stream the frame back, row by "
+                    "row (rows lost on the way are asked for again), and write it as PNG: "
+                    "the RGB565 picture the panel shows.",
+        epilog="examples:\n"
+               "  scanray capture --port /dev/ttyACM0 -o frame.png\n"
+               "  scanray capture --port socket://127.0.0.1:4444 -o f.png "
+               "--width 240 --height 240 --samples 4",
+        formatter_class=_RAW)
+    p.add_argument("-o", "--output", type=_out, required=True, metavar="OUT.png")
+    p.add_argument("--width", type=_size, metavar="W", help="default: the scene's (or the "
+                   "panel's on boards that stream their glass)")
+    p.add_argument("--height", type=_size, metavar="H")
+    _dither_arg(p)
+    p.add_argument("--show", action="store_true", help="also draw the frame on the panel")
+    p.add_argument("--raw", action="store_true",
+                   help="no run-length coding of rows (used by default when the device "
+                        "offers it)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _link_args(p)
+    p.set_defaults(func=_run_capture)
+
+    p = sub.add_parser(
+        "camera", help="move the device's camera (in the scene's own units)",
+        description="Set any of the camera's position, target, up direction and field of "
+                    "view on the device, in the units of the scene it holds, and print the "
+                    "camera. With no pose options it prints the current camera.",
+        epilog="example:\n  scanray camera --port socket://127.0.0.1:4444 "
+               "--position 0 2 -6 --look-at 0 1 0",
+        formatter_class=_RAW)
+    p.add_argument("--position", type=_number, nargs=3, metavar=("X", "Y", "Z"))
+    p.add_argument("--look-at", type=_number, nargs=3, metavar=("X", "Y", "Z"))
+    p.add_argument("--up", type=_number, nargs=3, metavar=("X", "Y", "Z"))
+    p.add_argument("--fov", type=_positive, metavar="DEG",
+                   help=f"vertical field of view in degrees, (0, {MAX_FOV:g}] as in a scene")
+    p.add_argument("--show", action="store_true", help="render to the panel afterwards")
+    _link_args(p)
+    p.set_defaults(func=_run_camera)
+
+    p = sub.add_parser(
+        "stats", help="figures of the last frame: time or instructions, rays",
+        description="The device's figures for the last frame it rendered: size, rays, "
+                    "ray-object tests, render time (or instructions on a board that counts "
+                    "them), damaged frames received and packets handled.",
+        epilog="example:\n  scanray stats --port socket://127.0.0.1:4444", formatter_class=_RAW)
+    _link_args(p)
+    p.set_defaults(func=_run_stats)
+
+    p = sub.add_parser(
+        "orbit", help="capture frames on a camera path into an animated GIF/APNG",
+        description="Move the device's camera around a vertical axis through a point (the "
+                    "camera's target by default), capture a frame at each step and write "
+                    "them as an animated GIF or APNG. The camera is put back afterwards.",
+        epilog="example:\n  scanray orbit --port /dev/ttyACM0 --frames 36 -o orbit.gif",
+        formatter_class=_RAW)
+    p.add_argument("--frames", type=_int_range(1, 720), default=36,
+                   help="frames in one turn, 1..720 (default 36)")
+    p.add_argument("-o", "--output", type=_out, required=True, metavar="OUT.gif|OUT.png")
+    p.add_argument("--width", type=_size, metavar="W")
+    p.add_argument("--height", type=_size, metavar="H")
+    p.add_argument("--center", type=_number, nargs=3, metavar=("X", "Y", "Z"),
+                   help="the point to circle (default: the camera's target)")
+    p.add_argument("--frame-ms", type=_int_range(1, 65535), default=80, metavar="MS",
+                   help="milliseconds per frame, 1..65535 (default 80)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _link_args(p)
+    p.set_defaults(func=_run_orbit)
 
 
 # ------------------------------------------------------------ entry point
@@ -177,23 +511,30 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
         description="scanray host tool: validate scenes, compile them to the binary blob the "
-                    "fixed-point renderer loads, render them with the simulator.",
-        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                    "fixed-point renderer loads, render them with the simulator, and drive a "
+                    "board (or the simulator as one) over a serial link.",
+        epilog=_EPILOG, formatter_class=_RAW)
     parser.add_argument("--version", action="version",
                         version=f"{PROG} {__version__} (scene blob version {BLOB_VERSION})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_check(sub)
     _add_compile(sub)
     _add_render(sub)
-    from .device_commands import add_subcommands as _add_device_commands
-
-    _add_device_commands(sub)  # ports, info, upload, capture, camera, stats, orbit
+    _add_format(sub)
+    _add_devices(sub)
     return parser
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    # Unwind like Ctrl-C: every `finally` and context manager cleans up (temporary
+    # files, the simulator child), then main() reports and exits.
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(args.func(args))
     except ScanrayError as e:
@@ -207,6 +548,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # e.g. `scanray info | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,15 @@ from .link import T
 
 DEFAULT_TIMEOUT = 1.0
 DEFAULT_RETRIES = 4
+#: The handshake gives up after this many resends at most (1 + 1.5 + 2.25 s at
+#: the default timeout): a device that answers at all answers HELLO at once.
+HELLO_RETRIES = 2
+#: HELLO features bit: CAPTURE's last u16 carries render options (samples, dither).
+FEAT_OPTIONS = getattr(link, "FEAT_OPTIONS", 0x40)
+#: The device's bound on a scene-space coordinate (SR_COORD_MAX in sr_scene.h).
+COORD_MAX = 64
+#: Seconds of silence after which `on_wait` is told that the host is waiting.
+WAIT_NOTE_AFTER = 0.5
 DEFAULT_BAUD = 115200
 #: Poll interval for reads (seconds); short so responses are seen at once.
 _READ_SLICE = 0.02
@@ -50,13 +59,14 @@ class LinkError(ScanrayError):
 class DeviceError(ScanrayError):
     """The device answered with an ERROR packet."""
 
-    def __init__(self, what: str, code: int, detail: int, text: str) -> None:
+    def __init__(self, what: str, code: int, detail: int, text: str,
+                 message: str | None = None) -> None:
         try:
             meaning = link.CODE_TEXT[link.Code(code)]
         except ValueError:
             meaning = f"error code {code}"
         said = f" (device said: {text})" if text else ""
-        super().__init__(f"{what}: {meaning}{said}", EXIT_FAILURE)
+        super().__init__(message or f"{what}: {meaning}{said}", EXIT_FAILURE)
         self.code = code
         self.detail = detail
         self.text = text
@@ -178,13 +188,35 @@ def open_port(port: str, baudrate: int = DEFAULT_BAUD) -> serial.SerialBase:
     """Open `port` (device path or pyserial URL); clear errors for the usual failures."""
     is_url = "://" in port
     kwargs = {} if is_url else {"exclusive": True}
+    _check_url(port)
     try:
         return serial.serial_for_url(port, baudrate=baudrate, timeout=_READ_SLICE,
                                      write_timeout=5.0, **kwargs)
     except serial.SerialException as e:
         raise LinkError(_open_error(port, e)) from None
-    except (OSError, ValueError) as e:
-        raise LinkError(f"cannot open {port}: {e}") from None
+    except (OSError, ValueError, TypeError) as e:
+        raise LinkError(_open_error(port, e)) from None
+
+
+def _check_url(port: str) -> None:
+    """A socket:// or rfc2217:// URL needs host:port with a port 1..65535 (pyserial's
+    own errors about those are about its internals)."""
+    import urllib.parse
+
+    scheme = port.split("://", 1)[0].lower() if "://" in port else ""
+    if scheme not in ("socket", "rfc2217"):
+        return
+    u = urllib.parse.urlsplit(port)
+    example = f"{scheme}://127.0.0.1:4444"
+    try:
+        num = u.port
+    except ValueError:
+        raise LinkError(f"--port {port}: the port number must be 1..65535 (e.g. {example})") \
+            from None
+    if not u.hostname or num is None:
+        raise LinkError(f"--port {port}: give a host and a port number, e.g. {example}")
+    if not 1 <= num <= 65535:
+        raise LinkError(f"--port {port}: the port number must be 1..65535 (e.g. {example})")
 
 
 def _open_error(port: str, e: Exception) -> str:
@@ -203,7 +235,15 @@ def _open_error(port: str, e: Exception) -> str:
                 f"(e.g. build/sim/scanray-sim --serve tcp:PORT, or make qemu)")
     if "could not resolve" in text.lower() or "Name or service" in text:
         return f"cannot resolve the host in {port}"
-    return f"cannot open {port}: {text}"
+    if code == errno.ENOTTY or "Inappropriate ioctl" in text or "(25," in text:
+        return f"{port} is not a serial port (a board's port is e.g. /dev/ttyACM0 or COM3)"
+    if code == errno.EISDIR:
+        return f"{port} is a directory, not a serial port"
+    if isinstance(e, TypeError) or "://" in port:
+        return (f"cannot open {port}: not a port scanray can use (give a device such as "
+                f"/dev/ttyACM0, or a URL such as socket://127.0.0.1:4444)")
+    reason = getattr(e, "strerror", None) or text
+    return f"cannot open {port}: {reason}"
 
 
 class Client:
@@ -211,10 +251,14 @@ class Client:
 
     def __init__(self, port: str, timeout: float = DEFAULT_TIMEOUT,
                  retries: int = DEFAULT_RETRIES, baudrate: int = DEFAULT_BAUD,
-                 handshake: bool = True) -> None:
+                 handshake: bool = True,
+                 on_wait: Callable[[str], None] | None = None) -> None:
         self.port_name = port
         self.timeout = timeout
         self.retries = retries
+        #: told once, after WAIT_NOTE_AFTER s of silence, that the host is waiting
+        self.on_wait = on_wait
+        self._waited = False
         self.ser = open_port(port, baudrate)
         self.decoder = link.Decoder()
         self.seq = random.randrange(0, 0x8000)
@@ -251,6 +295,7 @@ class Client:
                 except BaseException:
                     self.close()
                     raise
+        self._waited = True  # the note is for the handshake: later requests may take long
 
     # ---------------------------------------------------------- plumbing
 
@@ -331,20 +376,31 @@ class Client:
         return base * (1.5 ** attempt)
 
     def request(self, what: str, type_: int, payload: bytes = b"",
-                timeout: float | None = None) -> link.Packet:
+                timeout: float | None = None, retries: int | None = None) -> link.Packet:
         """Send a request and return its response; resend on silence or NAK.
 
         `what` names the operation in error messages ("upload", "capture").
         """
         seq = self._next_seq()
         want = type_ | T.RESPONSE
-        for attempt in range(self.retries + 1):
+        tries = self.retries + 1 if retries is None else retries + 1
+        start = time.monotonic()
+        for attempt in range(tries):
             if attempt:
                 self.resends += 1
             self._send(what, type_, seq, payload)
             deadline = time.monotonic() + self._wait_time(attempt, timeout)
             while True:
-                pkt = self._packets(what, deadline)
+                note_at = start + WAIT_NOTE_AFTER
+                if self.on_wait is not None and not self._waited and note_at < deadline:
+                    pkt = self._packets(what, note_at)
+                    if pkt is None:
+                        self._waited = True
+                        self.on_wait(f"{what}: waiting for {self.port_name} to answer "
+                                     f"(giving up after {tries} tries)...")
+                        continue
+                else:
+                    pkt = self._packets(what, deadline)
                 if pkt is None:
                     break  # timeout: resend
                 if pkt.type == T.ERROR and pkt.seq == link.SEQ_UNKNOWN:
@@ -360,19 +416,21 @@ class Client:
                     raise _device_error(what, pkt.payload)
                 if pkt.type == want:
                     return pkt
-        raise self._silent(what)
+        raise self._silent(what, tries)
 
-    def _silent(self, what: str) -> LinkError:
+    def _silent(self, what: str, tries: int | None = None) -> LinkError:
         got = (f"; {self.bad_frames} damaged frame(s) arrived, check the baud rate and "
                f"the wiring" if self.bad_frames else "")
+        n = self.retries + 1 if tries is None else tries
         return LinkError(f"{what}: nothing answers on {self.port_name} after "
-                         f"{self.retries + 1} tries: check that the board is powered and "
+                         f"{n} tries: check that the board is powered and "
                          f"running scanray firmware, and that this is its port{got}")
 
     # ---------------------------------------------------------- requests
 
     def hello(self) -> Info:
-        pkt = self.request("handshake", T.HELLO, struct.pack("<H", link.VERSION))
+        pkt = self.request("handshake", T.HELLO, struct.pack("<H", link.VERSION),
+                           retries=min(self.retries, HELLO_RETRIES))
         info = Info.parse(pkt.payload)
         if info.protocol != link.VERSION:
             raise LinkError(
@@ -449,20 +507,39 @@ class Client:
             body += b"".join(_f32(float(c)) for c in v)
         tan = 0.0
         if fov is not None:
-            if not 0 < fov < 180:
-                raise ScanrayError(f"camera: --fov must be between 0 and 180 degrees, got {fov}")
+            from .scene import MAX_FOV
+
+            if not 0 < fov <= MAX_FOV:
+                raise ScanrayError(f"camera: --fov must be in (0, {MAX_FOV:g}] degrees, as in "
+                                   f"a scene, got {fov:g}")
             flags |= 8
             tan = math.tan(math.radians(fov) / 2)
         for vec in (position, look_at, up):
             if vec is not None and not all(math.isfinite(c) and abs(c) < 3e38 for c in vec):
                 raise ScanrayError("camera: coordinates must be finite numbers")
         payload = bytes([flags, 0, 0, 0]) + body + _f32(tan)
-        return Camera.parse(self.request("camera", T.CAMERA, payload).payload)
+        try:
+            return Camera.parse(self.request("camera", T.CAMERA, payload).payload)
+        except DeviceError as e:
+            if e.code != link.Code.RANGE or e.detail not in (0, 1):
+                raise
+            vec = position if e.detail == 0 else look_at
+            opt = "--position" if e.detail == 0 else "--look-at"
+            scale = Camera.parse(self.request("camera", T.CAMERA).payload).scale_log2
+            lim = COORD_MAX / 2.0 ** scale
+            given = " ".join(f"{c:g}" for c in vec) if vec is not None else "?"
+            raise DeviceError(
+                "camera", e.code, e.detail, e.text,
+                f"camera: {opt} {given} is outside the scene's range: each coordinate must "
+                f"be within +-{lim:g} in the scene's units (the device holds the scene "
+                f"scaled by 2^{scale}, and +-{COORD_MAX} is the most it represents; device "
+                f"said: {e.text or e.code})") from None
 
     def capture(self, width: int = 0, height: int = 0, lines_per_packet: int = 0,
                 show: bool = False,
                 progress: Callable[[int], None] | None = None,
-                line_timeout: float | None = None, rle: bool | None = None) -> Frame:
+                line_timeout: float | None = None, rle: bool | None = None,
+                samples: int | None = None, dither: bool | None = None) -> Frame:
         """Render on the device and stream the frame back; rows lost on the way
         are asked for again. width/height 0: the device's default.
         line_timeout: the longest silence between packets (default: the
@@ -470,6 +547,15 @@ class Client:
         long for a row, or for a whole frame before streaming its glass).
         rle: run-length coded rows (default: when the device offers them)."""
         assert self.info is not None
+        options = render_options(samples, dither)
+        if options and not self.info.has(FEAT_OPTIONS):
+            which = " and ".join(n for n, v in (("--samples", samples),
+                                                 ("--dither/--no-dither", dither))
+                                 if v is not None)
+            raise ScanrayError(f"capture: {which}: the firmware of this device "
+                               f"({self.info.board}, {self.info.firmware}) does not support "
+                               f"render options; rebuild it and flash it (or leave the "
+                               f"option out to use the scene's own)", EXIT_FAILURE)
         w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
                       else self.info.scene_width)
         h = height or (self.info.panel_height if self.info.has(link.FEAT_GLASS)
@@ -498,7 +584,8 @@ class Client:
             if rle is None:
                 rle = self.info.has(link.FEAT_RLE)
             flags = (1 if show else 0) | (2 if rle else 0)
-            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet, flags, 0)
+            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet, flags,
+                                  options)
             self._send("capture", T.CAPTURE, seq, payload)
             attempts += 1
             deadline = time.monotonic() + line_timeout * (1.5 ** (attempts - 1)) + h * 0.002
@@ -561,6 +648,23 @@ class Client:
         frame.rows = [r for r in rows if r is not None]
         frame.wire_bytes = self.rx_bytes - start_rx
         return frame
+
+
+#: CAPTURE render options (the request's last u16; LINK_PROTOCOL.md)
+OPT_SAMPLES_MASK = 0x1F  # bits 0-4: 0 = the scene's, else 1, 4, 9 or 16
+OPT_DITHER_SHIFT = 5  # bits 5-6: 0 = the scene's, 1 = off, 2 = on
+
+
+def render_options(samples: int | None = None, dither: bool | None = None) -> int:
+    """The CAPTURE request's render options: 0 keeps everything as the scene says."""
+    v = 0
+    if samples is not None:
+        if samples not in (1, 4, 9, 16):
+            raise ScanrayError(f"--samples must be 1, 4, 9 or 16, got {samples}")
+        v |= samples
+    if dither is not None:
+        v |= (2 if dither else 1) << OPT_DITHER_SHIFT
+    return v
 
 
 def _is_busy(pkt: link.Packet) -> bool:

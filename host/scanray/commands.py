@@ -12,15 +12,20 @@ failed command leaves no (partial) output behind.
 from __future__ import annotations
 
 import os
+import re
 import shutil
+import signal
+import struct
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .blob import Compiled, c_array, compile_scene, is_c_identifier
 from .errors import EXIT_FAILURE, EXIT_USAGE, ScanrayError
-from .scene import MAX_SIZE, load_scene
+from .scene import BLOB_MAGIC, MAX_SIZE, SAMPLES, Scene, load_scene, read_limited
 
 FORMATS = ("rgb888", "rgb565")
 SIM_ENV = "SCANRAY_SIM"
@@ -43,7 +48,7 @@ class RenderResult:
     height: int
     fmt: str
     simulator: Path
-    compiled: Compiled
+    compiled: Compiled | None  # None when the input was a compiled blob
 
 
 def _umask() -> int:
@@ -98,15 +103,39 @@ def _guard_output(scene: Path, out: Path) -> None:
         raise ScanrayError(f"{out}: refusing to overwrite the input scene")
 
 
-def check(scene: Path) -> Compiled:
+def check(scene: Path) -> tuple[Scene, Compiled]:
     """Load, validate and compile `scene` without writing anything."""
-    return compile_scene(load_scene(scene))
+    sc = load_scene(scene)
+    return sc, compile_scene(sc)
+
+
+#: C99 keywords and the names <stdint.h> defines: not usable as --c-array NAME.
+_C_RESERVED = frozenset("""
+auto break case char const continue default do double else enum extern float for goto if
+inline int long register restrict return short signed sizeof static struct switch typedef
+union unsigned void volatile while _Bool _Complex _Imaginary
+int8_t int16_t int32_t int64_t uint8_t uint16_t uint32_t uint64_t intptr_t uintptr_t
+intmax_t uintmax_t size_t
+""".split())
+
+
+def check_c_name(name: str) -> str:
+    """`name` if it can name the C array (and NAME_len), else a ScanrayError."""
+    if not is_c_identifier(name):
+        raise ScanrayError(f"--c-array: '{name}' is not a C identifier")
+    if name in _C_RESERVED or f"{name}_len" in _C_RESERVED:
+        raise ScanrayError(f"--c-array: '{name}' is a C keyword or a <stdint.h> type; "
+                           f"choose another name, e.g. {name}_blob")
+    if name.startswith("__") or (name.startswith("_") and name[1:2].isupper()):
+        raise ScanrayError(f"--c-array: '{name}' is reserved for the C implementation (it "
+                           f"starts with __ or _ and a capital); choose another name")
+    return name
 
 
 def compile_(scene: Path, output: Path, c_name: str | None = None) -> CompileResult:
     """Compile `scene` to a blob file, or to C source defining `c_name` if given."""
-    if c_name is not None and not is_c_identifier(c_name):
-        raise ScanrayError(f"--c-array: '{c_name}' is not a C identifier")
+    if c_name is not None:
+        check_c_name(c_name)
     _guard_output(scene, output)
     compiled = compile_scene(load_scene(scene))
     data = compiled.blob
@@ -115,6 +144,32 @@ def compile_(scene: Path, output: Path, c_name: str | None = None) -> CompileRes
         data = c_array(compiled.blob, c_name, source).encode("ascii")
     write_atomic(output, data)
     return CompileResult(output, len(data), compiled)
+
+
+#: The scene format reference, in the repository (host/scanray/ -> docs/).
+FORMAT_DOC = Path(__file__).resolve().parents[2] / "docs" / "scene-format.md"
+
+
+def format_reference() -> str:
+    """The text of docs/scene-format.md."""
+    try:
+        return FORMAT_DOC.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ScanrayError(f"the scene format reference is not here ({FORMAT_DOC}: "
+                           f"{e.strerror or e}); it is docs/scene-format.md in the scanray "
+                           f"repository", EXIT_FAILURE) from None
+
+
+def read_blob(path: Path) -> bytes | None:
+    """The bytes of `path` if it is a compiled scene blob, else None."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(len(BLOB_MAGIC))
+    except OSError:
+        return None  # load_scene says what is wrong with it
+    if head != BLOB_MAGIC:
+        return None
+    return read_limited(path)
 
 
 def find_simulator() -> Path:
@@ -136,41 +191,184 @@ def find_simulator() -> Path:
                        EXIT_FAILURE)
 
 
+def _check_png_output(output: Path) -> None:
+    if str(output) in ("", "."):
+        raise ScanrayError("-o: the file name is empty")
+    if str(output) == "-":
+        if sys.stdout.isatty():
+            raise ScanrayError("-o -: standard output is a terminal; redirect it to a file "
+                               "(scanray render ... -o - > out.png)")
+        return
+    if output.suffix.lower() != ".png":
+        raise ScanrayError(f"-o {output}: the simulator writes PNG only: the file name must "
+                           f"end in .png")
+    if output.is_dir():
+        raise ScanrayError(f"{output}: cannot write: is a directory")
+
+
+def _blob_size(blob: bytes) -> tuple[int, int] | None:
+    """width, height of a version-1 blob's RENDER record, if that is how it starts."""
+    if len(blob) >= 28 and blob[16] == 1:
+        w, h = struct.unpack_from("<HH", blob, 24)
+        if 1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE:
+            return w, h
+    return None
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    try:
+        head = path.read_bytes()[:24]
+        if head[:8] == b"\x89PNG\r\n\x1a\n":
+            w, h = struct.unpack(">II", head[16:24])
+            return int(w), int(h)
+    except OSError:
+        pass
+    return 0, 0
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child
+    """Linux: the simulator gets SIGTERM when scanray dies, even by SIGKILL."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+_PROGRESS_RE = re.compile(r"line (\d+) of (\d+)")
+
+
+def _run_simulator(cmd: list[str], sim: Path, height: int, progress: bool) -> tuple[int, str]:
+    """Run the simulator; return (status, its messages). On a terminal its line
+    progress (which it prints only to a terminal) drives a progress bar. The child
+    never outlives this call: interrupted, it is stopped and waited for."""
+    use_pty = progress and sys.stderr.isatty() and hasattr(os, "openpty")
+    master = slave = -1
+    if use_pty:
+        master, slave = os.openpty()
+        out: Any = slave
+    else:
+        out = subprocess.PIPE
+    preexec = _die_with_parent if sys.platform.startswith("linux") else None
+    try:
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out,
+                                stderr=subprocess.STDOUT, preexec_fn=preexec)
+    except OSError as e:
+        for fd in (master, slave):
+            if fd >= 0:
+                os.close(fd)
+        raise ScanrayError(f"cannot run the simulator {sim}: {e.strerror or e}",
+                           EXIT_FAILURE) from None
+    try:
+        if not use_pty:
+            data, _ = proc.communicate()
+            return proc.returncode, data.decode("utf-8", "replace")
+        os.close(slave)
+        slave = -1
+        from tqdm import tqdm
+
+        bar = tqdm(total=height, unit="line", desc="render", leave=False, file=sys.stderr)
+        text = ""
+        try:
+            while True:
+                try:
+                    chunk = os.read(master, 4096)
+                except OSError:  # EIO: the child closed the terminal
+                    break
+                if not chunk:
+                    break
+                text += chunk.decode("utf-8", "replace")
+                found = _PROGRESS_RE.findall(text[-200:])
+                if found:
+                    bar.update(max(0, int(found[-1][0]) - bar.n))
+        finally:
+            bar.close()
+        proc.wait()
+        # keep the messages, not the progress lines
+        lines = [x for x in re.split(r"[\r\n]+", text) if x and not _PROGRESS_RE.search(x)]
+        return proc.returncode, "\n".join(lines)
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for fd in (master, slave):
+            if fd >= 0:
+                os.close(fd)
+
+
 def render(scene: Path, output: Path, width: int | None = None, height: int | None = None,
-           fmt: str = "rgb888", cull: bool = True) -> RenderResult:
-    """Compile `scene` and render it to PNG `output` with the native simulator."""
+           fmt: str = "rgb888", cull: bool = True, samples: int | None = None,
+           dither: bool | None = None, progress: bool = False) -> RenderResult:
+    """Compile `scene` (or take it as a compiled blob) and render it to PNG `output`
+    ('-': standard output) with the native simulator. `samples` and `dither`
+    override the scene's render.samples and render.dither when given."""
     if fmt not in FORMATS:
         raise ScanrayError(f"--format: must be one of {', '.join(FORMATS)}, got '{fmt}'")
     for name, v in (("--width", width), ("--height", height)):
         if v is not None and not 1 <= v <= MAX_SIZE:
             raise ScanrayError(f"{name}: must be 1..{MAX_SIZE}, got {v}")
-    _guard_output(scene, output)
-    compiled = compile_scene(load_scene(scene))
+    if samples is not None and samples not in SAMPLES:
+        raise ScanrayError(f"--samples: must be one of 1, 4, 9, 16, got {samples}")
+    _check_png_output(output)
+    to_stdout = str(output) == "-"
+    if not to_stdout:
+        _guard_output(scene, output)
+    blob = read_blob(scene)
+    compiled: Compiled | None = None
+    size: tuple[int, int] | None
+    if blob is None:
+        compiled = compile_scene(load_scene(scene))
+        blob = compiled.blob
+        size = (compiled.width, compiled.height)
+    else:
+        size = _blob_size(blob)
     sim = find_simulator()
-    w = width if width is not None else compiled.width
-    h = height if height is not None else compiled.height
+    w = width if width is not None else (size[0] if size else None)
+    h = height if height is not None else (size[1] if size else None)
     with tempfile.TemporaryDirectory(prefix="scanray-") as tmpdir:
-        blob = Path(tmpdir) / "scene.srb"
-        blob.write_bytes(compiled.blob)
-        png = _temp_beside(output, ".png")
-        cmd = [str(sim), str(blob), "-o", str(png), "--width", str(w), "--height", str(h),
-               "--format", fmt]
-        if not cull:
-            cmd.append("--no-cull")
+        blob_path = Path(tmpdir) / "scene.srb"
+        blob_path.write_bytes(blob)
+        png = Path(tmpdir) / "out.png" if to_stdout else _temp_beside(output, ".png")
         try:
-            proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True,
-                                  text=True, errors="replace", check=False)
-        except OSError as e:
-            png.unlink(missing_ok=True)
-            raise ScanrayError(f"cannot run the simulator {sim}: {e.strerror or e}",
-                               EXIT_FAILURE) from None
-        if proc.returncode != 0 or png.stat().st_size == 0:
-            png.unlink(missing_ok=True)
-            detail = (proc.stderr or proc.stdout).strip() or f"exit status {proc.returncode}"
-            raise ScanrayError(f"the simulator failed ({sim}): {detail}", EXIT_FAILURE)
-        _commit(png, output)
-    return RenderResult(output, w, h, fmt, sim, compiled)
+            cmd = [str(sim), str(blob_path), "-o", str(png)]
+            if w is not None:
+                cmd += ["--width", str(w)]
+            if h is not None:
+                cmd += ["--height", str(h)]
+            cmd += ["--format", fmt]
+            if not cull:
+                cmd.append("--no-cull")
+            if samples is not None:
+                cmd += ["--samples", str(samples)]
+            if dither is not None:
+                cmd.append("--dither" if dither else "--no-dither")
+            status, detail = _run_simulator(cmd, sim, h or 0, progress)
+            if status != 0 or not png.is_file() or png.stat().st_size == 0:
+                detail = detail.strip() or f"exit status {status}"
+                raise ScanrayError(f"the simulator failed ({sim}): {detail}", EXIT_FAILURE)
+            if w is None or h is None:
+                w, h = _png_size(png)
+            if to_stdout:
+                try:
+                    sys.stdout.buffer.write(png.read_bytes())
+                    sys.stdout.flush()
+                except OSError as e:
+                    raise ScanrayError(f"-o -: cannot write to standard output: "
+                                       f"{e.strerror or e}") from None
+            else:
+                _commit(png, output)
+        finally:
+            if not to_stdout:
+                png.unlink(missing_ok=True)
+                Path(f"{png}.tmp").unlink(missing_ok=True)  # the simulator's own temporary
+    return RenderResult(output, w or 0, h or 0, fmt, sim, compiled)
 
 
-__all__ = ["EXIT_USAGE", "CompileResult", "RenderResult", "check", "compile_", "find_simulator",
-           "render", "write_atomic"]
+__all__ = ["EXIT_USAGE", "CompileResult", "RenderResult", "check", "check_c_name", "compile_",
+           "find_simulator", "format_reference", "read_blob", "render", "write_atomic"]

@@ -1,9 +1,9 @@
 """The device subcommands: ports, info, upload, capture, camera, stats, orbit.
 
 One typed function per subcommand does the work over `client.Client` and
-returns what happened (never prints, never exits); `add_subcommands()` at
-the end declares their arguments for cli.py, whose `main()` is the only
-place that turns a `ScanrayError` into `scanray: error: ...`.
+returns what happened (never prints, never exits); cli.py declares their
+arguments and its `main()` is the only place that turns a `ScanrayError`
+into `scanray: error: ...`.
 
 `--port` takes a device path, `auto` (probe the ports that look like a
 board), or any pyserial URL (socket://, rfc2217://, loop://); the default
@@ -12,7 +12,6 @@ is $SCANRAY_PORT, else auto.
 
 from __future__ import annotations
 
-import argparse
 import io
 import math
 import os
@@ -28,7 +27,16 @@ if TYPE_CHECKING:  # numpy, Pillow and tqdm load on first use: every CLI call wo
     from PIL import Image
 
 from . import link
-from .client import DEFAULT_BAUD, DEFAULT_RETRIES, DEFAULT_TIMEOUT, Camera, Client, Info, LinkError
+from .client import (
+    DEFAULT_BAUD,
+    DEFAULT_RETRIES,
+    DEFAULT_TIMEOUT,
+    FEAT_OPTIONS,
+    Camera,
+    Client,
+    Info,
+    LinkError,
+)
 from .errors import ScanrayError
 
 #: USB vendor ids of serial bridges and MCU boards scanray runs on.
@@ -90,6 +98,11 @@ def _auto_port(lk: Link) -> Client:
                     ", ".join(candidates) + "\n  " + "\n  ".join(problems))
 
 
+def _say_waiting(text: str) -> None:
+    """The handshake's note that nothing has answered yet (within a second)."""
+    print(f"scanray: {text}", file=sys.stderr, flush=True)
+
+
 @contextmanager
 def connect(lk: Link) -> Iterator[Client]:
     """An open, handshaken client for lk.port ('auto' probes)."""
@@ -97,7 +110,8 @@ def connect(lk: Link) -> Iterator[Client]:
         c = _auto_port(lk)
         c.timeout, c.retries = lk.timeout, lk.retries
     else:
-        c = Client(lk.port, timeout=lk.timeout, retries=lk.retries, baudrate=lk.baud)
+        c = Client(lk.port, timeout=lk.timeout, retries=lk.retries, baudrate=lk.baud,
+                   on_wait=_say_waiting)
     try:
         yield c
     finally:
@@ -117,7 +131,8 @@ def info_lines(port: str, i: Info) -> list[tuple[str, str]]:
     feats = [n for bit, n in ((link.FEAT_CAPTURE, "capture"), (link.FEAT_PANEL, "panel"),
                               (link.FEAT_GLASS, "glass"), (link.FEAT_CAMERA, "camera"),
                               (link.FEAT_RLE, "rle"),
-                              (link.FEAT_INSTRUCTIONS, "instruction-count"))
+                              (link.FEAT_INSTRUCTIONS, "instruction-count"),
+                              (FEAT_OPTIONS, "render-options"))
              if i.features & bit]
     panel = f"{i.panel_width} x {i.panel_height} RGB565" if i.has(link.FEAT_PANEL) else "none"
     return [
@@ -178,9 +193,12 @@ class UploadResult:
 def upload(lk: Link, scene: Path, progress: bool = True, show: bool = False) -> UploadResult:
     """Compile `scene`, upload it in chunks and commit it atomically."""
     from .blob import compile_scene
+    from .commands import read_blob
     from .scene import load_scene
 
-    blob = compile_scene(load_scene(scene)).blob
+    blob = read_blob(scene)  # a blob compiled by `scanray compile` goes as it is
+    if blob is None:
+        blob = compile_scene(load_scene(scene)).blob
     return upload_blob(lk, blob, progress, show)
 
 
@@ -241,8 +259,10 @@ class CaptureResult:
 
 
 def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: bool = True,
-            show: bool = False, rle: bool | None = None) -> CaptureResult:
-    """Render on the device, stream the frame back, write it as PNG."""
+            show: bool = False, rle: bool | None = None, samples: int | None = None,
+            dither: bool | None = None) -> CaptureResult:
+    """Render on the device, stream the frame back, write it as PNG. `samples`
+    and `dither` override the scene's render.samples / render.dither."""
     from PIL import Image
     from tqdm import tqdm
 
@@ -257,7 +277,8 @@ def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: b
         bar = tqdm(total=h, unit="line", desc="capture", disable=None if progress else True,
                    leave=False, file=sys.stderr)
         try:
-            f = c.capture(width, height, show=show, progress=bar.update, rle=rle)
+            f = c.capture(width, height, show=show, progress=bar.update, rle=rle,
+                          samples=samples, dither=dither)
         finally:
             bar.close()
     write_atomic(output, _png_bytes(Image.fromarray(rgb565_to_rgb888(f.rows, f.width), "RGB")))
@@ -371,192 +392,3 @@ def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
                    loop=0)
     write_atomic(output, buf.getvalue())
     return OrbitResult(c.port_name, output, frames, images[0].width, images[0].height, ctr)
-
-
-# ------------------------------------------------------------ command line
-
-
-def _vec(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got '{text}'")
-    return v
-
-
-def _dim(text: str) -> int:
-    try:
-        v = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
-    if not 1 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"must be 1..4096, got {v}")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _vec(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return v
-
-
-def _link_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--port", default=os.environ.get("SCANRAY_PORT") or "auto",
-                   help="device path (/dev/ttyACM0), 'auto', or a pyserial URL "
-                        "(socket://127.0.0.1:4444, rfc2217://, loop://); default "
-                        "$SCANRAY_PORT, else auto")
-    p.add_argument("--timeout", type=_positive, default=DEFAULT_TIMEOUT, metavar="S",
-                   help=f"seconds to wait for an answer before resending (default "
-                        f"{DEFAULT_TIMEOUT}; it grows 1.5x with each retry)")
-    p.add_argument("--retries", type=int, default=DEFAULT_RETRIES, metavar="N",
-                   help=f"resends before giving up (default {DEFAULT_RETRIES})")
-    p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate of a UART link")
-
-
-def _lk(args: argparse.Namespace) -> Link:
-    if args.retries < 0:
-        raise ScanrayError(f"--retries must be >= 0, got {args.retries}")
-    return Link(args.port, args.timeout, args.retries, args.baud)
-
-
-def _print_lines(lines: list[tuple[str, str]]) -> None:
-    for k, v in lines:
-        print(f"{k}: {v}")
-
-
-def _run_ports(args: argparse.Namespace) -> int:
-    ports = list_ports()
-    if not ports:
-        print("no serial ports found (the simulator is a port too: "
-              "build/sim/scanray-sim --serve tcp:4444, then --port socket://127.0.0.1:4444)")
-        return 0
-    for p in ports:
-        mark = "*" if p.likely else " "
-        print(f"{mark} {p.device}  {p.description}  {p.hwid}".rstrip())
-    print("(* looks like a board; --port auto tries those)")
-    return 0
-
-
-def _run_info(args: argparse.Namespace) -> int:
-    port, i = info(_lk(args))
-    _print_lines(info_lines(port, i))
-    return 0
-
-
-def _run_upload(args: argparse.Namespace) -> int:
-    r = upload(_lk(args), args.scene, not args.no_progress, args.show)
-    print(f"{args.scene} -> {r.port} ({r.board}): {r.size} of {r.capacity} bytes, "
-          f"committed; scene {r.width} x {r.height}, crc32 {r.crc:08x}")
-    return 0
-
-
-def _run_capture(args: argparse.Namespace) -> int:
-    r = capture(_lk(args), args.output, args.width or 0, args.height or 0,
-                not args.no_progress, args.show, False if args.raw else None)
-    extra = f", {r.retries} resent range(s)" if r.retries else ""
-    print(f"{r.port} -> {r.output}: {r.width} x {r.height} RGB565{extra}")
-    return 0
-
-
-def _run_camera(args: argparse.Namespace) -> int:
-    pos = tuple(args.position) if args.position else None
-    look = tuple(args.look_at) if args.look_at else None
-    up = tuple(args.up) if args.up else None
-    cam = camera(_lk(args), pos, look, up, args.fov, args.show)
-    _print_lines(camera_lines(cam))
-    return 0
-
-
-def _run_stats(args: argparse.Namespace) -> int:
-    _print_lines(stats(_lk(args)))
-    return 0
-
-
-def _run_orbit(args: argparse.Namespace) -> int:
-    r = orbit(_lk(args), args.frames, args.output, args.width or 0, args.height or 0,
-              tuple(args.center) if args.center else None, args.frame_ms,
-              not args.no_progress)
-    print(f"{r.port} -> {r.output}: {r.frames} frames of {r.width} x {r.height} around "
-          f"{' '.join(f'{x:g}' for x in r.center)}")
-    return 0
-
-
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    """Declare the device subcommands on cli.py's subparsers."""
-    raw = argparse.RawDescriptionHelpFormatter
-
-    p = sub.add_parser("ports", help="list serial ports, marking those that look like a board",
-                       formatter_class=raw)
-    p.set_defaults(func=_run_ports)
-
-    p = sub.add_parser("info", help="board, panel, scene capacity, protocol, firmware version",
-                       epilog="example:\n  scanray info --port auto", formatter_class=raw)
-    _link_args(p)
-    p.set_defaults(func=_run_info)
-
-    p = sub.add_parser("upload", help="compile a scene, upload it to the device and commit it",
-                       description="Compile the scene, send it in chunks and commit it. The "
-                                   "device checks it and swaps it in only if it is valid, so a "
-                                   "failed upload leaves the old scene running.",
-                       epilog="example:\n  scanray upload scenes/classic.toml --port /dev/ttyACM0",
-                       formatter_class=raw)
-    p.add_argument("scene", type=Path, metavar="FILE", help="scene file (.toml or .json)")
-    _link_args(p)
-    p.add_argument("--show", action="store_true", help="render it to the panel afterwards")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_run_upload)
-
-    p = sub.add_parser("capture", help="render on the device and stream the frame back to PNG",
-                       epilog="examples:\n"
-                              "  scanray capture --port /dev/ttyACM0 -o frame.png\n"
-                              "  scanray capture --port socket://127.0.0.1:4444 -o f.png "
-                              "--width 240 --height 240",
-                       formatter_class=raw)
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.png")
-    p.add_argument("--width", type=_dim, metavar="W", help="default: the scene's (or the panel's "
-                   "on boards that stream their glass)")
-    p.add_argument("--height", type=_dim, metavar="H")
-    p.add_argument("--show", action="store_true", help="also draw the frame on the panel")
-    p.add_argument("--raw", action="store_true",
-                   help="no run-length coding of rows (used by default when the device "
-                        "offers it)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _link_args(p)
-    p.set_defaults(func=_run_capture)
-
-    p = sub.add_parser("camera", help="move the device's camera (in the scene's own units)",
-                       epilog="example:\n  scanray camera --port socket://127.0.0.1:4444 "
-                              "--position 0 2 -6 --look-at 0 1 0\n"
-                              "With no pose options it prints the current camera.",
-                       formatter_class=raw)
-    p.add_argument("--position", type=_vec, nargs=3, metavar=("X", "Y", "Z"))
-    p.add_argument("--look-at", type=_vec, nargs=3, metavar=("X", "Y", "Z"))
-    p.add_argument("--up", type=_vec, nargs=3, metavar=("X", "Y", "Z"))
-    p.add_argument("--fov", type=_positive, metavar="DEG", help="vertical field of view")
-    p.add_argument("--show", action="store_true", help="render to the panel afterwards")
-    _link_args(p)
-    p.set_defaults(func=_run_camera)
-
-    p = sub.add_parser("stats", help="figures of the last frame: time or instructions, rays",
-                       epilog="example:\n  scanray stats --port socket://127.0.0.1:4444",
-                       formatter_class=raw)
-    _link_args(p)
-    p.set_defaults(func=_run_stats)
-
-    p = sub.add_parser("orbit", help="capture frames on a camera path into an animated GIF/APNG",
-                       epilog="example:\n  scanray orbit --port /dev/ttyACM0 --frames 36 "
-                              "-o orbit.gif",
-                       formatter_class=raw)
-    p.add_argument("--frames", type=int, default=36, help="frames in one turn (default 36)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.gif|OUT.png")
-    p.add_argument("--width", type=_dim, metavar="W")
-    p.add_argument("--height", type=_dim, metavar="H")
-    p.add_argument("--center", type=_vec, nargs=3, metavar=("X", "Y", "Z"),
-                   help="the point to circle (default: the camera's target)")
-    p.add_argument("--frame-ms", type=int, default=80, help="milliseconds per frame (default 80)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _link_args(p)
-    p.set_defaults(func=_run_orbit)

@@ -19,6 +19,7 @@ import datetime
 import difflib
 import json
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -321,16 +322,46 @@ class _JsonObject(dict):  # type: ignore[type-arg]
 def load_scene(path: str | Path) -> Scene:
     """Read, parse and validate the scene file at `path` (.json is JSON, else TOML)."""
     source = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise SceneError(source, "", f"cannot read: {e.strerror or e}") from None
+    data = read_limited(path)
+    if data.startswith(BLOB_MAGIC):
+        raise SceneError(source, "", "this is a compiled scene blob (made by `scanray "
+                         "compile`), not a scene file: `scanray render` and `scanray upload` "
+                         "take it as it is; check and compile need the .toml or .json it was "
+                         "compiled from")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise SceneError(source, "", f"not UTF-8 text (byte {e.start})") from None
     fmt = "json" if str(path).lower().endswith(".json") else "toml"
     return validate(parse_text(text, source, fmt), source)
+
+
+#: The first bytes of a compiled scene blob (SCENE_BLOB.md).
+BLOB_MAGIC = b"SRAY"
+
+
+def read_limited(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of the file at `path`, refusing one larger than `limit` bytes
+    without reading it all (a device such as /dev/zero never ends)."""
+    source = str(path)
+    try:
+        with open(path, "rb") as f:
+            try:
+                size = os.fstat(f.fileno()).st_size
+            except OSError:
+                size = 0
+            if size > limit:
+                data = b""
+            else:
+                data = f.read(limit + 1)
+    except OSError as e:
+        raise SceneError(source, "", f"cannot read: {e.strerror or e}") from None
+    if size > limit or len(data) > limit:
+        got = f"got {size}" if size > limit else "got more"
+        raise SceneError(source, "", f"too large for a scene file: at most {limit} bytes "
+                         f"({limit // (1024 * 1024)} MiB), {got}; a scene at every limit "
+                         f"is far smaller")
+    return data
 
 
 def load_text(text: str, source: str = "<string>", fmt: str = "toml") -> Scene:
