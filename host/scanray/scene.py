@@ -1,6 +1,7 @@
 """Scene files: load TOML or JSON, validate, fill in defaults.
 
-The format is the one in DESIGN.md "Scene format". `load_scene(path)` returns
+The format is docs/scene-format.md (whose test reads SECTION_KEYS, the
+table the validator checks against). `load_scene(path)` returns
 a `Scene` whose every value has been type- and range-checked and whose
 objects carry fully resolved materials (defaults, then the named material,
 then the object's inline keys). Anything wrong raises `SceneError` naming

@@ -1,0 +1,133 @@
+"""docs/scene-format.md, the user's reference, against the validator itself.
+
+The key list comes from scanray.scene's own tables (SECTION_KEYS,
+REQUIRED_KEYS, MATERIAL_KEYS): every key the validator takes is documented
+in its section, no documented key is unknown to it, required keys are marked
+required, and every TOML example in the page is a valid scene (with a camera
+added where the example is a fragment). `scanray format` prints the page.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from scanray import scene
+
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "scene-format.md"
+MATERIAL_ROW = "*material keys*"
+
+
+def documented() -> dict[str, dict[str, str]]:
+    """{section: {key: default column}} from the '### [section]' tables."""
+    out: dict[str, dict[str, str]] = {}
+    current: str | None = None
+    for line in DOC.read_text().splitlines():
+        m = re.match(r"### \[\[?(\w+)\]\]?\s*$", line)
+        if m:
+            current = m.group(1)
+            out[current] = {}
+            continue
+        if line.startswith("#"):
+            current = None
+            continue
+        if current is None or not line.startswith("|"):
+            continue
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0] == MATERIAL_ROW:
+            for k in scene.MATERIAL_KEYS:
+                out[current].setdefault(k, "")
+            for k in ("name", "material"):  # "and `name`, `material` (see above)"
+                out[current].setdefault(k, "")
+            continue
+        m = re.fullmatch(r"`(\w+)`", cells[0])
+        if m:
+            out[current][m.group(1)] = cells[2] if len(cells) > 2 else ""
+    return out
+
+
+def test_every_section_documented() -> None:
+    assert set(documented()) == set(scene.SECTION_KEYS)
+
+
+@pytest.mark.parametrize("section", sorted(scene.SECTION_KEYS))
+def test_keys_match_the_validator(section: str) -> None:
+    doc = documented()[section]
+    known = set(scene.SECTION_KEYS[section])
+    assert known - set(doc) == set(), f"[{section}]: keys the validator takes but the doc lacks"
+    assert set(doc) - known == set(), f"[{section}]: documented keys the validator refuses"
+    required = {k for k, d in doc.items() if "required" in d}
+    assert required == set(scene.REQUIRED_KEYS.get(section, ())), section
+
+
+def test_validator_refuses_what_is_not_in_its_table(tmp_path: Path) -> None:
+    """The tables really are what the validator checks against (not a copy)."""
+    text = "[camera]\nposition = [0, 0, -5]\nlook_at = [0, 0, 0]\n"
+    for section, keys in scene.SECTION_KEYS.items():
+        if section == "camera":
+            continue
+        head = f"[[{section}]]" if section in scene.ARRAY_SECTIONS else f"[{section}]"
+        with pytest.raises(scene.SceneError, match="unknown key"):
+            scene.load_text(text + f"{head}\nnot_a_key_{section} = 1\n")
+        assert len(keys) == len(set(keys)), section
+
+
+def examples() -> list[str]:
+    return re.findall(r"```toml\n(.*?)```", DOC.read_text(), re.S)
+
+
+def test_examples_are_valid_scenes() -> None:
+    blocks = examples()
+    assert len(blocks) >= 8
+    kinds = set()
+    for block in blocks:
+        data = tomllib.loads(block)
+        if "camera" not in data:
+            block = "[camera]\nposition = [0, 1, -6]\nlook_at = [0, 1, 0]\n" + block
+        s = scene.load_text(block, "example")
+        kinds |= {k for k in scene.ARRAY_SECTIONS if getattr(s, k + "s", None) or (
+            k == "box" and s.boxes) or (k == "csg" and s.csgs)}
+    # one example at least for each kind of object
+    assert {"sphere", "plane", "triangle", "box", "cylinder", "csg"} <= kinds
+
+
+def test_json_example_is_valid() -> None:
+    (block,) = re.findall(r"```json\n(.*?)```", DOC.read_text(), re.S)
+    scene.load_text(block, "example.json", "json")
+
+
+def test_limits_table_matches_scene_tables() -> None:
+    text = DOC.read_text()
+    for kind, knob in scene.KNOB.items():
+        row = next((r for r in text.splitlines() if r.startswith("|") and f"| {knob} |" in r),
+                   None)
+        assert row, knob
+        assert f"| {scene.BOARD_MAX[kind]} |" in row, row
+    assert f"| {scene.BOARD_SCENE_CAPACITY} bytes |" in text
+    for name, value in (("SR_MAX_SPHERES", scene.MAX_SPHERES), ("SR_MAX_CSG_LEAVES",
+                                                                  scene.MAX_CSG_LEAVES)):
+        row = next(r for r in text.splitlines() if f"| {name} |" in r)
+        assert f"| {value} |" in row
+
+
+def test_scanray_format_prints_it() -> None:
+    proc = subprocess.run([sys.executable, "-m", "scanray", "format"], capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == DOC.read_text()
+
+
+def test_help_and_readme_point_at_the_doc() -> None:
+    proc = subprocess.run([sys.executable, "-m", "scanray", "--help"], capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert "docs/scene-format.md" in proc.stdout and "scanray format" in proc.stdout
+    readme = (ROOT / "README.md").read_text()
+    assert "docs/scene-format.md" in readme
+    for text in (proc.stdout, readme):
+        assert "DESIGN.md" not in text  # a clone has no ../shared/
