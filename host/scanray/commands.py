@@ -269,7 +269,10 @@ def _run_simulator(cmd: list[str], sim: Path, height: int, progress: bool) -> tu
         slave = -1
         from tqdm import tqdm
 
-        bar = tqdm(total=height, unit="line", desc="render", leave=False, file=sys.stderr)
+        # a terminal that reports no size (a fresh pty) gets 80 x 24, not a hidden bar
+        cols, rows = shutil.get_terminal_size((80, 24))
+        bar = tqdm(total=height, unit="line", desc="render", leave=False, file=sys.stderr,
+                   ncols=cols, nrows=rows)
         text = ""
         try:
             while True:
