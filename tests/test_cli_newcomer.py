@@ -18,13 +18,13 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from test_device_cli import FakeDevice, hello_payload
 
 from conftest import require_file, require_tool
 from device_helpers import SIM, SimDevice, assert_user_error, cli
 from scanray import link
 from scanray.client import FEAT_OPTIONS, render_options
 from scanray.link import T
-from test_device_cli import FakeDevice, hello_payload
 
 SCENE = """
 [render]
@@ -427,3 +427,15 @@ def test_capture_options_need_new_firmware(fake: Callable[..., FakeDevice],
     p = cli("capture", "--port", d.url, "-o", str(out), "--width", "4", "--height", "2")
     assert p.returncode == 0, p.stderr
     assert struct.unpack_from("<H", seen[-1], 10) == (0,)
+
+
+def test_upload_takes_a_blob(scene: Path, tmp_path: Path) -> None:
+    require_file(SIM, "run `make` first")
+    blob = tmp_path / "s.srb"
+    assert run("compile", str(scene), "-o", str(blob)).returncode == 0
+    import zlib
+
+    with SimDevice("tcp") as d:
+        p = cli("upload", "--port", d.url, str(blob), "--no-progress")
+        assert p.returncode == 0, p.stderr
+        assert f"crc32 {zlib.crc32(blob.read_bytes()):08x}" in p.stdout

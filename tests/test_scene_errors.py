@@ -252,8 +252,8 @@ CASES: list[tuple[str, str, str, str, str]] = [
     # --- not representable in fixed point (compiler)
     ("bias-below-lsb", "s.toml", CAM + "[render]\nbias = 1e-9\n", "render.bias",
      "out of range"),
-    ("bias-above-4", "s.toml", "[camera]\nposition = [0, 0, -0.01]\nlook_at = [0, 0, 0]\n",
-     "render.bias", "out of range"),
+    ("bias-above-4", "s.toml", "[camera]\nposition = [0, 0, -0.01]\nlook_at = [0, 0, 0]\n"
+     "[render]\nbias = 0.01\n", "render.bias", "out of range"),
     ("tiny-radius", "s.toml", CAM + "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1e-6\n",
      "sphere[0].radius", "out of range"),
     ("tiny-checker", "s.toml", CAM + SPHERE + 'checker = ["#ffffff", "#000000"]\n'
@@ -419,3 +419,15 @@ def test_error_keeps_old_output(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "old.srb"]
+
+
+def test_limit_messages_name_the_simulators_file(tmp_path: Path) -> None:
+    """The host's limits are the simulator's (sim/sim_config.h); the message says
+    so and gives what a board built with the defaults takes."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(CAM + spheres(1025))
+    proc = subprocess.run(scanray_cmd() + ["check", str(scene)], capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert proc.returncode == 2
+    assert "at most 1024 (SR_MAX_SPHERES in sim/sim_config.h" in proc.stderr, proc.stderr
+    assert "firmware/core/sr_config.h takes 64" in proc.stderr, proc.stderr
