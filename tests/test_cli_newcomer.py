@@ -439,3 +439,15 @@ def test_upload_takes_a_blob(scene: Path, tmp_path: Path) -> None:
         p = cli("upload", "--port", d.url, str(blob), "--no-progress")
         assert p.returncode == 0, p.stderr
         assert f"crc32 {zlib.crc32(blob.read_bytes()):08x}" in p.stdout
+
+
+def test_argparse_lives_in_cli_only() -> None:
+    """Every argparse definition is in cli.py (issue 10, "Also"); `_size` once."""
+    pkg = Path(__file__).resolve().parent.parent / "host" / "scanray"
+    for f in sorted(pkg.glob("*.py")):
+        text = f.read_text()
+        if f.name == "cli.py":
+            assert text.count("def _size(") == 1
+            continue
+        assert "argparse" not in text and "add_argument" not in text, f.name
+        assert "def _size(" not in text and "def _dim(" not in text, f.name
