@@ -451,3 +451,11 @@ def test_argparse_lives_in_cli_only() -> None:
             continue
         assert "argparse" not in text and "add_argument" not in text, f.name
         assert "def _size(" not in text and "def _dim(" not in text, f.name
+
+
+def test_board_capacity_matches_the_app() -> None:
+    from scanray.scene import BOARD_SCENE_CAPACITY
+
+    h = (Path(__file__).resolve().parent.parent / "firmware" / "app" / "sr_app.h").read_text()
+    m = re.search(r"#define SR_APP_SCENE_CAPACITY (\d+)", h)
+    assert m and int(m.group(1)) == BOARD_SCENE_CAPACITY

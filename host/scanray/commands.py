@@ -192,7 +192,7 @@ def find_simulator() -> Path:
 
 
 def _check_png_output(output: Path) -> None:
-    if str(output) in ("", "."):
+    if str(output) == "":
         raise ScanrayError("-o: the file name is empty")
     if str(output) == "-":
         if sys.stdout.isatty():
