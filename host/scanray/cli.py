@@ -19,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
@@ -194,7 +195,17 @@ def _dither_arg(p: argparse.ArgumentParser) -> None:
 # ------------------------------------------------------------ scene subcommands
 
 
-_RAW = argparse.RawDescriptionHelpFormatter
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions (one paragraph) are wrapped; epilogs (examples) stay as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return super()._fill_text(text, width, indent)
+        return textwrap.fill(text, width, initial_indent=indent, subsequent_indent=indent,
+                             break_on_hyphens=False)
+
+
+_RAW = _Formatter
 
 
 def _run_check(args: argparse.Namespace) -> int:
