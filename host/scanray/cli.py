@@ -108,8 +108,8 @@ def board_notes(c: Compiled, scene: Scene | None = None) -> list[str]:
     if len(c.blob) > BOARD_SCENE_CAPACITY:
         out.append(f"the blob is {len(c.blob)} bytes, more than the {BOARD_SCENE_CAPACITY} a "
                    f"board built with the defaults holds (SR_APP_SCENE_CAPACITY in "
-                   f"firmware/app/sr_app.h): `scanray upload` to such a board fails; the "
-                   f"simulator renders it from the file")
+                   f"firmware/app/sr_app.h): `scanray upload` to such a board fails; "
+                   f"`scanray render` renders it")
     return out
 
 
@@ -405,7 +405,7 @@ def _run_orbit(args: argparse.Namespace) -> int:
 
     r = orbit(_lk(args), args.frames, args.output, args.width or 0, args.height or 0,
               tuple(args.center) if args.center else None, args.frame_ms,
-              not args.no_progress)
+              not args.no_progress, samples=args.samples, dither=args.dither)
     print(f"{r.port} -> {r.output}: {r.frames} frames of {r.width} x {r.height} around "
           f"{' '.join(f'{x:g}' for x in r.center)}")
     return 0
@@ -510,6 +510,7 @@ def _add_devices(sub: argparse._SubParsersAction) -> None:
                    help="the point to circle (default: the camera's target)")
     p.add_argument("--frame-ms", type=_int_range(1, 65535), default=80, metavar="MS",
                    help="milliseconds per frame, 1..65535 (default 80)")
+    _dither_arg(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _link_args(p)
     p.set_defaults(func=_run_orbit)

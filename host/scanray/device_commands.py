@@ -344,7 +344,8 @@ def _orbit_center(cam: Camera) -> tuple[float, float, float]:
 
 def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
           center: tuple[float, float, float] | None = None, frame_ms: int = 80,
-          progress: bool = True) -> OrbitResult:
+          progress: bool = True, samples: int | None = None,
+          dither: bool | None = None) -> OrbitResult:
     """Move the camera around a vertical axis through `center` (default: the
     camera's target) and capture each frame into an animated GIF or APNG. The
     camera is put back afterwards."""
@@ -355,6 +356,8 @@ def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
 
     if not 1 <= frames <= 720:
         raise ScanrayError(f"--frames must be 1..720, got {frames}")
+    if not 1 <= frame_ms <= 65535:
+        raise ScanrayError(f"--frame-ms must be 1..65535, got {frame_ms}")
     _check_output(output, (".gif", ".png", ".apng"))
     images = []
     with connect(lk) as c:
@@ -375,7 +378,7 @@ def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
                 pos = (ctr[0] + radius * math.cos(a), cam.position[1],
                        ctr[2] + radius * math.sin(a))
                 c.camera(pos, ctr, (0.0, 1.0, 0.0))
-                f = c.capture(width, height)
+                f = c.capture(width, height, samples=samples, dither=dither)
                 images.append(Image.fromarray(rgb565_to_rgb888(f.rows, f.width), "RGB"))
                 bar.update(1)
         finally:
