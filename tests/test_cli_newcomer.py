@@ -459,3 +459,20 @@ def test_board_capacity_matches_the_app() -> None:
     h = (Path(__file__).resolve().parent.parent / "firmware" / "app" / "sr_app.h").read_text()
     m = re.search(r"#define SR_APP_SCENE_CAPACITY (\d+)", h)
     assert m and int(m.group(1)) == BOARD_SCENE_CAPACITY
+
+
+def test_killed_simulator_leaves_nothing(scene: Path, tmp_path: Path) -> None:
+    env, _, pidfile = fake_sim(tmp_path, 'printf "half" > "$out.tmp"; exec sleep 30')
+    outdir = tmp_path / "out"
+    outdir.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "scanray", "render", str(scene), "-o",
+                             str(outdir / "x.png")], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    end = time.monotonic() + 30
+    while not list(outdir.glob("*.tmp")) and time.monotonic() < end:
+        time.sleep(0.05)
+    time.sleep(0.2)
+    os.kill(int(pidfile.read_text()), signal.SIGKILL)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1 and "simulator failed" in err, err
+    assert list(outdir.iterdir()) == []
