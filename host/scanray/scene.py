@@ -835,19 +835,25 @@ class _Validator:
                                    f"{user[n]}; an object can be an operand of one csg node "
                                    f"only (give a copy another name)")
                 user[n] = p
-        # With every operand used once, a cycle is a loop of nodes no root reaches.
+        # With every operand used once, a cycle is a loop of nodes no root reaches:
+        # walk from each node to the node using it; each node is walked once.
+        by_path = {c.path: c for c in csgs}
+        done: set[str] = set()
         for c in csgs:
-            seen = [c.path]
-            cur = c
-            while cur.name is not None and cur.name in user:
-                parent_path = user[cur.name].rsplit(".", 1)[0]
-                if parent_path == c.path:
-                    raise self.err(user[cur.name], f"cycle: csg nodes {' -> '.join(seen)} use "
-                                   f"each other in a loop")
-                if parent_path in seen:
-                    break  # a loop not through c; found from one of its members
-                seen.append(parent_path)
-                cur = next(x for x in csgs if x.path == parent_path)
+            trail: list[str] = []
+            cur = c.path
+            while cur not in done:
+                if cur in trail:
+                    loop = trail[trail.index(cur):] + [cur]
+                    raise self.err(user[by_path[trail[-1]].name or ""],
+                                   f"cycle: csg nodes use each other in a loop "
+                                   f"({' used by '.join(loop)})")
+                trail.append(cur)
+                here = by_path[cur]
+                if here.name is None or here.name not in user:
+                    break
+                cur = user[here.name].rsplit(".", 1)[0]
+            done.update(trail)
         used = set(user)
         for c in csgs:
             if c.name is not None and c.name in used:
