@@ -284,3 +284,15 @@ def test_resolve_bias_keeps_the_default_and_blames_only_what_was_written() -> No
         with pytest.raises(SceneError) as e:
             resolve_bias(Render(bias_given=True), "s.toml", scale, 0, step, most)
         assert e.value.path == "render.bias" and word in str(e.value)
+
+
+def test_named_material_over_one_is_noted_and_fixed_inline() -> None:
+    """kr + kt is checked on each object's material after inline overrides: a named
+    material over 1 is valid when every user lowers one, and gets a note."""
+    from scanray.scene import load_text
+
+    s = load_text(CAM + '[[light]]\nposition = [0, 5, 0]\n[[material]]\nname = "m"\n'
+                  "reflect = 0.7\ntransparency = 0.7\n[[sphere]]\ncenter = [0, 0, 0]\n"
+                  'radius = 1\nmaterial = "m"\nreflect = 0.3\n')
+    assert s.spheres[0].material.reflect + s.spheres[0].material.transparency == 1.0
+    assert len(s.notes) == 1 and s.notes[0].startswith("material[0]: reflect + transparency")

@@ -889,6 +889,10 @@ class _Validator:
                                f"(first defined in {first[name]})")
             named[name] = self.resolve(DEFAULT_MATERIAL, self.material_keys(mt, path))
             first[name] = path
+            m = named[name]
+            if m.reflect + m.transparency > 1.0 + 1e-12:
+                self.note(path, f"reflect + transparency is {_fmt(m.reflect + m.transparency)}"
+                          f", more than 1: every object using '{name}' must lower one inline")
 
         def objects(key: str) -> list[Any]:
             items = self.array_of_tables(t.get(key, []), key)
