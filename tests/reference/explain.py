@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .harness import TOL_8BIT
-from .render import _dot, _Objects, base_color, primary_rays
+from .render import Hit, _dot, _Objects, base_color, primary_rays, transmit
 from .scene import Scene
 
 
@@ -31,7 +31,11 @@ class Paths:
 
 
 def trace_paths(scene: Scene, width: int, height: int) -> Paths:
-    """The reference's bounce loop, recording what each ray hit rather than colours."""
+    """The reference's ray tree along one path per pixel, recording what it hit.
+
+    The path follows the heavier child at each hit: the transmitted ray when
+    kt > kr (and it is not totally reflected), else the reflected one.
+    """
     objs = _Objects(scene)
     o, d = primary_rays(scene, width, height)
     n_pix, depths, nl = o.shape[0], scene.max_bounces + 1, max(len(scene.lights), 1)
@@ -42,12 +46,13 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
     for depth in range(depths):
         if active.size == 0:
             break
-        t, hid = objs.nearest(o, d)
-        ids[active, depth] = hid
-        hit = hid >= 0
-        active, o, d, t, hid = active[hit], o[hit], d[hit], t[hit], hid[hit]
-        p = o + t[:, None] * d
-        ng = objs.geometric_normal(hid, p)
+        h = objs.hit(o, d)
+        ids[active, depth] = h.sid
+        hit = h.sid >= 0
+        active, o, d = active[hit], o[hit], d[hit]
+        h = Hit(h.t[hit], h.sid[hit], h.ng[hit], h.solid[hit])
+        hid, ng = h.sid, h.ng
+        p = o + h.t[:, None] * d
         n = np.where((_dot(ng, d) > 0)[:, None], -ng, ng)
         c = base_color(objs, hid, p, ng)
         chk = objs.checker[hid]
@@ -59,13 +64,18 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
             ldir = lv / dist[:, None]
             lit = _dot(n, ldir) > 0
             if scene.shadows:
-                ts, _ = objs.nearest(p + scene.bias * n, ldir)
-                lit &= ~(ts < dist)
+                lit &= objs.transmittance(p + scene.bias * n, ldir, dist) > 0
             visible[active, depth, li] = lit
-        kr = objs.kr[hid] if depth < scene.max_bounces else np.zeros(hid.size)
-        go = kr != 0
+        last = depth >= scene.max_bounces
+        kr = np.zeros(hid.size) if last else objs.kr[hid]
+        kt = np.zeros(hid.size) if last else objs.kt[hid]
+        to, td, tir = transmit(objs, h, d, n, p, scene.bias)
+        through = (kt > kr) & ~tir
+        go = (kr > 0) | (kt > 0)
         m = d - 2.0 * _dot(d, n)[:, None] * n
-        active, o, d = active[go], (p + scene.bias * n)[go], m[go]
+        no = np.where(through[:, None], to, p + scene.bias * n)
+        nd = np.where(through[:, None], td, m)
+        active, o, d = active[go], no[go], nd[go]
     shape = (height, width)
     return Paths(ids.reshape(*shape, depths), square.reshape(*shape, depths),
                  visible.reshape(*shape, depths, nl))

@@ -3,10 +3,13 @@
 Written from the spec text only; it shares no code with the C core or the host
 package. Everything is vectorised with numpy: a "ray batch" is an (N, 3) array
 of origins and one of unit directions, intersection tests run for a whole batch
-against all objects of a kind at once ((N, objects) arrays, in chunks to bound
-memory), and the bounce loop of the spec runs over the batch of still-active
-rays, so one 240x240 frame is a handful of numpy passes, not 57,600 Python
-iterations.
+against all spheres / planes / triangles at once ((N, objects) arrays, in chunks
+to bound memory) and against each box, cylinder and csg tree in turn, and the
+ray tree of the spec is evaluated breadth-first over batches (every ray of one
+depth at once), so one 240x240 frame is a few hundred numpy passes, not
+57,600 Python iterations. CSG evaluates padded interval lists: an operand along
+a batch is (N, K, 2) arrays of interval ends (t, outward normal, surface),
+combined by sorting the ends and sweeping inside-counts.
 
 Readings of the spec where the text leaves a choice (each also noted at the
 place it is implemented):
@@ -16,43 +19,385 @@ place it is implemented):
       l = normalize(light − p); "0 < t < |light − p|" measures t along that
       offset ray against the un-offset distance, exactly as written.
   R3  One-sided triangles are hit only when d·n < 0 with n the triangle's own
-      normal, for primary, shadow and reflection rays alike.
+      normal, for primary, shadow, reflected and transmitted rays alike.
   R4  max(0, m·l)^shininess with shininess 0 is 1 (0^0 = 1, as pow does); the
       specular term of a light is skipped with the rest of it when n·l ≤ 0.
   R5  A checker picks A/B with the unflipped geometric normal (sphere: (p−c)/ρ;
-      plane/triangle: the unit normal as given), argmax of |n_k| taking the
-      lowest k on ties; floor() rounds towards −∞ (so the square at the origin
-      straddles nothing: [0, s) is square 0, [−s, 0) is square −1).
+      plane/triangle: the unit normal as given; box/cylinder/csg: the outward
+      normal of the surface hit), argmax of |n_k| taking the lowest k on ties;
+      floor() rounds towards −∞ (so the square at the origin straddles
+      nothing: [0, s) is square 0, [−s, 0) is square −1).
   R6  Background uses d_y of the world frame (the ray direction's y component),
-      for primary and reflected rays alike.
+      for primary, reflected and transmitted rays alike.
   R7  Ties between objects at exactly the same t go to the lower object index
-      in the order spheres, planes, triangles (each in file order).
+      in the order spheres, planes, triangles, boxes, cylinders, csg trees
+      (each in file order; a csg tree is ordered by its root node's place
+      among the [[csg]] tables).
   R8  Where background is only half given (horizon without zenith or vice
       versa), the missing half is black, like the default background.
+  R9  A solid's interval is closed: a drawn sphere, box or cylinder touched in
+      a single point (t_in = t_out: tangent, an edge or corner grazed) is hit
+      there ("miss if t_in > t_out"). Zero-length intervals are dropped only
+      from a csg node's list (after each Boolean operation), as written, so a
+      tangent leaf adds nothing inside a tree.
+  R10 Boolean operations treat the intervals as closed sets: at equal t an
+      interval start is taken before an interval end, so two intervals of a
+      union that touch merge into one (no surface inside the union), and an
+      intersection or difference that leaves only a point leaves a
+      zero-length interval, which is dropped.
+  R11 Interval ends at ±∞ (a half-space, or a slab / cylinder side parallel to
+      the ray) are no surface: a csg tree whose first end with t > 0 is at +∞
+      is missed there, and such ends are never crossed by a shadow ray.
+  R12 A half-space operand `n·p ≤ offset` with d·n = 0 exactly is the whole
+      line when n·o ≤ offset (the boundary counts as inside, like the closed
+      intervals) and nothing otherwise; its outward normal is +n.
+  R13 A csg hit is a solid hit for transmission (it refracts, entering or
+      leaving by the sign of d·n_geom with n_geom the parity-corrected outward
+      normal), whichever leaf kind made the surface, a half-space included. A
+      plane or triangle drawn by itself is thin (straight through).
+  R14 Shadows: each interval end of a solid crossed in 0 < t < |light − p|
+      multiplies vis by the transparency of the material that end's surface
+      shows (for a csg tree: its leaf's material after the outermost-node
+      rule), so a ray passing through a glass ball of kt 0.8 gets 0.64; vis
+      multiplies the whole light term (diffuse and specular).
+  R15 The local term uses kr and kt as the material gives them (0, 0 at depth
+      max_bounces): colour += w·(1 − kr − kt)·L; on total internal reflection
+      the reflected ray then carries w·(kr + kt), in the pseudocode's order.
+      Total internal reflection is k < 0 strictly; d·n_geom = 0 exactly
+      counts as leaving (not "against the ray").
+  R16 The transmitted direction e·d + (e·c − √k)·n is used as computed (unit
+      length up to rounding, not renormalised); its origin is p − bias·n with
+      the facing normal n, for thin and solid surfaces alike.
+  R17 Cylinder side: |o⊥ + t·d⊥|² = ρ² is solved with the cancellation-free
+      quadratic (q = −½(B + sign(B)√disc), roots q/A and C/q), the same roots
+      as the textbook formula; "d⊥ = 0" is tested exactly (A = 0 in double)
+      and "|o⊥| ≤ ρ" as |o⊥|² ≤ ρ². The side wins a tie with a cap at both
+      t_in and t_out; a cap's normal is chosen by the sign of d·w (entering
+      through a when d·w > 0).
+  R18 Box: di = 0 is tested exactly, as written; rotation matrices are built in
+      double from the degrees (cos 90° is 6e-17, not 0), so a slab of a
+      rotated box is never exactly parallel — the same picture in the limit.
+  R19 A csg node "sets a material key" when it has `material` or any inline
+      material key; its material is built like an object's (defaults, then the
+      named material, then its inline keys) and replaces the whole material of
+      every leaf below it; the outermost such node wins. The material of a hit
+      on a csg tree (colour, checker, reflect, transparency, ior) is that of
+      the leaf surface hit, resolved this way.
+  R20 Sampling: with samples = n² the sample (i, j) of pixel (x, y) is the ray
+      through (x + (i+½)/n, y + (j+½)/n); each sample's colour is clamped to
+      0..1 per channel, the mean of the n² is encoded once.
+  R21 Dither is computed exactly in integers: floor(r8·31/255 + (M+½)/16) is
+      (r8·31·32 + (2M+1)·255) // 8160 (and 63 for green), then min(31 or 63, ·),
+      so no float rounding can move a value that lands on an integer.
+      (x, y) are image coordinates, row 0 at the top.
+  R22 The ray tree is evaluated breadth-first (all rays of one depth at once);
+      the colour is the same sum as the spec's depth-first walk, up to the
+      order of the double additions.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .scene import Scene, load_scene
+from .scene import Box, CsgNode, Cylinder, Leaf, Material, Scene, load_scene
 
 CHUNK_ELEMENTS = 1 << 21  # rays x objects per intersection chunk
+RAY_CHUNK = 1 << 15       # rays per chunk for boxes, cylinders and csg trees
+
+INF = np.inf
+# A convex solid along a batch: t_in, t_out (N,), outward normals there (N, 3), hit mask (N,).
+Span = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _normalize(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...k,...k->...", a, b)
+
+
+# -- intervals along a batch of lines -----------------------------------------
+
+
+@dataclass
+class Ivals:
+    """Sorted disjoint intervals along N lines, padded to K per line.
+
+    t (N, K, 2) start/end; n (N, K, 2, 3) outward normal of the end's surface
+    (already negated for an odd number of b-sides of a difference); sid (N, K, 2)
+    the surface (material) index of the end; valid (N, K).
+    """
+    t: np.ndarray
+    n: np.ndarray
+    sid: np.ndarray
+    valid: np.ndarray
+
+    def ends(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(N, 2K) t, normals (N, 2K, 3), sid (N, 2K), valid (N, 2K) in line order."""
+        n = self.t.shape[0]
+        return (self.t.reshape(n, -1), self.n.reshape(n, -1, 3), self.sid.reshape(n, -1),
+                np.repeat(self.valid, 2, axis=1))
+
+
+def _single(t_in: np.ndarray, t_out: np.ndarray, n_in: np.ndarray, n_out: np.ndarray,
+            sid: int, ok: np.ndarray) -> Ivals:
+    """One interval per line (a convex leaf)."""
+    n = t_in.shape[0]
+    t = np.stack([t_in, t_out], axis=1)[:, None, :]
+    t = np.where(ok[:, None, None], t, INF)
+    nn = np.stack([n_in, n_out], axis=1)[:, None, :, :]
+    return Ivals(t, nn, np.full((n, 1, 2), sid, dtype=np.int64), ok[:, None].copy())
+
+
+def sphere_interval(c: np.ndarray, rad: float, o: np.ndarray, d: np.ndarray) -> Span:
+    """[tca − thc, tca + thc] (geometric method), normals (q − c)/ρ; ok False on a miss."""
+    oc = c[None, :] - o
+    tca = _dot(oc, d)
+    d2 = _dot(oc, oc) - tca * tca
+    ok = d2 <= rad * rad  # miss if d² > ρ²
+    thc = np.sqrt(np.where(ok, rad * rad - d2, 0.0))
+    t_in, t_out = tca - thc, tca + thc
+    n_in = (o + t_in[:, None] * d - c) / rad
+    n_out = (o + t_out[:, None] * d - c) / rad
+    return t_in, t_out, n_in, n_out, ok
+
+
+def box_interval(box: Box, o: np.ndarray, d: np.ndarray) -> Span:
+    """Slab interval of a (rotated) box; normals −sign(dk)·ek at t_in, +sign(dk)·ek at t_out."""
+    e = box.axes  # rows e0, e1, e2
+    oi = (o - box.center[None, :]) @ e.T
+    di = d @ e.T
+    h = box.half[None, :]
+    par = di == 0  # R18: exactly as written
+    inside = np.abs(oi) <= h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = (-h - oi) / np.where(par, 1.0, di)
+        tb = (h - oi) / np.where(par, 1.0, di)
+    near = np.where(par, np.where(inside, -INF, INF), np.minimum(ta, tb))
+    far = np.where(par, np.where(inside, INF, -INF), np.maximum(ta, tb))
+    k_in = np.argmax(near, axis=1)   # first maximum: lowest k on a tie
+    k_out = np.argmin(far, axis=1)   # first minimum: lowest k on a tie
+    rows = np.arange(o.shape[0])
+    t_in, t_out = near[rows, k_in], far[rows, k_out]
+    ok = t_in <= t_out  # miss if t_in > t_out (a slab missed in parallel gives +inf > −inf)
+    s_in = np.sign(di[rows, k_in])
+    s_out = np.sign(di[rows, k_out])
+    n_in = -s_in[:, None] * e[k_in]
+    n_out = s_out[:, None] * e[k_out]
+    return t_in, t_out, n_in, n_out, ok
+
+
+def cylinder_interval(cyl: Cylinder, o: np.ndarray, d: np.ndarray) -> Span:
+    """Side range ∩ cap range; side normal (q − a − ((q−a)·w)w)/ρ, caps −w at a, +w at b."""
+    a, rho = cyl.a, cyl.radius
+    axis = cyl.b - a
+    hgt = float(np.linalg.norm(axis))
+    w = axis / hgt
+    op = o - a[None, :]
+    dw = d @ w
+    ow = op @ w
+    dp = d - dw[:, None] * w[None, :]
+    opp = op - ow[:, None] * w[None, :]
+    qa = _dot(dp, dp)
+    qb = 2.0 * _dot(opp, dp)
+    qc = _dot(opp, opp) - rho * rho
+    disc = qb * qb - 4.0 * qa * qc
+    para = qa == 0  # R17: d⊥ = 0 exactly
+    side_ok = np.where(para, qc <= 0, disc >= 0)
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    q = -0.5 * (qb + np.where(qb >= 0, sq, -sq))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = q / np.where(para, 1.0, qa)
+        r2 = np.where(q != 0, qc / np.where(q != 0, q, 1.0), r1)
+    s_in = np.where(para, -INF, np.minimum(r1, r2))
+    s_out = np.where(para, INF, np.maximum(r1, r2))
+    capz = dw == 0
+    cap_ok = np.where(capz, (ow >= 0) & (ow <= hgt), True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c1 = (0.0 - ow) / np.where(capz, 1.0, dw)
+        c2 = (hgt - ow) / np.where(capz, 1.0, dw)
+    c_in = np.where(capz, -INF, np.minimum(c1, c2))
+    c_out = np.where(capz, INF, np.maximum(c1, c2))
+    t_in = np.maximum(s_in, c_in)
+    t_out = np.minimum(s_out, c_out)
+    ok = side_ok & cap_ok & (t_in <= t_out)
+
+    def side_normal(t: np.ndarray) -> np.ndarray:
+        tt = np.where(np.isfinite(t), t, 0.0)
+        qa_ = o + tt[:, None] * d - a[None, :]
+        return (qa_ - (qa_ @ w)[:, None] * w[None, :]) / rho
+
+    up = dw > 0
+    cap_in_n = np.where(up[:, None], -w[None, :], w[None, :])    # entering through a when d·w > 0
+    cap_out_n = np.where(up[:, None], w[None, :], -w[None, :])
+    n_in = np.where((s_in >= c_in)[:, None], side_normal(t_in), cap_in_n)   # side wins a tie
+    n_out = np.where((s_out <= c_out)[:, None], side_normal(t_out), cap_out_n)
+    return t_in, t_out, n_in, n_out, ok
+
+
+def halfspace_interval(nrm: np.ndarray, k: float, o: np.ndarray, d: np.ndarray) -> Span:
+    """n·p ≤ k along the line: (−∞, t], [t, +∞), all or nothing (R12); normal +n."""
+    dn = d @ nrm
+    on = o @ nrm
+    par = dn == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (k - on) / np.where(par, 1.0, dn)
+    t_in = np.where(par, -INF, np.where(dn > 0, -INF, t0))
+    t_out = np.where(par, INF, np.where(dn > 0, t0, INF))
+    ok = np.where(par, on <= k, True)
+    nn = np.broadcast_to(nrm, o.shape)
+    return t_in, t_out, nn, nn, ok
+
+
+def combine(op: str, A: Ivals, B: Ivals) -> Ivals:
+    """Set union / intersection / difference of two interval lists (R10), zero length dropped."""
+    n = A.t.shape[0]
+
+    def events(iv: Ivals, flip: bool):
+        t, nn, sid, valid = iv.ends()
+        k2 = t.shape[1]
+        is_end = np.tile(np.array([0, 1], dtype=np.int8), k2 // 2)[None, :].repeat(n, 0)
+        delta = np.where(valid, np.where(is_end == 1, -1, 1), 0)
+        return np.where(valid, t, INF), (-nn if flip else nn), sid, is_end, delta
+
+    ta, na, sa, ea, da = events(A, False)
+    tb, nb, sb, eb, db = events(B, op == "difference")
+    t = np.concatenate([ta, tb], axis=1)
+    nn = np.concatenate([na, nb], axis=1)
+    sid = np.concatenate([sa, sb], axis=1)
+    is_end = np.concatenate([ea, eb], axis=1)
+    delta_a = np.concatenate([da, np.zeros_like(db)], axis=1)
+    delta_b = np.concatenate([np.zeros_like(da), db], axis=1)
+    order = np.lexsort((is_end, t), axis=-1)  # by t; starts before ends at equal t (R10)
+    t = np.take_along_axis(t, order, 1)
+    sid = np.take_along_axis(sid, order, 1)
+    nn = np.take_along_axis(nn, order[:, :, None], 1)
+    in_a = np.cumsum(np.take_along_axis(delta_a, order, 1), axis=1) > 0
+    in_b = np.cumsum(np.take_along_axis(delta_b, order, 1), axis=1) > 0
+    if op == "union":
+        pred = in_a | in_b
+    elif op == "intersection":
+        pred = in_a & in_b
+    else:
+        pred = in_a & ~in_b
+    prev = np.concatenate([np.zeros((n, 1), dtype=bool), pred[:, :-1]], axis=1)
+    start = pred & ~prev
+    end = ~pred & prev
+    count = start.sum(axis=1)
+    kk = max(int(count.max()) if n else 0, 1)
+    i_s = np.argsort(~start, axis=1, kind="stable")[:, :kk]
+    i_e = np.argsort(~end, axis=1, kind="stable")[:, :kk]
+    valid = np.arange(kk)[None, :] < count[:, None]
+    ts = np.take_along_axis(t, i_s, 1)
+    te = np.take_along_axis(t, i_e, 1)
+    valid &= ts < te  # intervals of zero length are dropped
+    out_t = np.stack([ts, te], axis=2)
+    out_n = np.stack([np.take_along_axis(nn, i_s[:, :, None], 1),
+                      np.take_along_axis(nn, i_e[:, :, None], 1)], axis=2)
+    out_s = np.stack([np.take_along_axis(sid, i_s, 1), np.take_along_axis(sid, i_e, 1)], axis=2)
+    # Compact: valid intervals first, in order.
+    c2 = valid.sum(axis=1)
+    k2 = max(int(c2.max()) if n else 0, 1)
+    idx = np.argsort(~valid, axis=1, kind="stable")[:, :k2]
+    out_t = np.take_along_axis(out_t, idx[:, :, None], 1)
+    out_n = np.take_along_axis(out_n, idx[:, :, None, None], 1)
+    out_s = np.take_along_axis(out_s, idx[:, :, None], 1)
+    valid = np.arange(k2)[None, :] < c2[:, None]
+    out_t = np.where(valid[:, :, None], out_t, INF)
+    return Ivals(out_t, out_n, out_s, valid)
+
+
+class _Csg:
+    """One drawn csg tree, its leaves numbered as surfaces sid0, sid0 + 1, ..."""
+
+    def __init__(self, root: CsgNode, sid0: int) -> None:
+        self.root = root
+        self.leaves: list[Leaf] = []
+        self._collect(root)
+        self.sid0 = sid0
+        self._sid = {id(leaf): sid0 + i for i, leaf in enumerate(self.leaves)}
+
+    def _collect(self, node: CsgNode | Leaf) -> None:
+        if isinstance(node, Leaf):
+            self.leaves.append(node)
+        else:
+            self._collect(node.a)
+            self._collect(node.b)
+
+    def intervals(self, o: np.ndarray, d: np.ndarray, node: CsgNode | Leaf | None = None) -> Ivals:
+        node = self.root if node is None else node
+        if isinstance(node, Leaf):
+            sid = self._sid[id(node)]
+            if node.kind == "sphere":
+                r = sphere_interval(node.geom[0], node.geom[1], o, d)
+            elif node.kind == "box":
+                r = box_interval(node.geom, o, d)
+            elif node.kind == "cylinder":
+                r = cylinder_interval(node.geom, o, d)
+            else:
+                r = halfspace_interval(node.geom[0], node.geom[1], o, d)
+            return _single(*r[:4], sid, r[4])
+        return combine(node.op, self.intervals(o, d, node.a), self.intervals(o, d, node.b))
+
+
+def _first_end(iv: Ivals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hit of an interval list: the first end with t > 0 (finite, R11)."""
+    t, nn, sid, valid = iv.ends()
+    cond = valid & (t > 0) & np.isfinite(t)
+    first = np.argmax(cond, axis=1)
+    has = cond.any(axis=1)
+    rows = np.arange(t.shape[0])
+    return np.where(has, t[rows, first], INF), nn[rows, first], np.where(has, sid[rows, first], -1)
+
+
+def _solid_hit(t_in: np.ndarray, t_out: np.ndarray, n_in: np.ndarray, n_out: np.ndarray,
+               ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The solid rule: t_in if > 0, else t_out if > 0, else miss."""
+    use_in = t_in > 0
+    t = np.where(use_in, t_in, t_out)
+    ok = ok & (t > 0) & np.isfinite(t)
+    return np.where(ok, t, INF), np.where(use_in[:, None], n_in, n_out)
+
+
+@dataclass
+class Hit:
+    t: np.ndarray      # (N,) inf on a miss
+    sid: np.ndarray    # (N,) surface / material index, −1 on a miss
+    ng: np.ndarray     # (N, 3) geometric (outward, unflipped) normal
+    solid: np.ndarray  # (N,) bool: a solid's surface (refracts) rather than a thin one
 
 
 class _Objects:
-    """All objects of a scene as flat arrays, with one global index each."""
+    """All drawn objects of a scene, and one material per surface index (sid).
+
+    Surfaces: spheres, planes, triangles, boxes, cylinders (one each, in that
+    order), then the leaves of every csg tree.
+    """
 
     def __init__(self, scene: Scene) -> None:
         self.ns = len(scene.spheres)
         self.np_ = len(scene.planes)
         self.nt = len(scene.triangles)
-        mats = [m for *_, m in scene.spheres] + [m for *_, m in scene.planes] + [
-            m for *_, m in scene.triangles
-        ]
-        self.count = len(mats)
+        self.boxes = list(scene.boxes)
+        self.cyls = list(scene.cylinders)
+        mats: list[Material] = (
+            [m for *_, m in scene.spheres] + [m for *_, m in scene.planes]
+            + [m for *_, m in scene.triangles] + [b.material for b in self.boxes]
+            + [c.material for c in self.cyls]
+        )
+        self.box0 = self.ns + self.np_ + self.nt
+        self.cyl0 = self.box0 + len(self.boxes)
+        self.csgs: list[_Csg] = []
+        for root in scene.csgs:
+            tree = _Csg(root, len(mats))
+            mats += [leaf.material for leaf in tree.leaves]
+            self.csgs.append(tree)
+        self.count = self.cyl0 + len(self.cyls) + len(self.csgs)  # drawn objects
+        self.nsurf = len(mats)
         if self.ns:
             self.sc = np.array([c for c, _, _ in scene.spheres])
             self.sr = np.array([r for _, r, _ in scene.spheres])
@@ -74,8 +419,8 @@ class _Objects:
                 e = np.cross(n, b - a)
                 self.te.append(e)
                 self.tae.append(np.einsum("ij,ij->i", a, e))
-        # Materials, per global object index.
-        o = max(self.count, 1)
+        # Materials, per surface index.
+        o = max(self.nsurf, 1)
         self.color = np.zeros((o, 3))
         self.check_a = np.zeros((o, 3))
         self.check_b = np.zeros((o, 3))
@@ -85,6 +430,8 @@ class _Objects:
         self.ks = np.zeros(o)
         self.shin = np.zeros(o)
         self.kr = np.zeros(o)
+        self.kt = np.zeros(o)
+        self.ior = np.ones(o)
         for i, m in enumerate(mats):
             self.color[i] = m.color
             if m.checker is not None:
@@ -95,6 +442,8 @@ class _Objects:
             self.ks[i] = m.specular
             self.shin[i] = m.shininess
             self.kr[i] = m.reflect
+            self.kt[i] = m.transparency
+            self.ior[i] = m.ior
 
     # -- intersection ------------------------------------------------------
 
@@ -110,6 +459,15 @@ class _Objects:
         t1 = tca + thc
         t = np.where(t0 > 0, t0, np.where(t1 > 0, t1, np.inf))  # R1: strictly > 0
         return np.where(hit, t, np.inf)
+
+    def _sphere_ends(self, o: np.ndarray, d: np.ndarray):
+        oc = self.sc[None, :, :] - o[:, None, :]
+        tca = np.einsum("nsk,nk->ns", oc, d)
+        d2 = np.einsum("nsk,nsk->ns", oc, oc) - tca * tca
+        r2 = self.sr * self.sr
+        hit = d2 <= r2[None, :]
+        thc = np.sqrt(np.where(hit, r2[None, :] - d2, 0.0))
+        return tca - thc, tca + thc, hit
 
     def _planes(self, o: np.ndarray, d: np.ndarray) -> np.ndarray:
         dn = d @ self.pn.T
@@ -136,14 +494,36 @@ class _Objects:
             ok &= (o @ e.T) + tt * (d @ e.T) - ae[None, :] >= 0
         return np.where(ok, t, np.inf)
 
-    def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest t > 0 and the global object index (−1, inf on a miss)."""
+    def _extras(self, o: np.ndarray, d: np.ndarray):
+        """Boxes, cylinders, csg trees: (N, X) t, (N, X, 3) normals, (N, X) sid."""
+        ts, ns, ss = [], [], []
+        for j, box in enumerate(self.boxes):
+            t, n = _solid_hit(*box_interval(box, o, d))
+            ts.append(t)
+            ns.append(n)
+            ss.append(np.full(t.shape, self.box0 + j))
+        for j, cyl in enumerate(self.cyls):
+            t, n = _solid_hit(*cylinder_interval(cyl, o, d))
+            ts.append(t)
+            ns.append(n)
+            ss.append(np.full(t.shape, self.cyl0 + j))
+        for tree in self.csgs:
+            t, n, s = _first_end(tree.intervals(o, d))
+            ts.append(t)
+            ns.append(n)
+            ss.append(s)
+        return np.stack(ts, axis=1), np.stack(ns, axis=1), np.stack(ss, axis=1)
+
+    def hit(self, o: np.ndarray, d: np.ndarray) -> Hit:
+        """Nearest hit with t > 0 of every ray of a batch."""
         n = o.shape[0]
-        t_best = np.full(n, np.inf)
-        id_best = np.full(n, -1, dtype=np.int64)
+        out = Hit(np.full(n, np.inf), np.full(n, -1, dtype=np.int64), np.zeros((n, 3)),
+                  np.zeros(n, dtype=bool))
         if n == 0 or self.count == 0:
-            return t_best, id_best
-        step = max(1, CHUNK_ELEMENTS // max(self.ns, self.np_, self.nt, 1))
+            return out
+        nx = len(self.boxes) + len(self.cyls) + len(self.csgs)
+        widest = max(self.ns, self.np_, self.nt, 1)
+        step = max(1, min(CHUNK_ELEMENTS // widest, RAY_CHUNK if nx else n))
         for s in range(0, n, step):
             oo, dd = o[s : s + step], d[s : s + step]
             parts = []
@@ -153,16 +533,50 @@ class _Objects:
                 parts.append(self._planes(oo, dd))
             if self.nt:
                 parts.append(self._triangles(oo, dd))
+            if nx:
+                xt, xn, xs = self._extras(oo, dd)
+                parts.append(xt)
             allt = np.concatenate(parts, axis=1)
             # R7: argmin takes the first (lowest index) of equal minima.
             idx = np.argmin(allt, axis=1)
-            tb = allt[np.arange(len(idx)), idx]
-            t_best[s : s + step] = tb
-            id_best[s : s + step] = np.where(np.isfinite(tb), idx, -1)
-        return t_best, id_best
+            rows = np.arange(len(idx))
+            tb = allt[rows, idx]
+            found = np.isfinite(tb)
+            sl = slice(s, s + len(idx))
+            out.t[sl] = tb
+            p = oo + np.where(found, tb, 0.0)[:, None] * dd
+            sid = np.where(found, idx, -1)
+            ng = np.zeros_like(oo)
+            solid = np.zeros(len(idx), dtype=bool)
+            sph = found & (idx < self.ns)
+            if sph.any():
+                i = idx[sph]
+                ng[sph] = (p[sph] - self.sc[i]) / self.sr[i][:, None]
+                solid[sph] = True
+            pl = found & (idx >= self.ns) & (idx < self.ns + self.np_)
+            if pl.any():
+                ng[pl] = self.pn[idx[pl] - self.ns]
+            tr = found & (idx >= self.ns + self.np_) & (idx < self.box0)
+            if tr.any():
+                ng[tr] = self.tn[idx[tr] - self.ns - self.np_]
+            ex = found & (idx >= self.box0)
+            if ex.any():
+                j = idx[ex] - self.box0
+                ng[ex] = xn[rows[ex], j]
+                sid[ex] = xs[rows[ex], j]
+                solid[ex] = True
+            out.sid[sl] = sid
+            out.ng[sl] = ng
+            out.solid[sl] = solid
+        return out
+
+    def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest t > 0 and the surface index (−1, inf on a miss)."""
+        h = self.hit(o, d)
+        return h.t, h.sid
 
     def geometric_normal(self, ids: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Unflipped geometric normal at hit points p of objects ids."""
+        """Unflipped geometric normal of spheres, planes and triangles at points p."""
         ng = np.zeros_like(p)
         sph = ids < self.ns
         if self.ns and sph.any():
@@ -171,30 +585,73 @@ class _Objects:
         pl = (ids >= self.ns) & (ids < self.ns + self.np_)
         if pl.any():
             ng[pl] = self.pn[ids[pl] - self.ns]
-        tr = ids >= self.ns + self.np_
+        tr = (ids >= self.ns + self.np_) & (ids < self.box0)
         if tr.any():
             ng[tr] = self.tn[ids[tr] - self.ns - self.np_]
         return ng
 
+    # -- shadows -------------------------------------------------------------
 
-def _normalize(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    def transmittance(self, o: np.ndarray, d: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """vis: the product of kt over every surface crossed with 0 < t < dist (R14)."""
+        n = o.shape[0]
+        vis = np.ones(n)
+        if n == 0 or self.count == 0:
+            return vis
+        widest = max(self.ns, self.np_, self.nt, 1)
+        step = max(1, min(CHUNK_ELEMENTS // widest, RAY_CHUNK))
+        for s in range(0, n, step):
+            oo, dd, dl = o[s : s + step], d[s : s + step], dist[s : s + step]
+            v = np.ones(len(oo))
+            lim = dl[:, None]
+            if self.ns:
+                t0, t1, ok = self._sphere_ends(oo, dd)
+                cnt = (ok & (t0 > 0) & (t0 < lim)).astype(np.int64) + (
+                    ok & (t1 > 0) & (t1 < lim))
+                v *= np.prod(np.power(self.kt[: self.ns][None, :], cnt), axis=1)
+            if self.np_:
+                t = self._planes(oo, dd)
+                cross = t < lim
+                v *= np.prod(np.where(cross, self.kt[self.ns : self.ns + self.np_][None, :], 1.0),
+                             axis=1)
+            if self.nt:
+                t = self._triangles(oo, dd)
+                cross = t < lim
+                v *= np.prod(np.where(cross, self.kt[self.ns + self.np_ : self.box0][None, :],
+                                      1.0), axis=1)
+            for j, box in enumerate(self.boxes):
+                t_in, t_out, _, _, ok = box_interval(box, oo, dd)
+                kt = self.kt[self.box0 + j]
+                for t in (t_in, t_out):
+                    v *= np.where(ok & (t > 0) & (t < dl), kt, 1.0)
+            for j, cyl in enumerate(self.cyls):
+                t_in, t_out, _, _, ok = cylinder_interval(cyl, oo, dd)
+                kt = self.kt[self.cyl0 + j]
+                for t in (t_in, t_out):
+                    v *= np.where(ok & (t > 0) & (t < dl), kt, 1.0)
+            for tree in self.csgs:
+                t, _, sid, valid = tree.intervals(oo, dd).ends()
+                cross = valid & (t > 0) & (t < lim)  # R11: ±inf ends never cross
+                v *= np.prod(np.where(cross, self.kt[np.where(cross, sid, 0)], 1.0), axis=1)
+            vis[s : s + step] = v
+        return vis
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("nk,nk->n", a, b)
-
-
-def primary_rays(scene: Scene, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """Origins and unit directions of the primary rays, row-major (y, x)."""
+def _camera(scene: Scene):
     f = scene.cam_look - scene.cam_pos
     f = f / np.linalg.norm(f)
     r = np.cross(f, scene.cam_up)
     r = r / np.linalg.norm(r)
     u = np.cross(r, f)
-    t = math.tan(math.radians(scene.fov) / 2.0)
-    xs = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * t * (width / height)
-    ys = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * t
+    return f, r, u, math.tan(math.radians(scene.fov) / 2.0)
+
+
+def primary_rays(scene: Scene, width: int, height: int, sx: float = 0.5,
+                 sy: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """Origins and unit directions of the rays through (x + sx, y + sy), row-major (y, x)."""
+    f, r, u, t = _camera(scene)
+    xs = (2.0 * (np.arange(width) + sx) / width - 1.0) * t * (width / height)
+    ys = (1.0 - 2.0 * (np.arange(height) + sy) / height) * t
     a = np.broadcast_to(xs[None, :], (height, width)).reshape(-1)
     b = np.broadcast_to(ys[:, None], (height, width)).reshape(-1)
     d = f[None, :] + a[:, None] * r[None, :] + b[:, None] * u[None, :]
@@ -226,11 +683,11 @@ def base_color(objs: _Objects, ids: np.ndarray, p: np.ndarray, ng: np.ndarray) -
     return c
 
 
-def shade(
-    scene: Scene, objs: _Objects, ids: np.ndarray, p: np.ndarray, d: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def shade(scene: Scene, objs: _Objects, ids: np.ndarray, p: np.ndarray, d: np.ndarray,
+          ng: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local colour L, facing normal n and mirror direction m at hits p."""
-    ng = objs.geometric_normal(ids, p)
+    if ng is None:
+        ng = objs.geometric_normal(ids, p)
     n = np.where((_dot(ng, d) > 0)[:, None], -ng, ng)  # facing normal
     c = base_color(objs, ids, p, ng)
     m = d - 2.0 * _dot(d, n)[:, None] * n
@@ -245,48 +702,112 @@ def shade(
             ldir = lv / dist[:, None]
         ndl = _dot(n, ldir)
         lit = ndl > 0  # a light with n·l ≤ 0 adds nothing
+        vis = np.ones(len(p))
         if scene.shadows and lit.any():
             idx = np.nonzero(lit)[0]
             so = p[idx] + scene.bias * n[idx]  # R2: from p + bias·n along l
-            ts, _ = objs.nearest(so, ldir[idx])
-            blocked = ts < dist[idx]  # nearest is already > 0
-            lit[idx[blocked]] = False
+            vis[idx] = objs.transmittance(so, ldir[idx], dist[idx])
+            lit &= vis > 0
         if not lit.any():
             continue
         ml = np.maximum(0.0, _dot(m[lit], ldir[lit]))
         spec = ks[lit] * np.power(ml, shin[lit])  # R4: 0^0 = 1
         term = kd[lit] * c[lit] * ndl[lit][:, None] + spec[:, None]
-        col[lit] += light.color[None, :] * term
+        col[lit] += vis[lit][:, None] * light.color[None, :] * term
     return col, n, m
 
 
-def render_linear(scene: Scene, width: int, height: int) -> np.ndarray:
-    """Linear colour (H, W, 3) before clamping and encoding."""
-    objs = _Objects(scene)
-    o, d = primary_rays(scene, width, height)
+def transmit(objs: _Objects, h: Hit, d: np.ndarray, n: np.ndarray, p: np.ndarray,
+             bias: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Transmitted rays (origin, direction) and the total-internal-reflection mask."""
+    eta = objs.ior[h.sid]
+    entering = _dot(d, h.ng) < 0          # R15: d·n_geom = 0 counts as leaving
+    e = np.where(entering, 1.0 / eta, eta)
+    c = -_dot(d, n)
+    k = 1.0 - e * e * (1.0 - c * c)
+    tir = h.solid & (k < 0)
+    sk = np.sqrt(np.maximum(k, 0.0))
+    refr = e[:, None] * d + (e * c - sk)[:, None] * n   # R16: as computed
+    tdir = np.where(h.solid[:, None], refr, d)            # thin: straight on
+    return p - bias * n, tdir, tir
+
+
+def trace(scene: Scene, objs: _Objects, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Colour (N, 3) of the ray tree of each ray: the spec's walk, breadth-first (R22)."""
     npix = o.shape[0]
     colour = np.zeros((npix, 3))
+    pix = np.arange(npix)
     w = np.ones(npix)
-    active = np.arange(npix)
+
+    def add(where: np.ndarray, value: np.ndarray) -> None:
+        for ch in range(3):
+            colour[:, ch] += np.bincount(where, weights=value[:, ch], minlength=npix)
+
     for depth in range(scene.max_bounces + 1):
-        if active.size == 0:
+        if pix.size == 0:
             break
-        t, ids = objs.nearest(o, d)
-        miss = ids < 0
+        h = objs.hit(o, d)
+        miss = h.sid < 0
         if miss.any():
-            colour[active[miss]] += w[miss][:, None] * background(scene, d[miss])
-        hit = ~miss
-        active, o, d, t, ids, w = active[hit], o[hit], d[hit], t[hit], ids[hit], w[hit]
-        p = o + t[:, None] * d
-        L, n, m = shade(scene, objs, ids, p, d)
-        kr = objs.kr[ids] if depth < scene.max_bounces else np.zeros(ids.size)
-        colour[active] += (w * (1.0 - kr))[:, None] * L
-        go = kr != 0
-        active = active[go]
-        w = w[go] * kr[go]
-        o = p[go] + scene.bias * n[go]
-        d = m[go]
-    return colour.reshape(height, width, 3)
+            add(pix[miss], w[miss][:, None] * background(scene, d[miss]))
+        keep = ~miss
+        pix, o, d, w = pix[keep], o[keep], d[keep], w[keep]
+        h = Hit(h.t[keep], h.sid[keep], h.ng[keep], h.solid[keep])
+        p = o + h.t[:, None] * d
+        L, n, m = shade(scene, objs, h.sid, p, d, h.ng)
+        last = depth >= scene.max_bounces
+        kr = np.zeros(pix.size) if last else objs.kr[h.sid]
+        kt = np.zeros(pix.size) if last else objs.kt[h.sid]
+        add(pix, (w * (1.0 - kr - kt))[:, None] * L)
+        nxt_pix, nxt_o, nxt_d, nxt_w = [], [], [], []
+        tr = kt > 0
+        if tr.any():
+            to, td, tir = transmit(objs, Hit(h.t[tr], h.sid[tr], h.ng[tr], h.solid[tr]),
+                                   d[tr], n[tr], p[tr], scene.bias)
+            idx = np.nonzero(tr)[0]
+            kr = kr.copy()
+            kr[idx[tir]] += kt[idx[tir]]  # TIR: its weight joins the reflection
+            go = ~tir
+            nxt_pix.append(pix[idx[go]])
+            nxt_o.append(to[go])
+            nxt_d.append(td[go])
+            nxt_w.append(w[idx[go]] * kt[idx[go]])
+        rf = kr > 0
+        if rf.any():
+            nxt_pix.append(pix[rf])
+            nxt_o.append(p[rf] + scene.bias * n[rf])
+            nxt_d.append(m[rf])
+            nxt_w.append(w[rf] * kr[rf])
+        if not nxt_pix:
+            break
+        pix = np.concatenate(nxt_pix)
+        o = np.concatenate(nxt_o)
+        d = np.concatenate(nxt_d)
+        w = np.concatenate(nxt_w)
+    return colour
+
+
+def sample_offsets(samples: int) -> list[tuple[float, float]]:
+    """(sx, sy) in the pixel for each of the n² samples (R20)."""
+    n = math.isqrt(samples)
+    return [((i + 0.5) / n, (j + 0.5) / n) for j in range(n) for i in range(n)]
+
+
+def render_linear(scene: Scene, width: int, height: int,
+                  samples: int | None = None) -> np.ndarray:
+    """Linear colour (H, W, 3) before encoding (unclamped when samples = 1, else the
+    mean of the clamped samples)."""
+    objs = _Objects(scene)
+    ns = scene.samples if samples is None else samples
+    if ns == 1:
+        o, d = primary_rays(scene, width, height)
+        return trace(scene, objs, o, d).reshape(height, width, 3)
+    acc = np.zeros((height * width, 3))
+    offs = sample_offsets(ns)
+    for sx, sy in offs:
+        o, d = primary_rays(scene, width, height, sx, sy)
+        acc += np.clip(trace(scene, objs, o, d), 0.0, 1.0)
+    return (acc / len(offs)).reshape(height, width, 3)
 
 
 def encode(colour: np.ndarray) -> np.ndarray:
@@ -304,11 +825,51 @@ def rgb565(rgb8: np.ndarray) -> np.ndarray:
     return np.stack([r5, g6, b5], axis=-1)
 
 
+BAYER4 = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]])
+
+
+def rgb565_dither(rgb8: np.ndarray) -> np.ndarray:
+    """Ordered-dithered RGB565 of an (H, W, 3) 8-bit image: (r5, g6, b5) integers (R21).
+
+    u = (M[y mod 4][x mod 4] + ½)/16; r5 = min(31, floor(r8·31/255 + u)) etc.,
+    computed exactly as (r8·31·32 + (2M+1)·255) // 8160.
+    """
+    v = rgb8.astype(np.int64)
+    h, w = v.shape[:2]
+    m = BAYER4[np.arange(h)[:, None] % 4, np.arange(w)[None, :] % 4]
+    u = (2 * m + 1) * 255
+    r5 = np.minimum(31, (v[..., 0] * 31 * 32 + u) // 8160)
+    g6 = np.minimum(63, (v[..., 1] * 63 * 32 + u) // 8160)
+    b5 = np.minimum(31, (v[..., 2] * 31 * 32 + u) // 8160)
+    return np.stack([r5, g6, b5], axis=-1)
+
+
 def render(
-    source: str | Path | dict | Scene, width: int | None = None, height: int | None = None
+    source: str | Path | dict | Scene, width: int | None = None, height: int | None = None,
+    samples: int | None = None,
 ) -> np.ndarray:
     """Render a scene (path, parsed dict or Scene) to a uint8 (H, W, 3) RGB888 image."""
     scene = source if isinstance(source, Scene) else load_scene(source)
     w = scene.width if width is None else width
     h = scene.height if height is None else height
-    return encode(render_linear(scene, w, h))
+    return encode(render_linear(scene, w, h, samples))
+
+
+def render_rgb565(
+    source: str | Path | dict | Scene, width: int | None = None, height: int | None = None,
+    dither: bool | None = None, samples: int | None = None,
+) -> np.ndarray:
+    """The RGB565 output (H, W, 3) as (r5, g6, b5): dithered when the scene (or `dither`)
+    asks, else the plain rounding."""
+    scene = source if isinstance(source, Scene) else load_scene(source)
+    img = render(scene, width, height, samples)
+    on = scene.dither if dither is None else dither
+    return rgb565_dither(img) if on else rgb565(img)
+
+
+def expand565(v: np.ndarray) -> np.ndarray:
+    """(r5, g6, b5) back to 8 bits by round-to-nearest (for looking at it as a PNG)."""
+    r = (v[..., 0] * 255 + 15) // 31
+    g = (v[..., 1] * 255 + 31) // 63
+    b = (v[..., 2] * 255 + 15) // 31
+    return np.stack([r, g, b], axis=-1).astype(np.uint8)

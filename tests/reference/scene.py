@@ -27,6 +27,8 @@ RENDER_DEFAULTS = {
     "shadows": True,
     "ambient": 0.1,
     "bias": 0.01,
+    "samples": 1,
+    "dither": False,
 }
 CAMERA_DEFAULTS = {"up": [0.0, 1.0, 0.0], "fov": 60.0}
 LIGHT_DEFAULTS = {"color": "#ffffff", "intensity": 1.0}
@@ -36,6 +38,8 @@ MATERIAL_DEFAULTS = {
     "specular": 0.0,
     "shininess": 32,
     "reflect": 0.0,
+    "transparency": 0.0,
+    "ior": 1.5,
     "checker": None,
     "checker_size": 1.0,
 }
@@ -124,12 +128,55 @@ class Material:
     reflect: float
     checker: tuple[np.ndarray, np.ndarray] | None  # decoded A, B or None
     checker_size: float
+    transparency: float = 0.0
+    ior: float = 1.5
 
 
 @dataclass
 class Light:
     position: np.ndarray
     color: np.ndarray  # decoded colour times intensity (I·Lc)
+
+
+@dataclass
+class Box:
+    center: np.ndarray
+    axes: np.ndarray  # (3, 3): row i is the axis e_i (column i of R = Rz·Ry·Rx)
+    half: np.ndarray  # s/2 per axis
+    material: Material
+    name: str | None = None
+
+
+@dataclass
+class Cylinder:
+    a: np.ndarray  # `from`
+    b: np.ndarray  # `to`
+    radius: float
+    material: Material
+    name: str | None = None
+
+
+@dataclass
+class Leaf:
+    """A csg operand that is an object: kind 'sphere', 'box', 'cylinder' or 'plane'.
+
+    geom: sphere (center, radius); box a Box; cylinder a Cylinder; plane (unit n, k)
+    for the half-space n·p <= k. `material` is the one its surface shows inside
+    the tree (already resolved by the outermost-node rule).
+    """
+    kind: str
+    geom: Any
+    material: Material
+    name: str | None = None
+
+
+@dataclass
+class CsgNode:
+    op: str  # union | intersection | difference
+    a: CsgNode | Leaf
+    b: CsgNode | Leaf
+    material: Material | None  # set when the node itself has a material key
+    name: str | None = None
 
 
 @dataclass
@@ -146,11 +193,16 @@ class Scene:
     fov: float
     horizon: np.ndarray
     zenith: np.ndarray
+    samples: int = 1
+    dither: bool = False
     lights: list[Light] = field(default_factory=list)
-    # Objects: parallel lists; "mat" is a Material per object.
+    # Drawn objects (csg operands are not drawn by themselves and are not here).
     spheres: list[tuple[np.ndarray, float, Material]] = field(default_factory=list)
     planes: list[tuple[np.ndarray, float, Material]] = field(default_factory=list)  # unit n, k
     triangles: list[tuple[np.ndarray, bool, Material]] = field(default_factory=list)  # (3,3) verts
+    boxes: list[Box] = field(default_factory=list)
+    cylinders: list[Cylinder] = field(default_factory=list)
+    csgs: list[CsgNode] = field(default_factory=list)  # roots: nodes no other node uses
 
 
 def _material_fields(t: dict, where: str, base: dict) -> dict:
@@ -178,6 +230,12 @@ def _make_material(raw: dict, where: str) -> Material:
     size = _num(raw["checker_size"], at("checker_size"))
     if size <= 0:
         raise SceneError(f"{at('checker_size')}: must be > 0")
+    ior = _num(raw["ior"], at("ior"))
+    if not 1.0 <= ior <= 3.0:
+        raise SceneError(f"{at('ior')}: must be in 1..3")
+    kt = _num(raw["transparency"], at("transparency"))
+    if not 0.0 <= kt <= 1.0:
+        raise SceneError(f"{at('transparency')}: must be in 0..1")
     return Material(
         color=decode_color(raw["color"], at("color")),
         diffuse=_num(raw["diffuse"], at("diffuse")),
@@ -186,7 +244,18 @@ def _make_material(raw: dict, where: str) -> Material:
         reflect=_num(raw["reflect"], at("reflect")),
         checker=checker,
         checker_size=size,
+        transparency=kt,
+        ior=ior,
     )
+
+
+def rotation(rx: float, ry: float, rz: float) -> np.ndarray:
+    """R = Rz(rz)·Ry(ry)·Rx(rx), angles in degrees, right-handed (Rx(90°): +y → +z)."""
+    a, b, c = (math.radians(v) for v in (rx, ry, rz))
+    mx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    my = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    mz = np.array([[math.cos(c), -math.sin(c), 0], [math.sin(c), math.cos(c), 0], [0, 0, 1]])
+    return mz @ my @ mx
 
 
 def load_document(source: str | Path | dict) -> dict:
@@ -200,12 +269,16 @@ def load_document(source: str | Path | dict) -> dict:
     return tomllib.loads(data.decode("utf-8"))
 
 
+OBJECT_KINDS = ("sphere", "plane", "triangle", "box", "cylinder")
+CSG_OPS = ("union", "intersection", "difference")
+
+
 def load_scene(source: str | Path | dict) -> Scene:
     """Parse a scene (path to .toml/.json, or an already-parsed dict)."""
     doc = load_document(source)
     _check_keys(
         doc,
-        {"render", "camera", "background", "light", "material", "sphere", "plane", "triangle"},
+        {"render", "camera", "background", "light", "material", *OBJECT_KINDS, "csg"},
         "<top>",
     )
 
@@ -232,6 +305,9 @@ def load_scene(source: str | Path | dict) -> Scene:
         horizon = decode_color(b["horizon"], "background.horizon") if "horizon" in b else black
         zenith = decode_color(b["zenith"], "background.zenith") if "zenith" in b else black
 
+    samples = _int(rv["samples"], "render.samples")
+    if samples not in (1, 4, 9, 16):
+        raise SceneError("render.samples: must be 1, 4, 9 or 16")
     scene = Scene(
         width=_int(rv["width"], "render.width"),
         height=_int(rv["height"], "render.height"),
@@ -245,6 +321,8 @@ def load_scene(source: str | Path | dict) -> Scene:
         fov=_num(cv["fov"], "camera.fov"),
         horizon=horizon,
         zenith=zenith,
+        samples=samples,
+        dither=_bool(rv["dither"], "render.dither"),
     )
 
     for i, lt in enumerate(_array_of_tables(doc, "light")):
@@ -268,6 +346,9 @@ def load_scene(source: str | Path | dict) -> Scene:
         _make_material(raw, w)  # validate now, so the error names the material
         named[mt["name"]] = raw
 
+    def has_material(t: dict) -> bool:
+        return "material" in t or any(k in t for k in MATERIAL_KEYS)
+
     def object_material(t: dict, w: str) -> Material:
         base = MATERIAL_DEFAULTS
         if "material" in t:
@@ -277,47 +358,168 @@ def load_scene(source: str | Path | dict) -> Scene:
             base = named[name]
         return _make_material(_material_fields(t, w, base), w)
 
+    common = {"name", "material"} | MATERIAL_KEYS
+
+    def require(t: dict, w: str, *keys: str) -> None:
+        for req in keys:
+            if req not in t:
+                raise SceneError(f"{w}.{req}: required")
+
+    # Every object of every kind, in file order per kind: (kind, where, table, geometry).
+    objects: list[tuple[str, str, dict, Any]] = []
+
     for i, st in enumerate(_array_of_tables(doc, "sphere")):
         w = f"sphere[{i}]"
-        _check_keys(st, {"center", "radius", "material"} | MATERIAL_KEYS, w)
-        for req in ("center", "radius"):
-            if req not in st:
-                raise SceneError(f"{w}.{req}: required")
+        _check_keys(st, {"center", "radius"} | common, w)
+        require(st, w, "center", "radius")
         rad = _num(st["radius"], f"{w}.radius")
         if rad <= 0:
             raise SceneError(f"{w}.radius: must be > 0")
-        scene.spheres.append((_vec3(st["center"], f"{w}.center"), rad, object_material(st, w)))
+        objects.append(("sphere", w, st, (_vec3(st["center"], f"{w}.center"), rad)))
 
     for i, pt in enumerate(_array_of_tables(doc, "plane")):
         w = f"plane[{i}]"
-        _check_keys(pt, {"normal", "offset", "point", "material"} | MATERIAL_KEYS, w)
-        if "normal" not in pt:
-            raise SceneError(f"{w}.normal: required")
+        _check_keys(pt, {"normal", "offset", "point"} | common, w)
+        require(pt, w, "normal")
         n = _vec3(pt["normal"], f"{w}.normal")
         ln = float(np.linalg.norm(n))
         if ln == 0:
             raise SceneError(f"{w}.normal: zero vector")
+        nu = n / ln
         if "point" in pt:
             if "offset" in pt:
                 raise SceneError(f"{w}: give offset or point, not both")
-            nu = n / ln
             k = float(nu @ _vec3(pt["point"], f"{w}.point"))
         else:
             # n·p = offset with n not unit: normal and offset scale together.
-            nu = n / ln
             k = _num(pt.get("offset", 0.0), f"{w}.offset") / ln
-        scene.planes.append((nu, k, object_material(pt, w)))
+        objects.append(("plane", w, pt, (nu, k)))
 
     for i, tt in enumerate(_array_of_tables(doc, "triangle")):
         w = f"triangle[{i}]"
-        _check_keys(tt, {"vertices", "double_sided", "material"} | MATERIAL_KEYS, w)
-        if "vertices" not in tt:
-            raise SceneError(f"{w}.vertices: required")
+        _check_keys(tt, {"vertices", "double_sided"} | common, w)
+        require(tt, w, "vertices")
         vs = tt["vertices"]
         if not isinstance(vs, list) or len(vs) != 3:
             raise SceneError(f"{w}.vertices: expected three [x, y, z]")
         verts = np.array([_vec3(v, f"{w}.vertices[{j}]") for j, v in enumerate(vs)])
         ds = _bool(tt.get("double_sided", True), f"{w}.double_sided")
-        scene.triangles.append((verts, ds, object_material(tt, w)))
+        objects.append(("triangle", w, tt, (verts, ds)))
+
+    for i, bt in enumerate(_array_of_tables(doc, "box")):
+        w = f"box[{i}]"
+        _check_keys(bt, {"center", "size", "rotate"} | common, w)
+        require(bt, w, "center", "size")
+        size = _vec3(bt["size"], f"{w}.size")
+        if np.any(size <= 0):
+            raise SceneError(f"{w}.size: every edge length must be > 0")
+        rot = _vec3(bt.get("rotate", [0.0, 0.0, 0.0]), f"{w}.rotate")
+        axes = rotation(*rot).T.copy()  # rows = columns of R = e0, e1, e2
+        objects.append(("box", w, bt, (_vec3(bt["center"], f"{w}.center"), axes, size / 2.0)))
+
+    for i, ct in enumerate(_array_of_tables(doc, "cylinder")):
+        w = f"cylinder[{i}]"
+        _check_keys(ct, {"from", "to", "radius"} | common, w)
+        require(ct, w, "from", "to", "radius")
+        a = _vec3(ct["from"], f"{w}.from")
+        bb = _vec3(ct["to"], f"{w}.to")
+        if np.array_equal(a, bb):
+            raise SceneError(f"{w}.to: the ends coincide")
+        rad = _num(ct["radius"], f"{w}.radius")
+        if rad <= 0:
+            raise SceneError(f"{w}.radius: must be > 0")
+        objects.append(("cylinder", w, ct, (a, bb, rad)))
+
+    csg_tables = _array_of_tables(doc, "csg")
+    by_name: dict[str, tuple[str, int]] = {}  # name -> ("obj", index) | ("csg", index)
+    for j, (_, w, t, _) in enumerate(objects):
+        if "name" in t:
+            nm = t["name"]
+            if not isinstance(nm, str):
+                raise SceneError(f"{w}.name: expected a string")
+            if nm in by_name:
+                raise SceneError(f"{w}.name: duplicate name {nm!r}")
+            by_name[nm] = ("obj", j)
+    for i, ct in enumerate(csg_tables):
+        w = f"csg[{i}]"
+        _check_keys(ct, {"op", "a", "b"} | common, w)
+        require(ct, w, "op", "a", "b")
+        if ct["op"] not in CSG_OPS:
+            raise SceneError(f"{w}.op: must be one of {', '.join(CSG_OPS)}")
+        if "name" in ct:
+            nm = ct["name"]
+            if not isinstance(nm, str):
+                raise SceneError(f"{w}.name: expected a string")
+            if nm in by_name:
+                raise SceneError(f"{w}.name: duplicate name {nm!r}")
+            by_name[nm] = ("csg", i)
+    used: dict[tuple[str, int], str] = {}
+    for i, ct in enumerate(csg_tables):
+        for side in ("a", "b"):
+            w = f"csg[{i}].{side}"
+            ref = ct[side]
+            if not isinstance(ref, str) or ref not in by_name:
+                raise SceneError(f"{w}: no object or csg node named {ref!r}")
+            target = by_name[ref]
+            if target[0] == "obj" and objects[target[1]][0] == "triangle":
+                raise SceneError(f"{w}: a triangle cannot be a csg operand")
+            if target in used:
+                raise SceneError(f"{w}: {ref!r} is already an operand of {used[target]}")
+            if target == ("csg", i):
+                raise SceneError(f"{w}: a csg node cannot use itself")
+            used[target] = f"csg[{i}]"
+
+    def build(target: tuple[str, int], override: Material | None, trail: tuple[int, ...]):
+        kind, idx = target
+        if kind == "obj":
+            okind, w, t, geom = objects[idx]
+            mat = override if override is not None else object_material(t, w)
+            if okind == "box":
+                geom = Box(geom[0], geom[1], geom[2], mat, t.get("name"))
+            elif okind == "cylinder":
+                geom = Cylinder(geom[0], geom[1], geom[2], mat, t.get("name"))
+            return Leaf(okind, geom, mat, t.get("name"))
+        if idx in trail:
+            raise SceneError(f"csg[{idx}]: the csg nodes form a cycle")
+        ct = csg_tables[idx]
+        w = f"csg[{idx}]"
+        own = object_material(ct, w) if has_material(ct) else None
+        # The outermost node that sets a material key wins, for every leaf below it.
+        mat = override if override is not None else own
+        sub = (*trail, idx)
+        return CsgNode(ct["op"], build(by_name[ct["a"]], mat, sub),
+                       build(by_name[ct["b"]], mat, sub), own, ct.get("name"))
+
+    for i in range(len(csg_tables)):
+        if ("csg", i) not in used:
+            scene.csgs.append(build(("csg", i), None, ()))
+    # A cycle can only hide among nodes that are all used (no root reaches them).
+    for i in range(len(csg_tables)):
+        if ("csg", i) in used:
+            seen: set[int] = set()
+            cur = i
+            while cur not in seen:
+                seen.add(cur)
+                parent = used.get(("csg", cur))
+                if parent is None:
+                    break
+                cur = int(parent[4:-1])
+            else:
+                raise SceneError(f"csg[{i}]: the csg nodes form a cycle")
+
+    for j, (kind, w, t, geom) in enumerate(objects):
+        if ("obj", j) in used:
+            continue  # an operand is not drawn by itself
+        mat = object_material(t, w)
+        if kind == "sphere":
+            scene.spheres.append((geom[0], geom[1], mat))
+        elif kind == "plane":
+            scene.planes.append((geom[0], geom[1], mat))
+        elif kind == "triangle":
+            scene.triangles.append((geom[0], geom[1], mat))
+        elif kind == "box":
+            scene.boxes.append(Box(geom[0], geom[1], geom[2], mat, t.get("name")))
+        else:
+            scene.cylinders.append(Cylinder(geom[0], geom[1], geom[2], mat, t.get("name")))
 
     return scene
