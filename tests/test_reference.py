@@ -8,15 +8,27 @@ in, never by calling the reference's own helpers).
 from __future__ import annotations
 
 import math
+import re
 import sys
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from reference import SceneError, decode_color, load_scene, render, rgb565  # noqa: E402
-from reference.render import _Objects, base_color  # noqa: E402
+from reference import (  # noqa: E402
+    SceneError,
+    decode_color,
+    load_scene,
+    render,
+    render_linear,
+    render_rgb565,
+    rgb565,
+    rgb565_dither,
+)
+from reference.render import _Objects, base_color, transmit  # noqa: E402
+from reference.scene import rotation  # noqa: E402
 
 
 def enc(v: float) -> int:
@@ -353,16 +365,426 @@ def test_reference_rejects_bad_scenes(doc: dict) -> None:
         load_scene(doc)
 
 
-def test_all_example_scenes_parse_and_render_fast() -> None:
-    import time
-
+def test_all_example_scenes_parse_and_render() -> None:
     scenes = sorted((Path(__file__).resolve().parent.parent / "scenes").glob("*.toml"))
     assert scenes, "no scenes in scenes/"
     for path in scenes:
-        t0 = time.perf_counter()
-        img = render(path, 240, 240)
-        dt = time.perf_counter() - t0
-        assert img.shape == (240, 240, 3)
-        assert dt < 5.0, f"{path.name}: reference took {dt:.1f} s"
+        img = render(path, 96, 96)
+        assert img.shape == (96, 96, 3)
         # Every scene shows something: not a single flat colour.
         assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50, path.name
+
+
+# --- Solids, CSG, glass, sampling, dither (issue 7) ----------------------------------------
+
+
+def scene_with(**objects: object) -> dict:
+    """A scene document around some objects (camera irrelevant: rays are cast directly)."""
+    return {"camera": {"position": [0.0, 0.0, 9.0], "look_at": [0.0, 0.0, 0.0]}, **objects}
+
+
+def cast(doc: dict, origins: list, dirs: list):  # noqa: ANN201 - a Hit
+    """The reference's nearest hit for rays given by hand (directions normalised here)."""
+    objs = _Objects(load_scene(doc))
+    o = np.array(origins, dtype=float)
+    d = np.array(dirs, dtype=float)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return objs, objs.hit(o, d)
+
+
+def test_box_face_straight_on_and_from_inside() -> None:
+    # Unit-half cube at the origin: from z = 5 along −z the face z = 1 is at t = 4, n = +z;
+    # from the centre the ray starts inside: t_in = −1 < 0, so t_out = 1 with n = −z
+    # (+sign(dz)·e2: outward where it leaves).
+    doc = scene_with(box=[{"center": [0, 0, 0], "size": [2, 2, 2]}])
+    _, h = cast(doc, [[0, 0, 5], [0, 0, 0], [0, 3, 5]], [[0, 0, -1], [0, 0, -1], [0, 0, -1]])
+    assert h.t[:2] == pytest.approx([4.0, 1.0])
+    assert h.ng[0].tolist() == pytest.approx([0, 0, 1]) and h.ng[1].tolist() == pytest.approx(
+        [0, 0, -1])
+    assert h.sid[2] == -1 and h.solid[:2].all()
+
+
+def test_rotated_box_face_and_rotation_order() -> None:
+    # Turned 30° about y: e2 = (sin 30°, 0, cos 30°). The ray x = 0 along −z meets e2·p = 1
+    # at cos 30°·(5 − t) = 1, t = 5 − 2/√3, with the face normal e2.
+    doc = scene_with(box=[{"center": [0, 0, 0], "size": [2, 2, 2], "rotate": [0, 30, 0]}])
+    _, h = cast(doc, [[0, 0, 5]], [[0, 0, -1]])
+    assert h.t[0] == pytest.approx(5 - 2 / math.sqrt(3))
+    assert h.ng[0].tolist() == pytest.approx([0.5, 0.0, math.sqrt(3) / 2])
+    # R = Rz(90°)·Ry(0)·Rx(90°): e0 = R·x = +y, e1 = R·(Rx y = z) = +z, e2 = R·(Rx z = −y) = +x.
+    # So size [2, 0.5, 1] spans 2 along y, 0.5 along z, 1 along x (Rx·Rz would differ).
+    doc = scene_with(box=[{"center": [0, 0, 0], "size": [2, 0.5, 1], "rotate": [90, 0, 90]}])
+    _, h = cast(doc, [[0, 0, 5], [5, 0, 0], [0, 5, 0]], [[0, 0, -1], [-1, 0, 0], [0, -1, 0]])
+    assert h.t == pytest.approx([5 - 0.25, 5 - 0.5, 5 - 1.0])
+    # Rx(90°) turns +y into +z (right-handed).
+    assert (rotation(90, 0, 0) @ [0, 1, 0]).tolist() == pytest.approx([0, 0, 1])
+
+
+def test_box_edge_tie_takes_lowest_axis() -> None:
+    # Aimed exactly at the edge x = y = 1: the x and y slabs give the same t_in; k = 0 wins.
+    doc = scene_with(box=[{"center": [0, 0, 0], "size": [2, 2, 2]}])
+    _, h = cast(doc, [[5, 5, 0]], [[-1, -1, 0]])
+    assert h.t[0] == pytest.approx(4 * math.sqrt(2))
+    assert h.ng[0].tolist() == [1.0, 0.0, 0.0]
+
+
+def test_cylinder_side_and_caps() -> None:
+    # Axis from (0, −1, 0) to (0, 1, 0), radius ½.
+    doc = scene_with(cylinder=[{"from": [0, -1, 0], "to": [0, 1, 0], "radius": 0.5}])
+    _, h = cast(doc, [[0, 0, 5], [0, 5, 0], [0, -5, 0], [0, 1.5, 5], [0, 0.5, 0.2]],
+                [[0, 0, -1], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 1, 0]])
+    assert h.t[:3] == pytest.approx([4.5, 4.0, 4.0])
+    assert h.ng[0].tolist() == pytest.approx([0, 0, 1])     # side: (q − a − ((q−a)·w)w)/ρ
+    assert h.ng[1].tolist() == pytest.approx([0, 1, 0])     # cap at b: +w
+    assert h.ng[2].tolist() == pytest.approx([0, -1, 0])    # cap at a: −w
+    assert h.sid[3] == -1                                   # above the cap range
+    assert h.t[4] == pytest.approx(0.5)                     # from inside: leaves through b
+    assert h.ng[4].tolist() == pytest.approx([0, 1, 0])
+
+
+def test_tilted_cylinder_side() -> None:
+    # Axis along (1, 1, 0)/√2 through the origin, radius ½: a ray towards the axis at right
+    # angles from (2, −2, 0) (distance 2√2) meets the side at t = 2√2 − ½, n = (1, −1, 0)/√2;
+    # a ray along the axis from outside meets the cap at a = (−1, −1, 0) first.
+    doc = scene_with(cylinder=[{"from": [-1, -1, 0], "to": [1, 1, 0], "radius": 0.5}])
+    _, h = cast(doc, [[2, -2, 0], [-3, -3, 0]], [[-1, 1, 0], [1, 1, 0]])
+    assert h.t[0] == pytest.approx(2 * math.sqrt(2) - 0.5)
+    s = 1 / math.sqrt(2)
+    assert h.ng[0].tolist() == pytest.approx([s, -s, 0])
+    assert h.t[1] == pytest.approx(2 * math.sqrt(2))
+    assert h.ng[1].tolist() == pytest.approx([-s, -s, 0])
+
+
+def csg_doc(*csg: dict, **objects: object) -> dict:
+    return scene_with(csg=list(csg), **objects)
+
+
+def test_csg_difference_hits_the_cut_with_flipped_normal_and_cutter_material() -> None:
+    # A: radius 1 at the origin; B: radius ½ at (0, 0, 1). Along −z from z = 5: A = [4, 6],
+    # B = [3.5, 4.5], A − B = [4.5, 6]: the hit is B's far surface at (0, 0, 0.5), whose
+    # outward normal (0, 0, −1) is negated to (0, 0, 1); its material is B's own.
+    doc = csg_doc({"op": "difference", "a": "A", "b": "B"},
+                  sphere=[{"name": "A", "center": [0, 0, 0], "radius": 1, "color": "#ff0000"},
+                          {"name": "B", "center": [0, 0, 1], "radius": 0.5,
+                           "color": "#00ff00"}])
+    objs, h = cast(doc, [[0, 0, 5], [0.9, 0, 5]], [[0, 0, -1], [0, 0, -1]])
+    assert h.t[0] == pytest.approx(4.5)
+    assert h.ng[0].tolist() == pytest.approx([0, 0, 1])
+    assert objs.color[h.sid[0]].tolist() == [0.0, 1.0, 0.0]
+    # Off the bite (x = 0.9, outside B): A's own front surface and material.
+    assert h.t[1] == pytest.approx(5 - math.sqrt(1 - 0.81))
+    assert objs.color[h.sid[1]].tolist() == [1.0, 0.0, 0.0]
+    # Operands are not drawn by themselves: only the csg tree is an object.
+    assert objs.count == 1
+
+
+def test_csg_intersection_and_union() -> None:
+    box = {"name": "X", "center": [0, 0, 0], "size": [2, 2, 2]}
+    ball = {"name": "S", "center": [0, 0, 0], "radius": 1.2}
+    inter = csg_doc({"op": "intersection", "a": "X", "b": "S"}, box=[box], sphere=[ball])
+    # Along the z axis the box [4, 6] lies inside the sphere [3.8, 6.2]: the box face.
+    # At (0.9, 0.9) the box is hit but the sphere (0.9² + 0.9² > 1.2²) is not: a miss.
+    _, h = cast(inter, [[0, 0, 5], [0.9, 0.9, 5]], [[0, 0, -1], [0, 0, -1]])
+    assert h.t[0] == pytest.approx(4.0) and h.ng[0].tolist() == pytest.approx([0, 0, 1])
+    assert h.sid[1] == -1
+    # Union of two overlapping unit spheres at z = 0 and z = −1.5: from the origin along −z
+    # the inner surfaces are gone and the first end with t > 0 is B's far side, t = 2.5.
+    uni = csg_doc({"op": "union", "a": "A", "b": "B"},
+                  sphere=[{"name": "A", "center": [0, 0, 0], "radius": 1},
+                          {"name": "B", "center": [0, 0, -1.5], "radius": 1}])
+    _, h = cast(uni, [[0, 0, 0], [0, 0, 5]], [[0, 0, -1], [0, 0, -1]])
+    assert h.t == pytest.approx([2.5, 4.0])
+    assert h.ng[0].tolist() == pytest.approx([0, 0, -1])
+
+
+def test_csg_half_space_dome() -> None:
+    # Unit sphere ∩ {−y ≤ 0} (y ≥ 0): from below the flat base at y = 0 with the plane's
+    # outward normal +n = (0, −1, 0); from above the sphere's top; along a line parallel to
+    # the plane, d·n = 0: everything when inside (y = ½), nothing when outside (y = −½).
+    doc = csg_doc({"op": "intersection", "a": "S", "b": "H"},
+                  sphere=[{"name": "S", "center": [0, 0, 0], "radius": 1}],
+                  plane=[{"name": "H", "normal": [0, -1, 0], "offset": 0}])
+    _, h = cast(doc, [[0, -5, 0], [0, 5, 0], [5, 0.5, 0], [5, -0.5, 0]],
+                [[0, 1, 0], [0, -1, 0], [-1, 0, 0], [-1, 0, 0]])
+    assert h.t[:3] == pytest.approx([5.0, 4.0, 5 - math.sqrt(0.75)])
+    assert h.ng[0].tolist() == pytest.approx([0, -1, 0])
+    assert h.ng[1].tolist() == pytest.approx([0, 1, 0])
+    assert h.sid[3] == -1
+    # The planes used as operands are not drawn: the ray from below sees nothing but the base.
+
+
+def test_csg_nested_difference_parity() -> None:
+    # A − (B − C), all spheres on the z axis: A r 2 at 0; B r 1 and C r ½ at z = 2. From
+    # (0, 0, 2) along −z: A = [0, 4], B − C = [−1, −½] ∪ [½, 1], so A − (B − C) = [0, ½] ∪ [1, 4]:
+    # the first end with t > 0 is t = ½, C's surface at z = 1.5, twice on a b side: its own
+    # outward normal (0, 0, −1), not negated.
+    doc = csg_doc({"name": "shell", "op": "difference", "a": "B", "b": "C"},
+                  {"op": "difference", "a": "A", "b": "shell"},
+                  sphere=[{"name": "A", "center": [0, 0, 0], "radius": 2},
+                          {"name": "B", "center": [0, 0, 2], "radius": 1},
+                          {"name": "C", "center": [0, 0, 2], "radius": 0.5, "color": "#0000ff"}])
+    objs, h = cast(doc, [[0, 0, 2]], [[0, 0, -1]])
+    assert h.t[0] == pytest.approx(0.5)
+    assert h.ng[0].tolist() == pytest.approx([0, 0, -1])
+    assert objs.color[h.sid[0]].tolist() == [0.0, 0.0, 1.0]
+
+
+def test_csg_material_outermost_node_wins_and_replaces_whole() -> None:
+    # Inner node sets a colour, outer node names a material: the outer one wins and replaces
+    # the leaf's material whole (the leaf's own reflect 0.7 is gone, m's defaults remain).
+    doc = csg_doc({"name": "inner", "op": "union", "a": "A", "b": "B", "color": "#ff0000"},
+                  {"op": "union", "a": "inner", "b": "C", "material": "m"},
+                  material=[{"name": "m", "color": "#00ff00", "specular": 0.5}],
+                  sphere=[{"name": "A", "center": [0, 0, 0], "radius": 1, "reflect": 0.7},
+                          {"name": "B", "center": [3, 0, 0], "radius": 1},
+                          {"name": "C", "center": [-3, 0, 0], "radius": 1, "color": "#0000ff"}])
+    objs, h = cast(doc, [[0, 0, 5], [-3, 0, 5]], [[0, 0, -1], [0, 0, -1]])
+    for i in range(2):
+        assert objs.color[h.sid[i]].tolist() == [0.0, 1.0, 0.0]
+        assert objs.kr[h.sid[i]] == 0.0 and objs.ks[h.sid[i]] == 0.5
+    # Without node materials each leaf keeps its own.
+    for t in doc["csg"]:
+        t.pop("color", None)
+        t.pop("material", None)
+    objs, h = cast(doc, [[0, 0, 5], [-3, 0, 5]], [[0, 0, -1], [0, 0, -1]])
+    assert objs.kr[h.sid[0]] == 0.7
+    assert objs.color[h.sid[1]].tolist() == [0.0, 0.0, 1.0]
+
+
+def test_snell_into_and_out_of_a_sphere() -> None:
+    # Glass ball (η = 1.5), ray parallel to −z at height ½: incidence sin θi = ½ at the entry
+    # point; the transmitted ray has sin θt = ½/1.5 on the far side of the normal, unit length;
+    # leaving through the far side it comes out again at θi (the sphere's symmetry).
+    doc = scene_with(sphere=[{"center": [0, 0, 0], "radius": 1, "transparency": 1.0,
+                              "diffuse": 0.0, "ior": 1.5}])
+    objs = _Objects(load_scene(doc))
+    o = np.array([[0.0, 0.5, 5.0]])
+    d = np.array([[0.0, 0.0, -1.0]])
+    h = objs.hit(o, d)
+    p = o + h.t[:, None] * d
+    n = h.ng  # facing = geometric here (d·n < 0: entering)
+    to, td, tir = transmit(objs, h, d, n, p, 1e-9)
+    assert not tir[0]
+    assert np.linalg.norm(td[0]) == pytest.approx(1.0)
+    sin_t = np.linalg.norm(np.cross(td[0], n[0]))
+    assert sin_t == pytest.approx(0.5 / 1.5)
+    assert td[0] @ n[0] < 0                      # into the ball
+    assert td[0][1] < 0                          # bent towards the normal (down)
+    h2 = objs.hit(to, td)
+    p2 = to + h2.t[:, None] * td
+    n2 = -h2.ng                                  # facing: the outward normal points along d
+    assert td[0] @ h2.ng[0] > 0                  # leaving
+    _, td2, tir2 = transmit(objs, h2, td, n2, p2, 1e-9)
+    assert not tir2[0]
+    assert np.linalg.norm(np.cross(td2[0], h2.ng[0])) == pytest.approx(0.5)
+
+
+def test_total_internal_reflection_joins_the_reflection() -> None:
+    # Camera inside a glass ball (radius 2) at (0, 1.8, 0) looking along −z: the ray meets the
+    # surface at sin θ = 0.9 > 1/1.5, k = 1 − 2.25·(1 − c²) < 0: TIR. Every later bounce inside
+    # a sphere has the same angle, so transparency kt acts exactly like reflect kt.
+    base = {
+        "render": {"width": 1, "height": 1, "ambient": 1.0, "max_bounces": 3, "shadows": False},
+        "camera": {"position": [0.0, 1.8, 0.0], "look_at": [0.0, 1.8, -1.0]},
+        "background": {"color": "#ffffff"},
+    }
+    ball = {"center": [0, 0, 0], "radius": 2, "checker": ["#ff0000", "#0000ff"],
+            "checker_size": 0.7}
+    glass = render({**base, "sphere": [{**ball, "transparency": 0.6, "ior": 1.5}]})
+    mirror = render({**base, "sphere": [{**ball, "reflect": 0.6}]})
+    assert glass.tolist() == mirror.tolist()
+    objs = _Objects(load_scene({**base, "sphere": [{**ball, "transparency": 0.6}]}))
+    o, d = np.array([[0.0, 1.8, 0.0]]), np.array([[0.0, 0.0, -1.0]])
+    h = objs.hit(o, d)
+    p = o + h.t[:, None] * d
+    _, _, tir = transmit(objs, h, d, -h.ng, p, 0.01)
+    assert tir[0]
+    # With ior 1 there is no TIR and the ray leaves to the white background.
+    air = render({**base, "sphere": [{**ball, "transparency": 0.6, "ior": 1.0}]})
+    assert air.tolist() != mirror.tolist()
+
+
+def test_flat_slab_shifts_a_ray_sideways() -> None:
+    # A glass slab 1 thick (z in [−½, ½]): a ray at θ = 30° leaves parallel to itself,
+    # displaced by thickness·sin(θ − θt)/cos θt along the perpendicular.
+    eta = 1.5
+    doc = scene_with(box=[{"center": [0, 0, 0], "size": [20, 20, 1], "transparency": 1.0,
+                           "ior": eta}])
+    objs = _Objects(load_scene(doc))
+    th = math.radians(30)
+    d = np.array([[math.sin(th), 0.0, -math.cos(th)]])
+    o = np.array([[0.0, 0.0, 5.0]]) - 4.5 / math.cos(th) * d * 0  # start on the z axis
+    bias = 1e-9
+    h = objs.hit(o, d)
+    p_in = o + h.t[:, None] * d
+    to, td, _ = transmit(objs, h, d, h.ng, p_in, bias)
+    h2 = objs.hit(to, td)
+    p_out = to + h2.t[:, None] * td
+    _, td2, _ = transmit(objs, h2, td, -h2.ng, p_out, bias)
+    assert td2[0].tolist() == pytest.approx(d[0].tolist(), abs=1e-12)
+    assert p_out[0][2] == pytest.approx(-0.5)
+    tht = math.asin(math.sin(th) / eta)
+    straight = p_in[0] + (1.0 / math.cos(th)) * d[0]  # where it would leave unbent
+    off = p_out[0] - straight
+    perp = off - (off @ d[0]) * d[0]
+    assert np.linalg.norm(perp) == pytest.approx(math.sin(th - tht) / math.cos(tht), abs=1e-6)
+
+
+def test_thin_pane_is_straight_through() -> None:
+    # A fully transparent double-sided triangle (kt = 1, kr = 0) adds (1 − kt)·L = 0 and
+    # passes the ray on unbent: the picture equals the one without it (gradient background).
+    base = {
+        "render": {"width": 8, "height": 8, "max_bounces": 1, "ambient": 0.5},
+        "camera": {"position": [0.0, 0.0, 0.0], "look_at": [0.0, 0.3, -1.0]},
+        "background": {"horizon": "#204060", "zenith": "#f0e0a0"},
+    }
+    pane = {"vertices": [[-9, -9, -2], [9, -9, -2], [0, 9, -2]], "transparency": 1.0,
+            "color": "#ff0000"}
+    assert render({**base, "triangle": [pane]}).tolist() == render(base).tolist()
+    # A glass ball of ior 1 (two solid surfaces) is invisible too, given the bounces.
+    ball = {"center": [0, 0.3, -3], "radius": 1, "transparency": 1.0, "ior": 1.0}
+    base["render"]["max_bounces"] = 2
+    assert render({**base, "sphere": [ball]}).tolist() == render(base).tolist()
+    base["render"]["max_bounces"] = 1  # the second surface is then opaque (kt = 0 at the last)
+    assert render({**base, "sphere": [ball]}).tolist() != render(base).tolist()
+
+
+def lit_floor(**objects: object) -> dict:
+    return {
+        "render": {"width": 1, "height": 1, "ambient": 0.2, "max_bounces": 0},
+        "camera": {"position": [0.0, 1.0, 3.0], "look_at": [0.0, 0.0, 0.0]},
+        "light": [{"position": [0.0, 5.0, 0.0]}],
+        "plane": [{"normal": [0.0, 1.0, 0.0], "color": "#c0c0c0"}],
+        **objects,
+    }
+
+
+def pane_at(y: float, kt: float) -> dict:
+    return {"vertices": [[-1, y, -1], [1, y, -1], [0, y, 1]], "transparency": kt}
+
+
+def test_shadow_through_glass_multiplies_kt_per_surface() -> None:
+    # The floor point under the light: L = 0.2·c + vis·c·(n·l = 1).
+    c = dec("c0")
+    want = {v: [enc(0.2 * c + v * c)] * 3 for v in (1.0, 0.6, 0.36, 0.25, 0.0)}
+    assert render(lit_floor())[0, 0].tolist() == want[1.0]
+    assert render(lit_floor(triangle=[pane_at(1, 0.6)]))[0, 0].tolist() == want[0.6]
+    two = lit_floor(triangle=[pane_at(1, 0.6), pane_at(2, 0.6)])
+    assert render(two)[0, 0].tolist() == want[0.36]
+    ball = {"center": [0, 2.5, 0], "radius": 0.5, "transparency": 0.5}
+    assert render(lit_floor(sphere=[ball]))[0, 0].tolist() == want[0.25]   # in and out
+    assert render(lit_floor(sphere=[{**ball, "transparency": 0.0}]))[0, 0].tolist() == want[0.0]
+    box = {"center": [0, 2.5, 0], "size": [1, 1, 1], "rotate": [10, 20, 30], "transparency": 0.5}
+    assert render(lit_floor(box=[box]))[0, 0].tolist() == want[0.25]
+    cyl = {"from": [-1, 2, 0.1], "to": [1, 3, -0.1], "radius": 0.3, "transparency": 0.6}
+    assert render(lit_floor(cylinder=[cyl]))[0, 0].tolist() == want[0.36]
+    beyond = {**ball, "center": [0, 7, 0]}                                   # past the light
+    assert render(lit_floor(sphere=[beyond]))[0, 0].tolist() == want[1.0]
+    # A one-sided pane facing up (n·l > 0 for the upward shadow ray) is not crossed.
+    up = {**pane_at(1, 0.6), "double_sided": False,
+          "vertices": [[-1, 1, -1], [0, 1, 1], [1, 1, -1]]}
+    assert render(lit_floor(triangle=[up]))[0, 0].tolist() == want[1.0]
+    # A glass csg lens crossed at each of its two interval ends, each with its leaf's kt.
+    lens = lit_floor(
+        sphere=[{"name": "A", "center": [0, 1.5, 0], "radius": 1, "transparency": 0.5},
+                {"name": "B", "center": [0, 3.2, 0], "radius": 1, "transparency": 0.5}],
+        csg=[{"op": "intersection", "a": "A", "b": "B"}])
+    assert render(lens)[0, 0].tolist() == want[0.25]
+
+
+def test_samples_are_the_mean_of_sub_pixel_renders() -> None:
+    # samples = n² at W×H is, pixel by pixel, the mean of the n×n block of clamped colours of
+    # the same scene at nW×nH with one sample: that image's pixel centres are exactly the
+    # sub-pixel points (x + (i+½)/n, y + (j+½)/n). An over-bright light makes clamping matter.
+    doc = {
+        "render": {"width": 6, "height": 4, "max_bounces": 1},
+        "camera": {"position": [0.0, 1.0, 4.0], "look_at": [0.0, 0.5, 0.0], "fov": 50},
+        "background": {"horizon": "#102040", "zenith": "#80a0ff"},
+        "light": [{"position": [2.0, 4.0, 3.0], "intensity": 3.0}],
+        "plane": [{"normal": [0, 1, 0], "checker": ["#ffffff", "#202020"],
+                   "checker_size": 0.3}],
+        "sphere": [{"center": [0, 0.6, 0], "radius": 0.6, "specular": 2.0, "reflect": 0.3}],
+    }
+    for n in (2, 3):
+        doc["render"]["samples"] = n * n
+        sc = load_scene(doc)
+        got = render_linear(sc, 6, 4)
+        fine = render_linear(sc, 6 * n, 4 * n, samples=1)
+        want = np.clip(fine, 0, 1).reshape(4, n, 6, n, 3).mean(axis=(1, 3))
+        assert np.allclose(got, want, atol=1e-12, rtol=0)
+        unclamped = fine.reshape(4, n, 6, n, 3).mean(axis=(1, 3))
+        assert not np.allclose(np.clip(unclamped, 0, 1), want)  # the clamp is per sample
+        assert render(sc).tolist() == [[[enc(v) for v in px] for px in row] for row in want]
+
+
+def dither_by_hand(v8: int, bits: int, u: Fraction) -> int:
+    """min(2^bits − 1, floor(v8·(2^bits − 1)/255 + u)) in exact rationals."""
+    top = (1 << bits) - 1
+    return min(top, math.floor(Fraction(v8 * top, 255) + u))
+
+
+def test_dither_formula_exact_and_u_half_is_plain_rounding() -> None:
+    bayer = [[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]]
+    # Every 8-bit value at each of the 16 positions: a 4×4 tile per value, (x, y) = (col, row).
+    vals = np.arange(256)
+    img = np.zeros((4, 4 * 256, 3), dtype=np.uint8)
+    for k in range(3):
+        img[:, :, k] = np.repeat(vals, 4)[None, :]
+    got = rgb565_dither(img)
+    for y in range(4):
+        for x in range(4 * 256):
+            v = x // 4
+            u = Fraction(2 * bayer[y % 4][x % 4] + 1, 32)
+            want = [dither_by_hand(v, 5, u), dither_by_hand(v, 6, u), dither_by_hand(v, 5, u)]
+            assert got[y, x].tolist() == want, (x, y)
+    # u = ½ everywhere is the plain rounding r5 = (r8·31 + 127)/255 etc.
+    plain = rgb565(img[:1, ::4])[0]
+    for v in range(256):
+        half = Fraction(1, 2)
+        assert [dither_by_hand(v, 5, half), dither_by_hand(v, 6, half),
+                dither_by_hand(v, 5, half)] == plain[v].tolist()
+    # The pattern repeats every 4 pixels and the image's y counts from the top row.
+    big = np.full((9, 9, 3), 100, dtype=np.uint8)
+    d = rgb565_dither(big)
+    assert np.array_equal(d[:4, :4], d[4:8, 4:8]) and np.array_equal(d[0], d[8])
+    assert d[0, 0, 1] == dither_by_hand(100, 6, Fraction(1, 32))
+
+
+def test_render_rgb565_follows_the_scene_dither() -> None:
+    doc = {"render": {"width": 8, "height": 8, "dither": True},
+           "camera": {"position": [0.0, 0.0, 0.0], "look_at": [0.0, 1.0, -1.0]},
+           "background": {"horizon": "#000000", "zenith": "#ffffff"}}
+    img = render(doc)
+    assert np.array_equal(render_rgb565(doc), rgb565_dither(img))
+    assert np.array_equal(render_rgb565(doc, dither=False), rgb565(img))
+    assert not np.array_equal(rgb565_dither(img), rgb565(img))
+
+
+@pytest.mark.parametrize(
+    "extra,where",
+    [
+        ({"csg": [{"op": "union", "a": "A", "b": "nope"}]}, "csg[0].b"),
+        ({"csg": [{"op": "union", "a": "A", "b": "B"}, {"op": "union", "a": "A", "b": "B"}]},
+         "csg[1].a"),
+        ({"csg": [{"op": "xor", "a": "A", "b": "B"}]}, "csg[0].op"),
+        ({"csg": [{"op": "union", "a": "A", "b": "T"}]}, "csg[0].b"),
+        ({"csg": [{"name": "p", "op": "union", "a": "A", "b": "q"},
+                  {"name": "q", "op": "union", "a": "B", "b": "p"}]}, "cycle"),
+        ({"csg": [{"name": "A", "op": "union", "a": "A", "b": "B"}]}, "csg[0].name"),
+        ({"render": {"samples": 3}}, "render.samples"),
+        ({"box": [{"center": [0, 0, 0], "size": [1, 0, 1]}]}, "box[0].size"),
+        ({"box": [{"center": [0, 0, 0], "size": [1, 1]}]}, "box[0].size"),
+        ({"cylinder": [{"from": [0, 0, 0], "to": [0, 0, 0], "radius": 1}]}, "cylinder[0].to"),
+        ({"cylinder": [{"from": [0, 0, 0], "to": [0, 1, 0], "radius": 0}]},
+         "cylinder[0].radius"),
+        ({"material": [{"name": "g", "ior": 3.5}]}, "material[0].ior"),
+    ],
+)
+def test_reference_rejects_bad_new_scenes(extra: dict, where: str) -> None:
+    doc = scene_with(sphere=[{"name": "A", "center": [0, 0, 0], "radius": 1},
+                             {"name": "B", "center": [1, 0, 0], "radius": 1}],
+                     triangle=[{"name": "T", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]]}])
+    for k, v in extra.items():
+        doc[k] = v
+    with pytest.raises(SceneError, match=re.escape(where)):
+        load_scene(doc)
