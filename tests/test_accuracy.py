@@ -1,11 +1,16 @@
 """Accuracy: the fixed-point simulator against the double-precision reference.
 
-Issue 2, "What must hold": every scene in scenes/ rendered at 240×240 by the
-simulator agrees with tests/reference (an independent numpy implementation of
-the DESIGN.md Render spec) to PSNR ≥ 40 dB on RGB888 with ≥ 99% of pixels
-within 8/255 on every channel; culling on and off give identical images; a
-scene in millimetres and the same scene in metres give the same picture up to
-precision. Figures are printed (see them with `pytest -s`); on a failure a
+Issue 2, "What must hold", and issue 7, Part 5: every scene in scenes/
+(glob: new scenes join by existing) rendered at 240×240 by the simulator
+agrees with tests/reference (an independent numpy implementation of the
+DESIGN.md Render spec) to PSNR ≥ 40 dB on RGB888 with ≥ 99% of pixels within
+8/255 on every channel; culling on and off give identical images; a scene in
+millimetres and the same scene in metres give the same picture up to
+precision. Dithered RGB565 (`scanray render --format rgb565` of a scene with
+dither = true, or with --dither) is the spec's ordered dither of the
+simulator's own RGB888, exactly, and within one 5/6-bit step of the
+reference's dithered RGB565 on ≥ 99% of pixels; `--samples N` matches the
+reference's N-sample picture. Figures are printed (see them with `pytest -s`); on a failure a
 side-by-side diff image is saved under build/accuracy/.
 """
 from __future__ import annotations
@@ -29,10 +34,12 @@ from reference.harness import (  # noqa: E402
     TOL_8BIT,
     WITHIN_MIN,
     compare,
+    compare565,
     compile_scene,
     diff_image,
     load_png,
     run_sim,
+    scanray_render,
 )
 
 SIZE = 240
@@ -97,6 +104,46 @@ def test_scene_set_covers_the_features() -> None:
     assert len({tuple(lt.color) for lt in sc["lights"].lights}) >= 3
     assert any(not np.array_equal(s.horizon, s.zenith) for s in sc.values())
     assert any(m.checker for s in sc.values() for *_, m in s.planes)
+
+
+def _nodes(node: object) -> list:
+    """Every csg node and leaf of a tree, root first."""
+    from reference.scene import Leaf
+
+    if isinstance(node, Leaf):
+        return [node]
+    return [node, *_nodes(node.a), *_nodes(node.b)]
+
+
+def test_new_scenes_show_their_features() -> None:
+    """Issue 7, Part 6: glass, csg, solids and aa exist and show what they are for."""
+    from reference.scene import CsgNode, Leaf
+
+    for need in ("glass", "csg", "solids", "aa"):
+        assert need in IDS, f"scenes/{need}.toml is missing"
+    glass = load_scene(SCENES_DIR / "glass.toml")
+    assert any(m.transparency > 0 and m.ior > 1 for *_, m in glass.spheres), "a glass ball"
+    assert any(m.transparency > 0 for *_, m in glass.triangles), "a thin glass pane"
+    lens = [t for t in glass.csgs if t.op == "intersection"
+            and all(isinstance(x, Leaf) and x.kind == "sphere" for x in (t.a, t.b))]
+    assert lens and lens[0].material is not None and lens[0].material.transparency > 0
+    assert any(m.checker for *_, m in glass.planes) and glass.max_bounces <= 4
+    csg = load_scene(SCENES_DIR / "csg.toml")
+    nodes = [n for t in csg.csgs for n in _nodes(t)]
+    ops = {n.op for n in nodes if isinstance(n, CsgNode)}
+    assert ops == {"union", "intersection", "difference"}
+    assert any(isinstance(t.a, CsgNode) or isinstance(t.b, CsgNode) for t in csg.csgs), "nested"
+    assert any(isinstance(n, Leaf) and n.kind == "plane" for n in nodes), "a half-space"
+    solids = load_scene(SCENES_DIR / "solids.toml")
+    assert sum(np.count_nonzero(b.axes - np.diag(np.diag(b.axes))) > 0 for b in solids.boxes) >= 2
+    tilted = [c for c in solids.cylinders
+              if np.count_nonzero(np.abs(c.b - c.a) > 1e-9) > 1]
+    assert len(tilted) >= 1 and len(solids.cylinders) >= 2
+    aa = load_scene(SCENES_DIR / "aa.toml")
+    assert aa.samples in (4, 9) and aa.dither
+    assert not np.array_equal(aa.horizon, aa.zenith), "a gradient sky"
+    for s in (glass, csg, solids, aa):
+        assert s.max_bounces <= 4
 
 
 @pytest.mark.parametrize("scene", SCENE_FILES, ids=IDS)
@@ -196,6 +243,65 @@ def test_rgb565_output_follows_the_spec_formula(name: str, sim: Path, scanray: P
     bad = np.any(want != got, axis=2)
     assert not bad.any(), (f"{name}: {bad.sum()} pixels' RGB565 differ from the spec formula, "
                            f"e.g. at {tuple(np.argwhere(bad)[0][::-1])}")
+
+
+def test_dithered_rgb565_follows_the_spec(sim: Path, scanray: Path, blobs: Path) -> None:
+    """aa.toml has dither = true: `scanray render --format rgb565` is ordered-dithered.
+
+    Exactly: dither is a function of the 8-bit pixel and its position, so the
+    simulator's dithered RGB565 must be rgb565_dither() of its own RGB888 image, bit
+    for bit. Against the reference's own dithered RGB565 (which also carries the
+    renderers' precision difference), >= 99% of pixels within one 5/6-bit step on
+    every channel.
+    """
+    from reference import render_rgb565, rgb565, rgb565_dither
+
+    scene = SCENES_DIR / "aa.toml"
+    full = scanray_render(scene, blobs / "aa_888.png", SIZE, SIZE, scanray=scanray)
+    panel = rgb565(scanray_render(scene, blobs / "aa_565.png", SIZE, SIZE, "--format",
+                                  "rgb565", scanray=scanray))
+    want_exact = rgb565_dither(full)
+    bad = np.any(panel != want_exact, axis=2)
+    assert not bad.any(), (f"aa: {bad.sum()} pixels' RGB565 differ from the ordered dither of "
+                           f"the RGB888 image, e.g. at (x, y) = {tuple(np.argwhere(bad)[0][::-1])}")
+    assert np.any(want_exact != rgb565(full)), "the dither changed nothing: no test"
+    c = compare565(panel, render_rgb565(scene, SIZE, SIZE))
+    print(f"\naccuracy aa dithered {c.line()}")
+    assert c.ok, f"aa dithered RGB565 vs the reference's: {c.line()} (need >= 99% within 1 step)"
+
+
+def test_dither_option_overrides_the_scene(sim: Path, scanray: Path, blobs: Path) -> None:
+    """--dither dithers a scene that does not ask for it (Part 7); RGB888 never dithers."""
+    from reference import rgb565, rgb565_dither
+
+    scene = SCENES_DIR / "sky.toml"
+    full = scanray_render(scene, blobs / "sky_888.png", SIZE, SIZE, scanray=scanray)
+    plain = rgb565(scanray_render(scene, blobs / "sky_565.png", SIZE, SIZE, "--format", "rgb565",
+                                  scanray=scanray))
+    dith = rgb565(scanray_render(scene, blobs / "sky_565d.png", SIZE, SIZE, "--format", "rgb565",
+                                 "--dither", scanray=scanray))
+    dith888 = scanray_render(scene, blobs / "sky_888d.png", SIZE, SIZE, "--dither",
+                             scanray=scanray)
+    assert np.array_equal(plain, rgb565(full)), "without dither: the plain rounding"
+    assert np.array_equal(dith, rgb565_dither(full)), "--dither: the ordered dither of RGB888"
+    assert np.array_equal(dith888, full), "RGB888 output is never dithered"
+
+
+@pytest.mark.parametrize("samples", [4, 9])
+def test_samples_option_matches_the_reference(samples: int, sim: Path, scanray: Path,
+                                              blobs: Path) -> None:
+    """--samples N on classic.toml (which has samples = 1) against the reference at N."""
+    scene = SCENES_DIR / "classic.toml"
+    got = scanray_render(scene, blobs / f"classic_s{samples}.png", SIZE, SIZE, "--samples",
+                         str(samples), scanray=scanray)
+    want = render(scene, SIZE, SIZE, samples=samples)
+    c = compare(got, want)
+    print(f"\naccuracy classic samples={samples} {c.line()}")
+    if not c.ok:
+        path = save_diff(f"classic_s{samples}", got, want)
+        pytest.fail(f"classic --samples {samples}: {c.line()}; sim | reference | diff: {path}")
+    one = simulator_image(scene, sim, scanray, blobs)
+    assert not np.array_equal(got, one), "--samples changed nothing"
 
 
 def test_builtin_scene_is_demo_toml(sim: Path, scanray: Path, blobs: Path,

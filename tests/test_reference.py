@@ -613,7 +613,7 @@ def test_flat_slab_shifts_a_ray_sideways() -> None:
     objs = _Objects(load_scene(doc))
     th = math.radians(30)
     d = np.array([[math.sin(th), 0.0, -math.cos(th)]])
-    o = np.array([[0.0, 0.0, 5.0]]) - 4.5 / math.cos(th) * d * 0  # start on the z axis
+    o = np.array([[0.0, 0.0, 5.0]])
     bias = 1e-9
     h = objs.hit(o, d)
     p_in = o + h.t[:, None] * d

@@ -46,7 +46,20 @@ def run_sim(blob: Path, out: Path, width: int, height: int, *extra: str,
     """Render `blob` with the simulator and return the PNG as uint8 (H, W, 3)."""
     cmd = [str(sim), str(blob), "-o", str(out), "--width", str(width), "--height", str(height),
            *extra]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if r.returncode != 0:
+        raise ToolError(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
+    return load_png(out)
+
+
+def scanray_render(scene: Path, out: Path, width: int, height: int, *extra: str,
+                   scanray: Path = SCANRAY) -> np.ndarray:
+    """`scanray render SCENE -o OUT --width W --height H EXTRA...`, the PNG as uint8 (H, W, 3)."""
+    cmd = [str(scanray), "render", str(scene), "-o", str(out), "--width", str(width),
+           "--height", str(height), *extra]
+    env = dict(os.environ)
+    env.setdefault("SCANRAY_SIM", str(SIM))
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     if r.returncode != 0:
         raise ToolError(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
     return load_png(out)
@@ -94,6 +107,43 @@ def compare(a: np.ndarray, b: np.ndarray) -> Comparison:
     npix = bad.size
     return Comparison(psnr=psnr, within=1 - bad.sum() / npix, max_err=int(diff.max()),
                       bad_pixels=int(bad.sum()), mean_err=float(diff.mean()))
+
+
+@dataclass
+class Comparison565:
+    within1: float   # fraction of pixels with every channel within 1 step of 5/6 bits
+    equal: float     # fraction of pixels exactly equal
+    max_err: int     # largest per-channel difference, in 5/6-bit steps
+
+    @property
+    def ok(self) -> bool:
+        return self.within1 >= WITHIN_MIN
+
+    def line(self) -> str:
+        return (f"RGB565 within 1 step: {100 * self.within1:7.3f}%  equal: "
+                f"{100 * self.equal:7.3f}%  max err {self.max_err} steps")
+
+
+def compare565(a: np.ndarray, b: np.ndarray) -> Comparison565:
+    """Two (H, W, 3) arrays of (r5, g6, b5) values."""
+    if a.shape != b.shape:
+        raise ValueError(f"image sizes differ: {a.shape} vs {b.shape}")
+    diff = np.abs(a.astype(np.int64) - b.astype(np.int64)).max(axis=2)
+    return Comparison565(within1=float((diff <= 1).mean()), equal=float((diff == 0).mean()),
+                         max_err=int(diff.max()))
+
+
+def worst_pixels(a: np.ndarray, b: np.ndarray, count: int = 10) -> list[tuple]:
+    """The `count` pixels with the largest channel difference: (x, y, a_rgb, b_rgb, err)."""
+    diff = np.abs(a.astype(np.int64) - b.astype(np.int64)).max(axis=2)
+    flat = np.argsort(-diff, axis=None, kind="stable")[:count]
+    out = []
+    for f in flat:
+        y, x = divmod(int(f), a.shape[1])
+        if diff[y, x] == 0:
+            break
+        out.append((x, y, a[y, x].tolist(), b[y, x].tolist(), int(diff[y, x])))
+    return out
 
 
 def diff_image(a: np.ndarray, b: np.ndarray, path: Path) -> Path:
