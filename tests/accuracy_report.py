@@ -2,6 +2,7 @@
 """Print the accuracy table: each scene's simulator image against the reference.
 
 Usage: python tests/accuracy_report.py [--size N] [--diff DIR] [--explain] [--strict] [SCENE ...]
+       python tests/accuracy_report.py SCENE --png SIM.png [--worst K] [--rgb565] [--diff DIR]
 
 For every scene (default: scenes/*.toml) it compiles with the host tool,
 renders with build/sim/scanray-sim at N×N (default 240), renders the same
@@ -10,6 +11,13 @@ on RGB888, the share of pixels within 8/255 on every channel, the largest
 channel error, and whether the issue-2 criteria hold. `make bench` calls it.
 --explain adds, per scene, where the out-of-tolerance pixels lie (object
 edges, checker boundaries, shadow edges at which bounce, or smooth shading).
+
+With --png the simulator is not run: the given PNG (e.g. from `scanray render`
+or scanray-sim, any size) is compared with the reference render of the one
+SCENE at that PNG's size, and the report adds the K worst pixels (x, y, got,
+want, error) and where the bad pixels lie. --rgb565 treats the PNG as RGB565
+output (`--format rgb565`): it is compared in 5/6-bit steps with the
+reference's RGB565, dithered when the scene says dither = true (or --dither).
 """
 from __future__ import annotations
 
@@ -20,7 +28,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from reference import load_scene, render  # noqa: E402
+import numpy as np  # noqa: E402
+
+from reference import load_scene, render, rgb565, rgb565_dither  # noqa: E402
 from reference.explain import classify, describe  # noqa: E402
 from reference.harness import (  # noqa: E402
     PSNR_MIN_DB,
@@ -31,10 +41,50 @@ from reference.harness import (  # noqa: E402
     WITHIN_MIN,
     ToolError,
     compare,
+    compare565,
     compile_scene,
     diff_image,
+    load_png,
     run_sim,
+    worst_pixels,
 )
+
+
+def compare_png(scene: Path, png: Path, worst: int, as565: bool, dither: bool | None,
+                diff_dir: Path | None) -> int:
+    """Report one simulator PNG against the reference; 0 when the bar is met, 1 if not."""
+    got = load_png(png)
+    h, w = got.shape[:2]
+    sc = load_scene(scene)
+    t0 = time.perf_counter()
+    want = render(sc, w, h)
+    dt = time.perf_counter() - t0
+    print(f"{scene.name} vs {png.name} at {w}x{h} (reference {dt:.2f} s, samples {sc.samples})")
+    if as565:
+        on = sc.dither if dither is None else dither
+        ref = rgb565_dither(want) if on else rgb565(want)
+        c5 = compare565(rgb565(got), ref)
+        print(f"  {'dithered ' if on else ''}{c5.line()}  {'ok' if c5.ok else 'FAIL'}")
+        diff = np.abs(rgb565(got) - ref).max(axis=2)
+        ys, xs = np.nonzero(diff > 1)
+        for x, y in list(zip(xs.tolist(), ys.tolist(), strict=True))[:worst]:
+            print(f"  x={x:4d} y={y:4d}  got565 {rgb565(got)[y, x].tolist()}  "
+                  f"want565 {ref[y, x].tolist()}")
+        return 0 if c5.ok else 1
+    c = compare(got, want)
+    print(f"  {c.line()}  {'ok' if c.ok else 'FAIL'}")
+    rows = worst_pixels(got, want, worst)
+    if rows:
+        print(f"  worst {len(rows)} pixels (x, y: got / want, max channel error):")
+        for x, y, a, b, e in rows:
+            print(f"    x={x:4d} y={y:4d}  {a} / {b}  {e}")
+    if c.bad_pixels:
+        print(f"  where: {describe(classify(sc, got, want))}")
+    if diff_dir:
+        diff_dir.mkdir(parents=True, exist_ok=True)
+        path = diff_image(got, want, diff_dir / f"diff_{scene.stem}.png")
+        print(f"  sim | reference | diff: {path}")
+    return 0 if c.ok else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,7 +95,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--explain", action="store_true",
                     help="say where the out-of-tolerance pixels are")
     ap.add_argument("--strict", action="store_true", help="exit 1 when a scene fails")
+    ap.add_argument("--png", type=Path,
+                    help="compare this simulator PNG with the reference of the one SCENE "
+                         "(no simulator run); exit 1 below the bar")
+    ap.add_argument("--worst", type=int, default=10, metavar="K",
+                    help="with --png: list the K worst pixels (10)")
+    ap.add_argument("--rgb565", action="store_true",
+                    help="with --png: the PNG is RGB565 output; compare in 5/6-bit steps")
+    ap.add_argument("--dither", action="store_true", default=None,
+                    help="with --png --rgb565: the PNG was dithered although the scene is not")
     args = ap.parse_args(argv)
+    if args.png:
+        if len(args.scenes) != 1:
+            ap.error("--png takes exactly one SCENE")
+        try:
+            return compare_png(args.scenes[0], args.png, args.worst, args.rgb565, args.dither,
+                               args.diff)
+        except (OSError, ValueError) as exc:
+            print(f"accuracy_report: error: {exc}", file=sys.stderr)
+            return 2
     for tool, hint in ((SIM, "run `make`"), (SCANRAY, "run `make venv`")):
         if not tool.exists():
             print(f"accuracy_report: {tool} is missing ({hint})", file=sys.stderr)
