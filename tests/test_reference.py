@@ -788,3 +788,105 @@ def test_reference_rejects_bad_new_scenes(extra: dict, where: str) -> None:
         doc[k] = v
     with pytest.raises(SceneError, match=re.escape(where)):
         load_scene(doc)
+
+
+def _inside(leaf_doc: tuple[str, dict], p: np.ndarray) -> np.ndarray:
+    """Point membership of a leaf, straight from its definition (not from intervals)."""
+    kind, t = leaf_doc
+    if kind == "sphere":
+        return np.linalg.norm(p - t["center"], axis=-1) <= t["radius"]
+    if kind == "box":
+        axes = rotation(*t["rotate"]).T
+        q = (p - np.array(t["center"])) @ axes.T
+        return np.all(np.abs(q) <= np.array(t["size"]) / 2, axis=-1)
+    if kind == "cylinder":
+        a, b = np.array(t["from"], float), np.array(t["to"], float)
+        w = (b - a) / np.linalg.norm(b - a)
+        q = p - a
+        along = q @ w
+        radial = np.linalg.norm(q - along[..., None] * w, axis=-1)
+        return (along >= 0) & (along <= np.linalg.norm(b - a)) & (radial <= t["radius"])
+    n = np.array(t["normal"], float)
+    return p @ n <= t["offset"]
+
+
+def _evaluate(formula: tuple | int, masks: list[np.ndarray]) -> np.ndarray:
+    if isinstance(formula, int):
+        return masks[formula]
+    op, a, b = formula
+    x, y = _evaluate(a, masks), _evaluate(b, masks)
+    return x | y if op == "union" else (x & y if op == "intersection" else x & ~y)
+
+
+def test_csg_intervals_agree_with_point_membership() -> None:
+    # Random trees of 2-4 leaves: along random lines, a point is inside the tree's
+    # intervals exactly when the Boolean formula of the leaves' own inside tests holds
+    # (away from the ends); the first hit's normal points out of the combined solid.
+    from reference.render import _Csg
+
+    rng = np.random.default_rng(7)
+    ops = ["union", "intersection", "difference"]
+    for trial in range(40):
+        leaves = []
+        for k in range(int(rng.integers(2, 5))):
+            kind = ["sphere", "box", "cylinder", "plane"][int(rng.integers(0, 4))]
+            c = rng.uniform(-0.6, 0.6, 3).tolist()
+            if kind == "sphere":
+                t = {"center": c, "radius": float(rng.uniform(0.4, 1.0))}
+            elif kind == "box":
+                t = {"center": c, "size": rng.uniform(0.4, 1.5, 3).tolist(),
+                     "rotate": rng.uniform(-90, 90, 3).tolist()}
+            elif kind == "cylinder":
+                a = (np.array(c) + rng.uniform(-0.8, 0.8, 3)).tolist()
+                t = {"from": a, "to": (np.array(c) + rng.uniform(-0.8, 0.8, 3)).tolist(),
+                     "radius": float(rng.uniform(0.2, 0.6))}
+            else:
+                n = rng.normal(size=3)
+                n /= np.linalg.norm(n)
+                t = {"normal": n.tolist(), "offset": float(n @ np.array(c))}
+            leaves.append((kind, {"name": f"L{k}", **t}))
+        names = [t["name"] for _, t in leaves]
+        o1, o2, o3 = (ops[int(rng.integers(0, 3))] for _ in range(3))
+        if len(leaves) == 2:
+            csg = [{"op": o1, "a": names[0], "b": names[1]}]
+            formula: tuple | int = (o1, 0, 1)
+        elif len(leaves) == 3:
+            csg = [{"name": "n0", "op": o1, "a": names[0], "b": names[1]},
+                   {"op": o2, "a": names[2], "b": "n0"}]
+            formula = (o2, 2, (o1, 0, 1))
+        else:
+            csg = [{"name": "n0", "op": o1, "a": names[0], "b": names[1]},
+                   {"name": "n1", "op": o2, "a": names[2], "b": names[3]},
+                   {"op": o3, "a": "n0", "b": "n1"}]
+            formula = (o3, (o1, 0, 1), (o2, 2, 3))
+        doc = scene_with(csg=csg)
+        for kind, t in leaves:
+            doc.setdefault(kind, []).append(t)
+        sc = load_scene(doc)
+        tree = _Csg(sc.csgs[0], 0)
+        n_rays = 64
+        o = rng.uniform(-3, 3, (n_rays, 3))
+        d = rng.normal(size=(n_rays, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        iv = tree.intervals(o, d)
+        ts = np.linspace(-6, 6, 1201)
+        pts = o[:, None, :] + ts[None, :, None] * d[:, None, :]
+        want = _evaluate(formula, [_inside(leaf, pts) for leaf in leaves])
+        ends = np.where(iv.valid[:, :, None], iv.t, np.nan)
+        got = np.zeros_like(want)
+        near_end = np.zeros_like(want)
+        for k in range(ends.shape[1]):
+            lo, hi = ends[:, k, 0:1], ends[:, k, 1:2]
+            got |= (ts[None, :] >= lo) & (ts[None, :] <= hi)
+            near_end |= (np.abs(ts[None, :] - lo) < 1e-6) | (np.abs(ts[None, :] - hi) < 1e-6)
+        # Points within 1e-6 of an interval end are not judged (rounding).
+        assert np.array_equal(got[~near_end], want[~near_end]), f"trial {trial}: {csg}"
+        # Sorted, disjoint, positive length.
+        assert np.all(np.where(iv.valid, iv.t[:, :, 1] > iv.t[:, :, 0], True))
+        both = iv.valid[:, 1:]
+        assert np.all(iv.t[:, 1:, 0][both] > iv.t[:, :-1, 1][both])
+        # Normals: at an interval's start the ray enters (d·n ≤ 0), at its end it leaves.
+        fin = iv.valid[:, :, None] & np.isfinite(iv.t)
+        dn = np.einsum("nkej,nj->nke", iv.n, d)
+        assert np.all(dn[..., 0][fin[..., 0]] <= 1e-9), f"trial {trial}: entering normal"
+        assert np.all(dn[..., 1][fin[..., 1]] >= -1e-9), f"trial {trial}: leaving normal"
