@@ -93,6 +93,11 @@ place it is implemented):
   R22 The ray tree is evaluated breadth-first (all rays of one depth at once);
       the colour is the same sum as the spec's depth-first walk, up to the
       order of the double additions.
+  R23 Shadow transmittance uses each material's transparency at every depth,
+      also at a hit at depth max_bounces, where the ray tree itself takes
+      kt = 0 (vis is defined by the surfaces' kt, not by the ray's depth).
+  R24 Operands' names and object names share one namespace (unique across
+      every object and csg node); material names are a separate namespace.
 """
 from __future__ import annotations
 
