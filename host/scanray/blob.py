@@ -51,6 +51,7 @@ from .scene import (
     Sphere,
     Triangle,
     Vec3,
+    resolve_bias,
 )
 
 MAGIC = b"SRAY"
@@ -200,6 +201,11 @@ class Compiled:
     height: int
     max_bounces: int
     shadows: bool
+    n_boxes: int = 0
+    n_cylinders: int = 0
+    n_csgs: int = 0
+    #: what the compiler changed from the scene (e.g. a default bias raised)
+    notes: tuple[str, ...] = ()
 
 
 def plane_k(normal: Vec3, offset: float | None, point: Vec3 | None) -> float:
@@ -264,6 +270,7 @@ class _Writer:
         self.k = 2.0 ** self.s  # user units -> scene space
         self.materials: list[bytes] = []
         self.material_index: dict[bytes, int] = {}
+        self.notes: list[str] = []
 
     def err(self, path: str, reason: str) -> SceneError:
         return self.scene.error(path, reason)
@@ -275,18 +282,12 @@ class _Writer:
 
     def render(self) -> bytes:
         r = self.scene.render
-        bias = r.bias * self.k
-        if fx(bias) < 1:
-            raise self.err("render.bias", f"out of range: {r.bias:g} is {bias:.3g} in scene "
-                           f"space (scale 2^{self.s}), below one Q16.16 step (2^-16); "
-                           f"raise render.bias")
-        if bias > BIAS_MAX:
-            raise self.err("render.bias", f"out of range: {r.bias:g} is {bias:.3g} in scene "
-                           f"space (scale 2^{self.s}), more than {BIAS_MAX:g}; lower render.bias "
-                           f"to suit the scene's size")
+        bias, note = resolve_bias(r, self.scene.source, self.k, self.s, 1.0 / FX_ONE, BIAS_MAX)
+        if note:
+            self.notes.append(note)
         flags = (RENDER_SHADOWS if r.shadows else 0) | (RENDER_DITHER if r.dither else 0)
         return struct.pack("<HHBBbBii", r.width, r.height, r.max_bounces, flags, self.s,
-                           r.samples, fx(r.ambient), fx(bias))
+                           r.samples, fx(r.ambient), max(1, fx(bias)))
 
     def camera(self) -> bytes:
         c = self.scene.camera
@@ -564,7 +565,8 @@ def compile_scene(scene: Scene) -> Compiled:
     r = scene.render
     return Compiled(blob, w.s, len(scene.lights), len(w.materials), len(scene.spheres),
                     len(scene.planes), len(scene.triangles), r.width, r.height,
-                    r.max_bounces, r.shadows)
+                    r.max_bounces, r.shadows, len(scene.boxes), len(scene.cylinders),
+                    len(scene.csgs), tuple(w.notes))
 
 
 _C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
