@@ -60,6 +60,17 @@
 #define SR_CULLING 1
 #endif
 
+/* 1: form 32 x 32 -> 64-bit products from 16 x 16 ones inline (for cores
+ * without a long multiply: Cortex-M0/M0+, where GCC would call a full
+ * 64 x 64 helper); 0: plain 64-bit products. Same results either way. */
+#ifndef SR_MUL_SPLIT
+#if defined(__ARM_ARCH_6M__)
+#define SR_MUL_SPLIT 1
+#else
+#define SR_MUL_SPLIT 0
+#endif
+#endif
+
 /* 1: SR_ASSERT checks its condition and calls sr_assert_fail() (which the
  * port provides); 0: asserts compile to nothing. */
 #ifndef SR_ASSERTS
@@ -90,6 +101,9 @@
 #endif
 #if SR_CULLING != 0 && SR_CULLING != 1
 #error "SR_CULLING must be 0 or 1"
+#endif
+#if SR_MUL_SPLIT != 0 && SR_MUL_SPLIT != 1
+#error "SR_MUL_SPLIT must be 0 or 1"
 #endif
 #if SR_ASSERTS != 0 && SR_ASSERTS != 1
 #error "SR_ASSERTS must be 0 or 1"

@@ -50,7 +50,7 @@ int32_t sr_clz64(uint64_t x)
 
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
 {
-    int64_t p = ((int64_t)a * b) >> SR_FX_SHIFT;
+    int64_t p = sr_mul64(a, b) >> SR_FX_SHIFT;
     if (p > INT32_MAX) {
         return INT32_MAX;
     }
@@ -78,9 +78,9 @@ static uint32_t rsqrt_mantissa(uint32_t m)
     uint32_t r = (uint32_t)sr_rsqrt_seed[(m >> 24) - 64u] << 15;
     int32_t i;
     for (i = 0; i < 2; i++) {
-        uint32_t t = (uint32_t)(((uint64_t)m * r) >> 32);   /* mu r, Q2.30 */
-        uint32_t y = (uint32_t)(((uint64_t)t * r) >> 30);   /* mu r^2 ~ 1 */
-        r = (uint32_t)(((uint64_t)r * (3221225472u - y)) >> 31);
+        uint32_t t = (uint32_t)(sr_umul64(m, r) >> 32);   /* mu r, Q2.30 */
+        uint32_t y = (uint32_t)(sr_umul64(t, r) >> 30);   /* mu r^2 ~ 1 */
+        r = (uint32_t)(sr_umul64(r, 3221225472u - y) >> 31);
     }
     return r;
 }
@@ -116,7 +116,7 @@ uint32_t sr_sqrt_u64(uint64_t x)
     m = rsqrt_normalise(x, &h);
     r = rsqrt_mantissa(m);
     /* sqrt(x) = x / sqrt(x) = m * r * 2^-(30 + h); m * r < 2^63. */
-    s = ((uint64_t)m * r) >> (30 + h);
+    s = sr_umul64(m, r) >> (30 + h);
     if (s > 0xFFFFFFFFu) {
         s = 0xFFFFFFFFu;
     }
@@ -148,11 +148,11 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
     m = ad << c; /* mu = m / 2^32 in [0.5, 1); ad = mu * 2^(32 - c) */
     r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
     for (i = 0; i < 2; i++) {
-        uint32_t t = (uint32_t)(((uint64_t)m * r) >> 32); /* mu r, Q2.30 */
-        r = (uint32_t)(((uint64_t)r * (2147483648u - t)) >> 30);
+        uint32_t t = (uint32_t)(sr_umul64(m, r) >> 32); /* mu r, Q2.30 */
+        r = (uint32_t)(sr_umul64(r, 2147483648u - t) >> 30);
     }
     /* num 2^q / ad = an * r * 2^(q + c - 62); an * r < 2^31 * 2^31. */
-    p = (uint64_t)an * r;
+    p = sr_umul64(an, r);
     sh = 62 - q - c;
     if (sh > 0) {
         p = (p + ((uint64_t)1 << (sh - 1))) >> sh;
@@ -170,8 +170,8 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
 
 int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
 {
-    uint64_t s = (uint64_t)((int64_t)v->x * v->x) + (uint64_t)((int64_t)v->y * v->y) +
-                 (uint64_t)((int64_t)v->z * v->z);
+    uint64_t s = (uint64_t)sr_mul64(v->x, v->x) + (uint64_t)sr_mul64(v->y, v->y) +
+                 (uint64_t)sr_mul64(v->z, v->z);
     int32_t h, sh;
     uint32_t m, r;
     uint64_t len;
@@ -185,18 +185,18 @@ int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
     /* v_i / |v| in Q2.30 = v_i * r * 2^(h - 32); |v_i| * r < 2^62. */
     sh = 32 - h;
     half = (int64_t)1 << (sh - 1);
-    out->x = (int32_t)(((int64_t)v->x * r + half) >> sh);
-    out->y = (int32_t)(((int64_t)v->y * r + half) >> sh);
-    out->z = (int32_t)(((int64_t)v->z * r + half) >> sh);
-    len = ((uint64_t)m * r) >> (30 + h);
+    out->x = (int32_t)((sr_mul64su(v->x, r) + half) >> sh);
+    out->y = (int32_t)((sr_mul64su(v->y, r) + half) >> sh);
+    out->z = (int32_t)((sr_mul64su(v->z, r) + half) >> sh);
+    len = sr_umul64(m, r) >> (30 + h);
     return len > INT32_MAX ? INT32_MAX : (int32_t)len;
 }
 
 void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b)
 {
     sr_vec3_t o;
-    o.x = (int32_t)(((int64_t)a->y * b->z - (int64_t)a->z * b->y) >> SR_UNIT_SHIFT);
-    o.y = (int32_t)(((int64_t)a->z * b->x - (int64_t)a->x * b->z) >> SR_UNIT_SHIFT);
-    o.z = (int32_t)(((int64_t)a->x * b->y - (int64_t)a->y * b->x) >> SR_UNIT_SHIFT);
+    o.x = (int32_t)((sr_mul64(a->y, b->z) - sr_mul64(a->z, b->y)) >> SR_UNIT_SHIFT);
+    o.y = (int32_t)((sr_mul64(a->z, b->x) - sr_mul64(a->x, b->z)) >> SR_UNIT_SHIFT);
+    o.z = (int32_t)((sr_mul64(a->x, b->y) - sr_mul64(a->y, b->x)) >> SR_UNIT_SHIFT);
     *out = o;
 }

@@ -21,6 +21,7 @@
 #define SR_FX_H
 
 #include <stdint.h>
+#include "sr_config.h"
 
 typedef int32_t sr_fx_t;   /* Q16.16 */
 typedef int32_t sr_unit_t; /* Q2.30  */
@@ -35,6 +36,45 @@ typedef int32_t sr_unit_t; /* Q2.30  */
 #define SR_FX(v)   ((sr_fx_t)((v) * 65536.0 + ((v) >= 0 ? 0.5 : -0.5)))
 #define SR_UNIT(v) ((sr_unit_t)((v) * 1073741824.0 + ((v) >= 0 ? 0.5 : -0.5)))
 
+/* Exact 32 x 32 -> 64-bit products. Cortex-M0 has no long multiply, and
+ * GCC calls __aeabi_lmul (a full 64 x 64 product, about 48 instructions)
+ * for (int64_t)a * b; with SR_MUL_SPLIT (sr_config.h, on by default for
+ * ARMv6-M) the core forms them inline from four 16 x 16 products instead.
+ * Elsewhere each is one smull/umull. The results are the same either way
+ * (tests/c/test_fx.c checks the split forms against the plain products).
+ * Cross terms: |a_hi| <= 2^15 and b_lo < 2^16, so a_hi b_lo fits int32. */
+static inline uint64_t sr_umul64_split(uint32_t a, uint32_t b)
+{
+    uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    uint32_t ll = al * bl, lh = al * bh, hl = ah * bl;
+    uint32_t mid = (ll >> 16) + (lh & 0xFFFFu) + (hl & 0xFFFFu);
+    uint32_t hi = ah * bh + (lh >> 16) + (hl >> 16) + (mid >> 16);
+    return ((uint64_t)hi << 32) | ((ll & 0xFFFFu) | (mid << 16));
+}
+static inline int64_t sr_mul64_split(int32_t a, int32_t b)
+{
+    int32_t ah = a >> 16, bh = b >> 16; /* arithmetic shifts (see sr_render.c) */
+    uint32_t al = (uint32_t)a & 0xFFFFu, bl = (uint32_t)b & 0xFFFFu;
+    int64_t cross = (int64_t)(ah * (int32_t)bl) + (int64_t)((int32_t)al * bh);
+    return (int64_t)(ah * bh) * 4294967296 + cross * 65536 + (int64_t)(al * bl);
+}
+static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
+{
+    int32_t ah = a >> 16;
+    uint32_t al = (uint32_t)a & 0xFFFFu, bl = b & 0xFFFFu, bh = b >> 16;
+    int64_t cross = (int64_t)(ah * (int32_t)bl) + (int64_t)(al * bh);
+    return (int64_t)(ah * (int32_t)bh) * 4294967296 + cross * 65536 + (int64_t)(al * bl);
+}
+#if SR_MUL_SPLIT
+#define sr_mul64(a, b) sr_mul64_split((a), (b))
+#define sr_umul64(a, b) sr_umul64_split((a), (b))
+#define sr_mul64su(a, b) sr_mul64su_split((a), (b))
+#else
+#define sr_mul64(a, b) ((int64_t)(int32_t)(a) * (int32_t)(b))
+#define sr_umul64(a, b) ((uint64_t)(uint32_t)(a) * (uint32_t)(b))
+#define sr_mul64su(a, b) ((int64_t)(int32_t)(a) * (int64_t)(uint32_t)(b))
+#endif
+
 /* A 3-vector. Which format (Q16.16 or Q2.30) it holds is named where used. */
 typedef struct {
     int32_t x, y, z;
@@ -44,7 +84,7 @@ typedef struct {
  * must fit Q16.16 (caller's range); sr_fx_smul saturates instead. */
 static inline sr_fx_t sr_fx_mul(sr_fx_t a, sr_fx_t b)
 {
-    return (sr_fx_t)(((int64_t)a * b) >> SR_FX_SHIFT);
+    return (sr_fx_t)(sr_mul64(a, b) >> SR_FX_SHIFT);
 }
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b);
 
@@ -54,14 +94,14 @@ sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b);
 /* a (any Q format) times u (Q2.30): result in a's format. */
 static inline int32_t sr_mul_unit(int32_t a, sr_unit_t u)
 {
-    return (int32_t)(((int64_t)a * u) >> SR_UNIT_SHIFT);
+    return (int32_t)(sr_mul64(a, u) >> SR_UNIT_SHIFT);
 }
 
 /* Dot product of v (any Q format Qm.n, |components| < 2^31) and unit u
  * (Q2.30, |u| <= 1 + 2^-20): result in v's format. */
 static inline int32_t sr_dot_unit(const sr_vec3_t *v, const sr_vec3_t *u)
 {
-    int64_t s = (int64_t)v->x * u->x + (int64_t)v->y * u->y + (int64_t)v->z * u->z;
+    int64_t s = sr_mul64(v->x, u->x) + sr_mul64(v->y, u->y) + sr_mul64(v->z, u->z);
     return (int32_t)(s >> SR_UNIT_SHIFT);
 }
 
@@ -69,7 +109,7 @@ static inline int32_t sr_dot_unit(const sr_vec3_t *v, const sr_vec3_t *u)
  * (|value| < 16384): exact, in Q32.32. */
 static inline int64_t sr_dot_fx64(const sr_vec3_t *a, const sr_vec3_t *b)
 {
-    return (int64_t)a->x * b->x + (int64_t)a->y * b->y + (int64_t)a->z * b->z;
+    return sr_mul64(a->x, b->x) + sr_mul64(a->y, b->y) + sr_mul64(a->z, b->z);
 }
 
 /* Reciprocal square root of x > 0. Returns R in [2^30, 2^31] and sets

@@ -82,7 +82,7 @@ int sr_geom_span_cylinder(const sr_cylinder_t *c, const sr_ray_t *ray, sr_span_t
     sr_fx_t ow, s0, s1, c0, c1;
     sr_unit_t dw;
     int32_t s;
-    int64_t r2 = (int64_t)c->radius * c->radius;
+    int64_t r2 = sr_mul64(c->radius, c->radius);
     uint8_t cap0, cap1;
     oa.x = ray->o.x - c->a.x;
     oa.y = ray->o.y - c->a.y;

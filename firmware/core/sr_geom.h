@@ -129,7 +129,7 @@ static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t
     q.y = oc.y - sr_mul_unit(tca, ray->d.y);
     q.z = oc.z - sr_mul_unit(tca, ray->d.z);
     d2 = sr_dot_fx64(&q, &q);
-    r2 = (int64_t)s->radius * s->radius;
+    r2 = sr_mul64(s->radius, s->radius);
     if (d2 > r2) {
         return -1;
     }
@@ -156,9 +156,9 @@ static inline void sr_geom_normal_sphere(const sr_sphere_t *s, const sr_vec3_t *
                                          sr_vec3_t *gn)
 {
     (void)part;
-    gn->x = (int32_t)(((int64_t)(p->x - s->center.x) * s->inv_radius) >> s->inv_shift);
-    gn->y = (int32_t)(((int64_t)(p->y - s->center.y) * s->inv_radius) >> s->inv_shift);
-    gn->z = (int32_t)(((int64_t)(p->z - s->center.z) * s->inv_radius) >> s->inv_shift);
+    gn->x = (int32_t)(sr_mul64(p->x - s->center.x, s->inv_radius) >> s->inv_shift);
+    gn->y = (int32_t)(sr_mul64(p->y - s->center.y, s->inv_radius) >> s->inv_shift);
+    gn->z = (int32_t)(sr_mul64(p->z - s->center.z, s->inv_radius) >> s->inv_shift);
 }
 
 static inline int sr_geom_bound_sphere(const sr_sphere_t *s, sr_vec3_t *c, sr_fx_t *r)
@@ -183,7 +183,7 @@ static inline int sr_geom_span_sphere(const sr_sphere_t *s, const sr_ray_t *ray,
     q.y = oc.y - sr_mul_unit(tca, ray->d.y);
     q.z = oc.z - sr_mul_unit(tca, ray->d.z);
     d2 = sr_dot_fx64(&q, &q);
-    r2 = (int64_t)s->radius * s->radius;
+    r2 = sr_mul64(s->radius, s->radius);
     if (d2 > r2) {
         return 0;
     }
@@ -225,9 +225,9 @@ static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray
     an = num < 0 ? (uint32_t)(-num) : (uint32_t)num;
     ad = dn < 0 ? (uint32_t)(-dn) : (uint32_t)dn;
     /* t = an / ad (Q16.16 over Q2.30); t < x <=> an 2^30 < x ad. */
-    if (((uint64_t)an << 30) >= (uint64_t)SR_T_CLAMP * ad) {
+    if (((uint64_t)an << 30) >= sr_umul64((uint32_t)SR_T_CLAMP, ad)) {
         num = SR_T_CLAMP;
-    } else if (((uint64_t)an << 30) >= (uint64_t)tmax * ad) {
+    } else if (((uint64_t)an << 30) >= sr_umul64((uint32_t)tmax, ad)) {
         return -1;
     } else {
         num = sr_div_q((int32_t)an, (int32_t)ad, 30);
@@ -254,7 +254,7 @@ static inline int sr_geom_occludes_plane(const sr_scene_t *sc, const sr_plane_t 
     if (dn != 0 && num != 0 && (num > 0) == (dn > 0)) {
         uint64_t an = num < 0 ? (uint64_t)(-(int64_t)num) : (uint64_t)num;
         uint64_t ad = dn < 0 ? (uint64_t)(-(int64_t)dn) : (uint64_t)dn;
-        if ((an << 30) < (uint64_t)dist * ad) {
+        if ((an << 30) < sr_umul64((uint32_t)dist, (uint32_t)ad)) {
             return 1;
         }
     }
@@ -322,9 +322,9 @@ static inline int sr_geom_misses_bound(const sr_vec3_t *c, sr_fx_t r, const sr_r
     if (tca < -r - 2 || tca - r - 2 >= tmax) {
         return 1;
     }
-    d2 = sr_dot_fx64(&oc, &oc) - (int64_t)tca * tca;
+    d2 = sr_dot_fx64(&oc, &oc) - sr_mul64(tca, tca);
     slack = 4 * (int64_t)(tca < 0 ? -tca : tca) + 16;
-    return d2 > (int64_t)r * r + slack;
+    return d2 > sr_mul64(r, r) + slack;
 }
 
 static inline sr_fx_t sr_geom_hit_triangle(const sr_scene_t *sc, const sr_triangle_t *tr,
@@ -496,9 +496,9 @@ static inline void sr_geom_normal_cylinder(const sr_cylinder_t *o, const sr_vec3
     v.x -= sr_mul_unit(vw, o->w.x);
     v.y -= sr_mul_unit(vw, o->w.y);
     v.z -= sr_mul_unit(vw, o->w.z);
-    gn->x = (int32_t)(((int64_t)v.x * o->inv_radius) >> o->inv_shift);
-    gn->y = (int32_t)(((int64_t)v.y * o->inv_radius) >> o->inv_shift);
-    gn->z = (int32_t)(((int64_t)v.z * o->inv_radius) >> o->inv_shift);
+    gn->x = (int32_t)(sr_mul64(v.x, o->inv_radius) >> o->inv_shift);
+    gn->y = (int32_t)(sr_mul64(v.y, o->inv_radius) >> o->inv_shift);
+    gn->z = (int32_t)(sr_mul64(v.z, o->inv_radius) >> o->inv_shift);
 }
 
 static inline int sr_geom_bound_cylinder(const sr_cylinder_t *o, sr_vec3_t *c, sr_fx_t *r)

@@ -308,7 +308,7 @@ static sr_unit_t pow_unit(sr_unit_t x, uint16_t e)
 
 static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
 {
-    return ((int64_t)p * inv) >> 32;
+    return sr_mul64(p, inv) >> 32;
 }
 
 /* Base colour of material m at p whose geometric normal is gn. */
@@ -471,9 +471,9 @@ static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t
  * d = -n, though m itself is a unit vector. */
 static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
 {
-    m->x = (int32_t)(d->x - (((int64_t)dn * n->x) >> 29));
-    m->y = (int32_t)(d->y - (((int64_t)dn * n->y) >> 29));
-    m->z = (int32_t)(d->z - (((int64_t)dn * n->z) >> 29));
+    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
+    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
+    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
 }
 
 /* One ray of the ray tree: where it starts, its weight and depth. */

@@ -171,8 +171,34 @@ static void test_sat(void)
     CHECK(SR_FX(1.5) == 98304 && SR_FX(-0.5) == -32768 && SR_UNIT(1) == SR_UNIT_ONE, "makers");
 }
 
+/* The 16 x 16 split products (SR_MUL_SPLIT, Cortex-M0) against the plain
+ * 64-bit ones, at the edges and on random operands. */
+static void test_mul_split(void)
+{
+    static const uint32_t edges[] = {0, 1, 2, 0xFFFFu, 0x10000u, 0x7FFFFFFFu, 0x80000000u,
+                                     0x80000001u, 0xFFFF0000u, 0xFFFFFFFFu, 0x12345678u};
+    int i, j, bad = 0;
+    int ne = (int)(sizeof edges / sizeof edges[0]);
+    for (i = 0; i < 300000; i++) {
+        uint32_t a = i < ne * ne ? edges[i / ne] : (uint32_t)next64();
+        uint32_t b = i < ne * ne ? edges[i % ne] : (uint32_t)next64();
+        int32_t sa = (int32_t)a, sb = (int32_t)b;
+        if (i >= ne * ne && (i & 3) == 1) {
+            a >>= (next64() % 32);
+            sa = (int32_t)(next64() & 1 ? a : ~a);
+        }
+        bad += sr_umul64_split(a, b) != (uint64_t)a * b;
+        bad += sr_mul64_split(sa, sb) != (int64_t)sa * sb;
+        bad += sr_mul64su_split(sa, b) != (int64_t)sa * (int64_t)b;
+    }
+    for (j = 0; j < 3; j++) {
+        CHECK(bad == 0, "split products: %d mismatches", bad);
+    }
+}
+
 int main(void)
 {
+    test_mul_split();
     test_clz();
     test_sat();
     test_rsqrt();
