@@ -28,7 +28,7 @@ size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) #
 qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444) until the link closes (KEEP=1: serve client after client)
 	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(if $(KEEP),--keep) $(FW)/mps2-an385/firmware.elf
 
-flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill with dfu-util (FLASH_TOOL=st-flash for an ST-Link)
+flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill (built with the options of the last make firmware) with dfu-util (FLASH_TOOL=st-flash or openocd for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)
 
 bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
@@ -42,9 +42,10 @@ BENCH_TARGETS += size bench-boards
 # One bare-metal image is built by a sub-make of firmware/boards/fw.mk,
 # which includes the portable modules itself (the top Makefile reads the
 # boards before core/ and drivers/, so their lists are not known here yet).
-# $(call fw_make,BOARD) runs it; the board's image.mk holds its flags.
+# $(call fw_make,BOARD) runs it; the board's image.mk holds its flags and
+# options (PANEL=, ROTATION=, ... reach it from the command line or the
+# environment, and fw.mk remembers them per board).
 fw_make = $(MAKE) --no-print-directory -f firmware/boards/fw.mk FW_BOARD=$(1) \
-          BUILD=$(BUILD) VENV=$(VENV) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY) \
-          PANEL=$(PANEL) ROTATION=$(ROTATION)
+          BUILD=$(BUILD) VENV=$(VENV) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY)
 
 endif

@@ -1,8 +1,15 @@
 # firmware/boards/fw.mk - builds one bare-metal image; run by boards.mk as
 #   $(MAKE) -f firmware/boards/fw.mk FW_BOARD=NAME BUILD=... 
 # It reads the portable modules' source lists and the board's image.mk
-# (FW_ARCH, FW_SRC, FW_DEFS, FW_LDSCRIPT), and writes
+# (FW_ARCH, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS), and writes
 # $(BUILD)/fw/NAME/firmware.elf, .bin and .map.
+#
+# Build options stick: the board's FW_OPTIONS (PANEL, ROTATION, ...) as
+# built are recorded in $(BUILD)/fw/NAME/options.mk, and a later build of
+# that board (`make flash`, `make qemu`, a plain `make`) reuses them unless
+# they are given again (command line or environment). The record is read
+# before image.mk, with ?=, so a given value beats it and it beats the
+# board's default.
 BUILD ?= build
 VENV  ?= .venv
 ARM_CC ?= arm-none-eabi-gcc
@@ -12,10 +19,30 @@ WARN = -std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion \
 
 .DEFAULT_GOAL := all
 include firmware/core/module.mk firmware/app/module.mk firmware/drivers/module.mk
-include firmware/boards/$(FW_BOARD)/image.mk
 
 OUT := $(BUILD)/fw/$(FW_BOARD)
 DEMO_BLOB := $(BUILD)/sim/demo_blob.c
+# Every option any board takes; a board lists its own, NAME=default, in
+# FW_OPTIONS (image.mk).
+FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ
+FW_GIVEN := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter command line environment%,$(origin $(v))),$(v)))
+-include $(OUT)/options.mk
+FW_SAVED := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter file,$(origin $(v))),$(v)))
+include firmware/boards/$(FW_BOARD)/image.mk
+fw_opt_name = $(firstword $(subst =, ,$(1)))
+fw_opt_default = $(patsubst $(call fw_opt_name,$(1))=%,%,$(1))
+FW_OPTION_NAMES := $(foreach o,$(FW_OPTIONS),$(call fw_opt_name,$(o)))
+# An option given empty (PANEL=) means the board's default.
+$(foreach o,$(FW_OPTIONS),$(if $($(call fw_opt_name,$(o))),,$(eval override $(call fw_opt_name,$(o)) := $(call fw_opt_default,$(o)))))
+
+ifneq ($(filter-out $(FW_OPTION_NAMES),$(FW_GIVEN)),)
+$(info $(FW_BOARD): $(filter-out $(FW_OPTION_NAMES),$(FW_GIVEN)) ignored: this board takes $(or $(FW_OPTION_NAMES),no options))
+endif
+# Say so when a remembered option is not the board's default.
+FW_KEPT := $(strip $(foreach o,$(FW_OPTIONS),$(if $(filter $(call fw_opt_name,$(o)),$(FW_SAVED)),$(if $(filter-out $(o),$(call fw_opt_name,$(o))=$($(call fw_opt_name,$(o)))),$(call fw_opt_name,$(o))=$($(call fw_opt_name,$(o)))))))
+ifneq ($(FW_KEPT),)
+$(info $(FW_BOARD): $(FW_KEPT) as last built (remembered in $(OUT)/options.mk; give $(call fw_opt_name,$(firstword $(FW_KEPT)))=... to change it))
+endif
 SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) firmware/boards/common/startup.c \
        firmware/boards/common/systick.c $(FW_SRC)
 OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC)) $(OUT)/obj/demo_blob.o
@@ -30,10 +57,18 @@ LDFLAGS := $(FW_ARCH) -nostartfiles -Wl,--gc-sections --specs=nano.specs \
 
 all: $(OUT)/firmware.elf
 
-# The flags (panel, rotation, ...) are part of the image: rebuild on change.
-$(OUT)/defs.txt: FORCE
+# The flags (panel, rotation, ...) are part of the image: rebuild when they
+# change (compared at parse time, so `make -n` shows only a real rebuild);
+# the options they came from are remembered for the next build.
+FW_RECORD := $(foreach v,$(FW_OPTION_NAMES),$(v) ?= $($(v))\n)
+# (echo drops the quotes, so compare without them)
+FW_DEFS_NOW := $(strip $(subst ",,$(subst ',,$(CFLAGS))))
+FW_DEFS_WAS := $(strip $(file <$(OUT)/defs.txt))
+FW_DEFS_CHANGED := $(subst $(FW_DEFS_NOW),,$(FW_DEFS_WAS))$(subst $(FW_DEFS_WAS),,$(FW_DEFS_NOW))$(if $(wildcard $(OUT)/options.mk),,1)
+$(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 	@mkdir -p $(dir $@)
-	@echo '$(CFLAGS)' | cmp -s - $@ || echo '$(CFLAGS)' > $@
+	@echo '$(CFLAGS)' > $@
+	@printf '$(FW_RECORD)' | sed 's/^ //' > $(OUT)/options.mk
 
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)

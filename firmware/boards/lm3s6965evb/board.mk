@@ -6,7 +6,7 @@
 include firmware/boards/boards.mk
 
 fw-lm3s6965evb: $(BUILD)/sim/demo_blob.c
-	@$(call fw_make,lm3s6965evb)
+	+@$(call fw_make,lm3s6965evb)
 
 qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU, link on socket://127.0.0.1:PORT
 	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --machine lm3s6965evb --port $(PORT) \

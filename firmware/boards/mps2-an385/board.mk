@@ -6,7 +6,7 @@ include firmware/boards/boards.mk
 MPS2_ELF := $(FW)/mps2-an385/firmware.elf
 
 fw-mps2-an385: $(BUILD)/sim/demo_blob.c
-	@$(call fw_make,mps2-an385)
+	+@$(call fw_make,mps2-an385)
 .PHONY: fw-mps2-an385
 ifneq ($(HAVE_ARM_CC),)
 ALL_TARGETS += fw-mps2-an385

@@ -1,23 +1,34 @@
 # Board stm32f411-blackpill: WeAct Black Pill (STM32F411CE, 25 MHz HSE).
 #   make firmware BOARD=stm32f411-blackpill [PANEL=...] [ROTATION=0] [LINK_BAUD=115200]
 # (LINK_BAUD=921600 captures 8x faster; then give the host --baud 921600)
-#   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash]
+#   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash|openocd]
 # Built (and size-checked) in CI; flashing and running need the board.
 include firmware/boards/boards.mk
 
 F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
-LINK_BAUD ?= 115200
 
 fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
-	@$(call fw_make,stm32f411-blackpill) LINK_BAUD=$(LINK_BAUD)
+	+@$(call fw_make,stm32f411-blackpill)
 
 # dfu-util: hold BOOT0, tap NRST, release BOOT0 (the ROM bootloader's DFU
-# on the USB-C port), then flash; st-flash: an ST-Link on SWDIO/SWCLK.
+# on the USB-C port), then flash; st-flash and openocd: an ST-Link on
+# SWDIO/SWCLK (OPENOCD_INTERFACE for another probe).
+F411_FLASH_TOOLS := dfu-util st-flash openocd
+OPENOCD_INTERFACE ?= interface/stlink.cfg
+ifeq ($(filter $(FLASH_TOOL),$(F411_FLASH_TOOLS)),)
+ifneq ($(filter flash-stm32f411-blackpill $(if $(filter stm32f411-blackpill,$(BOARD)),flash),$(MAKECMDGOALS)),)
+$(error FLASH_TOOL=$(FLASH_TOOL) is not one of: $(F411_FLASH_TOOLS))
+endif
+endif
 flash-stm32f411-blackpill:
 ifeq ($(FLASH_TOOL),st-flash)
 	@command -v st-flash >/dev/null || { echo "flash: st-flash not found (apt-get install stlink-tools)"; exit 2; }
 	st-flash --reset write $(F411_BIN) 0x08000000
+else ifeq ($(FLASH_TOOL),openocd)
+	@command -v openocd >/dev/null || { echo "flash: openocd not found (apt-get install openocd)"; exit 2; }
+	openocd -f $(OPENOCD_INTERFACE) -f target/stm32f4x.cfg \
+	  -c "program $(F411_BIN) 0x08000000 verify reset exit"
 else
 	@command -v dfu-util >/dev/null || { echo "flash: dfu-util not found (apt-get install dfu-util)"; exit 2; }
 	dfu-util -a 0 -d 0483:df11 -s 0x08000000:leave -D $(F411_BIN)
