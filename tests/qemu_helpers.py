@@ -48,7 +48,7 @@ def qemu_runner(elf: Path, log: Path, *options: str, timeout: int = 300) -> Iter
     QEMU is stopped and waited for when the block ends."""
     port = free_port()
     with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, str(RUNNER), *options, "--keep", "--port",
+        proc = subprocess.Popen([sys.executable, str(RUNNER), *options, "--port",
                                  str(port), "--timeout", str(timeout), str(elf)],
                                 stdout=f, stderr=f, cwd=ROOT)
     try:

@@ -178,4 +178,4 @@ def test_glass_capture_through_the_virtual_panel(reference: Callable[[Path, int,
         assert cap.returncode == 0, cap.stderr
         assert np.array_equal(pixels(out), pixels(reference(scene, 240, 240)))
         big = cli("capture", "--port", d.url, "-o", str(out), "--width", "241", "--height", "10")
-        assert big.returncode != 0 and "does not fit the panel" in big.stderr
+        assert big.returncode != 0 and "at most 240 x 240" in big.stderr

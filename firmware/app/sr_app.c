@@ -88,20 +88,20 @@ static void put_dec(char *s, uint32_t *k, uint32_t cap, uint32_t v)
     }
 }
 
-/* ERROR: code u16, detail i16, text. text may contain one "%u" for a and
- * one more for b (a tiny formatter: the core has no printf). */
-static void send_error_ab(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail,
-                          const char *text, uint32_t a, uint32_t b)
+/* ERROR: code u16, detail i16, text. Each "%u" in text takes the next of
+ * the n values v[] (a tiny formatter: the core has no printf). */
+static void send_error_v(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail,
+                         const char *text, const uint32_t *v, uint32_t nv)
 {
     uint8_t p[4 + 80];
-    uint32_t k = 0, n = 0;
+    uint32_t k = 0, n = 0, i = 0;
     char *t = (char *)(p + 4);
     sr_link_put16(p, code);
     sr_link_put16(p + 2, (uint16_t)detail);
     while (text[n] != '\0' && k + 1u < 80u) {
         if (text[n] == '%' && text[n + 1] == 'u') {
-            put_dec(t, &k, 80u, a);
-            a = b;
+            put_dec(t, &k, 80u, i < nv ? v[i] : 0u);
+            i++;
             n += 2;
         } else {
             t[k++] = text[n++];
@@ -110,9 +110,16 @@ static void send_error_ab(sr_app_t *app, uint16_t seq, uint16_t code, int16_t de
     send(app, SR_PKT_ERROR, seq, p, (uint16_t)(4u + k));
 }
 
+static void send_error_ab(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail,
+                          const char *text, uint32_t a, uint32_t b)
+{
+    const uint32_t v[2] = { a, b };
+    send_error_v(app, seq, code, detail, text, v, 2u);
+}
+
 static void send_error(sr_app_t *app, uint16_t seq, uint16_t code, int16_t detail, const char *text)
 {
-    send_error_ab(app, seq, code, detail, text, 0u, 0u);
+    send_error_v(app, seq, code, detail, text, NULL, 0u);
 }
 
 /* ---- boot ---- */
@@ -167,10 +174,13 @@ static uint32_t features(const sr_app_t *app)
     return f;
 }
 
+static void frame_limit(const sr_app_t *app, int to_panel, uint16_t *w, uint16_t *h);
+
 static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
 {
     uint8_t p[32 + 2 + 32 + 16];
     uint32_t k = 32, i;
+    uint16_t mw, mh;
     const char *board = app->board->board != NULL ? app->board->board : "?";
     const char *fw = FIRMWARE_VERSION;
     memset(p, 0, sizeof p);
@@ -182,11 +192,13 @@ static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
     sr_link_put16(p + 14, app->panel ? app->panel->height : 0u);
     p[16] = 1u; /* panel pixel format: RGB565 */
     p[17] = 0u;
-    sr_link_put16(p + 18, SR_APP_MAX_WIDTH);
+    /* the largest frame: on a glass device every frame goes to the panel */
+    frame_limit(app, app->panel != NULL && app->panel->glass_line != NULL, &mw, &mh);
+    sr_link_put16(p + 18, mw);
     sr_link_put16(p + 20, app->scene.width);
     sr_link_put16(p + 22, app->scene.height);
     sr_link_put32(p + 24, app->scene_crc);
-    sr_link_put16(p + 28, SR_APP_MAX_HEIGHT);
+    sr_link_put16(p + 28, mh);
     p[30] = (uint8_t)app->scene.scale_log2;
     p[31] = 0u;
     for (i = 0; i < 32u && board[i] != '\0'; i++) {
@@ -385,29 +397,58 @@ static int render_line(sr_app_t *app, uint16_t y, uint16_t *buf)
     return err;
 }
 
-/* Resolve the frame size: 0 means the scene's (or with glass, the panel's).
+/* The largest frame the device renders: to the panel (RENDER, a glass
+ * CAPTURE, CAPTURE with SHOW) the panel's size, else the line buffers' and
+ * SR_APP_MAX_HEIGHT. */
+static void frame_limit(const sr_app_t *app, int to_panel, uint16_t *w, uint16_t *h)
+{
+    *w = SR_APP_MAX_WIDTH;
+    *h = SR_APP_MAX_HEIGHT;
+    if (to_panel && app->panel != NULL) {
+        *w = app->panel->width < *w ? app->panel->width : *w;
+        *h = app->panel->height < *h ? app->panel->height : *h;
+    }
+}
+
+/* Resolve the frame size: 0 means the default, which is always one the
+ * device can do - the panel's for a frame to the panel; else the scene's,
+ * or where that is over the limit, the panel's (the lm3s6965evb's OLED is
+ * 128 x 64, its scene may be 240 x 240), else the scene's clipped to the
+ * limit. A size over the limit is refused with the limit in the text.
  * Returns 0 or sends an error and returns -1. */
 static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, uint16_t *h,
                       int to_panel)
 {
+    uint16_t mw, mh, dw, dh;
     if (to_panel && app->panel == NULL) {
         send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "no panel");
         return -1;
     }
+    frame_limit(app, to_panel, &mw, &mh);
+    if (to_panel) {
+        dw = app->panel->width;
+        dh = app->panel->height;
+    } else {
+        dw = app->scene.width;
+        dh = app->scene.height;
+        if ((dw > mw || dh > mh) && app->panel != NULL && app->panel->width <= mw &&
+            app->panel->height <= mh) {
+            dw = app->panel->width;
+            dh = app->panel->height;
+        }
+    }
     if (*w == 0u) {
-        *w = to_panel && app->panel ? app->panel->width : app->scene.width;
+        *w = dw < mw ? dw : mw;
     }
     if (*h == 0u) {
-        *h = to_panel && app->panel ? app->panel->height : app->scene.height;
+        *h = dh < mh ? dh : mh;
     }
-    if (*w < 1u || *w > SR_APP_MAX_WIDTH || *h < 1u || *h > SR_APP_MAX_HEIGHT) {
-        send_error_ab(app, req->seq, SR_LINK_ERR_SIZE, 0, "frame %ux%u is over the device's limit",
-                      *w, *h);
-        return -1;
-    }
-    if (to_panel && (*w > app->panel->width || *h > app->panel->height)) {
-        send_error_ab(app, req->seq, SR_LINK_ERR_PANEL, 0, "frame %ux%u does not fit the panel",
-                      *w, *h);
+    if (*w < 1u || *w > mw || *h < 1u || *h > mh) {
+        const uint32_t v[4] = { *w, *h, mw, mh };
+        send_error_v(app, req->seq, SR_LINK_ERR_SIZE, 0,
+                     to_panel ? "frame %ux%u does not fit the panel: at most %ux%u"
+                              : "frame %ux%u is over the device's limit: at most %ux%u",
+                     v, 4u);
         return -1;
     }
     return 0;

@@ -80,7 +80,7 @@ def main() -> int:
         port = s.getsockname()[1]
     url = f"socket://127.0.0.1:{port}"
     log = tempfile.NamedTemporaryFile("w+", suffix=".log")
-    proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--port", str(port),
+    proc = subprocess.Popen([sys.executable, str(RUNNER), "--port", str(port),
                              "--timeout", "1200", str(ELF)], stdout=log, stderr=log)
     rows = []
     try:

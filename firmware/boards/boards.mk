@@ -25,8 +25,8 @@ firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-black
 size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
 	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)
 
-qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444) until the link closes (KEEP=1: serve client after client)
-	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(if $(KEEP),--keep) $(FW)/mps2-an385/firmware.elf
+qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444), client after client until Ctrl-C (ONCE=1: until the first link closes)
+	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(if $(ONCE),--once) $(FW)/mps2-an385/firmware.elf
 
 flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill (built with the options of the last make firmware) with dfu-util (FLASH_TOOL=st-flash or openocd for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)

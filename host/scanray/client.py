@@ -99,6 +99,27 @@ class Info:
     def has(self, feature: int) -> bool:
         return bool(self.features & feature)
 
+    def frame_limit(self, show: bool = False) -> tuple[int, int]:
+        """The largest frame a CAPTURE may ask for (with SHOW it must also
+        fit the panel; on a GLASS device HELLO's limit already does)."""
+        if show and self.has(link.FEAT_PANEL):
+            return (min(self.max_width, self.panel_width), min(self.max_height, self.panel_height))
+        return (self.max_width, self.max_height)
+
+    def default_frame(self, show: bool = False) -> tuple[int, int]:
+        """The size a CAPTURE of 0 x 0 gets, as the device resolves it
+        (sr_app.c frame_size): the panel's for a frame to the panel, else
+        the scene's, or the panel's where the scene's is over the limit."""
+        mw, mh = self.frame_limit(show)
+        if self.has(link.FEAT_PANEL) and (show or self.has(link.FEAT_GLASS)):
+            dw, dh = self.panel_width, self.panel_height
+        else:
+            dw, dh = self.scene_width, self.scene_height
+            if ((dw > mw or dh > mh) and self.has(link.FEAT_PANEL)
+                    and self.panel_width <= mw and self.panel_height <= mh):
+                dw, dh = self.panel_width, self.panel_height
+        return (min(dw, mw), min(dh, mh))
+
 
 @dataclass(frozen=True)
 class Stats:
@@ -470,10 +491,9 @@ class Client:
         long for a row, or for a whole frame before streaming its glass).
         rle: run-length coded rows (default: when the device offers them)."""
         assert self.info is not None
-        w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
-                      else self.info.scene_width)
-        h = height or (self.info.panel_height if self.info.has(link.FEAT_GLASS)
-                       else self.info.scene_height)
+        dw, dh = self.info.default_frame(show)
+        w = width or dw
+        h = height or dh
         if lines_per_packet <= 0:
             lines_per_packet = max(1, min(255, 2048 // max(1, 2 * w)))
         rows: list[bytes | None] = [None] * h

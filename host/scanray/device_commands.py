@@ -124,7 +124,8 @@ def info_lines(port: str, i: Info) -> list[tuple[str, str]]:
         ("port", port), ("board", i.board), ("firmware", i.firmware),
         ("protocol", str(i.protocol)), ("panel", panel),
         ("scene capacity", f"{i.capacity} bytes"),
-        ("largest frame", f"{i.max_width} x {i.max_height}"),
+        ("largest frame", f"{i.max_width} x {i.max_height}"
+         + (" (capture reads the glass)" if i.has(link.FEAT_GLASS) else "")),
         ("scene", f"{i.scene_width} x {i.scene_height}, crc32 {i.scene_crc:08x}"),
         ("features", ", ".join(feats) or "none"),
     ]
@@ -251,9 +252,8 @@ def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: b
     _check_output(output, (".png",))
     with connect(lk) as c:
         assert c.info is not None
-        _check_size(c.info, width, height)
-        h = height or (c.info.panel_height if c.info.has(link.FEAT_GLASS)
-                       else c.info.scene_height)
+        _check_size(c.info, width, height, show)
+        h = height or c.info.default_frame(show)[1]
         bar = tqdm(total=h, unit="line", desc="capture", disable=None if progress else True,
                    leave=False, file=sys.stderr)
         try:
@@ -265,13 +265,14 @@ def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: b
                          f.payload_bytes)
 
 
-def _check_size(i: Info, width: int, height: int) -> None:
-    if width and width > i.max_width:
-        raise ScanrayError(f"--width {width}: this device ({i.board}) renders lines of at most "
-                           f"{i.max_width} pixels")
-    if height and height > i.max_height:
-        raise ScanrayError(f"--height {height}: this device ({i.board}) renders at most "
-                           f"{i.max_height} lines")
+def _check_size(i: Info, width: int, height: int, show: bool = False) -> None:
+    mw, mh = i.frame_limit(show)
+    if (width and width > mw) or (height and height > mh):
+        where = " (the panel's glass)" if i.has(link.FEAT_GLASS) or show else ""
+        raise ScanrayError(f"--width {width or i.default_frame(show)[0]} --height "
+                           f"{height or i.default_frame(show)[1]}: this device ({i.board}) "
+                           f"renders frames of at most {mw} x {mh}{where}; e.g. --width "
+                           f"{min(width or mw, mw)} --height {min(height or mh, mh)}")
 
 
 # ------------------------------------------------------------ camera / orbit

@@ -356,7 +356,7 @@ static void test_panel_render(void)
     }
     sr_link_put16(req, 25);
     call(SR_PKT_RENDER, 31, req, 4);
-    CHECK(last_error() == SR_LINK_ERR_PANEL, "a frame wider than the panel");
+    CHECK(last_error() == SR_LINK_ERR_SIZE, "a frame wider than the panel");
 
     start(NULL);
     sr_link_put16(req, 0);

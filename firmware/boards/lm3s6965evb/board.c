@@ -2,7 +2,9 @@
  * board.c - scanray on QEMU's lm3s6965evb (TI Stellaris LM3S6965, Cortex-M3)
  * with its emulated SSD0323 128x64 4-bit grey OLED.
  *
- * Seams: the link is UART0 (PL011, polled); the panel is the generic driver
+ * Seams: the link is UART0 (PL011, polled; waiting for a request the core
+ * sleeps in WFI until the receive interrupt or a SysTick wrap wakes it, so
+ * an idle board does not keep QEMU busy); the panel is the generic driver
  * over SSI0 (PL022, 8-bit frames, one byte in flight: each byte written is
  * drained from the receive FIFO before the next, which also makes the
  * transfer complete before DC changes) with the OLED's D/C on GPIO C7. The
@@ -30,8 +32,13 @@
 #define UART0_FBRD SR_REG(0x4000C028u)
 #define UART0_LCRH SR_REG(0x4000C02Cu)
 #define UART0_CTL  SR_REG(0x4000C030u)
+#define UART0_IMSC SR_REG(0x4000C038u)
 #define UART_FR_RXFE (1u << 4)
 #define UART_FR_TXFF (1u << 5)
+#define UART_INT_RX  (1u << 4)
+#define IRQ_UART0 5u
+/* SysTick runs from the core clock, 12 MHz or more: a lower bound. */
+#define TICKS_PER_MS 12000u
 
 /* SSI0 (PL022) */
 #define SSI0_CR0  SR_REG(0x40008000u)
@@ -58,6 +65,12 @@ void sr_board_fault(uint32_t exception)
 void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
+    if (irq == IRQ_UART0) {
+        /* it only wakes the core: mask it again (reading DR, which would
+         * clear it, is uart_read's job) */
+        UART0_IMSC &= ~UART_INT_RX;
+        return;
+    }
     sr_sh_put_dec("scanray: unexpected interrupt ", irq);
     sr_sh_exit(0);
 }
@@ -80,17 +93,36 @@ static void spin(uint32_t n)
 
 /* ---- link: UART0 ---- */
 
+/* Sleep until an interrupt is pending unless a byte is already waiting
+ * (interrupts masked around the check, so a byte arriving just before WFI
+ * still ends it). */
+static void idle_until_rx(void)
+{
+    sr_irq_disable();
+    UART0_IMSC |= UART_INT_RX;
+    if (UART0_FR & UART_FR_RXFE) {
+        __asm__ volatile("wfi" ::: "memory");
+    }
+    sr_irq_enable();
+}
+
 static int32_t uart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
 {
-    /* ~1 ms per 10000 polls at tens of MHz; the app only needs "some time" */
-    uint32_t polls = timeout_ms * 10000u, got = 0;
+    /* the app only needs "some time": SysTick at a lower bound of the clock */
+    uint32_t t0 = sr_systick_now(), limit = timeout_ms * TICKS_PER_MS, polls = 0, got = 0;
     (void)ctx;
     while (got < n) {
         if (!(UART0_FR & UART_FR_RXFE)) {
             buf[got++] = (uint8_t)UART0_DR;
             polls = 2000u;
-        } else if (polls-- == 0u) {
+        } else if (got != 0u) {
+            if (polls-- == 0u) {
+                break; /* after the first byte, take what follows */
+            }
+        } else if (sr_systick_now() - t0 >= limit) {
             break;
+        } else {
+            idle_until_rx();
         }
     }
     return (int32_t)got;
@@ -197,6 +229,8 @@ int main(void)
     UART0_FBRD = 8u;
     UART0_LCRH = 3u << 5; /* 8N1, FIFOs off */
     UART0_CTL = (1u << 0) | (1u << 8) | (1u << 9);
+    NVIC_ISER(IRQ_UART0 / 32u) = 1u << (IRQ_UART0 % 32u);
+    sr_systick_init();
     GPIOC_DIR |= PIN_DC;
     GPIOC_DEN |= PIN_DC;
     GPIOC_DATA(PIN_DC) = 0;

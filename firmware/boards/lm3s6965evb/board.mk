@@ -8,9 +8,9 @@ include firmware/boards/boards.mk
 fw-lm3s6965evb: $(BUILD)/sim/demo_blob.c
 	+@$(call fw_make,lm3s6965evb)
 
-qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU, link on socket://127.0.0.1:PORT
+qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU, link on socket://127.0.0.1:PORT, client after client (ONCE=1: one)
 	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --machine lm3s6965evb --port $(PORT) \
-	  $(if $(KEEP),--keep) $(FW)/lm3s6965evb/firmware.elf
+	  $(if $(ONCE),--once) $(FW)/lm3s6965evb/firmware.elf
 
 flash-lm3s6965evb:
 	@echo "flash: lm3s6965evb runs in QEMU, there is nothing to flash: make qemu-oled PORT=4444"

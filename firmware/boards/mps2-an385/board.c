@@ -2,7 +2,10 @@
  * board.c - scanray on QEMU's mps2-an385 (Cortex-M3, 25 MHz).
  *
  * Seams: the link is CMSDK APB UART0 (polled; QEMU delivers host bytes one
- * at a time through its one-byte receive register); STATS counts SysTick
+ * at a time through its one-byte receive register). Waiting for a request,
+ * the core sleeps (WFI) until the UART's receive interrupt or a SysTick
+ * wrap wakes it, so an idle board does not keep QEMU busy; it sleeps only
+ * there, never while rendering or sending, so STATS stay exact. STATS counts SysTick
  * ticks of the core clock, and under `qemu-system-arm -icount shift=0` one
  * instruction is one nanosecond of virtual time, so one tick at 25 MHz is
  * exactly 40 instructions (counter_scale). The panel is the real MIPI-DCS
@@ -36,11 +39,15 @@
 #define UART0_DATA    SR_REG(0x40004000u)
 #define UART0_STATE   SR_REG(0x40004004u)
 #define UART0_CTRL    SR_REG(0x40004008u)
+#define UART0_INTCLEAR SR_REG(0x4000400Cu)
 #define UART0_BAUDDIV SR_REG(0x40004010u)
 #define UART_STATE_TXFULL 0x1u
 #define UART_STATE_RXFULL 0x2u
 #define UART_CTRL_TXEN 0x1u
 #define UART_CTRL_RXEN 0x2u
+#define UART_CTRL_RXINTEN 0x8u
+#define UART_INT_RX 0x2u
+#define IRQ_UART0_RX 0u
 
 void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
@@ -52,6 +59,10 @@ void sr_board_fault(uint32_t exception)
 void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
+    if (irq == IRQ_UART0_RX) {
+        UART0_INTCLEAR = UART_INT_RX; /* it only wakes the core; uart_read reads */
+        return;
+    }
     sr_sh_put_dec("scanray: unexpected interrupt ", irq);
     sr_sh_exit(0);
 }
@@ -68,6 +79,18 @@ void sr_assert_fail(const char *file, int line)
 
 /* ---- link: UART0 ---- */
 
+/* Sleep until an interrupt is pending unless a byte is already waiting.
+ * With interrupts masked, a byte arriving between the check and WFI still
+ * ends the WFI (its interrupt is pending), so no wake-up is lost. */
+static void idle_until_rx(void)
+{
+    sr_irq_disable();
+    if (!(UART0_STATE & UART_STATE_RXFULL)) {
+        __asm__ volatile("wfi" ::: "memory");
+    }
+    sr_irq_enable();
+}
+
 static int32_t uart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
 {
     uint32_t t0 = sr_systick_now(), got = 0;
@@ -80,6 +103,8 @@ static int32_t uart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_m
             limit = TICKS_PER_MS / 4u; /* after the first byte, take what follows */
         } else if (sr_systick_now() - t0 >= limit) {
             break;
+        } else if (got == 0u) {
+            idle_until_rx(); /* nothing yet: the board is idle */
         }
     }
     return (int32_t)got;
@@ -154,7 +179,8 @@ int main(void)
     int err;
     sr_systick_init();
     UART0_BAUDDIV = 16u;
-    UART0_CTRL = UART_CTRL_TXEN | UART_CTRL_RXEN;
+    UART0_CTRL = UART_CTRL_TXEN | UART_CTRL_RXEN | UART_CTRL_RXINTEN;
+    NVIC_ISER(IRQ_UART0_RX / 32u) = 1u << (IRQ_UART0_RX % 32u);
 
     if (desc == NULL || sr_vpanel_init(&vp, sr_vpanel_model_find(SR_BOARD_PANEL), gram,
                                        (uint32_t)(sizeof gram / sizeof gram[0])) != 0) {

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Run the mps2-an385 (or lm3s6965evb) firmware under QEMU, its link on a TCP port.
 
-    qemu_run.py [--machine mps2-an385] [--port 4444] [--host 127.0.0.1] [--keep]
+    qemu_run.py [--machine mps2-an385] [--port 4444] [--host 127.0.0.1] [--once]
                 [--qmp PATH] [--timeout S] firmware.elf
 
 QEMU runs with instruction counting (-icount shift=0: one instruction is one
@@ -9,10 +9,12 @@ nanosecond of virtual time, so the firmware's SysTick counts instructions)
 and semihosting (the firmware's messages and its exit status). UART0 is a
 server socket that QEMU waits on before the guest starts; this wrapper
 listens on HOST:PORT, and when a client connects it joins the client to
-QEMU's socket and pumps bytes both ways. The wrapper stops QEMU when the link
-closes (with --keep: it waits for the next client instead, the guest
-running on, so one CLI command after another can talk to the same board),
-on Ctrl-C or SIGTERM, or after --timeout seconds. Exit status: QEMU's (the
+QEMU's socket and pumps bytes both ways. Like a board, it stays up: when a
+client leaves it waits for the next, the guest running on, so one CLI
+command after another talks to the same board. It stops QEMU on Ctrl-C or
+SIGTERM, after --timeout seconds, or (with --once, for scripts) when the
+first link closes. (--keep, the old opt-in to serving client after client,
+is accepted and changes nothing.) Exit status: QEMU's (the
 firmware's semihosting exit status) if it ended by itself, else 0 after a
 closed link, 130 after Ctrl-C, 124 after the timeout.
 """
@@ -110,8 +112,10 @@ def main() -> int:
     ap.add_argument("--machine", default="mps2-an385", choices=["mps2-an385", "lm3s6965evb"])
     ap.add_argument("--qmp", help="also open a QMP server socket at this path")
     ap.add_argument("--timeout", type=float, default=0, help="stop after S seconds (0: never)")
+    ap.add_argument("--once", action="store_true",
+                    help="stop when the first link closes (default: serve client after client)")
     ap.add_argument("--keep", action="store_true",
-                    help="serve one client after another instead of stopping when the link closes")
+                    help="(the default; accepted for old instructions)")
     args = ap.parse_args()
     qemu = shutil.which(args.qemu)
     if qemu is None:
@@ -165,7 +169,7 @@ def main() -> int:
                 why = pump(client, guest, proc, deadline)
                 client.close()
                 client = None
-                if why != "client" or not args.keep:
+                if why != "client" or args.once:
                     break
         except KeyboardInterrupt:
             why = "interrupt"
