@@ -178,37 +178,35 @@ static void frame_limit(const sr_app_t *app, int to_panel, uint16_t *w, uint16_t
 
 static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
 {
-    uint8_t p[32 + 2 + 32 + 16];
-    uint32_t k = 32, i;
+    uint8_t p[SR_LINK_HELLO_FIXED + 2u + SR_LINK_HELLO_BOARD_MAX + SR_LINK_HELLO_FIRMWARE_MAX];
+    uint32_t k = SR_LINK_HELLO_FIXED, i;
     uint16_t mw, mh;
     const char *board = app->board->board != NULL ? app->board->board : "?";
     const char *fw = FIRMWARE_VERSION;
     memset(p, 0, sizeof p);
-    sr_link_put16(p + 0, SR_LINK_VERSION);
-    sr_link_put16(p + 2, SR_APP_MAX_PAYLOAD);
-    sr_link_put32(p + 4, SR_APP_SCENE_CAPACITY);
-    sr_link_put32(p + 8, features(app));
-    sr_link_put16(p + 12, app->panel ? app->panel->width : 0u);
-    sr_link_put16(p + 14, app->panel ? app->panel->height : 0u);
-    p[16] = 1u; /* panel pixel format: RGB565 */
-    p[17] = 0u;
+    sr_link_put16(p + SR_LINK_HELLO_VERSION, SR_LINK_VERSION);
+    sr_link_put16(p + SR_LINK_HELLO_MAX_PAYLOAD, SR_APP_MAX_PAYLOAD);
+    sr_link_put32(p + SR_LINK_HELLO_CAPACITY, SR_APP_SCENE_CAPACITY);
+    sr_link_put32(p + SR_LINK_HELLO_FEATURES, features(app));
+    sr_link_put16(p + SR_LINK_HELLO_PANEL_W, app->panel ? app->panel->width : 0u);
+    sr_link_put16(p + SR_LINK_HELLO_PANEL_H, app->panel ? app->panel->height : 0u);
+    p[SR_LINK_HELLO_PIXEL_FORMAT] = SR_LINK_PIXEL_RGB565;
     /* the largest frame: on a glass device every frame goes to the panel */
     frame_limit(app, app->panel != NULL && app->panel->glass_line != NULL, &mw, &mh);
-    sr_link_put16(p + 18, mw);
-    sr_link_put16(p + 20, app->scene.width);
-    sr_link_put16(p + 22, app->scene.height);
-    sr_link_put32(p + 24, app->scene_crc);
-    sr_link_put16(p + 28, mh);
-    p[30] = (uint8_t)app->scene.scale_log2;
-    p[31] = 0u;
-    for (i = 0; i < 32u && board[i] != '\0'; i++) {
+    sr_link_put16(p + SR_LINK_HELLO_MAX_W, mw);
+    sr_link_put16(p + SR_LINK_HELLO_SCENE_W, app->scene.width);
+    sr_link_put16(p + SR_LINK_HELLO_SCENE_H, app->scene.height);
+    sr_link_put32(p + SR_LINK_HELLO_SCENE_CRC, app->scene_crc);
+    sr_link_put16(p + SR_LINK_HELLO_MAX_H, mh);
+    p[SR_LINK_HELLO_SCALE_LOG2] = (uint8_t)app->scene.scale_log2;
+    for (i = 0; i < SR_LINK_HELLO_BOARD_MAX && board[i] != '\0'; i++) {
         p[k + 1u + i] = (uint8_t)board[i];
     }
     p[k] = (uint8_t)i;
     k += 1u + i;
     /* fw is NUL-terminated; the loop stops there (cppcheck assumes 16) */
     /* cppcheck-suppress arrayIndexOutOfBoundsCond */
-    for (i = 0; i < 16u && fw[i] != '\0'; i++) {
+    for (i = 0; i < SR_LINK_HELLO_FIRMWARE_MAX && fw[i] != '\0'; i++) {
         /* cppcheck-suppress arrayIndexOutOfBounds */
         p[k + 1u + i] = (uint8_t)fw[i];
     }
@@ -219,7 +217,7 @@ static void do_hello(sr_app_t *app, const sr_link_packet_t *req)
 
 static void do_stats(sr_app_t *app, const sr_link_packet_t *req)
 {
-    uint8_t p[40];
+    uint8_t p[SR_LINK_STATS_SIZE];
     memset(p, 0, sizeof p);
     p[0] = app->st_valid;
     p[1] = app->st_kind;
@@ -513,7 +511,7 @@ static void do_render(sr_app_t *app, const sr_link_packet_t *req)
     if (frame_size(app, req, &w, &h, 1) != 0 || begin_frame(app, req, w, h) != 0) {
         return;
     }
-    stats_begin(app, 1u, w, h);
+    stats_begin(app, SR_LINK_STATS_RENDER, w, h);
     if (frame_to_panel(app, req, w, h, 0) != 0) {
         return;
     }
@@ -541,8 +539,8 @@ static void send_pixels(sr_app_t *app, const uint16_t *px, uint16_t w)
     }
 }
 
-#define CAPTURE_SHOW 0x01u
-#define CAPTURE_RLE 0x02u
+#define CAPTURE_SHOW SR_LINK_CAPTURE_SHOW
+#define CAPTURE_RLE SR_LINK_CAPTURE_RLE
 
 /* PackBits on 16-bit pixels: a control byte c < 0x80 is followed by c + 1
  * literal pixels, c >= 0x80 by one pixel repeated c - 0x80 + 2 times (runs
@@ -609,7 +607,7 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     uint8_t flags;
     int glass;
     uint32_t t0;
-    if (req->len != 12u) {
+    if (req->len != SR_LINK_CAPTURE_REQ_SIZE) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAPTURE needs 12 bytes");
         return;
     }
@@ -637,7 +635,7 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     if (begin_frame(app, req, w, h) != 0) {
         return;
     }
-    stats_begin(app, 2u, w, h);
+    stats_begin(app, SR_LINK_STATS_CAPTURE, w, h);
     t0 = ticks_now(app);
     if (glass && frame_to_panel(app, req, w, h, 1) != 0) {
         return;
@@ -783,24 +781,24 @@ static int dir_from_f32(const uint8_t *p, sr_vec3_t *u)
     return sr_unit_normalize(u, &v) > 0 ? 0 : -1;
 }
 
-#define CAM_POSITION 0x01u
-#define CAM_LOOK_AT 0x02u
-#define CAM_UP 0x04u
-#define CAM_FOV 0x08u
+#define CAM_POSITION SR_LINK_CAMERA_POSITION
+#define CAM_LOOK_AT SR_LINK_CAMERA_LOOK_AT
+#define CAM_UP SR_LINK_CAMERA_UP
+#define CAM_FOV SR_LINK_CAMERA_FOV
 
 static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
 {
-    uint8_t p[68];
+    uint8_t p[SR_LINK_CAMERA_RESP_SIZE];
     sr_camera_t cam = app->scene.camera;
     int32_t shift = SR_FX_SHIFT + (int32_t)app->scene.scale_log2;
     const uint32_t limit = (uint32_t)SR_COORD_MAX << SR_FX_SHIFT;
     uint32_t i;
 
-    if (req->len != 0u && req->len != 44u) {
+    if (req->len != 0u && req->len != SR_LINK_CAMERA_REQ_SIZE) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "CAMERA needs 0 or 44 bytes");
         return;
     }
-    if (req->len == 44u) {
+    if (req->len == SR_LINK_CAMERA_REQ_SIZE) {
         const uint8_t *q = req->payload;
         uint8_t fl = q[0];
         sr_vec3_t pos = cam.position, look, up = cam.u;

@@ -79,6 +79,53 @@ enum sr_link_code {
 #define SR_LINK_FEAT_CAMERA 0x10u       /* CAMERA is supported */
 #define SR_LINK_FEAT_RLE 0x20u          /* CAPTURE flag 0x02 sends LINES_RLE rows */
 
+/* Payload fields (LINK_PROTOCOL.md), named once here and once in
+ * host/scanray/link.py; tests/test_link_constants.py holds the two equal. */
+
+/* CAPTURE request: u16 width, height, y0, count, u8 lines per packet,
+ * u8 flags, u16 reserved. */
+#define SR_LINK_CAPTURE_REQ_SIZE 12u
+#define SR_LINK_CAPTURE_SHOW 0x01u     /* also draw the frame on the panel */
+#define SR_LINK_CAPTURE_RLE 0x02u      /* rows as LINES_RLE (RLE feature) */
+
+/* CAMERA request: u8 flags, 3 reserved, position[3], look_at[3], up[3],
+ * tan(fov/2), each binary32; the response is 68 bytes. */
+#define SR_LINK_CAMERA_REQ_SIZE 44u
+#define SR_LINK_CAMERA_RESP_SIZE 68u
+#define SR_LINK_CAMERA_POSITION 0x01u
+#define SR_LINK_CAMERA_LOOK_AT 0x02u
+#define SR_LINK_CAMERA_UP 0x04u
+#define SR_LINK_CAMERA_FOV 0x08u
+
+/* STATS response (40 bytes); byte 1 says what the last frame was. */
+#define SR_LINK_STATS_SIZE 40u
+#define SR_LINK_STATS_NONE 0u
+#define SR_LINK_STATS_RENDER 1u
+#define SR_LINK_STATS_CAPTURE 2u
+
+/* HELLO response: a fixed part of SR_LINK_HELLO_FIXED bytes at these
+ * offsets, then u8 n + n bytes of board name, u8 n + n bytes of firmware
+ * version. */
+enum sr_link_hello_offset {
+    SR_LINK_HELLO_VERSION = 0,       /* u16 protocol version */
+    SR_LINK_HELLO_MAX_PAYLOAD = 2,   /* u16 largest request payload */
+    SR_LINK_HELLO_CAPACITY = 4,      /* u32 scene capacity, bytes */
+    SR_LINK_HELLO_FEATURES = 8,      /* u32 SR_LINK_FEAT_* */
+    SR_LINK_HELLO_PANEL_W = 12,      /* u16 */
+    SR_LINK_HELLO_PANEL_H = 14,      /* u16 */
+    SR_LINK_HELLO_PIXEL_FORMAT = 16, /* u8 SR_LINK_PIXEL_* */
+    SR_LINK_HELLO_MAX_W = 18,        /* u16 widest frame */
+    SR_LINK_HELLO_SCENE_W = 20,      /* u16 */
+    SR_LINK_HELLO_SCENE_H = 22,      /* u16 */
+    SR_LINK_HELLO_SCENE_CRC = 24,    /* u32 */
+    SR_LINK_HELLO_MAX_H = 28,        /* u16 tallest frame */
+    SR_LINK_HELLO_SCALE_LOG2 = 30,   /* i8 */
+    SR_LINK_HELLO_FIXED = 32         /* then the board name */
+};
+#define SR_LINK_HELLO_BOARD_MAX 32u    /* longest board name */
+#define SR_LINK_HELLO_FIRMWARE_MAX 16u /* longest firmware version */
+#define SR_LINK_PIXEL_RGB565 1u        /* panel pixel format */
+
 enum sr_link_error {
     SR_ELINK_NULL = -60,     /* a NULL argument */
     SR_ELINK_COBS = -61,     /* the frame is not valid COBS (a block runs past the delimiter) */

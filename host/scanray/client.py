@@ -84,11 +84,11 @@ class Info:
 
     @staticmethod
     def parse(p: bytes) -> Info:
-        if len(p) < 34:
+        if len(p) < link.HELLO.size + 2:
             raise LinkError(f"HELLO answer too short ({len(p)} bytes)")
         (proto, maxp, cap, feat, pw, ph, pf, _r, maxw, sw, sh, crc, maxh, scale,
-         _r2) = struct.unpack_from("<HHIIHHBBHHHIHbB", p)
-        k = 32
+         _r2) = link.HELLO.unpack_from(p)
+        k = link.HELLO.size
         bl = p[k]
         board = p[k + 1:k + 1 + bl].decode("ascii", "replace")
         k += 1 + bl
@@ -140,12 +140,15 @@ class Stats:
 
     @staticmethod
     def parse(p: bytes) -> Stats:
-        if len(p) < 40:
+        if len(p) < link.STATS.size:
             raise LinkError(f"STATS answer too short ({len(p)} bytes)")
         (valid, kind, instr, has_counter, w, h, lines, _r, ticks, scale, rays, tests, bad,
-         packets, frame) = struct.unpack_from("<BBBBHHHHIIIIIII", p)
-        kinds = {0: "none", 1: "render", 2: "capture"}
-        return Stats(bool(valid), kinds.get(kind, "?"), bool(instr), bool(has_counter), w, h,
+         packets, frame) = link.STATS.unpack_from(p)
+        try:
+            kind_name = link.StatsKind(kind).name.lower()
+        except ValueError:
+            kind_name = "?"
+        return Stats(bool(valid), kind_name, bool(instr), bool(has_counter), w, h,
                      lines, ticks, scale, rays, tests, bad, packets, frame)
 
 
@@ -163,7 +166,7 @@ class Camera:
 
     @staticmethod
     def parse(p: bytes) -> Camera:
-        if len(p) < 68:
+        if len(p) < link.CAMERA_RESP_SIZE:
             raise LinkError(f"CAMERA answer too short ({len(p)} bytes)")
         scale = struct.unpack_from("<b", p, 0)[0]
         known = p[1]
@@ -463,7 +466,8 @@ class Client:
             return Camera.parse(self.request("camera", T.CAMERA).payload)
         flags = 0
         body = b""
-        for bit, vec in ((1, position), (2, look_at), (4, up)):
+        for bit, vec in ((link.CAMERA_POSITION, position), (link.CAMERA_LOOK_AT, look_at),
+                         (link.CAMERA_UP, up)):
             if vec is not None:
                 flags |= bit
             v = vec if vec is not None else (0.0, 0.0, 0.0)
@@ -472,7 +476,7 @@ class Client:
         if fov is not None:
             if not 0 < fov < 180:
                 raise ScanrayError(f"camera: --fov must be between 0 and 180 degrees, got {fov}")
-            flags |= 8
+            flags |= link.CAMERA_FOV
             tan = math.tan(math.radians(fov) / 2)
         for vec in (position, look_at, up):
             if vec is not None and not all(math.isfinite(c) and abs(c) < 3e38 for c in vec):
@@ -517,8 +521,8 @@ class Client:
                 frame.retries += 1
             if rle is None:
                 rle = self.info.has(link.FEAT_RLE)
-            flags = (1 if show else 0) | (2 if rle else 0)
-            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet, flags, 0)
+            flags = (link.CAPTURE_SHOW if show else 0) | (link.CAPTURE_RLE if rle else 0)
+            payload = link.CAPTURE_REQ.pack(w, h, y0, y1 - y0, lines_per_packet, flags, 0)
             self._send("capture", T.CAPTURE, seq, payload)
             attempts += 1
             deadline = time.monotonic() + line_timeout * (1.5 ** (attempts - 1)) + h * 0.002

@@ -101,6 +101,53 @@ FEAT_INSTRUCTIONS = 0x08
 FEAT_CAMERA = 0x10
 FEAT_RLE = 0x20
 
+# Payload fields (LINK_PROTOCOL.md), named once here and once in
+# firmware/core/sr_link.h; tests/test_link_constants.py holds the two equal.
+
+#: CAPTURE request: width, height, y0, count, lines per packet, flags, reserved.
+CAPTURE_REQ = struct.Struct("<HHHHBBH")
+CAPTURE_SHOW = 0x01
+CAPTURE_RLE = 0x02
+
+#: CAMERA request: flags, 3 reserved, then 10 binary32; the response is 68 bytes.
+CAMERA_REQ_SIZE = 44
+CAMERA_RESP_SIZE = 68
+CAMERA_POSITION = 0x01
+CAMERA_LOOK_AT = 0x02
+CAMERA_UP = 0x04
+CAMERA_FOV = 0x08
+
+
+class StatsKind(IntEnum):
+    """What the last frame was (STATS byte 1)."""
+
+    NONE = 0
+    RENDER = 1
+    CAPTURE = 2
+
+
+#: STATS response: valid, kind, counts instructions, has counter, width,
+#: height, lines, reserved, ticks, scale, rays, tests, bad frames, packets,
+#: frame ticks.
+STATS = struct.Struct("<BBBBHHHHIIIIIII")
+
+#: HELLO response, fixed part (then u8 n + board name, u8 n + firmware version).
+HELLO = struct.Struct("<HHIIHHBBHHHIHbB")
+HELLO_FIELDS = ("version", "max_payload", "capacity", "features", "panel_w", "panel_h",
+                "pixel_format", None, "max_w", "scene_w", "scene_h", "scene_crc", "max_h",
+                "scale_log2", None)
+HELLO_BOARD_MAX = 32
+HELLO_FIRMWARE_MAX = 16
+PIXEL_RGB565 = 1
+
+
+def hello_offsets() -> dict[str, int]:
+    """Byte offset of each named HELLO field (from HELLO's format: one
+    character a field, no padding with '<')."""
+    codes = HELLO.format[1:]
+    return {name: struct.calcsize("<" + codes[:i])
+            for i, name in enumerate(HELLO_FIELDS) if name is not None}
+
 
 def rle_decode(data: bytes, width: int) -> bytes | None:
     """One LINES_RLE row (PackBits on 16-bit pixels: c < 0x80 then c + 1 literal
