@@ -11,6 +11,7 @@
  */
 #include <errno.h>
 #include <png.h>
+#include <sys/stat.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -22,8 +23,11 @@
 #include "sim.h"
 #include "vpanel.h"
 #include "serve.h"
+#include "sr_link.h"
 
 #define SIM_MAX_BLOB (1024u * 1024u)
+/* The release (the host tool's and the firmware's are the same). */
+#define SIM_VERSION "0.1.0"
 
 static uint8_t arena[SR_SCENE_ARENA_MAX];
 
@@ -45,12 +49,14 @@ static void usage(FILE *to)
             "  --stats                print rays cast and ray-object tests to stderr\n"
             "  --panel NAME           draw through the panel driver into a virtual panel\n"
             "                         (st7789-240x240, st7789-135x240, st7789-240x320,\n"
-            "                         ili9341-240x320) and write what its glass shows\n"
+            "                         ili9341-240x320, ssd0323-128x64) and write what its\n"
+            "                         glass shows, upright as the viewer sees it\n"
             "  --rotation R           panel rotation 0..3, quarter turns clockwise\n"
             "  --serve pty|tcp:PORT   be a device: run the firmware's command loop on a\n"
             "                         pseudo-terminal or on 127.0.0.1:PORT (no scene, no -o)\n"
             "  --panel WxH            with --serve: the panel size the device reports\n"
             "                         (default 240x240); a panel NAME serves its glass\n"
+            "  --version              print the version\n"
             "  -h, --help             this text\n"
             "\n"
             "example:\n"
@@ -74,9 +80,16 @@ static int parse_size(const char *opt, const char *s, uint16_t *out)
 /* Read a whole file (at most SIM_MAX_BLOB bytes) into a malloc'd buffer. */
 static uint8_t *read_file(const char *path, uint32_t *len)
 {
-    FILE *f = fopen(path, "rb");
+    FILE *f;
     uint8_t *buf;
     size_t n;
+    struct stat st;
+    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "scanray-sim: %s: is a directory, not a scene blob (make one with: "
+                        "scanray compile SCENE.toml -o SCENE.srb)\n", path);
+        return NULL;
+    }
+    f = fopen(path, "rb");
     if (f == NULL) {
         fprintf(stderr, "scanray-sim: %s: %s\n", path, strerror(errno));
         return NULL;
@@ -89,7 +102,7 @@ static uint8_t *read_file(const char *path, uint32_t *len)
     }
     n = fread(buf, 1, SIM_MAX_BLOB + 1u, f);
     if (ferror(f)) {
-        fprintf(stderr, "scanray-sim: %s: read error\n", path);
+        fprintf(stderr, "scanray-sim: %s: cannot read it: %s\n", path, strerror(errno));
         fclose(f);
         free(buf);
         return NULL;
@@ -247,6 +260,9 @@ int main(int argc, char **argv)
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
             usage(stdout);
             return 0;
+        } else if (!strcmp(a, "--version")) {
+            printf("scanray-sim %s (link protocol %u)\n", SIM_VERSION, (unsigned)SR_LINK_VERSION);
+            return 0;
         } else if (!strcmp(a, "--demo")) {
             opt.demo = 1;
         } else if (!strcmp(a, "--no-cull")) {
@@ -302,6 +318,16 @@ int main(int argc, char **argv)
         }
     }
     if (serve != NULL) {
+        /* a device renders what its host asks for: nothing to write here */
+        const char *moot = opt.output != NULL ? "-o" : opt.scene != NULL ? "scene file"
+                         : opt.demo ? "--demo" : opt.width ? "--width" : opt.height ? "--height"
+                         : opt.rgb565 ? "--format" : opt.stats ? "--stats"
+                         : opt.no_cull ? "--no-cull" : NULL;
+        if (moot != NULL) {
+            fprintf(stderr, "scanray-sim: --serve takes no %s: the device renders what the host "
+                            "asks for (scanray capture --port ... -o OUT.png)\n", moot);
+            return 2;
+        }
         return sim_serve_main(serve, panel, (uint8_t)rotation);
     }
     if (opt.scene == NULL && !opt.demo) {

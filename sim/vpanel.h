@@ -19,7 +19,8 @@ void sim_vpanel_list(void);
 
 /* Render scene through the driver into panel `name` at rotation 0..3 (a
  * w x h frame at the top-left of the rotated glass; 0 = the whole glass)
- * and write the glass, in its native orientation, to png. Prints the
+ * and write the glass as the viewer sees it (upright for the rotation, as
+ * CAPTURE streams it) to png. Prints the
  * reason and returns -1 on any error (including panel-protocol misuse). */
 int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotation,
                       uint16_t w, uint16_t h, int no_cull, const char *png);

@@ -1,7 +1,11 @@
 """The simulator's virtual panel: for every panel x rotation, the glass that
 `scanray-sim --panel NAME --rotation R` writes (rendered through the real
-MIPI-DCS driver and decoded from its byte stream) equals the direct RGB565
-render of the same scene, turned R quarter turns clockwise."""
+MIPI-DCS driver and decoded from its byte stream, then seen upright by a
+viewer who turned the panel with the image, as CAPTURE streams it from a
+board) equals the direct RGB565 render of the same scene at the rotated
+panel's size. The view is read from the native glass by geometry alone, so a
+wrong MADCTL in the driver shows as a turned or mirrored image. The grey
+OLED (ssd0323-128x64) shows each pixel's 4-bit grey level g as g * 17."""
 from __future__ import annotations
 
 import subprocess
@@ -46,11 +50,10 @@ def test_glass_is_the_render_turned(sim: Path, classic_blob: Path, tmp_path: Pat
     subprocess.run([str(sim), str(classic_blob), "--format", "rgb565", "--width", str(w),
                     "--height", str(h), "-o", str(direct)], check=True, capture_output=True)
     g, d = _png(glass), _png(direct)
-    assert g.shape == (gh, gw, 3)
+    assert g.shape == (h, w, 3)  # upright: the rotated panel's size
     assert d.std() > 10, "the direct render is flat; the comparison would prove nothing"
-    expected = np.rot90(d, k=-rotation)  # k < 0: clockwise
-    assert np.array_equal(g, expected), (
-        f"{panel} rotation {rotation}: {int((g != expected).any(axis=2).sum())} pixels differ")
+    assert np.array_equal(g, d), (
+        f"{panel} rotation {rotation}: {int((g != d).any(axis=2).sum())} pixels differ")
 
 
 def test_partial_frame_lands_top_left(sim: Path, tmp_path: Path) -> None:
@@ -59,7 +62,7 @@ def test_partial_frame_lands_top_left(sim: Path, tmp_path: Path) -> None:
                     "--width", "100", "--height", "60", "-o", str(glass)], check=True)
     subprocess.run([str(sim), "--demo", "--format", "rgb565", "--width", "100", "--height", "60",
                     "-o", str(direct)], check=True)
-    g = np.rot90(_png(glass), k=2)  # undo the half turn
+    g = _png(glass)  # upright: the frame is at the viewer's top-left
     assert np.array_equal(g[:60, :100], _png(direct))
     assert not g[60:, :].any() and not g[:, 100:].any(), "pixels outside the frame were written"
 
@@ -69,6 +72,7 @@ def test_partial_frame_lands_top_left(sim: Path, tmp_path: Path) -> None:
     (["--panel", "st7789-240x240", "--rotation", "4"], "--rotation"),
     (["--panel", "st7789-240x240", "--rotation", "x"], "--rotation"),
     (["--panel", "st7789-135x240", "--width", "136"], "does not fit"),
+    (["--panel", "ssd0323-128x64", "--rotation", "1"], "rotation 0 only"),
     (["--panel"], "needs a value"),
 ])
 def test_bad_panel_options(sim: Path, tmp_path: Path, args: list[str], message: str) -> None:
@@ -78,3 +82,23 @@ def test_bad_panel_options(sim: Path, tmp_path: Path, args: list[str], message: 
     assert r.returncode != 0
     assert message in r.stderr
     assert not out.exists()
+
+
+def grey4(rgb8: np.ndarray) -> np.ndarray:
+    """sr_mipi_grey4 of the 8-bit expansion of RGB565 pixels."""
+    c = rgb8.astype(np.int64)
+    y = (77 * c[..., 0] + 150 * c[..., 1] + 29 * c[..., 2] + 128) >> 8
+    return (y * 15 + 127) // 255
+
+
+def test_grey_oled_glass(sim: Path, classic_blob: Path, tmp_path: Path) -> None:
+    glass, direct = tmp_path / "oled.png", tmp_path / "direct.png"
+    subprocess.run([str(sim), str(classic_blob), "--panel", "ssd0323-128x64", "-o", str(glass)],
+                   check=True, capture_output=True)
+    subprocess.run([str(sim), str(classic_blob), "--format", "rgb565", "--width", "128",
+                    "--height", "64", "-o", str(direct)], check=True, capture_output=True)
+    g, want = _png(glass), grey4(_png(direct))
+    assert g.shape == (64, 128, 3)
+    assert want.std() > 0.5, "flat reference"
+    assert (g[..., 0] == g[..., 1]).all() and (g[..., 0] == g[..., 2]).all()
+    assert np.array_equal(g[..., 0], want * 17)

@@ -74,3 +74,7 @@ def test_oled_shows_the_scene_in_grey(oled: tuple[str, Qmp], sim: Path, tmp_path
     assert want.std() > 0.5, "flat reference"
     bad = int((got // 17 != want).sum())
     assert bad == 0, f"{name}: {bad} of {128 * 64} OLED pixels differ from the grey render"
+    simglass = tmp_path / "simglass.png"  # the simulator's OLED shows the same
+    subprocess.run([str(sim), str(blob), "--panel", "ssd0323-128x64", "-o", str(simglass)],
+                   check=True)
+    assert np.array_equal(_rgb(simglass), block[:, 0, :, 0, :])

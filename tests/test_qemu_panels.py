@@ -66,6 +66,11 @@ def test_target_driver_glass(sim: Path, tmp_path: Path, panel: str, rotation: in
     g, d = _rgb(frame), _rgb(ref)
     assert g.shape == d.shape == (size[1], size[0], 3)
     assert np.array_equal(g, d), f"{int((g != d).any(axis=2).sum())} glass pixels differ"
+    # "the glass" means the same to the simulator: upright, the rotated size
+    simglass = tmp_path / "simglass.png"
+    subprocess.run([str(sim), str(blob), "--panel", panel, "--rotation", str(rotation),
+                    "-o", str(simglass)], check=True)
+    assert np.array_equal(_rgb(simglass), g), "scanray-sim --panel and the QEMU capture differ"
     report = subprocess.run([sys.executable, str(ROOT / "firmware/boards/size.py"), "--build",
                              str(build / "fw"), "mps2-an385"], capture_output=True, text=True,
                             check=False).stdout
