@@ -99,3 +99,15 @@ def test_unknown_flash_tool_is_refused(build: Path) -> None:
 def test_option_a_board_does_not_take_is_named(build: Path) -> None:
     out = _ok(_make(build, "fw-lm3s6965evb", "PANEL=st7789-135x240", dry=True))
     assert "lm3s6965evb: PANEL ignored: this board takes no options" in out
+
+
+def test_venv_is_a_plain_pth_editable_install() -> None:
+    """`make venv` prints no setuptools warning block: that block comes with
+    the meta-path-finder kind of editable install, which writes an
+    `import ...finder` line into its .pth; the plain kind (package-dir in
+    host/pyproject.toml) writes the path of host/ and says nothing."""
+    require_file(ROOT / ".venv" / ".stamp", "run `make venv`")
+    pths = sorted((ROOT / ".venv").glob("lib/python3*/site-packages/__editable__*scanray*.pth"))
+    assert len(pths) == 1, f"no single editable .pth for scanray in .venv: {pths}"
+    lines = pths[0].read_text().split()
+    assert lines == [str(ROOT / "host")], lines
