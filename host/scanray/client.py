@@ -94,11 +94,11 @@ class Info:
 
     @staticmethod
     def parse(p: bytes) -> Info:
-        if len(p) < 34:
+        if len(p) < link.HELLO.size + 2:
             raise LinkError(f"HELLO answer too short ({len(p)} bytes)")
         (proto, maxp, cap, feat, pw, ph, pf, _r, maxw, sw, sh, crc, maxh, scale,
-         _r2) = struct.unpack_from("<HHIIHHBBHHHIHbB", p)
-        k = 32
+         _r2) = link.HELLO.unpack_from(p)
+        k = link.HELLO.size
         bl = p[k]
         board = p[k + 1:k + 1 + bl].decode("ascii", "replace")
         k += 1 + bl
@@ -108,6 +108,27 @@ class Info:
 
     def has(self, feature: int) -> bool:
         return bool(self.features & feature)
+
+    def frame_limit(self, show: bool = False) -> tuple[int, int]:
+        """The largest frame a CAPTURE may ask for (with SHOW it must also
+        fit the panel; on a GLASS device HELLO's limit already does)."""
+        if show and self.has(link.FEAT_PANEL):
+            return (min(self.max_width, self.panel_width), min(self.max_height, self.panel_height))
+        return (self.max_width, self.max_height)
+
+    def default_frame(self, show: bool = False) -> tuple[int, int]:
+        """The size a CAPTURE of 0 x 0 gets, as the device resolves it
+        (sr_app.c frame_size): the panel's for a frame to the panel, else
+        the scene's, or the panel's where the scene's is over the limit."""
+        mw, mh = self.frame_limit(show)
+        if self.has(link.FEAT_PANEL) and (show or self.has(link.FEAT_GLASS)):
+            dw, dh = self.panel_width, self.panel_height
+        else:
+            dw, dh = self.scene_width, self.scene_height
+            if ((dw > mw or dh > mh) and self.has(link.FEAT_PANEL)
+                    and self.panel_width <= mw and self.panel_height <= mh):
+                dw, dh = self.panel_width, self.panel_height
+        return (min(dw, mw), min(dh, mh))
 
 
 @dataclass(frozen=True)
@@ -129,12 +150,15 @@ class Stats:
 
     @staticmethod
     def parse(p: bytes) -> Stats:
-        if len(p) < 40:
+        if len(p) < link.STATS.size:
             raise LinkError(f"STATS answer too short ({len(p)} bytes)")
         (valid, kind, instr, has_counter, w, h, lines, _r, ticks, scale, rays, tests, bad,
-         packets, frame) = struct.unpack_from("<BBBBHHHHIIIIIII", p)
-        kinds = {0: "none", 1: "render", 2: "capture"}
-        return Stats(bool(valid), kinds.get(kind, "?"), bool(instr), bool(has_counter), w, h,
+         packets, frame) = link.STATS.unpack_from(p)
+        try:
+            kind_name = link.StatsKind(kind).name.lower()
+        except ValueError:
+            kind_name = "?"
+        return Stats(bool(valid), kind_name, bool(instr), bool(has_counter), w, h,
                      lines, ticks, scale, rays, tests, bad, packets, frame)
 
 
@@ -152,7 +176,7 @@ class Camera:
 
     @staticmethod
     def parse(p: bytes) -> Camera:
-        if len(p) < 68:
+        if len(p) < link.CAMERA_RESP_SIZE:
             raise LinkError(f"CAMERA answer too short ({len(p)} bytes)")
         scale = struct.unpack_from("<b", p, 0)[0]
         known = p[1]
@@ -500,7 +524,8 @@ class Client:
             return Camera.parse(self.request("camera", T.CAMERA).payload)
         flags = 0
         body = b""
-        for bit, vec in ((1, position), (2, look_at), (4, up)):
+        for bit, vec in ((link.CAMERA_POSITION, position), (link.CAMERA_LOOK_AT, look_at),
+                         (link.CAMERA_UP, up)):
             if vec is not None:
                 flags |= bit
             v = vec if vec is not None else (0.0, 0.0, 0.0)
@@ -512,7 +537,7 @@ class Client:
             if not 0 < fov <= MAX_FOV:
                 raise ScanrayError(f"camera: --fov must be in (0, {MAX_FOV:g}] degrees, as in "
                                    f"a scene, got {fov:g}")
-            flags |= 8
+            flags |= link.CAMERA_FOV
             tan = math.tan(math.radians(fov) / 2)
         for vec in (position, look_at, up):
             if vec is not None and not all(math.isfinite(c) and abs(c) < 3e38 for c in vec):
@@ -556,10 +581,9 @@ class Client:
                                f"({self.info.board}, {self.info.firmware}) does not support "
                                f"render options; rebuild it and flash it (or leave the "
                                f"option out to use the scene's own)", EXIT_FAILURE)
-        w = width or (self.info.panel_width if self.info.has(link.FEAT_GLASS)
-                      else self.info.scene_width)
-        h = height or (self.info.panel_height if self.info.has(link.FEAT_GLASS)
-                       else self.info.scene_height)
+        dw, dh = self.info.default_frame(show)
+        w = width or dw
+        h = height or dh
         if lines_per_packet <= 0:
             lines_per_packet = max(1, min(255, 2048 // max(1, 2 * w)))
         rows: list[bytes | None] = [None] * h
@@ -583,9 +607,8 @@ class Client:
                 frame.retries += 1
             if rle is None:
                 rle = self.info.has(link.FEAT_RLE)
-            flags = (1 if show else 0) | (2 if rle else 0)
-            payload = struct.pack("<HHHHBBH", w, h, y0, y1 - y0, lines_per_packet, flags,
-                                  options)
+            flags = (link.CAPTURE_SHOW if show else 0) | (link.CAPTURE_RLE if rle else 0)
+            payload = link.CAPTURE_REQ.pack(w, h, y0, y1 - y0, lines_per_packet, flags, options)
             self._send("capture", T.CAPTURE, seq, payload)
             attempts += 1
             deadline = time.monotonic() + line_timeout * (1.5 ** (attempts - 1)) + h * 0.002
