@@ -26,7 +26,7 @@ def _python_values() -> dict[str, int]:
         v[f"SR_PKT_{t.name}"] = t.value
     for c in link.Code:
         v[f"SR_LINK_ERR_{c.name}"] = c.value
-    for name in ("CAPTURE", "PANEL", "GLASS", "INSTRUCTIONS", "CAMERA", "RLE"):
+    for name in ("CAPTURE", "PANEL", "GLASS", "INSTRUCTIONS", "CAMERA", "RLE", "OPTIONS"):
         v[f"SR_LINK_FEAT_{name}"] = getattr(link, f"FEAT_{name}")
     for k in link.StatsKind:
         v[f"SR_LINK_STATS_{k.name}"] = k.value
@@ -39,6 +39,10 @@ def _python_values() -> dict[str, int]:
         "SR_LINK_CAPTURE_REQ_SIZE": link.CAPTURE_REQ.size,
         "SR_LINK_CAPTURE_SHOW": link.CAPTURE_SHOW,
         "SR_LINK_CAPTURE_RLE": link.CAPTURE_RLE,
+        "SR_LINK_OPT_SAMPLES_MASK": link.OPT_SAMPLES_MASK,
+        "SR_LINK_OPT_DITHER_SHIFT": link.OPT_DITHER_SHIFT,
+        "SR_LINK_OPT_DITHER_OFF": link.OPT_DITHER_OFF,
+        "SR_LINK_OPT_DITHER_ON": link.OPT_DITHER_ON,
         "SR_LINK_CAMERA_REQ_SIZE": link.CAMERA_REQ_SIZE,
         "SR_LINK_CAMERA_RESP_SIZE": link.CAMERA_RESP_SIZE,
         "SR_LINK_CAMERA_POSITION": link.CAMERA_POSITION,

@@ -38,7 +38,7 @@ DEFAULT_RETRIES = 4
 #: the default timeout): a device that answers at all answers HELLO at once.
 HELLO_RETRIES = 2
 #: HELLO features bit: CAPTURE's last u16 carries render options (samples, dither).
-FEAT_OPTIONS = getattr(link, "FEAT_OPTIONS", 0x40)
+FEAT_OPTIONS = link.FEAT_OPTIONS
 #: The device's bound on a scene-space coordinate (SR_COORD_MAX in sr_scene.h).
 COORD_MAX = 64
 #: Seconds of silence after which `on_wait` is told that the host is waiting.
@@ -675,7 +675,6 @@ class Client:
 
 #: CAPTURE render options (the request's last u16; LINK_PROTOCOL.md)
 OPT_SAMPLES_MASK = 0x1F  # bits 0-4: 0 = the scene's, else 1, 4, 9 or 16
-OPT_DITHER_SHIFT = 5  # bits 5-6: 0 = the scene's, 1 = off, 2 = on
 
 
 def render_options(samples: int | None = None, dither: bool | None = None) -> int:
@@ -686,7 +685,7 @@ def render_options(samples: int | None = None, dither: bool | None = None) -> in
             raise ScanrayError(f"--samples must be 1, 4, 9 or 16, got {samples}")
         v |= samples
     if dither is not None:
-        v |= (2 if dither else 1) << OPT_DITHER_SHIFT
+        v |= (link.OPT_DITHER_ON if dither else link.OPT_DITHER_OFF) << link.OPT_DITHER_SHIFT
     return v
 
 

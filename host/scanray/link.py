@@ -100,6 +100,13 @@ FEAT_GLASS = 0x04
 FEAT_INSTRUCTIONS = 0x08
 FEAT_CAMERA = 0x10
 FEAT_RLE = 0x20
+FEAT_OPTIONS = 0x40  # CAPTURE's last u16 holds render options
+#: CAPTURE render options: samples in bits 0-4 (0: the scene's), dither in
+#: bits 5-6 (0: the scene's, 1 off, 2 on).
+OPT_SAMPLES_MASK = 0x1F
+OPT_DITHER_SHIFT = 5
+OPT_DITHER_OFF = 1
+OPT_DITHER_ON = 2
 
 # Payload fields (LINK_PROTOCOL.md), named once here and once in
 # firmware/core/sr_link.h; tests/test_link_constants.py holds the two equal.
