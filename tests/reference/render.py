@@ -143,9 +143,9 @@ class Ivals:
 
     def ends(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(N, 2K) t, normals (N, 2K, 3), sid (N, 2K), valid (N, 2K) in line order."""
-        n = self.t.shape[0]
-        return (self.t.reshape(n, -1), self.n.reshape(n, -1, 3), self.sid.reshape(n, -1),
-                np.repeat(self.valid, 2, axis=1))
+        n, k = self.t.shape[:2]
+        return (self.t.reshape(n, 2 * k), self.n.reshape(n, 2 * k, 3),
+                self.sid.reshape(n, 2 * k), np.repeat(self.valid, 2, axis=1))
 
 
 def _single(t_in: np.ndarray, t_out: np.ndarray, n_in: np.ndarray, n_out: np.ndarray,
@@ -258,8 +258,35 @@ def halfspace_interval(nrm: np.ndarray, k: float, o: np.ndarray, d: np.ndarray) 
     return t_in, t_out, nn, nn, ok
 
 
+def _rows(iv: Ivals, rows: np.ndarray) -> Ivals:
+    return Ivals(iv.t[rows], iv.n[rows], iv.sid[rows], iv.valid[rows])
+
+
 def combine(op: str, A: Ivals, B: Ivals) -> Ivals:
-    """Set union / intersection / difference of two interval lists (R10), zero length dropped."""
+    """Set union / intersection / difference of two interval lists (R10), zero length dropped.
+
+    Lines where the result is empty for certain (no interval in either operand; in
+    a for an intersection or difference; in b for an intersection) skip the sort.
+    """
+    has_a, has_b = A.valid.any(axis=1), B.valid.any(axis=1)
+    busy = has_a | has_b if op == "union" else (has_a & has_b if op == "intersection"
+                                                  else has_a)
+    if busy.all():
+        return _combine(op, A, B)
+    n = A.t.shape[0]
+    rows = np.nonzero(busy)[0]
+    if rows.size == 0:
+        return Ivals(np.full((n, 1, 2), INF), np.zeros((n, 1, 2, 3)),
+                     np.zeros((n, 1, 2), dtype=np.int64), np.zeros((n, 1), dtype=bool))
+    sub = _combine(op, _rows(A, rows), _rows(B, rows))
+    k = sub.t.shape[1]
+    out = Ivals(np.full((n, k, 2), INF), np.zeros((n, k, 2, 3)),
+                np.zeros((n, k, 2), dtype=np.int64), np.zeros((n, k), dtype=bool))
+    out.t[rows], out.n[rows], out.sid[rows], out.valid[rows] = sub.t, sub.n, sub.sid, sub.valid
+    return out
+
+
+def _combine(op: str, A: Ivals, B: Ivals) -> Ivals:
     n = A.t.shape[0]
 
     def events(iv: Ivals, flip: bool):
