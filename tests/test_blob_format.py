@@ -602,3 +602,18 @@ def test_c_array_matches_blob(tmp_path: Path) -> None:
     data = bytes(int(x, 16) for x in re.findall(r"0x([0-9a-f]{2})", body.group(1)))
     assert data == compile_text(FULL)
     assert f"const uint32_t my_blob_len = {len(data)}u;" in src
+
+
+def test_huge_ground_sphere_default_bias_raised_with_a_note() -> None:
+    """Issue 10 item 11: a sphere of radius 1e5 with the camera 1.7 up: the
+    default bias (0.01) is below one Q16.16 step at that scale; the compiler
+    raises it to one step with a note instead of blaming a key the user never
+    wrote; a bias the user wrote still gets the error."""
+    text = ("[camera]\nposition = [0, 1.7, 0]\nlook_at = [0, 1.7, -5]\n"
+            "[[sphere]]\ncenter = [0, -100000, 0]\nradius = 100000\n")
+    c = compile_scene(load_text(text, "huge.toml"))
+    b = parse(c.blob)
+    assert b.sections["render"][0]["bias"] == 1
+    assert any(n.startswith("render.bias:") for n in c.notes), c.notes
+    with pytest.raises(Exception, match="render.bias"):
+        compile_scene(load_text(text + "[render]\nbias = 0.01\n", "huge.toml"))

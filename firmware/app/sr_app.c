@@ -891,7 +891,7 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
         }
         if ((fl & CAM_FOV) && (f32_to_fixed(sr_link_get32(q + 40), SR_TAN_SHIFT, 0x7FFFFFFFu,
                                             &tan) != 0 || tan <= 0)) {
-            send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "tan(fov/2) must be in (0, 8)");
+            send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "fov must be in (0, 165] degrees (tan(fov/2) in (0, 8))");
             return;
         }
         err = sr_camera_look_at(&cam, &pos, &look, &up, tan);
