@@ -16,6 +16,7 @@ from the bytes the driver sends (sr_mipi_frame_bytes: 2 bytes a pixel plus
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import socket
@@ -27,8 +28,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 SCANRAY = ROOT / ".venv" / "bin" / "scanray"
-SIM = ROOT / "build" / "sim" / "scanray-sim"
-ELF = ROOT / "build" / "fw" / "mps2-an385" / "firmware.elf"
+BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
+SIM = BUILD / "sim" / "scanray-sim"
+ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
 RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
 TARGETS = {"classic": 2500, "raycast": 300}
 CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),

@@ -120,11 +120,12 @@ uint32_t sr_sqrt_u64(uint64_t x)
     if (s > 0xFFFFFFFFu) {
         s = 0xFFFFFFFFu;
     }
-    /* The estimate is within a few units; settle on floor(sqrt(x)). */
-    while (s * s > x) {
+    /* The estimate is within a few units; settle on floor(sqrt(x)) (the
+     * squares as 32 x 32 products: s <= 2^32 - 1 here). */
+    while (sr_umul64((uint32_t)s, (uint32_t)s) > x) {
         s--;
     }
-    while (s < 0xFFFFFFFFu && (s + 1) * (s + 1) <= x) {
+    while (s < 0xFFFFFFFFu && sr_umul64((uint32_t)s + 1u, (uint32_t)s + 1u) <= x) {
         s++;
     }
     return (uint32_t)s;
