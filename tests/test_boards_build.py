@@ -186,7 +186,7 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     assert arena >= 2 * staging
 
 
-def test_stm32_spi_hz_option_reaches_the_image() -> None:
+def test_stm32_spi_hz_option_reaches_the_image(tmp_path: Path) -> None:
     """`make firmware BOARD=stm32f411-blackpill SPI_HZ=N` hands N to the image
     build (as PANEL, ROTATION and LINK_BAUD are), which compiles it in as
     SR_BOARD_SPI_HZ; without it the panel's own limit is used (0). Dry runs:
@@ -198,6 +198,10 @@ def test_stm32_spi_hz_option_reaches_the_image() -> None:
         return r.stdout
 
     assert "SPI_HZ=12500000" in dry("fw-stm32f411-blackpill", "SPI_HZ=12500000")
-    image = ["-f", "firmware/boards/fw.mk", "FW_BOARD=stm32f411-blackpill", f"BUILD={BUILD}"]
+    # an empty build directory (but for the built-in scene): a dry run then
+    # shows every compile with its flags
+    (tmp_path / "sim").mkdir()
+    shutil.copy(BUILD / "sim" / "demo_blob.c", tmp_path / "sim" / "demo_blob.c")
+    image = ["-f", "firmware/boards/fw.mk", "FW_BOARD=stm32f411-blackpill", f"BUILD={tmp_path}"]
     assert "-DSR_BOARD_SPI_HZ=12500000u" in dry(*image, "SPI_HZ=12500000")
     assert "-DSR_BOARD_SPI_HZ=0u" in dry(*image)

@@ -23,12 +23,18 @@ CASES = {
     "SR_MAX_PLANES": ("2", "2"),
     "SR_MAX_TRIANGLES": ("9", "9"),
     "SR_MAX_SIZE": ("321", "321"),
+    "SR_MAX_BOXES": ("4", "4"),
+    "SR_MAX_CYLINDERS": ("3", "3"),
+    "SR_MAX_CSG_NODES": ("7", "7"),  # >= 7: the leaves probe needs 7 nodes
+    "SR_MAX_CSG_LEAVES": ("5", "5"),
+    "SR_MUL_SPLIT": ("1", "1"),
     "SR_CULLING": ("0", "0"),
     "SR_ASSERTS": ("1", "1"),
 }
 DEFAULTS = {"SR_MAX_LIGHTS": "8", "SR_MAX_MATERIALS": "64", "SR_MAX_SPHERES": "64",
             "SR_MAX_PLANES": "16", "SR_MAX_TRIANGLES": "128", "SR_MAX_SIZE": "4096",
-            "SR_CULLING": "1", "SR_ASSERTS": "0"}
+            "SR_CULLING": "1", "SR_ASSERTS": "0", "SR_MAX_BOXES": "16", "SR_MAX_CYLINDERS": "16",
+            "SR_MAX_CSG_NODES": "16", "SR_MAX_CSG_LEAVES": "8", "SR_MUL_SPLIT": "0"}
 
 
 def knobs() -> list[str]:

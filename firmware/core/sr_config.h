@@ -63,12 +63,13 @@
 /* 1: form 32 x 32 -> 64-bit products from 16 x 16 ones inline (for cores
  * without a long multiply: Cortex-M0/M0+, where GCC would call a full
  * 64 x 64 helper); 0: plain 64-bit products. Same results either way. */
-#ifndef SR_MUL_SPLIT
 #if defined(__ARM_ARCH_6M__)
-#define SR_MUL_SPLIT 1
+#define SR_MUL_SPLIT_DEFAULT 1
 #else
-#define SR_MUL_SPLIT 0
+#define SR_MUL_SPLIT_DEFAULT 0
 #endif
+#ifndef SR_MUL_SPLIT
+#define SR_MUL_SPLIT SR_MUL_SPLIT_DEFAULT
 #endif
 
 /* 1: SR_ASSERT checks its condition and calls sr_assert_fail() (which the

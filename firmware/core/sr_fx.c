@@ -48,6 +48,11 @@ int32_t sr_clz64(uint64_t x)
     return hi ? sr_clz32(hi) : 32 + sr_clz32((uint32_t)x);
 }
 
+int sr_fx_mul_split(void)
+{
+    return SR_MUL_SPLIT;
+}
+
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
 {
     int64_t p = sr_mul64(a, b) >> SR_FX_SHIFT;

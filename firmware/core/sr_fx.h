@@ -75,6 +75,9 @@ static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
 #define sr_mul64su(a, b) ((int64_t)(int32_t)(a) * (int64_t)(uint32_t)(b))
 #endif
 
+/* 1 when this build forms 64-bit products from 16-bit ones (SR_MUL_SPLIT). */
+int sr_fx_mul_split(void);
+
 /* A 3-vector. Which format (Q16.16 or Q2.30) it holds is named where used. */
 typedef struct {
     int32_t x, y, z;

@@ -3,7 +3,10 @@
  * it was built with, by behaviour, not by reading the macros back: the
  * largest count of each object kind the loader accepts, the largest image
  * width sr_render_begin accepts, whether culling starts on, whether
- * SR_ASSERT fires. tests/test_config_knobs.py builds it with each knob set
+ * SR_ASSERT fires, the most nodes and leaves of csg trees the loader
+ * takes, which product path the core was built with (SR_MUL_SPLIT changes
+ * no result, so sr_fx_mul_split() reports it). tests/test_config_knobs.py
+ * builds it with each knob set
  * and checks the report, which proves each knob's spelling is the one the
  * code reads. Not a test_*.c program: `make test-c` does not run it.
  */
@@ -20,6 +23,89 @@ void sr_assert_fail(const char *file, int line)
     (void)file;
     (void)line;
     assert_fired = 1;
+}
+
+/* Records of the kinds the shared builder does not write (SCENE_BLOB.md). */
+static void rec_box(blob_t *b, uint32_t flags)
+{
+    putv(b, 0, 0, 0); putv(b, U1, 0, 0); putv(b, 0, U1, 0); putv(b, 0, 0, U1);
+    putv(b, ONE / 2, ONE / 2, ONE / 2); puti(b, ONE); put16(b, 0); put16(b, flags);
+}
+static void rec_cylinder(blob_t *b, uint32_t flags)
+{
+    putv(b, 0, 0, 0); putv(b, 0, U1, 0); puti(b, ONE); puti(b, ONE / 4);
+    putv(b, 0, ONE / 2, 0); puti(b, ONE); put16(b, 0); put16(b, flags);
+}
+static void rec_csg(blob_t *b, uint8_t a_tag, uint16_t a, uint8_t b_tag, uint16_t bi)
+{
+    put8(b, 1); put8(b, 0); put8(b, a_tag); put8(b, b_tag); put16(b, a); put16(b, bi);
+    putv(b, 0, 0, 0); puti(b, 0);
+}
+
+/* A blob with n csg nodes in chains of at most `per_tree` leaves, the
+ * leaves taken from spheres, boxes, cylinders and planes in turn (each up
+ * to its own limit, so one lowered object limit does not hide the csg
+ * ones). 0 when the leaves run out before the nodes do. */
+static int csg_loads(unsigned nodes, unsigned per_tree)
+{
+    static const uint8_t tags[4] = {SR_TAG_SPHERE, SR_TAG_BOX, SR_TAG_CYLINDER, SR_TAG_PLANE};
+    static const unsigned cap[4] = {SR_MAX_SPHERES, SR_MAX_BOXES, SR_MAX_CYLINDERS, SR_MAX_PLANES};
+    uint8_t leaf_tag[700];
+    uint16_t leaf_idx[700];
+    unsigned used[4] = {0, 0, 0, 0}, leaves = 0, made = 0, k, i, j;
+    sr_scene_t s;
+    /* chains: a tree of m nodes takes m + 1 leaves */
+    unsigned need = 0;
+    for (made = 0; made < nodes;) {
+        unsigned m = nodes - made < per_tree - 1 ? nodes - made : per_tree - 1;
+        made += m;
+        need += m + 1;
+    }
+    for (i = 0; i < need; i++) {
+        for (k = 0; k < 4 && used[k] >= cap[k]; k++) {
+        }
+        if (k == 4 || i >= 700) {
+            return 0;
+        }
+        leaf_tag[i] = tags[k];
+        leaf_idx[i] = (uint16_t)used[k]++;
+    }
+    w.n = 0;
+    header(&w);
+    section(&w, SR_TAG_RENDER, 1); rec_render(&w);
+    section(&w, SR_TAG_CAMERA, 1); rec_camera(&w);
+    section(&w, SR_TAG_MATERIAL, 1); rec_material(&w);
+    section(&w, SR_TAG_SPHERE, (uint16_t)used[0]);
+    for (j = 0; j < used[0]; j++) {
+        putv(&w, 0, 0, 0); puti(&w, ONE); put16(&w, 0); put16(&w, 1);
+    }
+    section(&w, SR_TAG_PLANE, (uint16_t)used[3]);
+    for (j = 0; j < used[3]; j++) {
+        putv(&w, 0, U1, 0); puti(&w, -ONE); put16(&w, 0); put16(&w, 1);
+    }
+    section(&w, SR_TAG_BOX, (uint16_t)used[1]);
+    for (j = 0; j < used[1]; j++) {
+        rec_box(&w, 1);
+    }
+    section(&w, SR_TAG_CYLINDER, (uint16_t)used[2]);
+    for (j = 0; j < used[2]; j++) {
+        rec_cylinder(&w, 1);
+    }
+    section(&w, SR_TAG_CSG, (uint16_t)nodes);
+    for (made = 0, i = 0; made < nodes;) {
+        unsigned m = nodes - made < per_tree - 1 ? nodes - made : per_tree - 1;
+        /* node 0 of the chain: two leaves; then (previous node, leaf) */
+        rec_csg(&w, leaf_tag[i], leaf_idx[i], leaf_tag[i + 1], leaf_idx[i + 1]);
+        i += 2;
+        for (j = 1; j < m; j++) {
+            rec_csg(&w, SR_TAG_CSG, (uint16_t)(made + j - 1), leaf_tag[i], leaf_idx[i]);
+            i++;
+        }
+        made += m;
+    }
+    finish(&w);
+    (void)leaves;
+    return sr_scene_load(&s, w.b, w.n, arena, sizeof arena) == 0;
 }
 
 /* A blob with n records of tag (and what it needs: one material). */
@@ -41,6 +127,8 @@ static int loads_with(uint8_t tag, uint16_t n)
         case 5: rec_material(&w); break;
         case 6: rec_sphere(&w); break;
         case 7: rec_plane(&w); break;
+        case 9: rec_box(&w, 0); break;
+        case 10: rec_cylinder(&w, 0); break;
         default: rec_triangle(&w); break;
         }
     }
@@ -72,6 +160,20 @@ int main(void)
     printf("SR_MAX_SPHERES %u\n", largest(6));
     printf("SR_MAX_PLANES %u\n", largest(7));
     printf("SR_MAX_TRIANGLES %u\n", largest(8));
+    printf("SR_MAX_BOXES %u\n", largest(9));
+    printf("SR_MAX_CYLINDERS %u\n", largest(10));
+    {
+        unsigned n = 0, k = 2;
+        while (n < 600 && csg_loads(n + 1, 2)) {
+            n++;
+        }
+        printf("SR_MAX_CSG_NODES %u\n", n);
+        while (k < 40 && k - 1 <= n && csg_loads(k, k + 1)) { /* k nodes, k + 1 leaves */
+            k++;
+        }
+        printf("SR_MAX_CSG_LEAVES %u\n", k);
+    }
+    printf("SR_MUL_SPLIT %d\n", sr_fx_mul_split());
     loads_with(6, 1);
     sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
     while (lo < hi) { /* largest accepted width */
