@@ -70,40 +70,32 @@ def host_ns_per_pixel(blob: Path, size: int, out: Path) -> float:
     return max(0.0, best(size) - best(1)) / (size * size) * 1e9
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--size", type=int, default=240)
-    ap.add_argument("--scenes", nargs="*", type=Path,
-                    default=sorted((ROOT / "scenes").glob("*.toml")))
-    args = ap.parse_args()
-    size = args.size
+def qemu_stats(elf: Path, scenes: list[Path], size: int,
+               tmp: Path) -> dict[str, tuple[float, float]]:
+    """Instructions and rays per pixel of each scene, from the firmware's
+    STATS after a capture at size x size, the firmware `elf` under QEMU."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     url = f"socket://127.0.0.1:{port}"
     log = tempfile.NamedTemporaryFile("w+", suffix=".log")
     proc = subprocess.Popen([sys.executable, str(RUNNER), "--port", str(port),
-                             "--timeout", "1200", str(ELF)], stdout=log, stderr=log)
-    rows = []
+                             "--timeout", "1200", str(elf)], stdout=log, stderr=log)
+    out = {}
     try:
         deadline = time.monotonic() + 20
         while "link on socket://" not in Path(log.name).read_text():
             if proc.poll() is not None or time.monotonic() > deadline:
                 raise SystemExit("bench: QEMU did not start:\n" + Path(log.name).read_text())
             time.sleep(0.05)
-        with tempfile.TemporaryDirectory() as tmp:
-            for scene in args.scenes:
-                blob = Path(tmp) / (scene.stem + ".srb")
-                cli("compile", str(scene), "-o", str(blob))
-                cli("upload", str(scene), "--port", url, "--no-progress")
-                cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width",
-                    str(size), "--height", str(size), "--no-progress")
-                st = cli("stats", "--port", url)
-                ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
-                rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
-                hipp = host_instr_per_pixel(blob, size, Path(tmp) / "h.png")
-                ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png") if hipp is None else 0
-                rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns))
+        for scene in scenes:
+            cli("upload", str(scene), "--port", url, "--no-progress")
+            cli("capture", "--port", url, "-o", str(tmp / "f.png"), "--width", str(size),
+                "--height", str(size), "--no-progress")
+            st = cli("stats", "--port", url)
+            ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
+            rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
+            out[scene.stem] = (ipp, rpp)
     finally:
         proc.terminate()
         try:
@@ -111,14 +103,45 @@ def main() -> int:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    return out
 
-    print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS:")
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--size", type=int, default=240)
+    ap.add_argument("--elf-m0", type=Path, default=None,
+                    help="the mps2-an385 firmware built with CPU=cortex-m0, measured the same way")
+    ap.add_argument("--scenes", nargs="*", type=Path,
+                    default=sorted((ROOT / "scenes").glob("*.toml")))
+    args = ap.parse_args()
+    size = args.size
+    with tempfile.TemporaryDirectory() as tmp:
+        blobs = {}
+        for scene in args.scenes:
+            blob = Path(tmp) / (scene.stem + ".srb")
+            cli("compile", str(scene), "-o", str(blob))
+            blobs[scene] = blob
+        m3 = qemu_stats(ELF, args.scenes, size, Path(tmp))
+        m0 = qemu_stats(args.elf_m0, args.scenes, size, Path(tmp)) if args.elf_m0 else None
+        rows = []
+        for scene in args.scenes:
+            hipp = host_instr_per_pixel(blobs[scene], size, Path(tmp) / "h.png")
+            ns = host_ns_per_pixel(blobs[scene], size, Path(tmp) / "h.png") if hipp is None else 0
+            ipp, rpp = m3[scene.stem]
+            rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns,
+                         m0[scene.stem][0] if m0 else None))
+
+    print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS"
+          + ("; Cortex-M0: the same firmware built for -mcpu=cortex-m0, counted the same way:"
+             if m0 else ":"))
     host_label = "x86 instr/px" if shutil.which("valgrind") else "host ns/px"
-    print(f"  {'scene':<12} {'M3 instr/px':>12} {host_label:>13} {'rays/px':>8}  target")
-    for name, ipp, rpp, host in rows:
+    print(f"  {'scene':<12} {'M3 instr/px':>12} {'M0 instr/px':>12} {'M0/M3':>6} "
+          f"{host_label:>13} {'rays/px':>8}  target (M3)")
+    for name, ipp, rpp, host, ipp0 in rows:
         tgt = TARGETS.get(name)
         verdict = "" if tgt is None else f"<= {tgt}: {'met' if ipp <= tgt else 'MISSED'}"
-        print(f"  {name:<12} {ipp:12.0f} {host:13.0f} {rpp:8.3f}  {verdict}")
+        m0s = f"{ipp0:12.0f} {ipp0 / ipp:6.2f}" if ipp0 else f"{'-':>12} {'-':>6}"
+        print(f"  {name:<12} {ipp:12.0f} {m0s} {host:13.0f} {rpp:8.3f}  {verdict}")
 
     line_bytes = 2 * size
     frame_bytes = 11 + line_bytes * size
@@ -129,7 +152,7 @@ def main() -> int:
         print(f"  SPI {hz / 1e6:4.0f} MHz ({label}): bus {bus_us:6.1f} us/line, "
               f"{frame_bytes * 8 / hz * 1e3:6.1f} ms/frame")
     print("  render at 100 MHz, 1 instruction/cycle (lower bound), us/line:")
-    for name, ipp, _rpp, _ns in rows:
+    for name, ipp, _rpp, _ns, _m0 in rows:
         r_us = ipp * size / 100e6 * 1e6
         bus50 = line_bytes * 8 / 50e6 * 1e6
         bound = "render-bound" if r_us > bus50 else "bus-bound"

@@ -31,10 +31,11 @@ qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its lin
 flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill (built with the options of the last make firmware) with dfu-util (FLASH_TOOL=st-flash or openocd for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)
 
-bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
+bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 and Cortex-M0 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
 	@if [ -z "$(HAVE_ARM_CC)" ] || ! command -v $(QEMU_ARM) >/dev/null; then \
 	  echo "bench-boards: SKIP: needs $(ARM_CC) and $(QEMU_ARM)"; \
-	else $(VPY) firmware/boards/bench.py; fi
+	else $(MAKE) --no-print-directory BUILD=$(BUILD)/m0 fw-mps2-an385 CPU=cortex-m0 >/dev/null && \
+	  $(VPY) firmware/boards/bench.py --elf-m0 $(BUILD)/m0/fw/mps2-an385/firmware.elf; fi
 
 BENCH_TARGETS += size bench-boards
 .PHONY: firmware size qemu flash bench-boards

@@ -53,6 +53,21 @@ int sr_fx_mul_split(void)
     return SR_MUL_SPLIT;
 }
 
+#if SR_MUL_SPLIT
+int64_t sr_mul64_m0(int32_t a, int32_t b)
+{
+    return sr_mul64_split(a, b);
+}
+uint64_t sr_umul64_m0(uint32_t a, uint32_t b)
+{
+    return sr_umul64_split(a, b);
+}
+int64_t sr_mul64su_m0(int32_t a, uint32_t b)
+{
+    return sr_mul64su_split(a, b);
+}
+#endif
+
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
 {
     int64_t p = sr_mul64(a, b) >> SR_FX_SHIFT;

@@ -39,7 +39,8 @@ typedef int32_t sr_unit_t; /* Q2.30  */
 /* Exact 32 x 32 -> 64-bit products. Cortex-M0 has no long multiply, and
  * GCC calls __aeabi_lmul (a full 64 x 64 product, about 48 instructions)
  * for (int64_t)a * b; with SR_MUL_SPLIT (sr_config.h, on by default for
- * ARMv6-M) the core forms them inline from four 16 x 16 products instead.
+ * ARMv6-M) the core calls its own 32 x 32 forms, built from four 16 x 16
+ * products, instead.
  * Elsewhere each is one smull/umull. The results are the same either way
  * (tests/c/test_fx.c checks the split forms against the plain products).
  * Cross terms: |a_hi| <= 2^15 and b_lo < 2^16, so a_hi b_lo fits int32. */
@@ -66,9 +67,14 @@ static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
     return (int64_t)(ah * (int32_t)bh) * 4294967296 + cross * 65536 + (int64_t)(al * bl);
 }
 #if SR_MUL_SPLIT
-#define sr_mul64(a, b) sr_mul64_split((a), (b))
-#define sr_umul64(a, b) sr_umul64_split((a), (b))
-#define sr_mul64su(a, b) sr_mul64su_split((a), (b))
+/* Out of line (sr_fx.c): inlined everywhere, the 64-bit arithmetic of the
+ * split forms makes GCC's Thumb-1 code spill (frames of kilobytes). */
+int64_t sr_mul64_m0(int32_t a, int32_t b);
+uint64_t sr_umul64_m0(uint32_t a, uint32_t b);
+int64_t sr_mul64su_m0(int32_t a, uint32_t b);
+#define sr_mul64(a, b) sr_mul64_m0((a), (b))
+#define sr_umul64(a, b) sr_umul64_m0((a), (b))
+#define sr_mul64su(a, b) sr_mul64su_m0((a), (b))
 #else
 #define sr_mul64(a, b) ((int64_t)(int32_t)(a) * (int32_t)(b))
 #define sr_umul64(a, b) ((uint64_t)(uint32_t)(a) * (uint32_t)(b))
