@@ -32,7 +32,8 @@ BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
 SIM = BUILD / "sim" / "scanray-sim"
 ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
 RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
-TARGETS = {"classic": 2500, "raycast": 300}
+TARGETS = {"classic": 650, "raycast": 750, "sky": 550, "demo": 1400, "lights": 2000,
+           "triangles": 4000, "mirrors": 5000}  # M3 instructions per pixel
 CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
           ("linux-spidev default cap", 32e6),
           ("ILI9341 datasheet limit", 10e6)]

@@ -204,11 +204,22 @@ int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
     m = rsqrt_normalise(s, &h);
     r = rsqrt_mantissa(m);
     /* v_i / |v| in Q2.30 = v_i * r * 2^(h - 32); |v_i| * r < 2^62. */
-    sh = 32 - h;
-    half = (int64_t)1 << (sh - 1);
-    out->x = (int32_t)((sr_mul64su(v->x, r) + half) >> sh);
-    out->y = (int32_t)((sr_mul64su(v->y, r) + half) >> sh);
-    out->z = (int32_t)((sr_mul64su(v->z, r) + half) >> sh);
+    if (h >= 1) {
+        /* The same numbers with a constant shift (variable 64-bit shifts
+         * are slow on Cortex-M): v_i 2^(h-1) is exact, as |v| < 2^(32-h)
+         * keeps it below 2^31, and (v_i 2^(h-1) r + 2^30) >> 31 equals
+         * (v_i r + 2^(31-h)) >> (32-h). */
+        int32_t k = (int32_t)1 << (h - 1);
+        out->x = (int32_t)((sr_mul64su(v->x * k, r) + ((int64_t)1 << 30)) >> 31);
+        out->y = (int32_t)((sr_mul64su(v->y * k, r) + ((int64_t)1 << 30)) >> 31);
+        out->z = (int32_t)((sr_mul64su(v->z * k, r) + ((int64_t)1 << 30)) >> 31);
+    } else {
+        sh = 32 - h;
+        half = (int64_t)1 << (sh - 1);
+        out->x = (int32_t)((sr_mul64su(v->x, r) + half) >> sh);
+        out->y = (int32_t)((sr_mul64su(v->y, r) + half) >> sh);
+        out->z = (int32_t)((sr_mul64su(v->z, r) + half) >> sh);
+    }
     len = sr_umul64(m, r) >> (30 + h);
     return len > INT32_MAX ? INT32_MAX : (int32_t)len;
 }

@@ -126,6 +126,20 @@ static void setup_primary(sr_render_t *rc)
     if (rc->dir_shift < 0) {
         rc->dir_shift = 0;
     }
+    /* Scale the constants by 2^(32 - dir_shift) when that is exact (a left
+     * shift: every component then stays below 2^63), so that a primary
+     * ray's int32 direction is the high word of its 64-bit sum, the same
+     * number as sum >> dir_shift before, without a variable 64-bit shift
+     * per component and pixel. */
+    if (rc->dir_shift <= 32) {
+        int k = 32 - rc->dir_shift;
+        for (i = 0; i < 3; i++) {
+            rc->tr[i] *= (int64_t)1 << k;
+            rc->tu[i] *= (int64_t)1 << k;
+            rc->hf[i] *= (int64_t)1 << k;
+        }
+        rc->dir_shift = 32;
+    }
 }
 
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
@@ -777,9 +791,15 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         uint8_t r8, g8, b8;
         if (rc->n == 1) {
             sr_vec3_t dv;
-            dv.x = (int32_t)(v[0] >> rc->dir_shift);
-            dv.y = (int32_t)(v[1] >> rc->dir_shift);
-            dv.z = (int32_t)(v[2] >> rc->dir_shift);
+            if (rc->dir_shift == 32) {
+                dv.x = (int32_t)(v[0] >> 32);
+                dv.y = (int32_t)(v[1] >> 32);
+                dv.z = (int32_t)(v[2] >> 32);
+            } else {
+                dv.x = (int32_t)(v[0] >> rc->dir_shift);
+                dv.y = (int32_t)(v[1] >> rc->dir_shift);
+                dv.z = (int32_t)(v[2] >> rc->dir_shift);
+            }
             for (i = 0; i < 3; i++) {
                 v[i] += step[i];
             }
