@@ -112,7 +112,9 @@ fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits an
 	  $(CORE_SRC) $(APP_SRC) $(DEMO_BLOB_C) && \
 	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
 	$(BUILD)/fuzz/fuzz_scene_simcfg -max_total_time=5 -max_len=8192 $(FUZZ_SCENE_CORPUS) > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
-	$(BUILD)/fuzz/fuzz_link_simcfg -max_total_time=5 -max_len=4096 -timeout=10 fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link_simcfg.log 2>&1 \
+	mkdir -p $(BUILD)/fuzz/corpus_link_simcfg && \
+	$(BUILD)/fuzz/fuzz_link_simcfg -max_total_time=5 -max_len=4096 -timeout=10 $(BUILD)/fuzz/corpus_link_simcfg \
+	  fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link_simcfg.log 2>&1 \
 	  && echo "fuzz-simcfg: ok" || { echo "fuzz-simcfg: FAIL (see $(BUILD)/fuzz/fuzz_*_simcfg.log)"; tail -30 $(BUILD)/fuzz/fuzz_*_simcfg.log; exit 1; }
 
 TEST_TARGETS += fuzz-simcfg
