@@ -394,30 +394,6 @@ int sr_geom_span_box(const sr_box_t *b, const sr_ray_t *ray, sr_span_t *sp);
  * intersected (the side wins ties); 0 on a miss. */
 int sr_geom_span_cylinder(const sr_cylinder_t *c, const sr_ray_t *ray, sr_span_t *sp);
 
-static inline sr_fx_t sr_geom_hit_box(const sr_scene_t *sc, const sr_box_t *o,
-                                      const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
-{
-    sr_span_t sp;
-    uint8_t part = 0;
-    sr_fx_t t;
-    (void)sc;
-    if (sr_geom_misses_bound(&o->center, o->bound_radius, ray, tmax) ||
-        !sr_geom_span_box(o, ray, &sp)) {
-        return -1;
-    }
-    t = sr_geom_span_hit(&sp, tmax, &part);
-    if (sf != NULL) {
-        sf->part = part;
-    }
-    return t;
-}
-
-static inline int sr_geom_occludes_box(const sr_scene_t *sc, const sr_box_t *o,
-                                       const sr_ray_t *ray, sr_fx_t dist)
-{
-    return sr_geom_hit_box(sc, o, ray, dist, NULL) >= 0;
-}
-
 /* +-e_axis as the part says. */
 static inline void sr_geom_normal_box(const sr_box_t *o, const sr_vec3_t *p, uint8_t part,
                                       sr_vec3_t *gn)
@@ -436,41 +412,6 @@ static inline int sr_geom_bound_box(const sr_box_t *o, sr_vec3_t *c, sr_fx_t *r)
     *c = o->center;
     *r = o->bound_radius;
     return 1;
-}
-
-static inline sr_fx_t sr_geom_transmit_box(const sr_scene_t *sc, const sr_box_t *o,
-                                           const sr_ray_t *ray, sr_fx_t dist)
-{
-    sr_span_t sp;
-    if (sr_geom_misses_bound(&o->center, o->bound_radius, ray, dist) ||
-        !sr_geom_span_box(o, ray, &sp)) {
-        return SR_FX_ONE;
-    }
-    return sr_geom_span_transmit(&sp, dist, sc->materials[o->material].kt);
-}
-
-static inline sr_fx_t sr_geom_hit_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
-                                           const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
-{
-    sr_span_t sp;
-    uint8_t part = 0;
-    sr_fx_t t;
-    (void)sc;
-    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, tmax) ||
-        !sr_geom_span_cylinder(o, ray, &sp)) {
-        return -1;
-    }
-    t = sr_geom_span_hit(&sp, tmax, &part);
-    if (sf != NULL) {
-        sf->part = part;
-    }
-    return t;
-}
-
-static inline int sr_geom_occludes_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
-                                            const sr_ray_t *ray, sr_fx_t dist)
-{
-    return sr_geom_hit_cylinder(sc, o, ray, dist, NULL) >= 0;
 }
 
 /* Side: (q - a - ((q - a).w) w) / rho, through 1/rho as for spheres; caps
@@ -508,16 +449,46 @@ static inline int sr_geom_bound_cylinder(const sr_cylinder_t *o, sr_vec3_t *c, s
     return 1;
 }
 
-static inline sr_fx_t sr_geom_transmit_cylinder(const sr_scene_t *sc, const sr_cylinder_t *o,
-                                                const sr_ray_t *ray, sr_fx_t dist)
-{
-    sr_span_t sp;
-    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist) ||
-        !sr_geom_span_cylinder(o, ray, &sp)) {
-        return SR_FX_ONE;
+/* Hit, shadow test and shadow transmission of a bounded solid from its
+ * bounding sphere (a cheap reject first) and its span function. */
+#define SR_GEOM_SOLID(name)                                                                  \
+    static inline sr_fx_t sr_geom_hit_##name(const sr_scene_t *sc, const sr_##name##_t *o,      \
+                                             const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf) \
+    {                                                                                        \
+        sr_span_t sp;                                                                        \
+        sr_vec3_t c;                                                                         \
+        sr_fx_t r, t;                                                                        \
+        uint8_t part = 0;                                                                    \
+        (void)sc;                                                                            \
+        (void)sr_geom_bound_##name(o, &c, &r);                                               \
+        if (sr_geom_misses_bound(&c, r, ray, tmax) || !sr_geom_span_##name(o, ray, &sp)) {   \
+            return -1;                                                                       \
+        }                                                                                    \
+        t = sr_geom_span_hit(&sp, tmax, &part);                                              \
+        if (sf != NULL) {                                                                    \
+            sf->part = part;                                                                 \
+        }                                                                                    \
+        return t;                                                                            \
+    }                                                                                        \
+    static inline int sr_geom_occludes_##name(const sr_scene_t *sc, const sr_##name##_t *o,     \
+                                              const sr_ray_t *ray, sr_fx_t dist)             \
+    {                                                                                        \
+        return sr_geom_hit_##name(sc, o, ray, dist, NULL) >= 0;                              \
+    }                                                                                        \
+    static inline sr_fx_t sr_geom_transmit_##name(const sr_scene_t *sc, const sr_##name##_t *o, \
+                                                  const sr_ray_t *ray, sr_fx_t dist)         \
+    {                                                                                        \
+        sr_span_t sp;                                                                        \
+        sr_vec3_t c;                                                                         \
+        sr_fx_t r;                                                                           \
+        (void)sr_geom_bound_##name(o, &c, &r);                                               \
+        if (sr_geom_misses_bound(&c, r, ray, dist) || !sr_geom_span_##name(o, ray, &sp)) {   \
+            return SR_FX_ONE;                                                                \
+        }                                                                                    \
+        return sr_geom_span_transmit(&sp, dist, sc->materials[o->material].kt);              \
     }
-    return sr_geom_span_transmit(&sp, dist, sc->materials[o->material].kt);
-}
+SR_GEOM_SOLID(box)
+SR_GEOM_SOLID(cylinder)
 
 /* ---- csg (sr_geom.c) ---------------------------------------------------- */
 
