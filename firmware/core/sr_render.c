@@ -132,7 +132,7 @@ static void setup_primary(sr_render_t *rc)
      * number as sum >> dir_shift before, without a variable 64-bit shift
      * per component and pixel. */
     if (rc->dir_shift <= 32) {
-        int k = 32 - rc->dir_shift;
+        int32_t k = 32 - rc->dir_shift;
         for (i = 0; i < 3; i++) {
             rc->tr[i] *= (int64_t)1 << k;
             rc->tu[i] *= (int64_t)1 << k;
