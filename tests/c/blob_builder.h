@@ -1,7 +1,7 @@
 /*
  * blob_builder.h - a tiny writer of scene blobs in exactly the format of
- * firmware/core/SCENE_BLOB.md, for the C tests (test_scene_load.c,
- * knob_probe.c). Header-only: every function is static.
+ * firmware/core/SCENE_BLOB.md (version 2), for the C tests
+ * (test_scene_load.c, knob_probe.c). Header-only: every function is static.
  */
 #ifndef BLOB_BUILDER_H
 #define BLOB_BUILDER_H
@@ -69,6 +69,45 @@ static void rec_triangle(blob_t *w)
     putv(w, ONE, 0, 0);             /* n x (v0 - v2) = z x (0,-1,0) = (1,0,0) */
     putv(w, ONE / 3, ONE / 3, 0); puti(w, ONE);
     put16(w, 0); put8(w, 1); put8(w, 0);
+}
+
+/* Records with every field given (static inline: a program that includes
+ * this header need not use them). Vectors are Q16.16 unless named u (Q2.30
+ * unit). flags: SR_OBJ_OPERAND for a csg operand. */
+static inline void rec_sphere_at(blob_t *w, int32_t x, int32_t y, int32_t z, int32_t r,
+                                 uint16_t mat, uint16_t flags)
+{
+    putv(w, x, y, z); puti(w, r); put16(w, mat); put16(w, flags);
+}
+/* the plane n.p = k (as a csg operand the half-space n.p <= k) */
+static inline void rec_plane_at(blob_t *w, int32_t ux, int32_t uy, int32_t uz, int32_t k,
+                                uint16_t mat, uint16_t flags)
+{
+    putv(w, ux, uy, uz); puti(w, k); put16(w, mat); put16(w, flags);
+}
+/* a box with the world axes, centre c, half sizes h and bounding radius br */
+static inline void rec_box_at(blob_t *w, int32_t cx, int32_t cy, int32_t cz, int32_t hx,
+                              int32_t hy, int32_t hz, int32_t br, uint16_t mat, uint16_t flags)
+{
+    putv(w, cx, cy, cz);
+    putv(w, U1, 0, 0); putv(w, 0, U1, 0); putv(w, 0, 0, U1);
+    putv(w, hx, hy, hz); puti(w, br); put16(w, mat); put16(w, flags);
+}
+/* a cylinder from a along the unit axis u for length h, radius r, with its
+ * bounding sphere (bc, br) */
+static inline void rec_cylinder_at(blob_t *w, const int32_t a[3], const int32_t u[3], int32_t h,
+                                   int32_t r, const int32_t bc[3], int32_t br, uint16_t mat,
+                                   uint16_t flags)
+{
+    putv(w, a[0], a[1], a[2]); putv(w, u[0], u[1], u[2]); puti(w, h); puti(w, r);
+    putv(w, bc[0], bc[1], bc[2]); puti(w, br); put16(w, mat); put16(w, flags);
+}
+/* a csg node a op b; operands by section tag and index; bound radius 0: unbounded */
+static inline void rec_csg(blob_t *w, uint8_t op, uint8_t a_tag, uint16_t a, uint8_t b_tag,
+                           uint16_t b, int32_t br)
+{
+    put8(w, op); put8(w, 0); put8(w, a_tag); put8(w, b_tag); put16(w, a); put16(w, b);
+    putv(w, 0, 0, 0); puti(w, br);
 }
 
 /* The 16-byte header of the blob version this core reads (CRC and length

@@ -21,24 +21,137 @@ static uint8_t arena[SR_SCENE_ARENA_MAX + 16];
 
 #include "blob_builder.h"
 
-/* The reference blob: header, RENDER, CAMERA, LIGHT, MATERIAL, SPHERE,
- * PLANE, TRIANGLE. Offsets of each record are kept for the mutations. */
+/* Blobs are built from a spec: which objects of each kind (their geometry
+ * follows from their index, their flags are given), the csg nodes, and an
+ * optional section of an unknown tag. Offsets of each section header are
+ * kept for the mutations. */
+typedef struct {
+    uint8_t op, a_tag, b_tag;
+    uint16_t a, b;
+} node_t;
+typedef struct {
+    uint16_t n_spheres, n_planes, n_triangles, n_boxes, n_cylinders, n_csgs;
+    uint16_t sphere[24], plane[8], box[8], cylinder[8]; /* flags of each */
+    node_t csg[16];
+    uint8_t optional_tag; /* 0: none; else a 0x80..0xFF section after MATERIAL */
+} spec_t;
+
+enum { T_SPH = SR_TAG_SPHERE, T_PL = SR_TAG_PLANE, T_TRI = SR_TAG_TRIANGLE, T_BOX = SR_TAG_BOX,
+       T_CYL = SR_TAG_CYLINDER, T_CSG = SR_TAG_CSG, OP = SR_OBJ_OPERAND };
+
+/* The reference: a drawn sphere, plane, triangle, box and cylinder, and one
+ * csg tree (sphere 1 minus box 1) intersected with the half-space of plane 1,
+ * plus an optional section the loader does not know. */
+static const spec_t REF = {
+    2, 2, 1, 2, 1, 2,
+    {0, OP}, {0, OP}, {0, OP}, {0},
+    {{SR_CSG_DIFFERENCE, T_SPH, T_BOX, 1, 1}, {SR_CSG_INTERSECTION, T_CSG, T_PL, 0, 1}},
+    0xA5,
+};
+
 enum { OFF_RENDER = 16 + 8 };
+static uint32_t sec_off[SR_TAG_COUNT], off_optional;
 static uint32_t off_camera, off_light, off_mat, off_sphere, off_plane, off_tri, off_sphere_sec;
+static uint32_t off_box, off_cyl, off_csg;
+
+static void build_spec(blob_t *w, const spec_t *sp)
+{
+    uint16_t i;
+    for (i = 0; i < SR_TAG_COUNT; i++) {
+        sec_off[i] = 0;
+    }
+    off_optional = 0;
+    w->n = 0;
+    header(w);
+    sec_off[1] = w->n; section(w, 1, 1); rec_render(w);
+    sec_off[2] = w->n; section(w, 2, 1); rec_camera(w);
+    sec_off[4] = w->n; section(w, 4, 1); rec_light(w);
+    sec_off[5] = w->n; section(w, 5, 1); rec_material(w);
+    if (sp->optional_tag) {
+        off_optional = w->n;
+        put8(w, sp->optional_tag); put8(w, 0); put16(w, 3); put32(w, 10);
+        for (i = 0; i < 10; i++) {
+            put8(w, 0xC0u + i);
+        }
+    }
+    if (sp->n_spheres) {
+        sec_off[T_SPH] = w->n;
+        section(w, T_SPH, sp->n_spheres);
+        for (i = 0; i < sp->n_spheres; i++) {
+            rec_sphere_at(w, (int32_t)(i % 8u) * ONE, 0, (int32_t)(i / 8u) * ONE, i ? ONE / 2 : ONE,
+                          0, sp->sphere[i]);
+        }
+    }
+    if (sp->n_planes) {
+        sec_off[T_PL] = w->n;
+        section(w, T_PL, sp->n_planes);
+        for (i = 0; i < sp->n_planes; i++) {
+            rec_plane_at(w, 0, U1, 0, -ONE + (int32_t)i * (ONE / 4), 0, sp->plane[i]);
+        }
+    }
+    if (sp->n_triangles) {
+        sec_off[T_TRI] = w->n;
+        section(w, T_TRI, sp->n_triangles);
+        for (i = 0; i < sp->n_triangles; i++) {
+            rec_triangle(w);
+        }
+    }
+    if (sp->n_boxes) {
+        sec_off[T_BOX] = w->n;
+        section(w, T_BOX, sp->n_boxes);
+        for (i = 0; i < sp->n_boxes; i++) {
+            rec_box_at(w, 2 * ONE, 0, (int32_t)i * ONE, ONE / 2, ONE / 2, ONE / 2, ONE, 0, sp->box[i]);
+        }
+    }
+    if (sp->n_cylinders) {
+        sec_off[T_CYL] = w->n;
+        section(w, T_CYL, sp->n_cylinders);
+        for (i = 0; i < sp->n_cylinders; i++) {
+            /* from (-2, -1, i) up the y axis for 2, radius 1/2: the ends are 1
+             * from the bound's centre (-2, 0, i), so 1.5 covers them exactly */
+            const int32_t a[3] = {-2 * ONE, -ONE, (int32_t)i * ONE}, u[3] = {0, U1, 0};
+            const int32_t bc[3] = {-2 * ONE, 0, (int32_t)i * ONE};
+            rec_cylinder_at(w, a, u, 2 * ONE, ONE / 2, bc, ONE + ONE / 2, 0, sp->cylinder[i]);
+        }
+    }
+    if (sp->n_csgs) {
+        sec_off[T_CSG] = w->n;
+        section(w, T_CSG, sp->n_csgs);
+        for (i = 0; i < sp->n_csgs; i++) {
+            const node_t *c = &sp->csg[i];
+            rec_csg(w, c->op, c->a_tag, c->a, c->b_tag, c->b, 0);
+        }
+    }
+    finish(w);
+    off_camera = sec_off[2] + 8;
+    off_light = sec_off[4] + 8;
+    off_mat = sec_off[5] + 8;
+    off_sphere_sec = sec_off[T_SPH];
+    off_sphere = sec_off[T_SPH] + 8;
+    off_plane = sec_off[T_PL] + 8;
+    off_tri = sec_off[T_TRI] + 8;
+    off_box = sec_off[T_BOX] + 8;
+    off_cyl = sec_off[T_CYL] + 8;
+    off_csg = sec_off[T_CSG] + 8;
+}
 
 static void build(blob_t *w)
 {
-    w->n = 0;
-    header(w);
-    section(w, 1, 1); rec_render(w);
-    section(w, 2, 1); off_camera = w->n; rec_camera(w);
-    section(w, 4, 1); off_light = w->n; rec_light(w);
-    section(w, 5, 1); off_mat = w->n; rec_material(w);
-    off_sphere_sec = w->n;
-    section(w, 6, 1); off_sphere = w->n; rec_sphere(w);
-    section(w, 7, 1); off_plane = w->n; rec_plane(w);
-    section(w, 8, 1); off_tri = w->n; rec_triangle(w);
-    finish(w);
+    build_spec(w, &REF);
+}
+
+/* Offsets of the reference blob's drawn box and cylinder records. */
+static uint32_t off_box_ref(void)
+{
+    static blob_t w;
+    build(&w);
+    return off_box;
+}
+static uint32_t off_cyl_ref(void)
+{
+    static blob_t w;
+    build(&w);
+    return off_cyl;
 }
 
 static int load(const blob_t *w)
@@ -74,8 +187,10 @@ static void test_good(void)
     build(&w);
     err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
     CHECK(err == 0, "built blob loads: %d %s", err, sr_scene_strerror(err));
-    CHECK(s.n_spheres == 1 && s.n_planes == 1 && s.n_triangles == 1 && s.n_lights == 1 &&
-          s.n_materials == 1, "counts");
+    CHECK(s.n_spheres == 2 && s.n_planes == 2 && s.n_triangles == 1 && s.n_boxes == 2 &&
+          s.n_cylinders == 1 && s.n_csgs == 2 && s.n_lights == 1 && s.n_materials == 1, "counts");
+    CHECK(s.n_spheres_drawn == 1 && s.n_planes_drawn == 1 && s.n_triangles_drawn == 1 &&
+          s.n_boxes_drawn == 1 && s.n_cylinders_drawn == 1, "drawn objects first, operands after");
     CHECK(s.width == 64 && s.height == 48 && s.max_bounces == 1 && (s.flags & SR_SCENE_SHADOWS), "render");
     CHECK(s.spheres[0].radius == ONE && s.planes[0].k == -ONE && s.triangles[0].flags == SR_TRI_DOUBLE_SIDED, "records");
     CHECK(sr_render_begin(&rc, &s, 64, 48) == 0 && sr_render_line_rgb888(&rc, 24, line) == 0, "renders");
@@ -157,13 +272,17 @@ static void test_truncated(void)
             set32(copy + 8, len);
             set32(copy + 12, sr_crc32(0, copy + 16, len - 16));
             err = sr_scene_load(&s, copy, len, arena, sizeof arena);
-            /* cut at a section boundary after CAMERA: a valid, smaller scene */
-            if (len == 16 || len == off_camera - 8) {
+            /* cut at a section boundary: a smaller scene, valid until a csg
+             * operand is in it without the CSG section that uses it */
+            if (len == 16 || len == sec_off[2]) {
                 CHECK(err == SR_EBLOB_MISSING, "cut at %u: %d", len, err);
-            } else if (len == off_light - 8 || len == off_mat - 8 || len == off_sphere_sec) {
+            } else if (len == sec_off[4] || len == sec_off[5] || len == off_optional ||
+                       len == sec_off[T_SPH]) {
                 CHECK(err == 0, "cut at boundary %u: %d", len, err);
-            } else if (len == off_plane - 8 || len == off_tri - 8) {
-                CHECK(err == 0, "cut at boundary %u: %d", len, err);
+            } else if (len == sec_off[T_PL] || len == sec_off[T_TRI] || len == sec_off[T_BOX] ||
+                       len == sec_off[T_CYL] || len == sec_off[T_CSG]) {
+                CHECK(err == SR_EBLOB_CSG, "cut at boundary %u (operands without their csg "
+                      "nodes): %d", len, err);
             } else {
                 CHECK(err == SR_EBLOB_SECTION, "cut at %u: %d %s", len, err, sr_scene_strerror(err));
             }
@@ -217,10 +336,10 @@ static void test_counts(void)
     uint32_t i;
     /* count changed, size not: SIZE */
     build(&w);
-    w.b[off_sphere_sec + 2] = 2;
+    w.b[off_sphere_sec + 2] = 3;
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_SIZE, "count != size");
-    /* count and size changed, data missing: SECTION (spheres last) */
+    /* the blob cut after the first of two spheres: SECTION */
     build(&w);
     w.n = off_sphere + 20;
     w.b[off_sphere_sec + 2] = 2;
@@ -331,6 +450,255 @@ static void test_fields(void)
     expect_field(off_tri + 0, (uint32_t)(-100 * ONE), SR_EBLOB_RANGE, "triangle vertex beyond 64");
 }
 
+/* ------------------------------------------------------------ version 2 */
+
+static int load_spec(const spec_t *sp)
+{
+    static blob_t w;
+    build_spec(&w, sp);
+    return load(&w);
+}
+
+static void expect_spec(const spec_t *sp, int err, const char *what)
+{
+    int got = load_spec(sp);
+    CHECK(got == err, "%s: got %d (%s), want %d (%s)", what, got, sr_scene_strerror(got), err,
+          sr_scene_strerror(err));
+}
+
+/* The reference blob's box, cylinder and csg tree, as loaded. */
+static void test_solids_and_csg_load(void)
+{
+    static blob_t w;
+    sr_scene_t s;
+    sr_render_t rc;
+    uint8_t line[64 * 3];
+    uint16_t y;
+    int err, ok = 1;
+    build(&w);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0, "box, cylinder and csg tree load: %d %s", err, sr_scene_strerror(err));
+    if (err) {
+        return;
+    }
+    CHECK(s.boxes[0].h.x == ONE / 2 && s.boxes[0].bound_radius == ONE && s.boxes[0].e[2].z == U1 &&
+          s.boxes[0].flags == 0, "box 0");
+    CHECK(s.cylinders[0].h == 2 * ONE && s.cylinders[0].radius == ONE / 2 &&
+          s.cylinders[0].w.y == U1 && s.cylinders[0].bound_radius == ONE + ONE / 2, "cylinder 0");
+    CHECK(s.csgs[0].op == SR_CSG_DIFFERENCE && s.csgs[0].a_kind == SR_KIND_SPHERE &&
+          s.csgs[0].b_kind == SR_KIND_BOX && s.csgs[0].a == 1 && s.csgs[0].b == 1, "node 0");
+    CHECK(s.csgs[1].op == SR_CSG_INTERSECTION && s.csgs[1].a_kind == SR_KIND_CSG &&
+          s.csgs[1].b_kind == SR_KIND_PLANE, "node 1");
+    CHECK(!(s.csgs[0].flags & SR_OBJ_ROOT) && (s.csgs[1].flags & SR_OBJ_ROOT), "node 1 is the root");
+    CHECK(s.csgs[0].size == 1 && s.csgs[0].leaves == 2 && s.csgs[1].size == 2 &&
+          s.csgs[1].leaves == 3, "subtree sizes and leaf counts");
+    /* box 1 is b of a difference: its surface faces the other way */
+    CHECK((s.boxes[1].flags & SR_OBJ_FLIP) && !(s.spheres[1].flags & SR_OBJ_FLIP) &&
+          !(s.planes[1].flags & SR_OBJ_FLIP), "difference parity");
+    CHECK((s.spheres[1].flags & (SR_OBJ_OPERAND | SR_OBJ_USED)) == (SR_OBJ_OPERAND | SR_OBJ_USED) &&
+          (s.planes[1].flags & SR_OBJ_USED) && (s.boxes[1].flags & SR_OBJ_USED), "operands used");
+    CHECK(sr_render_begin(&rc, &s, 64, 48) == 0, "render begins");
+    for (y = 0; y < 48; y++) {
+        ok &= sr_render_line_rgb888(&rc, y, line) == 0;
+    }
+    CHECK(ok, "every line renders");
+}
+
+static void test_csg_structure(void)
+{
+    spec_t sp;
+    uint16_t i;
+    /* operand index out of range, for a leaf and for a node */
+    sp = REF; sp.csg[0].a = 2;
+    expect_spec(&sp, SR_EBLOB_CSG, "sphere operand index 2 of 2");
+    sp = REF; sp.csg[0].b = 7;
+    expect_spec(&sp, SR_EBLOB_CSG, "box operand index 7 of 2");
+    sp = REF; sp.csg[1].a = 5;
+    expect_spec(&sp, SR_EBLOB_CSG, "node operand index 5 of 2");
+    sp = REF; sp.csg[1].a = 1;
+    expect_spec(&sp, SR_EBLOB_CSG, "a node its own operand");
+    /* an operand used twice: (s1 - b1) n s1 */
+    sp = REF; sp.n_planes = 1; sp.csg[1].b_tag = T_SPH; sp.csg[1].b = 1;
+    expect_spec(&sp, SR_EBLOB_CSG, "sphere 1 used twice");
+    /* two trees and a node whose b operand is not the node before it:
+     * n0 = s1 - b1, n1 = s2 u c0, n2 = p1 n n0 */
+    sp = REF;
+    sp.n_spheres = 3; sp.sphere[2] = OP; sp.cylinder[0] = OP;
+    sp.n_csgs = 3;
+    sp.csg[0] = (node_t){SR_CSG_DIFFERENCE, T_SPH, T_BOX, 1, 1};
+    sp.csg[1] = (node_t){SR_CSG_UNION, T_SPH, T_CYL, 2, 0};
+    sp.csg[2] = (node_t){SR_CSG_INTERSECTION, T_PL, T_CSG, 1, 0};
+    expect_spec(&sp, SR_EBLOB_CSG, "b operand not the node before it");
+    /* the same forest in post-order loads */
+    sp.csg[0] = (node_t){SR_CSG_UNION, T_SPH, T_CYL, 2, 0};
+    sp.csg[1] = (node_t){SR_CSG_DIFFERENCE, T_SPH, T_BOX, 1, 1};
+    sp.csg[2] = (node_t){SR_CSG_INTERSECTION, T_PL, T_CSG, 1, 1};
+    expect_spec(&sp, 0, "the forest in post-order");
+    /* nested on the a side past b's subtree: n2 = n0 n n1 loads (a ends
+     * just before b's subtree); n2 = n1 n n1 does not */
+    sp.n_planes = 1;
+    sp.csg[2] = (node_t){SR_CSG_INTERSECTION, T_CSG, T_CSG, 0, 1};
+    expect_spec(&sp, 0, "a node of two nodes");
+    sp.csg[2].a = 1;
+    expect_spec(&sp, SR_EBLOB_CSG, "a operand inside b's subtree");
+    /* pre-order instead of post-order: the root first */
+    sp = REF;
+    sp.csg[0] = (node_t){SR_CSG_INTERSECTION, T_CSG, T_PL, 1, 1};
+    sp.csg[1] = (node_t){SR_CSG_DIFFERENCE, T_SPH, T_BOX, 1, 1};
+    expect_spec(&sp, SR_EBLOB_CSG, "root before its operand node");
+    /* a triangle is never an operand */
+    sp = REF; sp.n_boxes = 1; sp.n_planes = 1; sp.n_csgs = 1;
+    sp.csg[0] = (node_t){SR_CSG_UNION, T_SPH, T_TRI, 1, 0};
+    expect_spec(&sp, SR_EBLOB_CSG, "triangle as operand");
+    sp.csg[0] = (node_t){SR_CSG_UNION, T_TRI, T_SPH, 0, 1};
+    expect_spec(&sp, SR_EBLOB_CSG, "triangle as operand a");
+    /* operand flags: a leaf without it, a flagged object no node uses, a
+     * drawn object after an operand */
+    sp = REF; sp.sphere[1] = 0;
+    expect_spec(&sp, SR_EBLOB_CSG, "operand sphere without the operand flag");
+    sp = REF; sp.n_spheres = 3; sp.sphere[2] = OP;
+    expect_spec(&sp, SR_EBLOB_CSG, "flagged sphere 2 used by no node");
+    sp = REF; sp.n_cylinders = 2; sp.cylinder[1] = OP;
+    expect_spec(&sp, SR_EBLOB_CSG, "flagged cylinder 1 used by no node");
+    sp = REF; sp.n_spheres = 3; sp.sphere[2] = 0;
+    expect_spec(&sp, SR_EBLOB_CSG, "drawn sphere after an operand");
+    sp = REF; sp.box[0] = OP; sp.box[1] = 0; sp.csg[0].b = 0;
+    expect_spec(&sp, SR_EBLOB_CSG, "operand box before the drawn box");
+    /* bad node fields */
+    sp = REF; sp.csg[0].op = 0;
+    expect_spec(&sp, SR_EBLOB_CSG, "op 0");
+    sp = REF; sp.csg[0].op = 4;
+    expect_spec(&sp, SR_EBLOB_CSG, "op 4");
+    sp = REF; sp.csg[0].a_tag = SR_TAG_MATERIAL;
+    expect_spec(&sp, SR_EBLOB_CSG, "operand tag 5 (material)");
+    sp = REF; sp.csg[1].b_tag = 0;
+    expect_spec(&sp, SR_EBLOB_CSG, "operand tag 0");
+    /* node 1's first word: op 2, reserved, a tag 11, b tag 7 */
+    expect_field(off_csg + 24, 2u | (0u << 8) | ((uint32_t)T_CSG << 16) | ((uint32_t)T_PL << 24), 0,
+                 "node 1 rewritten as it is");
+    expect_field(off_csg + 24, 2u | (1u << 8) | ((uint32_t)T_CSG << 16) | ((uint32_t)T_PL << 24),
+                 SR_EBLOB_RESERVED, "csg reserved byte");
+    expect_field(off_csg + 24 + 20, (uint32_t)-1, SR_EBLOB_RANGE, "csg bound radius -1");
+    expect_field(off_csg + 24 + 20, (uint32_t)(128 * ONE + 1), SR_EBLOB_RANGE, "csg bound radius > 128");
+    expect_field(off_csg + 24 + 20, (uint32_t)(128 * ONE), 0, "csg bound radius 128");
+    expect_field(off_csg + 24 + 8, (uint32_t)(65 * ONE), SR_EBLOB_RANGE, "csg bound centre beyond 64");
+    /* leaves per tree: a left-deep chain of unions over spheres 1..L+1 */
+    for (i = 0; i < 2; i++) {
+        uint16_t leaves = (uint16_t)(SR_MAX_CSG_LEAVES + i), k;
+        sp = REF;
+        sp.n_planes = 1; sp.n_boxes = 1;
+        sp.n_spheres = (uint16_t)(1 + leaves);
+        for (k = 1; k <= leaves; k++) {
+            sp.sphere[k] = OP;
+        }
+        sp.n_csgs = (uint16_t)(leaves - 1);
+        sp.csg[0] = (node_t){SR_CSG_UNION, T_SPH, T_SPH, 1, 2};
+        for (k = 1; k < leaves - 1; k++) {
+            sp.csg[k] = (node_t){SR_CSG_UNION, T_CSG, T_SPH, (uint16_t)(k - 1), (uint16_t)(k + 2)};
+        }
+        expect_spec(&sp, i ? SR_EBLOB_CSG : 0,
+                    i ? "one more leaf than SR_MAX_CSG_LEAVES" : "SR_MAX_CSG_LEAVES leaves");
+    }
+    /* the limit is per tree: two trees of SR_MAX_CSG_LEAVES leaves each load */
+    {
+        uint16_t k, n = 0, t;
+        sp = REF;
+        sp.n_planes = 1; sp.n_boxes = 1;
+        sp.n_spheres = (uint16_t)(1 + 2 * SR_MAX_CSG_LEAVES);
+        for (k = 1; k < sp.n_spheres; k++) {
+            sp.sphere[k] = OP;
+        }
+        for (t = 0; t < 2; t++) {
+            uint16_t first = (uint16_t)(1 + t * SR_MAX_CSG_LEAVES), root = n;
+            sp.csg[n++] = (node_t){SR_CSG_UNION, T_SPH, T_SPH, first, (uint16_t)(first + 1)};
+            for (k = 2; k < SR_MAX_CSG_LEAVES; k++, n++) {
+                sp.csg[n] = (node_t){SR_CSG_UNION, T_CSG, T_SPH, (uint16_t)(n - 1),
+                                     (uint16_t)(first + k)};
+            }
+            (void)root;
+        }
+        sp.n_csgs = n;
+        expect_spec(&sp, 0, "two trees at the leaf limit each");
+    }
+}
+
+static void test_box_fields(void)
+{
+    const uint32_t off = off_box_ref();
+    expect_field(off + 12, (uint32_t)(U1 / 2), SR_EBLOB_NORMAL, "box e0 not unit");
+    expect_fields(off + 24, (uint32_t)U1, off + 28, 0, SR_EBLOB_NORMAL, "box e1 = e0");
+    expect_fields(off + 24, 4096u, off + 28, (uint32_t)U1, SR_EBLOB_NORMAL,
+                  "box e0.e1 = 2^-18 (unit, not orthogonal)");
+    expect_fields(off + 24, 1000u, off + 28, (uint32_t)U1, 0, "box e0.e1 below 2^-20: orthogonal enough");
+    expect_fields(off + 36, 4096u, off + 44, (uint32_t)U1, SR_EBLOB_NORMAL, "box e2 not orthogonal to e0");
+    expect_field(off + 48, 0, SR_EBLOB_RANGE, "box half size 0");
+    expect_field(off + 52, (uint32_t)-ONE, SR_EBLOB_RANGE, "box half size < 0");
+    expect_field(off + 56, (uint32_t)(64 * ONE + 1), SR_EBLOB_RANGE, "box half size > 64");
+    /* |h| = sqrt(3)/2 = 56755.2 LSB */
+    expect_field(off + 60, 56755u, SR_EBLOB_RANGE, "box bound radius < |h|");
+    expect_field(off + 60, 56756u, 0, "box bound radius just >= |h|");
+    expect_field(off + 60, (uint32_t)(128 * ONE + 1), SR_EBLOB_RANGE, "box bound radius > 128");
+    expect_field(off + 0, (uint32_t)(65 * ONE), SR_EBLOB_RANGE, "box centre beyond 64");
+    expect_field(off + 64, 1, SR_EBLOB_INDEX, "box material 1");
+    expect_field(off + 64, 0x00020000u, SR_EBLOB_RESERVED, "box flag bit 1");
+    expect_field(off + 64, 0x00010000u, SR_EBLOB_CSG, "operand box before a drawn one (flag on box 0)");
+}
+
+static void test_cylinder_fields(void)
+{
+    const uint32_t off = off_cyl_ref();
+    expect_field(off + 24, 0, SR_EBLOB_RANGE, "cylinder h = 0");
+    expect_field(off + 24, (uint32_t)-ONE, SR_EBLOB_RANGE, "cylinder h < 0");
+    expect_field(off + 28, 15, SR_EBLOB_RANGE, "cylinder radius below 2^-12");
+    expect_field(off + 28, 16, 0, "cylinder radius 2^-12");
+    expect_field(off + 28, 0, SR_EBLOB_RANGE, "cylinder radius 0");
+    expect_field(off + 44, (uint32_t)(ONE + ONE / 2 - 1), SR_EBLOB_RANGE,
+                 "cylinder bound 1 LSB short of the end discs");
+    expect_field(off + 36, (uint32_t)(ONE / 2), SR_EBLOB_RANGE, "cylinder bound centre off: an end uncovered");
+    expect_field(off + 44, (uint32_t)(ONE / 2), SR_EBLOB_RANGE, "cylinder bound = radius");
+    expect_field(off + 16, (uint32_t)(U1 / 2), SR_EBLOB_NORMAL, "cylinder axis not unit");
+    /* the far end a + h w beyond 64 (the bound follows the cylinder up) */
+    expect_fields(off + 4, (uint32_t)(61 * ONE), off + 36, (uint32_t)(62 * ONE), 0, "cylinder up to y = 63");
+    expect_fields(off + 4, (uint32_t)(63 * ONE), off + 36, (uint32_t)(64 * ONE), SR_EBLOB_RANGE,
+                  "cylinder's far end at y = 65");
+    expect_field(off + 48, 1, SR_EBLOB_INDEX, "cylinder material 1");
+    expect_field(off + 48, 0x00020000u, SR_EBLOB_RESERVED, "cylinder flag bit 1");
+}
+
+/* An optional section (tag 0x80..0xFF) a loader does not know is skipped;
+ * an unknown tag below 0x80 is an error. */
+static void test_optional_tags(void)
+{
+    static blob_t w;
+    spec_t sp = REF;
+    int err;
+    sp.optional_tag = 0x80;
+    expect_spec(&sp, 0, "optional tag 0x80 skipped");
+    sp.optional_tag = 0xFF;
+    expect_spec(&sp, 0, "optional tag 0xFF skipped");
+    sp.optional_tag = 0x7F;
+    expect_spec(&sp, SR_EBLOB_TAG, "unknown tag 0x7F");
+    sp.optional_tag = (uint8_t)SR_TAG_COUNT;
+    expect_spec(&sp, SR_EBLOB_TAG, "unknown tag one past the last");
+    /* the optional section's size is walked, not its count */
+    build(&w);
+    set32(w.b + off_optional + 4, 10u + 1000u);
+    finish(&w);
+    err = load(&w);
+    CHECK(err == SR_EBLOB_SECTION, "optional section past the end: %d", err);
+    build(&w);
+    w.b[off_optional + 1] = 1;
+    finish(&w);
+    err = load(&w);
+    CHECK(err == SR_EBLOB_RESERVED, "optional section's reserved byte: %d", err);
+    /* an empty optional section at the very end */
+    build(&w);
+    put8(&w, 0x90); put8(&w, 0); put16(&w, 0); put32(&w, 0);
+    finish(&w);
+    err = load(&w);
+    CHECK(err == 0, "empty optional section at the end: %d", err);
+}
+
 static void test_camera_degenerate(void)
 {
     sr_camera_t cam;
@@ -354,5 +722,10 @@ int main(void)
     test_counts();
     test_fields();
     test_camera_degenerate();
+    test_solids_and_csg_load();
+    test_csg_structure();
+    test_box_fields();
+    test_cylinder_fields();
+    test_optional_tags();
     return sr_test_done("test_scene_load");
 }
