@@ -20,6 +20,7 @@ from __future__ import annotations
 import errno
 import os
 import random
+import re
 import select
 import struct
 import time
@@ -497,7 +498,10 @@ class Client:
         except LinkError as e:
             raise LinkError(f"{e}; the upload did not complete, so the device keeps "
                             f"running its previous scene") from None
-        pkt = self.request("upload", T.UPLOAD_COMMIT, head, timeout=max(self.timeout, 2.0))
+        try:
+            pkt = self.request("upload", T.UPLOAD_COMMIT, head, timeout=max(self.timeout, 2.0))
+        except DeviceError as e:
+            raise blob_version_error(e, blob, self.info.board) or e from None
         w, h, n, c = struct.unpack_from("<HHII", pkt.payload)
         if n != len(blob) or c != crc:
             raise LinkError("upload: the device committed a different scene than was sent")
@@ -700,6 +704,50 @@ def _device_error(what: str, payload: bytes) -> DeviceError:
     else:
         code, detail, text = 0, 0, ""
     return DeviceError(what, code, detail, text)
+
+
+#: SR_EBLOB_VERSION (firmware/core/sr_scene.h): the device's loader reads
+#: another major version of the scene blob than the one uploaded.
+EBLOB_VERSION = -4
+#: How a firmware says which major version it reads ("blob version not supported
+#: (this firmware reads version 2)"); firmware of scanray 0.1 says only
+#: "unsupported blob version".
+_READS_VERSION = re.compile(r"reads version (\d+)")
+#: A board name as `make firmware BOARD=...` takes it.
+_BOARD_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+#: The board name the simulator (`scanray-sim --serve`) reports in HELLO.
+SIM_BOARD = "sim"
+
+
+def blob_version_error(e: DeviceError, blob: bytes, board: str) -> DeviceError | None:
+    """The one sentence for a device that refused `blob` for its major version
+    (an ERROR of code SCENE with detail SR_EBLOB_VERSION), saying what to do;
+    None for any other error.
+
+    The device's text names the version it reads when its firmware is this
+    scanray's or later; a firmware that does not say is older than the
+    version-2 format, which introduced the number in the text."""
+    if e.code != link.Code.SCENE or e.detail != EBLOB_VERSION:
+        return None
+    from .blob import VERSION
+
+    sent = struct.unpack_from("<H", blob, 4)[0] if len(blob) >= 6 else VERSION
+    m = _READS_VERSION.search(e.text)
+    reads = int(m.group(1)) if m else None
+    if reads is not None and reads == sent:
+        return None  # the device contradicts itself: leave its own words
+    if reads is not None and reads > sent:
+        what = "simulator (scanray-sim)" if board == SIM_BOARD else "board's firmware"
+        msg = (f"this {what} is newer than this scanray (it reads scene format version "
+               f"{reads}): update scanray")
+    elif board == SIM_BOARD:
+        msg = (f"this simulator (scanray-sim) is older than the scene format (version {sent}): "
+               f"rebuild it (make sim)")
+    else:
+        name = board if _BOARD_NAME.fullmatch(board) else "..."
+        msg = (f"this board's firmware is older than the scene format (version {sent}): "
+               f"rebuild and flash it (make firmware BOARD={name} && make flash BOARD={name})")
+    return DeviceError("upload", e.code, e.detail, e.text, f"upload: {msg}")
 
 
 def env_port() -> str | None:
