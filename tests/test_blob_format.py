@@ -849,6 +849,8 @@ name = "s"
 center = [0, 0, 0]
 radius = 1
 color = "#00ff00"
+specular = 0.7
+reflect = 0.25
 
 [[box]]
 name = "bx"
@@ -1044,6 +1046,25 @@ def test_csg_layout_operands_and_materials() -> None:
         return tuple(out)
 
     assert [got(r) for r in roots] == [want(t, None) for t in scene_roots]
+
+    # the outermost node's material replaces each leaf's whole (s's specular and reflect
+    # go too): the leaves of a tree below one material-setting node share one record
+    def leaf_mats(i: int) -> list[int]:
+        n, out = nodes[i], []
+        for side in ("a", "b"):
+            kind = KIND_OF_TAG[n[f"{side}_tag"]]
+            out += leaf_mats(n[side]) if kind == "csg" else \
+                [b.sections[kind][n[side]]["material"]]
+        return out
+
+    red = dict(a=tuple(dec("#ff0000")), b=(0, 0, 0), kd=Q16, ks=0, kr=0, checker_inv=0,
+               shininess=32, flags=0, reserved=0, kt=0, ior=q(1.5))
+    t1 = leaf_mats(roots[0])
+    assert len(t1) == 3 and len(set(t1)) == 1 and mats[t1[0]] == red
+    cyl_mat, *cap = leaf_mats(roots[1])
+    assert len(set(cap)) == 1 and cap[0] != cyl_mat
+    assert mats[cap[0]] == dict(red, a=tuple(dec("#00ffff")))
+    assert mats[cyl_mat] == dict(red, a=tuple(dec("#ffff00")))
 
     # operands after the drawn objects of each kind; drawn counts as in the scene
     for kind in ("sphere", "plane", "box", "cylinder"):
