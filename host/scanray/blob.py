@@ -4,7 +4,8 @@ Steps, all in double precision until the last one:
 
 1. Scale. Collect every finite coordinate (camera position and look_at,
    lights, sphere centres and centre +- radius, triangle vertices, plane
-   offsets k after normalising the normal) and pick the integer scale_log2
+   offsets k after normalising the normal, box centres +- half their
+   diagonal, cylinder ends +- radius) and pick the integer scale_log2
    that is the largest with max|coordinate| * 2^scale_log2 <= 16 (0 when all
    are 0). Multiplying by a power of two is exact, so a scene in millimetres
    and the same scene in metres x 1024 give the same blob except for
@@ -13,13 +14,18 @@ Steps, all in double precision until the last one:
    decoded colour x intensity.
 3. Resolve materials: each object's resolved material becomes one MATERIAL
    record; identical records are emitted once (dedupe), in order of first
-   use (spheres, then planes, then triangles). Unused named materials are
-   not emitted.
-4. Precompute: unit plane normals and k, triangle normal, k and edge normals
+   use (object kinds in table order, each kind's drawn objects before its
+   csg operands). A csg leaf takes the material of the outermost node above
+   it that sets one, else its own. Unused named materials are not emitted.
+4. Lay out csg trees: nodes in post-order, tree by tree (roots in file
+   order), each operand flagged and placed after its kind's drawn objects.
+   Precompute: unit plane normals and k, triangle normal, k and edge normals
    (from the quantised vertices, so the blob is self-consistent), triangle
    bounding spheres (centroid, max distance to a quantised vertex, rounded
-   up by 2 LSB), the camera basis f, r, u (Q2.30, in double from the user's
-   values) and tan(fov/2) (Q4.28).
+   up by 2 LSB), box axes (the columns of Rz Ry Rx) and half sizes,
+   cylinder axes and lengths, bounding spheres of boxes, cylinders and csg
+   trees (radius 0: unbounded, a half-space in a union), the camera basis f,
+   r, u (Q2.30, in double from the user's values) and tan(fov/2) (Q4.28).
 5. Quantise: Q16.16 (`fx`) and Q2.30 (`unit`) by rounding to nearest, ties
    away from zero (so mirror-symmetric scenes stay symmetric). Values that
    cannot be represented within the ranges of SCENE_BLOB.md are refused with

@@ -25,21 +25,14 @@ void sr_assert_fail(const char *file, int line)
     assert_fired = 1;
 }
 
-/* Records of the kinds the shared builder does not write (SCENE_BLOB.md). */
-static void rec_box(blob_t *b, uint32_t flags)
+static void rec_box(blob_t *b, uint16_t flags)
 {
-    putv(b, 0, 0, 0); putv(b, U1, 0, 0); putv(b, 0, U1, 0); putv(b, 0, 0, U1);
-    putv(b, ONE / 2, ONE / 2, ONE / 2); puti(b, ONE); put16(b, 0); put16(b, flags);
+    rec_box_at(b, 0, 0, 0, ONE / 2, ONE / 2, ONE / 2, ONE, 0, flags);
 }
-static void rec_cylinder(blob_t *b, uint32_t flags)
+static void rec_cylinder(blob_t *b, uint16_t flags)
 {
-    putv(b, 0, 0, 0); putv(b, 0, U1, 0); puti(b, ONE); puti(b, ONE / 4);
-    putv(b, 0, ONE / 2, 0); puti(b, ONE); put16(b, 0); put16(b, flags);
-}
-static void rec_csg(blob_t *b, uint8_t a_tag, uint16_t a, uint8_t b_tag, uint16_t bi)
-{
-    put8(b, 1); put8(b, 0); put8(b, a_tag); put8(b, b_tag); put16(b, a); put16(b, bi);
-    putv(b, 0, 0, 0); puti(b, 0);
+    static const int32_t a[3] = {0, 0, 0}, u[3] = {0, U1, 0}, bc[3] = {0, ONE / 2, 0};
+    rec_cylinder_at(b, a, u, ONE, ONE / 4, bc, ONE, 0, flags);
 }
 
 /* A blob with n csg nodes in chains of at most `per_tree` leaves, the
@@ -77,11 +70,11 @@ static int csg_loads(unsigned nodes, unsigned per_tree)
     section(&w, SR_TAG_MATERIAL, 1); rec_material(&w);
     section(&w, SR_TAG_SPHERE, (uint16_t)used[0]);
     for (j = 0; j < used[0]; j++) {
-        putv(&w, 0, 0, 0); puti(&w, ONE); put16(&w, 0); put16(&w, 1);
+        rec_sphere_at(&w, 0, 0, 0, ONE, 0, 1);
     }
     section(&w, SR_TAG_PLANE, (uint16_t)used[3]);
     for (j = 0; j < used[3]; j++) {
-        putv(&w, 0, U1, 0); puti(&w, -ONE); put16(&w, 0); put16(&w, 1);
+        rec_plane_at(&w, 0, U1, 0, -ONE, 0, 1);
     }
     section(&w, SR_TAG_BOX, (uint16_t)used[1]);
     for (j = 0; j < used[1]; j++) {
@@ -95,10 +88,10 @@ static int csg_loads(unsigned nodes, unsigned per_tree)
     for (made = 0, i = 0; made < nodes;) {
         unsigned m = nodes - made < per_tree - 1 ? nodes - made : per_tree - 1;
         /* node 0 of the chain: two leaves; then (previous node, leaf) */
-        rec_csg(&w, leaf_tag[i], leaf_idx[i], leaf_tag[i + 1], leaf_idx[i + 1]);
+        rec_csg(&w, 1, leaf_tag[i], leaf_idx[i], leaf_tag[i + 1], leaf_idx[i + 1], 0);
         i += 2;
         for (j = 1; j < m; j++) {
-            rec_csg(&w, SR_TAG_CSG, (uint16_t)(made + j - 1), leaf_tag[i], leaf_idx[i]);
+            rec_csg(&w, 1, SR_TAG_CSG, (uint16_t)(made + j - 1), leaf_tag[i], leaf_idx[i], 0);
             i++;
         }
         made += m;
