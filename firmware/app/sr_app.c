@@ -161,7 +161,7 @@ static uint32_t features(const sr_app_t *app)
             f |= SR_LINK_FEAT_GLASS;
         }
     }
-    if (app->board->counter_is_instructions) {
+    if (app->board->counter_is_instructions == 1u) {
         f |= SR_LINK_FEAT_INSTRUCTIONS;
     }
     return f;

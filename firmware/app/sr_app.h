@@ -99,7 +99,8 @@ typedef struct {
 typedef struct {
     const char *board;              /* "sim", "mps2-an385", ... (<= 32 chars) */
     uint32_t (*counter)(void);      /* free-running counter for STATS (may be NULL) */
-    uint8_t counter_is_instructions;/* 1: counts instructions (QEMU icount); 0: microseconds */
+    uint8_t counter_is_instructions;/* 1: counts instructions (QEMU icount); 2: core clock
+                                     * cycles (SysTick); 0: microseconds */
     uint32_t counter_scale;         /* instructions (or us) per counter tick */
 } sr_board_info_t;
 

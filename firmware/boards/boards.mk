@@ -12,7 +12,8 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU_ARM ?= qemu-system-arm
 FW      := $(BUILD)/fw
-BOARDS_ALL := linux-spidev lm3s6965evb mps2-an385 stm32f411-blackpill
+# Every folder with a board.mk is a board.
+BOARDS_ALL := $(sort $(patsubst firmware/boards/%/board.mk,%,$(wildcard firmware/boards/*/board.mk)))
 HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
 
@@ -20,7 +21,7 @@ ifneq ($(filter $(BOARD),$(BOARDS_ALL)),$(BOARD))
 $(error BOARD=$(BOARD) is not one of: $(BOARDS_ALL))
 endif
 
-firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-blackpill|linux-spidev|lm3s6965evb (default mps2-an385)
+firmware: fw-$(BOARD) ## build the firmware for BOARD=NAME, a folder of firmware/boards (default mps2-an385)
 
 size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
 	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)

@@ -116,6 +116,7 @@ class Stats:
     bad_frames: int
     packets: int
     frame_ticks: int
+    counts_cycles: bool = False  # the counter counts core clock cycles (byte 2 == 2)
 
     @staticmethod
     def parse(p: bytes) -> Stats:
@@ -124,8 +125,8 @@ class Stats:
         (valid, kind, instr, has_counter, w, h, lines, _r, ticks, scale, rays, tests, bad,
          packets, frame) = struct.unpack_from("<BBBBHHHHIIIIIII", p)
         kinds = {0: "none", 1: "render", 2: "capture"}
-        return Stats(bool(valid), kinds.get(kind, "?"), bool(instr), bool(has_counter), w, h,
-                     lines, ticks, scale, rays, tests, bad, packets, frame)
+        return Stats(bool(valid), kinds.get(kind, "?"), instr == 1, bool(has_counter), w, h,
+                     lines, ticks, scale, rays, tests, bad, packets, frame, instr == 2)
 
 
 @dataclass(frozen=True)

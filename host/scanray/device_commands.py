@@ -148,6 +148,12 @@ def stats(lk: Link) -> list[tuple[str, str]]:
         total = s.ticks * max(1, s.scale)
         if not s.has_counter:
             out.append(("time", "not measured (the board has no counter)"))
+        elif s.counts_cycles:
+            out += [("cycles", str(total)),
+                    ("cycles per pixel", f"{total / px:.1f}" if px else "-")]
+            if s.frame_ticks:
+                out.append(("frame cycles", f"{s.frame_ticks * max(1, s.scale)} "
+                                            f"(render + panel/link)"))
         elif s.counts_instructions:
             out += [("instructions", str(total)),
                     ("instructions per pixel", f"{total / px:.1f}" if px else "-")]

@@ -1,7 +1,10 @@
 /*
  * cortexm.ld - sections for the bare-metal Cortex-M boards. The board's
  * linker script defines the FLASH and RAM regions and STACK_SIZE, then
- * INCLUDEs this. RAM layout: .data, .bss, then the stack (painted at reset
+ * INCLUDEs this. Flash layout: the board's boot block, if it has one (a
+ * board that needs one - the RP2040's second stage - defines SR_BOOT_SIZE
+ * and puts its code in section .sr_boot; it is padded to SR_BOOT_SIZE
+ * bytes), then the vector table and code. RAM layout: .data, .bss, then the stack (painted at reset
  * so its high-water mark can be read), then .vpanel (NOLOAD: the virtual
  * panel's GRAM, which stands for the LCD's own memory, not the board's).
  */
@@ -9,6 +12,12 @@ ENTRY(Reset_Handler)
 
 SECTIONS
 {
+    .sr_boot : {
+        KEEP(*(.sr_boot .sr_boot.*))
+        _sr_boot_code_end = .;
+        . = DEFINED(SR_BOOT_SIZE) ? SR_BOOT_SIZE : .;
+    } > FLASH
+
     .text : {
         KEEP(*(.vectors))
         *(.text .text.*)

@@ -1,0 +1,530 @@
+/*
+ * board.c - scanray on the Raspberry Pi Pico (RP2040, Cortex-M0+), bare
+ * metal, written from the RP2040 datasheet (no vendor SDK).
+ *
+ * Clock (datasheet 2.15-2.18): the 12 MHz crystal (XOSC) drives clk_ref;
+ * PLL_SYS = 12 MHz / 1 x 125 = 1500 MHz VCO, / 6 / 2 = 125 MHz drives
+ * clk_sys; clk_peri (UART, SPI) runs from clk_sys. Peripherals leave reset
+ * (RESETS) only after their clocks run.
+ * Link: UART0 (PL011) on GP0 (TX) / GP1 (RX), 8N1 at SR_BOARD_BAUD,
+ * received by interrupt into a ring buffer.
+ * Panel: SPI0 or SPI1 (PL022; which one follows from the SCK pin) in mode 3
+ * with CS, DC, RESET and backlight as plain SIO outputs. Commands go out in
+ * 8-bit frames; a line of pixels goes out by DMA channel 0 in 16-bit frames
+ * (DSS 15), so the RGB565 words leave MSB first with no byte swap, while
+ * the app renders the next line into its other buffer.
+ * STATS: SysTick counts core clock cycles (CLKSOURCE = processor clock).
+ * Faults: the LED on GP25 blinks, and WATCHDOG_SCRATCH0 gets a marker the
+ * emulator runner reports.
+ */
+#include <stddef.h>
+#include <stdint.h>
+
+#include "cortexm.h"
+#include "sr_app.h"
+#include "sr_panel.h"
+
+#ifndef SR_BOARD_PANEL
+#define SR_BOARD_PANEL "st7789-240x240"
+#endif
+#ifndef SR_BOARD_ROTATION
+#define SR_BOARD_ROTATION 0
+#endif
+#ifndef SR_BOARD_BAUD
+#define SR_BOARD_BAUD 115200u
+#endif
+/* Panel pins (GPIO numbers; -1: not connected). The default is the
+ * Waveshare Pico-LCD-1.3 (240x240); image.mk sets them per PACK. */
+#ifndef SR_PIN_SCK
+#define SR_PIN_SCK 10
+#endif
+#ifndef SR_PIN_MOSI
+#define SR_PIN_MOSI 11
+#endif
+#ifndef SR_PIN_CS
+#define SR_PIN_CS 9
+#endif
+#ifndef SR_PIN_DC
+#define SR_PIN_DC 8
+#endif
+#ifndef SR_PIN_RST
+#define SR_PIN_RST 12
+#endif
+#ifndef SR_PIN_BL
+#define SR_PIN_BL 13
+#endif
+#define PIN_LED 25
+#define PIN_UART_TX 0
+#define PIN_UART_RX 1
+
+#if (SR_PIN_SCK >> 3 & 1) != (SR_PIN_MOSI >> 3 & 1) || SR_PIN_SCK % 4 != 2 || SR_PIN_MOSI % 4 != 3
+#error "SR_PIN_SCK must be an SPI SCK pin and SR_PIN_MOSI the TX pin of the same SPI"
+#endif
+#define SPI_INDEX ((SR_PIN_SCK >> 3) & 1)
+
+#define XOSC_HZ 12000000u
+#define CORE_HZ 125000000u
+#define TICKS_PER_MS (CORE_HZ / 1000u)
+
+/* Atomic register aliases (datasheet 2.1.2): +0x2000 set, +0x3000 clear. */
+#define SET(addr) SR_REG((addr) + 0x2000u)
+#define CLR(addr) SR_REG((addr) + 0x3000u)
+
+/* RESETS */
+#define RESETS_BASE 0x4000C000u
+#define RESETS_RESET SR_REG(RESETS_BASE + 0x0u)
+#define RESETS_DONE  SR_REG(RESETS_BASE + 0x8u)
+#define RST_DMA       (1u << 2)
+#define RST_IO_BANK0  (1u << 5)
+#define RST_PADS_BANK0 (1u << 8)
+#define RST_PLL_SYS   (1u << 12)
+#define RST_SPI0      (1u << 16)
+#define RST_UART0     (1u << 22)
+
+/* XOSC */
+#define XOSC_CTRL    SR_REG(0x40024000u)
+#define XOSC_STATUS  SR_REG(0x40024004u)
+#define XOSC_STARTUP SR_REG(0x4002400Cu)
+#define XOSC_STABLE  (1u << 31)
+
+/* PLL_SYS */
+#define PLL_CS    SR_REG(0x40028000u)
+#define PLL_PWR   SR_REG(0x40028004u)
+#define PLL_FBDIV SR_REG(0x40028008u)
+#define PLL_PRIM  SR_REG(0x4002800Cu)
+#define PLL_LOCK  (1u << 31)
+#define PLL_PWR_PD (1u << 0)
+#define PLL_PWR_POSTDIVPD (1u << 3)
+#define PLL_PWR_VCOPD (1u << 5)
+
+/* CLOCKS */
+#define CLOCKS_BASE 0x40008000u
+#define CLK_REF_CTRL     SR_REG(CLOCKS_BASE + 0x30u)
+#define CLK_REF_DIV      SR_REG(CLOCKS_BASE + 0x34u)
+#define CLK_REF_SELECTED SR_REG(CLOCKS_BASE + 0x38u)
+#define CLK_SYS_CTRL     SR_REG(CLOCKS_BASE + 0x3Cu)
+#define CLK_SYS_DIV      SR_REG(CLOCKS_BASE + 0x40u)
+#define CLK_SYS_SELECTED SR_REG(CLOCKS_BASE + 0x44u)
+#define CLK_PERI_CTRL    SR_REG(CLOCKS_BASE + 0x48u)
+#define CLK_SYS_RESUS_CTRL SR_REG(CLOCKS_BASE + 0x78u)
+
+/* IO_BANK0, SIO */
+#define GPIO_CTRL(n) SR_REG(0x40014004u + 8u * (uint32_t)(n))
+#define FUNC_SPI  1u
+#define FUNC_UART 2u
+#define FUNC_SIO  5u
+#define SIO_OUT_SET SR_REG(0xD0000014u)
+#define SIO_OUT_CLR SR_REG(0xD0000018u)
+#define SIO_OE_SET  SR_REG(0xD0000024u)
+
+/* UART0 (PL011) */
+#define UART0_BASE 0x40034000u
+#define UART_DR   SR_REG(UART0_BASE + 0x00u)
+#define UART_FR   SR_REG(UART0_BASE + 0x18u)
+#define UART_IBRD SR_REG(UART0_BASE + 0x24u)
+#define UART_FBRD SR_REG(UART0_BASE + 0x28u)
+#define UART_LCRH SR_REG(UART0_BASE + 0x2Cu)
+#define UART_CR   SR_REG(UART0_BASE + 0x30u)
+#define UART_IMSC SR_REG(UART0_BASE + 0x38u)
+#define UART_FR_RXFE (1u << 4)
+#define UART_FR_TXFF (1u << 5)
+#define UART0_IRQ 20u
+
+/* SPI (PL022) */
+#define SPI_BASE (0x4003C000u + 0x4000u * SPI_INDEX)
+#define SPI_CR0   SR_REG(SPI_BASE + 0x00u)
+#define SPI_CR1   SR_REG(SPI_BASE + 0x04u)
+#define SPI_DR    SR_REG(SPI_BASE + 0x08u)
+#define SPI_SR    SR_REG(SPI_BASE + 0x0Cu)
+#define SPI_CPSR  SR_REG(SPI_BASE + 0x10u)
+#define SPI_ICR   SR_REG(SPI_BASE + 0x20u)
+#define SPI_DMACR SR_REG(SPI_BASE + 0x24u)
+#define SPI_CR0_SPO (1u << 6)
+#define SPI_CR0_SPH (1u << 7)
+#define SPI_CR1_SSE (1u << 1)
+#define SPI_SR_TNF (1u << 1)
+#define SPI_SR_RNE (1u << 2)
+#define SPI_SR_BSY (1u << 4)
+#define SPI_DMACR_TXDMAE (1u << 1)
+
+/* DMA channel 0 */
+#define DMA_READ_ADDR  SR_REG(0x50000000u)
+#define DMA_WRITE_ADDR SR_REG(0x50000004u)
+#define DMA_TRANS_COUNT SR_REG(0x50000008u)
+#define DMA_CTRL_TRIG  SR_REG(0x5000000Cu)
+#define DMA_CTRL_EN (1u << 0)
+#define DMA_CTRL_HALFWORD (1u << 2)
+#define DMA_CTRL_INCR_READ (1u << 4)
+#define DMA_CTRL_CHAIN_SELF (0u << 11) /* chain to itself: no chaining */
+#define DMA_CTRL_TREQ(n) ((uint32_t)(n) << 15)
+#define DMA_CTRL_BUSY (1u << 24)
+#define DMA_CTRL_ERRORS (7u << 29) /* AHB_ERROR, READ_ERROR, WRITE_ERROR */
+#define DREQ_SPI_TX (16u + 2u * SPI_INDEX)
+
+/* WATCHDOG_SCRATCH0: survives a reset; the fault marker goes here. */
+#define WATCHDOG_SCRATCH0 SR_REG(0x4005800Cu)
+#define FAULT_MARK 0x5CA1F000u
+
+static void gpio_out(int pin, uint32_t level)
+{
+    if (pin < 0) {
+        return;
+    }
+    if (level) {
+        SIO_OUT_SET = 1u << pin;
+    } else {
+        SIO_OUT_CLR = 1u << pin;
+    }
+}
+
+static void gpio_func(int pin, uint32_t func)
+{
+    if (pin < 0) {
+        return;
+    }
+    if (func == FUNC_SIO) {
+        SIO_OE_SET = 1u << pin;
+    }
+    GPIO_CTRL(pin) = func;
+}
+
+/* ---- clocks and resets ---- */
+
+static void unreset(uint32_t bits)
+{
+    CLR(RESETS_BASE) = bits;
+    while ((RESETS_DONE & bits) != bits) {
+    }
+}
+
+static void clock_init(void)
+{
+    /* XOSC: 1-15 MHz range, startup delay ~1 ms (in units of 256 cycles). */
+    XOSC_CTRL = 0xAA0u;
+    XOSC_STARTUP = (XOSC_HZ / 1000u + 128u) / 256u;
+    XOSC_CTRL = 0xAA0u | (0xFABu << 12);
+    while (!(XOSC_STATUS & XOSC_STABLE)) {
+    }
+    CLK_SYS_RESUS_CTRL = 0u;
+    /* clk_sys to clk_ref (glitchless), then clk_ref to the crystal. */
+    CLK_SYS_CTRL = 0u;
+    while (CLK_SYS_SELECTED != 1u) {
+    }
+    CLK_REF_CTRL = 2u;
+    while (CLK_REF_SELECTED != (1u << 2)) {
+    }
+    CLK_REF_DIV = 1u << 8;
+    /* PLL_SYS: reset it, REFDIV 1, FBDIV 125 (VCO 1500 MHz), power up the
+     * VCO, wait for lock, post dividers 6 and 2, power them up. */
+    SET(RESETS_BASE) = RST_PLL_SYS;
+    unreset(RST_PLL_SYS);
+    PLL_CS = 1u;
+    PLL_FBDIV = 125u;
+    CLR(0x40028004u) = PLL_PWR_PD | PLL_PWR_VCOPD;
+    while (!(PLL_CS & PLL_LOCK)) {
+    }
+    PLL_PRIM = (6u << 16) | (2u << 12);
+    CLR(0x40028004u) = PLL_PWR_POSTDIVPD;
+    /* clk_sys: aux source PLL_SYS (AUXSRC 0), divider 1, switch to aux. */
+    CLK_SYS_DIV = 1u << 8;
+    CLK_SYS_CTRL = 0u;
+    CLK_SYS_CTRL = 1u;
+    while (CLK_SYS_SELECTED != (1u << 1)) {
+    }
+    /* clk_peri from clk_sys (AUXSRC 0), enabled. */
+    CLK_PERI_CTRL = 0u;
+    CLK_PERI_CTRL = 1u << 11;
+    /* Only now the peripherals this board uses leave reset. */
+    unreset(RST_IO_BANK0 | RST_PADS_BANK0 | RST_UART0 | (RST_SPI0 << SPI_INDEX) | RST_DMA);
+}
+
+/* ---- SysTick: delays and STATS ---- */
+
+static void delay_ms(uint32_t ms)
+{
+    uint32_t t0 = sr_systick_now();
+    while (sr_systick_now() - t0 < ms * TICKS_PER_MS) {
+    }
+}
+
+static uint32_t counter_cycles(void)
+{
+    return sr_systick_now();
+}
+
+/* ---- faults ---- */
+
+void sr_board_fault(uint32_t exception);
+void sr_board_fault(uint32_t exception)
+{
+    sr_irq_disable();
+    WATCHDOG_SCRATCH0 = FAULT_MARK | (exception & 0xFFFu);
+    gpio_func(PIN_LED, FUNC_SIO);
+    for (;;) {
+        volatile uint32_t i;
+        gpio_out(PIN_LED, 1u);
+        for (i = 0; i < 2000000u; i++) {
+        }
+        gpio_out(PIN_LED, 0u);
+        for (i = 0; i < 2000000u; i++) {
+        }
+    }
+}
+
+#if SR_ASSERTS
+void sr_assert_fail(const char *file, int line)
+{
+    (void)file;
+    (void)line;
+    sr_board_fault(0);
+}
+#endif
+
+/* ---- link: UART0, interrupt-driven receive ---- */
+
+#define RX_SIZE 1024u /* power of two */
+static volatile uint8_t rx_ring[RX_SIZE];
+static volatile uint32_t rx_head, rx_tail;
+
+void sr_board_irq(uint32_t irq);
+void sr_board_irq(uint32_t irq)
+{
+    if (irq == UART0_IRQ) {
+        while (!(UART_FR & UART_FR_RXFE)) {
+            uint8_t b = (uint8_t)UART_DR;
+            if (((rx_head + 1u) & (RX_SIZE - 1u)) != rx_tail) {
+                rx_ring[rx_head] = b;
+                rx_head = (rx_head + 1u) & (RX_SIZE - 1u);
+            }
+        }
+        return;
+    }
+    sr_board_fault(16u + irq);
+}
+
+static void uart_init(void)
+{
+    /* Baud divisor = clk_peri / (16 x baud) in 16.6 fixed point, rounded. */
+    uint32_t div = (8u * CORE_HZ / SR_BOARD_BAUD + 1u) / 2u; /* x 64 */
+    gpio_func(PIN_UART_TX, FUNC_UART);
+    gpio_func(PIN_UART_RX, FUNC_UART);
+    UART_IBRD = div >> 6;
+    UART_FBRD = div & 63u;
+    UART_LCRH = (3u << 5) | (1u << 4); /* 8 bits, FIFOs on (latches the divisor) */
+    UART_IMSC = (1u << 4) | (1u << 6); /* RX and RX timeout interrupts */
+    UART_CR = (1u << 0) | (1u << 8) | (1u << 9); /* UARTEN, TXE, RXE */
+    NVIC_ISER(0) = 1u << UART0_IRQ;
+}
+
+static int32_t uart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
+{
+    uint32_t t0 = sr_systick_now(), got = 0;
+    (void)ctx;
+    while (rx_head == rx_tail) {
+        if (sr_systick_now() - t0 >= timeout_ms * TICKS_PER_MS) {
+            return 0;
+        }
+    }
+    while (got < n && rx_head != rx_tail) {
+        buf[got++] = rx_ring[rx_tail];
+        rx_tail = (rx_tail + 1u) & (RX_SIZE - 1u);
+    }
+    return (int32_t)got;
+}
+
+static int32_t uart_write(void *ctx, const uint8_t *buf, uint32_t n)
+{
+    uint32_t i;
+    (void)ctx;
+    for (i = 0; i < n; i++) {
+        while (UART_FR & UART_FR_TXFF) {
+        }
+        UART_DR = buf[i];
+    }
+    return (int32_t)n;
+}
+
+static const sr_transport_t link = { NULL, uart_read, uart_write };
+
+/* ---- panel bus: SPI + DMA channel 0 ---- */
+
+static uint32_t spi_cr0_base; /* mode 3 and the clock rate, DSS not set */
+
+/* Wait until every frame has left the shift register, then drop what the
+ * receive side collected (the panel sends nothing back). */
+static void spi_idle(void)
+{
+    while (SPI_SR & SPI_SR_BSY) {
+    }
+    while (SPI_SR & SPI_SR_RNE) {
+        (void)SPI_DR;
+    }
+    SPI_ICR = 3u; /* receive overrun and timeout */
+}
+
+static void spi_bits(uint32_t bits)
+{
+    spi_idle();
+    SPI_CR1 = 0u; /* the frame format may only change while disabled */
+    SPI_CR0 = spi_cr0_base | (bits - 1u);
+    SPI_CR1 = SPI_CR1_SSE;
+}
+
+static uint8_t dma_busy;
+
+static int bus_wait(void *ctx)
+{
+    uint32_t t0 = sr_systick_now();
+    int err = 0;
+    (void)ctx;
+    if (!dma_busy) {
+        return 0;
+    }
+    while (DMA_CTRL_TRIG & DMA_CTRL_BUSY) {
+        if (sr_systick_now() - t0 > 100u * TICKS_PER_MS) {
+            err = SR_EBUS_TIMEOUT;
+            break;
+        }
+    }
+    if (DMA_CTRL_TRIG & DMA_CTRL_ERRORS) {
+        err = SR_EBUS_IO;
+    }
+    DMA_CTRL_TRIG = 0u; /* disable; also clears the error flags */
+    SPI_DMACR = 0u;
+    spi_idle();
+    gpio_out(SR_PIN_CS, 1u);
+    spi_bits(8u);
+    dma_busy = 0;
+    return err;
+}
+
+static int bus_cmd(void *ctx, uint8_t cmd)
+{
+    int err = bus_wait(ctx);
+    spi_idle();
+    gpio_out(SR_PIN_DC, 0u);
+    gpio_out(SR_PIN_CS, 0u);
+    SPI_DR = cmd;
+    spi_idle();
+    gpio_out(SR_PIN_CS, 1u);
+    return err;
+}
+
+static int bus_data(void *ctx, const uint8_t *data, uint32_t n)
+{
+    uint32_t i;
+    int err = bus_wait(ctx);
+    gpio_out(SR_PIN_DC, 1u);
+    gpio_out(SR_PIN_CS, 0u);
+    for (i = 0; i < n; i++) {
+        while (!(SPI_SR & SPI_SR_TNF)) {
+        }
+        SPI_DR = data[i];
+    }
+    spi_idle();
+    gpio_out(SR_PIN_CS, 1u);
+    return err;
+}
+
+static int bus_pixels(void *ctx, const uint16_t *px, uint32_t n)
+{
+    int err = bus_wait(ctx);
+    if (err) {
+        return err;
+    }
+    if (n == 0u) {
+        return 0;
+    }
+    spi_bits(16u);
+    gpio_out(SR_PIN_DC, 1u);
+    gpio_out(SR_PIN_CS, 0u);
+    DMA_READ_ADDR = (uint32_t)(uintptr_t)px;
+    DMA_WRITE_ADDR = (uint32_t)(uintptr_t)&SPI_DR;
+    DMA_TRANS_COUNT = n;
+    SPI_DMACR = SPI_DMACR_TXDMAE;
+    /* halfwords, read address increments, paced by the SPI's TX request */
+    DMA_CTRL_TRIG = DMA_CTRL_EN | DMA_CTRL_HALFWORD | DMA_CTRL_INCR_READ | DMA_CTRL_CHAIN_SELF |
+                    DMA_CTRL_TREQ(DREQ_SPI_TX);
+    dma_busy = 1;
+    return 0;
+}
+
+static int bus_pin(void *ctx, uint8_t pin, uint8_t level)
+{
+    (void)ctx;
+    if (pin == SR_PIN_RESET) {
+        gpio_out(SR_PIN_RST, level);
+    } else if (pin == SR_PIN_BACKLIGHT) {
+        gpio_out(SR_PIN_BL, level);
+    }
+    return 0;
+}
+
+static void bus_delay(void *ctx, uint16_t ms)
+{
+    (void)ctx;
+    delay_ms(ms);
+}
+
+static const sr_bus_t bus = { NULL, bus_cmd, bus_data, bus_pixels, bus_wait, bus_pin, bus_delay };
+
+static void spi_init(uint32_t max_hz)
+{
+    uint32_t scr = 0;
+    gpio_out(SR_PIN_CS, 1u);
+    gpio_func(SR_PIN_CS, FUNC_SIO);
+    gpio_func(SR_PIN_DC, FUNC_SIO);
+    gpio_out(SR_PIN_RST, 1u);
+    gpio_func(SR_PIN_RST, FUNC_SIO);
+    gpio_out(SR_PIN_BL, 0u);
+    gpio_func(SR_PIN_BL, FUNC_SIO);
+    gpio_out(PIN_LED, 0u);
+    gpio_func(PIN_LED, FUNC_SIO);
+    gpio_func(SR_PIN_SCK, FUNC_SPI);
+    gpio_func(SR_PIN_MOSI, FUNC_SPI);
+    /* SCK = clk_peri / (CPSDVSR x (1 + SCR)): prescale 2, the smallest SCR
+     * that keeps the clock at or below what the controller allows. */
+    while (scr < 255u && CORE_HZ / (2u * (1u + scr)) > max_hz) {
+        scr++;
+    }
+    SPI_CPSR = 2u;
+    spi_cr0_base = SPI_CR0_SPO | SPI_CR0_SPH | (scr << 8); /* mode 3, Motorola frames */
+    SPI_CR0 = spi_cr0_base | 7u;
+    SPI_CR1 = SPI_CR1_SSE; /* master */
+}
+
+/* ---- board ---- */
+
+static sr_mipi_t dev;
+static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
+                            sr_mipi_seam_end, NULL };
+static const sr_board_info_t info = { "rp2040-pico", counter_cycles, 2u, 1u };
+static sr_app_t app;
+
+__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
+    0x53524946u, (uint32_t)sizeof app.arena, (uint32_t)sizeof app.staging, 0u
+};
+
+int main(void)
+{
+    const sr_panel_desc_t *desc = sr_panel_find(SR_BOARD_PANEL);
+    sr_panel_t *p = &panel;
+    clock_init();
+    sr_systick_init();
+    spi_init(desc != NULL ? desc->max_spi_hz : 10000000u);
+    uart_init();
+    sr_irq_enable();
+    if (desc == NULL || sr_mipi_init(&dev, desc, &bus, (uint8_t)SR_BOARD_ROTATION) != 0) {
+        p = NULL; /* no panel: CAPTURE still works over the link */
+    } else {
+        panel.width = dev.width;
+        panel.height = dev.height;
+        gpio_out(PIN_LED, 1u);
+    }
+    if (sr_app_init(&app, &link, p, &info) != 0) {
+        sr_board_fault(0);
+    }
+    (void)sr_app_run(&app);
+    sr_board_fault(0);
+    return 0;
+}

@@ -1,0 +1,32 @@
+# rp2040-pico image flags (read by firmware/boards/fw.mk).
+# PACK picks the display pack's panel and pins; PANEL, ROTATION and each
+# PIN_* override them (PIN_RST=-1: the pack has no reset line).
+RP_PACK  := $(or $(PACK),lcd-1in3)
+ifeq ($(RP_PACK),display-pack)
+# Pimoroni Pico Display Pack (ST7789, 240x135 landscape), SPI0
+RP_PANEL := st7789-135x240
+RP_ROTATION := 1
+RP_PINS  := 18 19 17 16 -1 20
+else ifeq ($(RP_PACK),lcd-1in3)
+# Waveshare Pico-LCD-1.3 (ST7789, 240x240), SPI1
+RP_PANEL := st7789-240x240
+RP_ROTATION := 0
+RP_PINS  := 10 11 9 8 12 13
+else
+$(error PACK=$(RP_PACK) is not one of: display-pack lcd-1in3)
+endif
+PIN_SCK  ?= $(word 1,$(RP_PINS))
+PIN_MOSI ?= $(word 2,$(RP_PINS))
+PIN_CS   ?= $(word 3,$(RP_PINS))
+PIN_DC   ?= $(word 4,$(RP_PINS))
+PIN_RST  ?= $(word 5,$(RP_PINS))
+PIN_BL   ?= $(word 6,$(RP_PINS))
+LINK_BAUD ?= 115200
+FW_ARCH     := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
+FW_SRC      := firmware/boards/rp2040-pico/board.c firmware/boards/rp2040-pico/boot2.c
+FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),$(RP_PANEL))"' \
+               -DSR_BOARD_ROTATION=$(or $(ROTATION),$(RP_ROTATION)) \
+               -DSR_BOARD_BAUD=$(or $(LINK_BAUD),115200)u \
+               -DSR_PIN_SCK=$(PIN_SCK) -DSR_PIN_MOSI=$(PIN_MOSI) -DSR_PIN_CS=$(PIN_CS) \
+               -DSR_PIN_DC=$(PIN_DC) -DSR_PIN_RST=$(PIN_RST) -DSR_PIN_BL=$(PIN_BL)
+FW_LDSCRIPT := firmware/boards/rp2040-pico/rp2040.ld

@@ -1,0 +1,312 @@
+#!/usr/bin/env node
+// runner.mjs - the rp2040-pico firmware under the rp2040js emulator, its
+// UART0 on a TCP port (the counterpart of mps2-an385/qemu_run.py).
+//
+//   node runner.mjs --modules DIR --bootrom bootrom.bin [--port 4444]
+//        [--host 127.0.0.1] [--keep] [--timeout S] [--spi-log PATH]
+//        [--dc 8] [--cs 9] [--rst 12] [--instant-spi] firmware.bin
+//
+// Boot: the stand-in bootrom (bootrom.S) goes at address 0, the flash image
+// at 0x10000000; the runner first checks the boot block's CRC as the real
+// ROM would (a bad CRC does not boot). The emulation starts when the first
+// client connects and pauses while no client is connected.
+// Link: bytes from the client go into UART0's receive FIFO while it has
+// room (as fast as the firmware takes them: the baud rate is not modelled);
+// what the firmware sends goes to the client.
+// Panel: every SPI frame completes after its bit count of SCK periods at
+// the programmed SCK rate (timed mode; --instant-spi completes at once). DC
+// is sampled when the frame starts and again when it completes, and a
+// change in between, or a frame with CS high, fails the run - the races a
+// real panel would show as garbage. With --spi-log the frames (and RESET
+// edges) are recorded for spi_decode, the virtual panel decoder.
+// Any emulator warning or error (an unmapped or unimplemented register, an
+// unaligned access) fails the run, and so does the firmware's fault marker
+// (WATCHDOG_SCRATCH0 = 0x5CA1F0xx).
+// Exit status: 0 after a closed link (or SIGTERM), 3 on an emulator
+// warning, 4 on a firmware fault, 5 on an SPI protocol error, 124 after the
+// timeout, 2 on bad arguments or an image the bootrom would refuse.
+import fs from 'node:fs';
+import net from 'node:net';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+
+function usage(msg) {
+    process.stderr.write(`rp2040: ${msg}\n`);
+    process.exit(2);
+}
+
+const opt = { port: 4444, host: '127.0.0.1', keep: false, timeout: 0, spiLog: null, dc: 8, cs: 9,
+              rst: 12, instantSpi: false, modules: null, bootrom: null, image: null };
+const argv = process.argv.slice(2);
+for (let i = 0; i < argv.length; i++) {
+    const a = argv[i];
+    const val = () => {
+        if (i + 1 >= argv.length) usage(`${a} needs a value`);
+        return argv[++i];
+    };
+    if (a === '--port') opt.port = Number(val());
+    else if (a === '--host') opt.host = val();
+    else if (a === '--keep') opt.keep = true;
+    else if (a === '--timeout') opt.timeout = Number(val());
+    else if (a === '--spi-log') opt.spiLog = val();
+    else if (a === '--dc') opt.dc = Number(val());
+    else if (a === '--cs') opt.cs = Number(val());
+    else if (a === '--rst') opt.rst = Number(val());
+    else if (a === '--instant-spi') opt.instantSpi = true;
+    else if (a === '--modules') opt.modules = val();
+    else if (a === '--bootrom') opt.bootrom = val();
+    else if (a.startsWith('-')) usage(`unknown option ${a}`);
+    else opt.image = a;
+}
+if (!opt.image || !opt.modules || !opt.bootrom) usage('need --modules DIR --bootrom FILE firmware.bin');
+
+let rp;
+try {
+    rp = await import(pathToFileURL(path.join(opt.modules, 'rp2040js', 'dist', 'esm', 'index.js')));
+} catch (e) {
+    usage(`cannot load rp2040js from ${opt.modules} (make rp2040-emulator): ${e.message}`);
+}
+
+// ---- the image, checked as the bootrom checks it ----
+
+function crc32Mpeg2(bytes) {
+    let crc = 0xffffffff;
+    for (const b of bytes) {
+        crc ^= b << 24;
+        for (let k = 0; k < 8; k++) {
+            crc = crc & 0x80000000 ? (crc << 1) ^ 0x04c11db7 : crc << 1;
+        }
+    }
+    return crc >>> 0;
+}
+
+let image, rom;
+try {
+    image = fs.readFileSync(opt.image);
+    rom = fs.readFileSync(opt.bootrom);
+} catch (e) {
+    usage(e.message);
+}
+if (image.length < 256) usage(`${opt.image}: shorter than the 256-byte boot block`);
+const want = image.readUInt32LE(252), got = crc32Mpeg2(image.subarray(0, 252));
+if (want !== got) {
+    usage(`${opt.image}: boot block CRC ${want.toString(16)} != ${got.toString(16)}: ` +
+          'the bootrom would not start this image (uf2.py sets it)');
+}
+
+// ---- the chip ----
+
+class Failure extends Error {
+    constructor(status, msg) {
+        super(msg);
+        this.status = status;
+    }
+}
+
+const mcu = new rp.RP2040();
+mcu.logger = {
+    debug() {},
+    info() {},
+    warn(c, m) { throw new Failure(3, `emulator warning [${c}] ${m}`); },
+    error(c, m) { throw new Failure(3, `emulator error [${c}] ${m}`); },
+};
+const romWords = new Uint32Array(Math.ceil(rom.length / 4));
+new Uint8Array(romWords.buffer).set(rom);
+mcu.loadBootrom(romWords); // resets the chip, which wipes flash: load flash after
+mcu.flash.set(image, 0);
+mcu.core.reset();
+
+let failure = null;
+function fail(status, msg) {
+    if (!failure) failure = new Failure(status, msg);
+}
+
+const watchdog = mcu.peripherals[0x40058];
+const wdWrite = watchdog.writeUint32.bind(watchdog);
+watchdog.writeUint32 = (offset, value) => {
+    if (offset === 0x0c && (value >>> 12) === 0x5ca1f) {
+        fail(4, `firmware fault (exception ${value & 0xfff}) at cycle ${mcu.core.cycles}`);
+    }
+    wdWrite(offset, value);
+};
+
+// ---- SPI: timed frames, DC/CS checks, the log ----
+
+// The log: a growing byte buffer.
+let logBuf = new Uint8Array(1 << 20), logLen = 0;
+const spiLog = {
+    push(...bytes) {
+        if (logLen + bytes.length > logBuf.length) {
+            const bigger = new Uint8Array(logBuf.length * 2);
+            bigger.set(logBuf.subarray(0, logLen));
+            logBuf = bigger;
+        }
+        for (const b of bytes) logBuf[logLen++] = b;
+    },
+};
+let spiFrames = 0;
+let lastNs = 0;
+// Whole milliseconds of emulated time since the last record (the decoder
+// checks the panel's reset and sleep-out waits).
+function markTime() {
+    let ms = Math.floor((mcu.clock.nanos - lastNs) / 1e6);
+    while (ms > 0) {
+        const n = Math.min(ms, 65535);
+        spiLog.push(0x40, n & 0xff, n >> 8);
+        ms -= n;
+        lastNs += n * 1e6;
+    }
+}
+const pin = (n) => (n >= 0 ? mcu.gpio[n].outputValue : true);
+if (opt.rst >= 0) {
+    mcu.gpio[opt.rst].addListener(() => {
+        if (opt.spiLog) {
+            markTime();
+            spiLog.push(0x80 | (pin(opt.rst) ? 1 : 0));
+        }
+    });
+}
+for (const spi of mcu.spi) {
+    const pending = { value: 0, bits: 8, dc: false };
+    const finish = () => {
+        const dc = pin(opt.dc);
+        if (dc !== pending.dc) fail(5, `SPI: DC changed while a frame was on the wire (frame ${spiFrames})`);
+        if (opt.cs >= 0 && pin(opt.cs)) {
+            fail(5, `SPI: CS went high while a frame was on the wire (frame ${spiFrames})`);
+        }
+        spiFrames++;
+        if (opt.spiLog) {
+            markTime();
+            if (pending.bits === 16) spiLog.push(0x02 | (dc ? 1 : 0), pending.value >> 8, pending.value & 0xff);
+            else if (pending.bits === 8) spiLog.push(dc ? 1 : 0, pending.value & 0xff);
+            else fail(5, `SPI: ${pending.bits}-bit frame (the panel takes 8 or 16)`);
+        }
+        spi.completeTransmit(0);
+    };
+    const alarm = mcu.clock.createAlarm(finish);
+    spi.onTransmit = (value) => {
+        pending.value = value;
+        pending.bits = spi.dataBits;
+        pending.dc = pin(opt.dc);
+        if (opt.cs >= 0 && pin(opt.cs)) fail(5, `SPI: frame sent with CS high (frame ${spiFrames})`);
+        const hz = spi.clockFrequency;
+        if (!hz) fail(5, 'SPI: frame sent with no clock divider set');
+        if (opt.instantSpi || !hz) finish();
+        else alarm.schedule((pending.bits * 1e9) / hz);
+    };
+}
+
+// ---- UART0 <-> TCP ----
+
+const uart = mcu.uart[0];
+let rxQueue = [];
+let txBuf = [];
+uart.onByte = (b) => txBuf.push(b);
+let baudReported = 0;
+uart.onBaudRateChange = (baud) => { baudReported = baud; };
+
+function feed() {
+    while (rxQueue.length && !(uart.flags & (1 << 6))) {
+        uart.feedByte(rxQueue.shift());
+    }
+}
+
+let client = null;
+let running = false;
+let booted = false;
+
+function runSlice() {
+    const { core, clock } = mcu;
+    for (let chunk = 0; chunk < 100 && !failure; chunk++) {
+        feed();
+        for (let i = 0; i < 2000; i++) {
+            if (core.waiting) {
+                const n = clock.nanosToNextAlarm;
+                clock.tick(n > 0 && Number.isFinite(n) ? n : 1000);
+            } else {
+                const cycles = core.executeInstruction();
+                clock.tick((cycles * 1e9) / mcu.clkSys);
+            }
+        }
+    }
+}
+
+function flushTx() {
+    if (txBuf.length && client) client.write(Buffer.from(txBuf));
+    txBuf = [];
+}
+
+function writeSpiLog() {
+    if (opt.spiLog) fs.writeFileSync(opt.spiLog, logBuf.subarray(0, logLen));
+}
+
+let reported = false;
+function reportClocks() {
+    if (reported || mcu.core.cycles < 5e6) return;
+    reported = true;
+    process.stderr.write(`rp2040: clk_sys ${mcu.clkSys} Hz, clk_peri ${mcu.clkPeri} Hz, ` +
+                         `UART0 ${baudReported} baud\n`);
+}
+
+function finish(status, why) {
+    writeSpiLog();
+    process.stderr.write(`rp2040: stopped (${why}) after ${mcu.core.cycles} cycles, ` +
+                         `${spiFrames} SPI frames\n`);
+    process.exit(status);
+}
+
+function loop() {
+    if (!running) return;
+    try {
+        runSlice();
+    } catch (e) {
+        if (e instanceof Failure) failure = e;
+        else failure = new Failure(3, `emulator: ${e.stack || e}`);
+    }
+    flushTx();
+    reportClocks();
+    if (failure) {
+        process.stderr.write(`rp2040: ${failure.message}\n`);
+        if (client) client.destroy();
+        finish(failure.status, 'failure');
+    }
+    setImmediate(loop);
+}
+
+const server = net.createServer((sock) => {
+    if (client) {
+        sock.end();
+        return;
+    }
+    client = sock;
+    sock.setNoDelay(true);
+    sock.on('data', (d) => { for (const b of d) rxQueue.push(b); });
+    const gone = () => {
+        if (client !== sock) return;
+        client = null;
+        running = false;
+        rxQueue = [];
+        writeSpiLog();
+        if (!opt.keep) {
+            server.close();
+            finish(0, 'link closed');
+        }
+    };
+    sock.on('close', gone);
+    sock.on('error', gone);
+    if (!booted) {
+        booted = true;
+        process.stderr.write(`rp2040: booting ${opt.image} (${image.length} bytes of flash)\n`);
+    }
+    running = true;
+    setImmediate(loop);
+});
+server.on('error', (e) => usage(`cannot listen on ${opt.host}:${opt.port}: ${e.message}`));
+server.listen(opt.port, opt.host, () => {
+    process.stderr.write(`rp2040: link on socket://${opt.host}:${opt.port}\n`);
+});
+if (opt.timeout > 0) {
+    setTimeout(() => finish(124, 'timeout'), opt.timeout * 1000).unref();
+}
+process.on('SIGTERM', () => finish(0, 'SIGTERM'));
+process.on('SIGINT', () => finish(130, 'interrupt'));

@@ -1,0 +1,104 @@
+"""The real rp2040-pico firmware (Cortex-M0+, bare metal) under the rp2040js
+emulator, driven by the real host CLI over socket:// (UART0 bridged by
+firmware/boards/rp2040-pico/runner.mjs). Every scene in scenes/ is uploaded
+and captured at 96x96 (a reduced size: the emulator runs some 40 M
+instructions a second) and must be bit-identical to the simulator's RGB565
+render of the same blob. The SPI stream the firmware sends to the panel
+(DMA, 16-bit frames, each frame taking its SCK periods: timed mode) is
+recorded and decoded by the virtual panel decoder on the host: the glass must
+show the same picture. Emulator warnings and firmware faults end the runner
+with a failing status, which the fixture checks."""
+from __future__ import annotations
+
+import re
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from qemu_helpers import cli as _cli
+from qemu_helpers import rgb as _rgb
+from rp2040_helpers import DECODE, build, emulator
+
+from conftest import SCENES
+
+SIZE = 96
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path, Path]]:
+    build("fw-rp2040-pico", "rp2040-emulator")
+    tmp = tmp_path_factory.mktemp("rp2040")
+    log, spi = tmp / "runner.log", tmp / "spi.log"
+    with emulator(log, "--spi-log", str(spi)) as (url, proc):
+        yield url, log, spi
+        assert proc.poll() is None, "the runner stopped: " + log.read_text()
+    text = log.read_text()
+    assert "emulator warning" not in text and "fault" not in text and "SPI:" not in text, text
+
+
+def test_info_and_clocks(board: tuple[str, Path, Path]) -> None:
+    url, log, _ = board
+    out = _cli("info", "--port", url)
+    assert "board: rp2040-pico" in out
+    assert "panel: 240 x 240" in out
+    assert "instruction-count" not in out  # it counts cycles, not instructions
+    # The emulator derives the clocks from the firmware's XOSC/PLL/divider
+    # settings: 125 MHz and 115200 baud (within the PL011 divider's 0.01%).
+    m = re.search(r"clk_sys (\d+) Hz, clk_peri (\d+) Hz, UART0 (\d+) baud", log.read_text())
+    assert m, log.read_text()
+    assert int(m.group(1)) == 125_000_000 and int(m.group(2)) == 125_000_000
+    assert abs(int(m.group(3)) - 115200) < 115200 * 1e-3
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
+def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path, Path], sim: Path,
+                                                   tmp_path: Path, scene: Path) -> None:
+    url, _, _ = board
+    blob = tmp_path / "scene.srb"
+    _cli("compile", str(scene), "-o", str(blob))
+    _cli("upload", str(scene), "--port", url, "--no-progress")
+    frame = tmp_path / "device.png"
+    _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
+         "--no-progress")
+    ref = tmp_path / "sim.png"
+    subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
+                    str(SIZE), "-o", str(ref)], check=True)
+    d, s = _rgb(frame), _rgb(ref)
+    assert d.shape == s.shape == (SIZE, SIZE, 3)
+    assert s.std() > 5, "the reference is flat; the comparison would prove nothing"
+    bad = int((d != s).any(axis=2).sum())
+    assert bad == 0, f"{scene.name}: {bad} of {SIZE * SIZE} pixels differ between RP2040 and sim"
+    stats = _cli("stats", "--port", url)
+    m = re.search(r"^cycles per pixel: ([0-9.]+)$", stats, re.MULTILINE)
+    assert m and float(m.group(1)) > 50, stats
+    assert f"frame: {SIZE} x {SIZE}" in stats
+
+
+def test_glass_from_the_spi_stream_is_the_render(board: tuple[str, Path, Path], sim: Path,
+                                                 tmp_path: Path) -> None:
+    from scanray.device_commands import rgb565_to_rgb888
+    url, _, spi = board
+    scene = next(s for s in SCENES if s.stem == "classic")
+    blob = tmp_path / "scene.srb"
+    _cli("compile", str(scene), "-o", str(blob))
+    _cli("upload", str(scene), "--port", url, "--no-progress")
+    _cli("capture", "--port", url, "-o", str(tmp_path / "device.png"), "--width", str(SIZE),
+         "--height", str(SIZE), "--show", "--no-progress")
+    # The runner writes the log when a client leaves: it now holds the boot
+    # (reset, init sequence) and every frame shown since.
+    glass = tmp_path / "glass.raw"
+    r = subprocess.run([str(DECODE), "st7789-240x240", "0", str(spi), str(glass), str(SIZE),
+                        str(SIZE)], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    raw = glass.read_bytes()
+    rows = [raw[y * SIZE * 2:(y + 1) * SIZE * 2] for y in range(SIZE)]
+    g = rgb565_to_rgb888(rows, SIZE)
+    ref = tmp_path / "sim.png"
+    subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
+                    str(SIZE), "-o", str(ref)], check=True)
+    s = _rgb(ref)
+    assert s.std() > 5
+    bad = int((np.asarray(g) != s).any(axis=2).sum())
+    assert bad == 0, f"{bad} of {SIZE * SIZE} glass pixels differ from the render"
