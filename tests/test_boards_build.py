@@ -139,6 +139,7 @@ def _symbols(elf: Path) -> dict[str, int]:
     ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024), 16384),
     ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 16384),
     ("lm3s6965evb", (0x00000000, 256 * 1024), (0x20000000, 64 * 1024), 8192),
+    ("rp2040-pico", (0x10000000, 2 * 1024 * 1024), (0x20000000, 256 * 1024), 16384),
 ])
 def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
                                          ram: tuple[int, int], capacity: int,
@@ -147,7 +148,8 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     _make(f"fw-{board}")
     elf = FW / board / "firmware.elf"
     sec = _sections(elf)
-    text = sec[".text"][0] + sec.get(".ARM.exidx", (0, 0))[0] + sec[".data"][0]
+    boot = sec.get(".sr_boot", (0, 0))[0]  # a boot block before the vector table
+    text = boot + sec[".text"][0] + sec.get(".ARM.exidx", (0, 0))[0] + sec[".data"][0]
     ram_used = sec[".data"][0] + sec[".bss"][0] + sec[".stack"][0] + sec.get(".vpanel", (0, 0))[0]
     assert text <= flash[1], f"{board}: {text} bytes of flash > {flash[1]}"
     assert ram_used <= ram[1], f"{board}: {ram_used} bytes of RAM > {ram[1]}"
@@ -155,7 +157,7 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     floats = sorted(s for s in syms if re.match(r"__aeabi_[fd]|__(add|sub|mul|div)[sd]f3", s))
     assert not floats, f"{board}: soft-float helpers linked: {floats}"
     blob = (FW / board / "firmware.bin").read_bytes()
-    sp, reset = struct.unpack_from("<II", blob)
+    sp, reset = struct.unpack_from("<II", blob, boot)
     assert ram[0] < sp <= ram[0] + ram[1] and sp == syms["_estack"]
     assert reset & 1 and flash[0] <= (reset & ~1) < flash[0] + text
     assert (reset & ~1) == syms["Reset_Handler"]

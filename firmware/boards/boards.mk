@@ -12,8 +12,14 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU_ARM ?= qemu-system-arm
 FW      := $(BUILD)/fw
-# Every folder with a board.mk is a board.
+# Every folder with a board.mk is a board. Each board.mk declares its facts
+#   BOARD_KIND.NAME := bare-metal | native
+#   BOARD_CPU.NAME  := the -mcpu of a bare-metal board
+#   BOARD_CI.NAME   := what CI does with it: run-qemu | run-emulator | build
+# and the lists below are derived from them (at recipe time, once every
+# board.mk has been read). A bare-metal board's memory is its linker script.
 BOARDS_ALL := $(sort $(patsubst firmware/boards/%/board.mk,%,$(wildcard firmware/boards/*/board.mk)))
+BOARDS_BARE = $(foreach b,$(BOARDS_ALL),$(if $(filter bare-metal,$(BOARD_KIND.$(b))),$(b)))
 HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
 
@@ -23,8 +29,12 @@ endif
 
 firmware: fw-$(BOARD) ## build the firmware for BOARD=NAME, a folder of firmware/boards (default mps2-an385)
 
-size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
-	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)
+size: ## print flash and RAM (static and worst-case stack) of each bare-metal board image
+	@$(if $(HAVE_ARM_CC),$(MAKE) --no-print-directory $(addprefix fw-,$(BOARDS_BARE)))
+	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),$(BOARDS_BARE),--no-arm)
+
+board-facts: ## one line per board: name, kind, CPU, what CI does with it
+	@$(foreach b,$(BOARDS_ALL),echo "$(b) $(or $(BOARD_KIND.$(b)),?) $(or $(BOARD_CPU.$(b)),-) $(or $(BOARD_CI.$(b)),build)";)
 
 qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444) until the link closes (KEEP=1: serve client after client)
 	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(if $(KEEP),--keep) $(FW)/mps2-an385/firmware.elf
@@ -38,7 +48,7 @@ bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions per pixel per 
 	else $(VPY) firmware/boards/bench.py; fi
 
 BENCH_TARGETS += size bench-boards
-.PHONY: firmware size qemu flash bench-boards
+.PHONY: firmware size qemu flash bench-boards board-facts
 
 # One bare-metal image is built by a sub-make of firmware/boards/fw.mk,
 # which includes the portable modules itself (the top Makefile reads the

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """`make size`: flash and RAM of each board image, and its worst-case stack.
 
-Flash = .text + .ARM.exidx + .data (initial values). Static RAM = .data +
+Flash = boot block + .text + .ARM.exidx + .data (initial values); the chip's
+flash and RAM come from the board's linker script (the map file). Static RAM = .data +
 .bss; the scene memory inside it (the app's two scene arenas and its upload
 staging buffer) is read from the image's .sr_info facts, and "RAM beyond the
 scenes" is static RAM - scene memory + the reserved stack (which must hold
@@ -34,9 +35,16 @@ FLASH_TARGET = 48 * 1024
 RAM_TARGET = 8 * 1024
 ROOTS = ("Reset_Handler",)
 ISRS = ("fault_handler", "systick_handler")
-CHIPS = {"lm3s6965evb": (256 * 1024, 64 * 1024),
-         "mps2-an385": (4 * 1024 * 1024, 4 * 1024 * 1024),
-         "stm32f411-blackpill": (512 * 1024, 128 * 1024)}
+MEMORY = re.compile(r"^(FLASH|RAM)\s+0x[0-9a-fA-F]+\s+0x([0-9a-fA-F]+)", re.M)
+
+
+def chip(elf: Path) -> tuple[int, int]:
+    """The chip's flash and RAM, as the board's linker script gave them (the
+    map file's memory configuration), so no list of boards is kept here."""
+    found = dict(MEMORY.findall(elf.with_suffix(".map").read_text()))
+    if set(found) != {"FLASH", "RAM"}:
+        raise SystemExit(f"size: {elf.with_suffix('.map')}: no FLASH and RAM regions")
+    return int(found["FLASH"], 16), int(found["RAM"], 16)
 
 
 def sections(elf: Path) -> dict[str, int]:
@@ -147,13 +155,13 @@ def report(build: Path, board: str, verbose: bool) -> bool:
         return False
     s = sections(elf)
     arena, staging, gram = facts(elf)
-    flash = s.get(".text", 0) + s.get(".ARM.exidx", 0) + s.get(".data", 0)
+    flash = s.get(".sr_boot", 0) + s.get(".text", 0) + s.get(".ARM.exidx", 0) + s.get(".data", 0)
     static = s.get(".data", 0) + s.get(".bss", 0)
     scenes = arena + staging
     stack, path, notes = worst_stack(build / board / "obj", elf)
     reserved = s.get(".stack", 0)
     beyond = static - scenes + reserved
-    chip_flash, chip_ram = CHIPS[board]
+    chip_flash, chip_ram = chip(elf)
     ram_total = static + s.get(".stack", 0) + s.get(".vpanel", 0)
     ok = flash <= FLASH_TARGET and beyond <= RAM_TARGET and flash <= chip_flash and \
         ram_total <= chip_ram and stack <= s.get(".stack", 0)
@@ -183,12 +191,14 @@ def main() -> int:
     ap.add_argument("--build", type=Path, default=Path("build/fw"))
     ap.add_argument("--no-arm", action="store_true", help="arm-none-eabi-gcc is missing")
     ap.add_argument("-v", "--verbose", action="store_true", help="print the deepest call path")
-    ap.add_argument("boards", nargs="*", default=sorted(CHIPS))
+    ap.add_argument("boards", nargs="*",
+                    help="bare-metal boards (default: every image under --build)")
     args = ap.parse_args()
     if args.no_arm:
         print("size: arm-none-eabi-gcc not found, no bare-metal image to measure")
         return 0
-    ok = all([report(args.build, b, args.verbose) for b in args.boards])
+    boards = args.boards or sorted(p.parent.name for p in args.build.glob("*/firmware.elf"))
+    ok = all([report(args.build, b, args.verbose) for b in boards])
     lx = args.build / "linux-spidev" / "scanray-spidev"
     if lx.exists():
         out = subprocess.run(["size", str(lx)], capture_output=True, text=True).stdout.split()

@@ -7,12 +7,10 @@
  */
 #include <stdint.h>
 #include "cortexm.h"
+#include "sr_board.h"
 
 extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sstack, _estack;
 
-int main(void);
-void sr_board_fault(uint32_t exception);
-void sr_board_irq(uint32_t irq);
 void Reset_Handler(void);
 
 #define STACK_PAINT 0xC0FFEE11u
@@ -55,7 +53,6 @@ void Reset_Handler(void)
 }
 
 /* Bytes of stack ever used (from the paint left untouched). */
-uint32_t sr_stack_high_water(void);
 uint32_t sr_stack_high_water(void)
 {
     uintptr_t p = (uintptr_t)&_sstack, top = (uintptr_t)&_estack;

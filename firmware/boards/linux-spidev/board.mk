@@ -3,6 +3,8 @@
 # GPIOD_API picks the libgpiod C API (default: pkg-config's libgpiod major
 # version); GPIOD_CFLAGS / GPIOD_LIBS override where it comes from.
 include firmware/boards/boards.mk
+BOARD_KIND.linux-spidev := native
+BOARD_CI.linux-spidev := build
 
 LX_DIR     := firmware/boards/linux-spidev
 GPIOD_API  ?= $(firstword $(subst ., ,$(shell pkg-config --modversion libgpiod 2>/dev/null)) 1)

@@ -15,6 +15,7 @@
 #include <stdint.h>
 
 #include "cortexm.h"
+#include "sr_board.h"
 #include "semihost.h"
 #include "sr_app.h"
 #include "sr_panel.h"
@@ -48,14 +49,12 @@
 #define GPIOC_DEN  SR_REG(0x4000651Cu)
 #define PIN_DC 0x80u /* C7 */
 
-void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
 {
     sr_sh_put_dec("scanray: fault, exception ", exception);
     sr_sh_exit(0);
 }
 
-void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
     sr_sh_put_dec("scanray: unexpected interrupt ", irq);
@@ -183,9 +182,7 @@ static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
 static const sr_board_info_t info = { "lm3s6965evb", NULL, 0u, 0u };
 static sr_app_t app;
 
-__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
-    0x53524946u, (uint32_t)sizeof app.arena, (uint32_t)sizeof app.staging, 0u
-};
+SR_BOARD_SIZE_FACTS(sizeof app.arena, sizeof app.staging, 0u);
 
 int main(void)
 {

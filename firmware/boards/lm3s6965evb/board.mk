@@ -4,6 +4,9 @@
 #   make firmware BOARD=lm3s6965evb
 #   make qemu-oled PORT=4444
 include firmware/boards/boards.mk
+BOARD_KIND.lm3s6965evb := bare-metal
+BOARD_CPU.lm3s6965evb := cortex-m3
+BOARD_CI.lm3s6965evb := run-qemu
 
 fw-lm3s6965evb: $(BUILD)/sim/demo_blob.c
 	@$(call fw_make,lm3s6965evb)

@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "cortexm.h"
+#include "sr_board.h"
 #include "semihost.h"
 #include "sr_app.h"
 #include "sr_panel.h"
@@ -42,14 +43,12 @@
 #define UART_CTRL_TXEN 0x1u
 #define UART_CTRL_RXEN 0x2u
 
-void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
 {
     sr_sh_put_dec("scanray: fault, exception ", exception);
     sr_sh_exit(0);
 }
 
-void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
     sr_sh_put_dec("scanray: unexpected interrupt ", irq);
@@ -138,15 +137,7 @@ static const sr_board_info_t info = { "mps2-an385", counter, 1u, INSTR_PER_TICK 
 
 static sr_app_t app;
 
-/* Facts for `make size` (section .sr_info is not loaded). */
-__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
-    0x53524946u, /* "SRIF" */
-    (uint32_t)sizeof app.arena,
-    (uint32_t)sizeof app.staging,
-    (uint32_t)sizeof gram
-};
-
-uint32_t sr_stack_high_water(void);
+SR_BOARD_SIZE_FACTS(sizeof app.arena, sizeof app.staging, sizeof gram);
 
 int main(void)
 {

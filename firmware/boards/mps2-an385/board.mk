@@ -2,6 +2,9 @@
 #   make firmware BOARD=mps2-an385 [PANEL=st7789-240x240] [ROTATION=0]
 #   make qemu PORT=4444
 include firmware/boards/boards.mk
+BOARD_KIND.mps2-an385 := bare-metal
+BOARD_CPU.mps2-an385 := cortex-m3
+BOARD_CI.mps2-an385 := run-qemu
 
 MPS2_ELF := $(FW)/mps2-an385/firmware.elf
 

@@ -8,9 +8,8 @@
  */
 #include <stdint.h>
 #include "cortexm.h"
+#include "sr_board.h"
 
-void sr_board_fault(uint32_t exception);
-void sr_board_irq(uint32_t irq);
 void sr_board_fault(uint32_t exception) { (void)exception; for (;;) { } }
 void sr_board_irq(uint32_t irq) { (void)irq; }
 

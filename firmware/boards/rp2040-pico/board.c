@@ -21,6 +21,7 @@
 #include <stdint.h>
 
 #include "cortexm.h"
+#include "sr_board.h"
 #include "sr_app.h"
 #include "sr_panel.h"
 
@@ -254,7 +255,6 @@ static uint32_t counter_cycles(void)
 
 /* ---- faults ---- */
 
-void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
 {
     sr_irq_disable();
@@ -286,7 +286,6 @@ void sr_assert_fail(const char *file, int line)
 static volatile uint8_t rx_ring[RX_SIZE];
 static volatile uint32_t rx_head, rx_tail;
 
-void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
     if (irq == UART0_IRQ) {
@@ -501,9 +500,7 @@ static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
 static const sr_board_info_t info = { "rp2040-pico", counter_cycles, 2u, 1u };
 static sr_app_t app;
 
-__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
-    0x53524946u, (uint32_t)sizeof app.arena, (uint32_t)sizeof app.staging, 0u
-};
+SR_BOARD_SIZE_FACTS(sizeof app.arena, sizeof app.staging, 0u);
 
 int main(void)
 {

@@ -7,6 +7,9 @@
 #   make emulate BOARD=rp2040-pico PORT=4444   (the image under rp2040js)
 # Built and run under the emulator in CI; not run on a real Pico.
 include firmware/boards/boards.mk
+BOARD_KIND.rp2040-pico := bare-metal
+BOARD_CPU.rp2040-pico := cortex-m0plus
+BOARD_CI.rp2040-pico := run-emulator
 
 RP_DIR  := firmware/boards/rp2040-pico
 RP_OUT  := $(FW)/rp2040-pico

@@ -17,6 +17,7 @@
 #include <stdint.h>
 
 #include "cortexm.h"
+#include "sr_board.h"
 #include "sr_app.h"
 #include "sr_panel.h"
 
@@ -156,7 +157,6 @@ static uint32_t counter_us(void)
 
 /* ---- fault reporting: the LED blinks ---- */
 
-void sr_board_fault(uint32_t exception);
 void sr_board_fault(uint32_t exception)
 {
     (void)exception;
@@ -186,7 +186,6 @@ void sr_assert_fail(const char *file, int line)
 static volatile uint8_t rx_ring[RX_SIZE];
 static volatile uint32_t rx_head, rx_tail;
 
-void sr_board_irq(uint32_t irq);
 void sr_board_irq(uint32_t irq)
 {
     if (irq == USART1_IRQ) {
@@ -396,9 +395,7 @@ static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
 static const sr_board_info_t info = { "stm32f411-blackpill", counter_us, 0u, 1u };
 static sr_app_t app;
 
-__attribute__((section(".sr_info"), used)) static const uint32_t size_facts[4] = {
-    0x53524946u, (uint32_t)sizeof app.arena, (uint32_t)sizeof app.staging, 0u
-};
+SR_BOARD_SIZE_FACTS(sizeof app.arena, sizeof app.staging, 0u);
 
 int main(void)
 {

@@ -4,6 +4,9 @@
 #   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash]
 # Built (and size-checked) in CI; flashing and running need the board.
 include firmware/boards/boards.mk
+BOARD_KIND.stm32f411-blackpill := bare-metal
+BOARD_CPU.stm32f411-blackpill := cortex-m4
+BOARD_CI.stm32f411-blackpill := build
 
 F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
