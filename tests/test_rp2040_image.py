@@ -70,10 +70,10 @@ def test_uf2_tool_refuses_a_short_image(tmp_path: Path) -> None:
     assert not (tmp_path / "x.uf2").exists()
 
 
-def _run(image: Path, seconds: float = 60) -> subprocess.CompletedProcess:
+def _run(image: Path, *options: str, seconds: float = 60) -> subprocess.CompletedProcess:
     """The runner on image with one client connected until it ends."""
     port = free_port()
-    proc = subprocess.Popen(runner_command(image, port, "--timeout", str(seconds)),
+    proc = subprocess.Popen(runner_command(image, port, "--timeout", str(seconds), *options),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         for _ in range(200):
@@ -142,3 +142,62 @@ def test_the_fault_marker_fails_the_run(tmp_path: Path, exception: int) -> None:
                                   "str r1, [r0]")
     r = _run(image)
     assert r.returncode == 4 and f"firmware fault (exception {exception})" in r.stdout, r.stdout
+
+
+# GP8 (DC) and GP9 (CS) as SIO outputs, both low; SPI1 (the default pack's)
+# in 8-bit mode 3 at clk_peri / 2; one command byte; then DC goes high -
+# at once (racy) or after BSY clears (right) - and, 100 loops later, the
+# fault marker with exception 7 ends the run.
+_SPI_PROLOGUE = """
+ldr r0, =0x40014044
+movs r1, #5
+str r1, [r0]
+str r1, [r0, #8]
+ldr r0, =0xd0000000
+ldr r1, =0x300
+str r1, [r0, #0x24]
+str r1, [r0, #0x18]
+ldr r2, =0x40040000
+movs r3, #2
+str r3, [r2, #0x10]
+movs r3, #0xc7
+str r3, [r2, #0]
+movs r3, #2
+str r3, [r2, #4]
+movs r3, #0x2a
+str r3, [r2, #8]
+"""
+_WAIT_BSY = """
+2: ldr r3, [r2, #0xc]
+movs r4, #0x10
+tst r3, r4
+bne 2b
+"""
+_DC_HIGH_AND_END = """
+ldr r1, =0x100
+str r1, [r0, #0x14]
+movs r5, #100
+3: subs r5, #1
+bne 3b
+ldr r0, =0x4005800c
+ldr r1, =0x5ca1f007
+str r1, [r0]
+"""
+
+
+@pytest.mark.parametrize("wait_bsy, instant, status", [
+    (False, False, 5),  # the race, caught in timed mode
+    (True, False, 4),   # done right: no SPI error, the run ends at the marker
+    (False, True, 4),   # instant SPI cannot see the race: why the tests use timed mode
+])
+def test_timed_spi_catches_dc_changing_mid_frame(tmp_path: Path, wait_bsy: bool, instant: bool,
+                                                 status: int) -> None:
+    build("rp2040-emulator")
+    image = _tiny_image(tmp_path, _SPI_PROLOGUE + (_WAIT_BSY if wait_bsy else "") +
+                        _DC_HIGH_AND_END)
+    r = _run(image, *(["--instant-spi"] if instant else []))
+    assert r.returncode == status, r.stdout
+    if status == 5:
+        assert "DC changed while a frame was on the wire" in r.stdout
+    else:
+        assert "firmware fault (exception 7)" in r.stdout and "SPI:" not in r.stdout
