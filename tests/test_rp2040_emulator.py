@@ -24,6 +24,9 @@ from rp2040_helpers import DECODE, build, emulator
 from conftest import SCENES
 
 SIZE = 96
+# A row of a heavy scene is a few million emulated cycles: on a loaded
+# machine that can pass the host's default 2 s silence limit.
+SLOW = ("--timeout", "10")
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +64,7 @@ def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path, Path]
     _cli("upload", str(scene), "--port", url, "--no-progress")
     frame = tmp_path / "device.png"
     _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
-         "--no-progress")
+         "--no-progress", *SLOW)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
@@ -85,7 +88,7 @@ def test_glass_from_the_spi_stream_is_the_render(board: tuple[str, Path, Path], 
     _cli("compile", str(scene), "-o", str(blob))
     _cli("upload", str(scene), "--port", url, "--no-progress")
     _cli("capture", "--port", url, "-o", str(tmp_path / "device.png"), "--width", str(SIZE),
-         "--height", str(SIZE), "--show", "--no-progress")
+         "--height", str(SIZE), "--show", "--no-progress", *SLOW)
     # The runner writes the log when a client leaves: it now holds the boot
     # (reset, init sequence) and every frame shown since.
     glass = tmp_path / "glass.raw"

@@ -11,7 +11,14 @@ from the bytes the driver sends (sr_mipi_frame_bytes: 2 bytes a pixel plus
 11 window bytes a frame) at stated SPI clocks, with the render time of a
 100 MHz Cortex-M at one instruction a cycle (a lower bound).
 
-    bench.py [--size 240] [--scenes scenes/*.toml]
+The RP2040 column: Cortex-M0+ cycles per pixel from the rp2040-pico
+firmware's STATS (SysTick at the core clock) under the rp2040js emulator,
+whose cycle model takes the ARMv6-M instruction timings and no wait states
+(no XIP cache misses, no bus contention), and the render time of a
+240x240 frame at 125 MHz from it. Skipped, with the reason, when Node or
+the emulator is missing.
+
+    bench.py [--size 240] [--scenes scenes/*.toml] [--no-rp2040]
 """
 from __future__ import annotations
 
@@ -23,6 +30,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,6 +39,10 @@ SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 SIM = ROOT / "build" / "sim" / "scanray-sim"
 ELF = ROOT / "build" / "fw" / "mps2-an385" / "firmware.elf"
 RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
+RP_OUT = ROOT / "build" / "fw" / "rp2040-pico"
+RP_MODULES = ROOT / "build" / "rp2040-node" / "node_modules"
+RP_RUNNER = ROOT / "firmware" / "boards" / "rp2040-pico" / "runner.mjs"
+RP_HZ = 125e6
 TARGETS = {"classic": 2500, "raycast": 300}
 CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
           ("linux-spidev default cap", 32e6),
@@ -37,7 +50,7 @@ CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
 
 
 def cli(*args: str) -> str:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=300,
+    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=1800,
                        check=False)
     if r.returncode:
         raise SystemExit(f"bench: scanray {' '.join(args)}: {r.stderr.strip()}")
@@ -68,27 +81,71 @@ def host_ns_per_pixel(blob: Path, size: int, out: Path) -> float:
     return max(0.0, best(size) - best(1)) / (size * size) * 1e9
 
 
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def serving(cmd: list[str], what: str) -> Iterator[None]:
+    """A runner (QEMU's or the emulator's) that prints "link on socket://"
+    when it listens; stopped when the block ends."""
+    log = tempfile.NamedTemporaryFile("w+", suffix=".log")
+    proc = subprocess.Popen(cmd, stdout=log, stderr=log)
+    try:
+        deadline = time.monotonic() + 20
+        while "link on socket://" not in Path(log.name).read_text():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit(f"bench: {what} did not start:\n" + Path(log.name).read_text())
+            time.sleep(0.05)
+        yield
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def rp2040_cycles(url: str, scenes: list[Path], size: int) -> dict[str, float]:
+    """Cycles per pixel of each scene on the emulated RP2040 (STATS)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for scene in scenes:
+            cli("upload", str(scene), "--port", url, "--no-progress")
+            # A row of a heavy scene takes seconds of emulation: wait long.
+            cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
+                "--height", str(size), "--no-progress", "--timeout", "60")
+            st = cli("stats", "--port", url)
+            out[scene.stem] = float(re.search(r"^cycles per pixel: ([0-9.]+)", st, re.M).group(1))
+    return out
+
+
+def rp2040_skip_reason() -> str | None:
+    if shutil.which("node") is None:
+        return "node not found"
+    for p, hint in ((RP_MODULES / "rp2040js", "make rp2040-emulator"),
+                    (RP_OUT / "firmware.bin", "make firmware BOARD=rp2040-pico")):
+        if not p.exists():
+            return f"{p} missing ({hint})"
+    return None
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", type=int, default=240)
     ap.add_argument("--scenes", nargs="*", type=Path,
                     default=sorted((ROOT / "scenes").glob("*.toml")))
+    ap.add_argument("--no-rp2040", action="store_true", help="skip the RP2040 emulator column")
     args = ap.parse_args()
     size = args.size
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     url = f"socket://127.0.0.1:{port}"
-    log = tempfile.NamedTemporaryFile("w+", suffix=".log")
-    proc = subprocess.Popen([sys.executable, str(RUNNER), "--keep", "--port", str(port),
-                             "--timeout", "1200", str(ELF)], stdout=log, stderr=log)
     rows = []
-    try:
-        deadline = time.monotonic() + 20
-        while "link on socket://" not in Path(log.name).read_text():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise SystemExit("bench: QEMU did not start:\n" + Path(log.name).read_text())
-            time.sleep(0.05)
+    with serving([sys.executable, str(RUNNER), "--keep", "--port", str(port), "--timeout",
+                  "1200", str(ELF)], "QEMU"):
         with tempfile.TemporaryDirectory() as tmp:
             for scene in args.scenes:
                 blob = Path(tmp) / (scene.stem + ".srb")
@@ -102,13 +159,14 @@ def main() -> int:
                 hipp = host_instr_per_pixel(blob, size, Path(tmp) / "h.png")
                 ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png") if hipp is None else 0
                 rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns))
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    rp: dict[str, float] = {}
+    rp_skip = "--no-rp2040" if args.no_rp2040 else rp2040_skip_reason()
+    if rp_skip is None:
+        port = free_port()
+        with serving(["node", str(RP_RUNNER), "--modules", str(RP_MODULES), "--bootrom",
+                      str(RP_OUT / "bootrom.bin"), "--keep", "--port", str(port), "--timeout",
+                      "3000", str(RP_OUT / "firmware.bin")], "the rp2040 emulator"):
+            rp = rp2040_cycles(f"socket://127.0.0.1:{port}", args.scenes, size)
 
     print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS:")
     host_label = "x86 instr/px" if shutil.which("valgrind") else "host ns/px"
@@ -117,6 +175,17 @@ def main() -> int:
         tgt = TARGETS.get(name)
         verdict = "" if tgt is None else f"<= {tgt}: {'met' if ipp <= tgt else 'MISSED'}"
         print(f"  {name:<12} {ipp:12.0f} {host:13.0f} {rpp:8.3f}  {verdict}")
+
+    if rp:
+        print(f"\nRP2040 (rp2040-pico, rp2040js cycle model: M0+ timings, no XIP or bus wait "
+              f"states) at {size}x{size}, from STATS, one core:")
+        print(f"  {'scene':<12} {'M0+ cycles/px':>14} {'vs M3 instr':>12} "
+              f"{'render s/frame @125MHz':>23}")
+        for name, ipp, _rpp, _host in rows:
+            cpp = rp[name]
+            print(f"  {name:<12} {cpp:14.0f} {cpp / ipp:11.2f}x {cpp * size * size / RP_HZ:23.2f}")
+    else:
+        print(f"\nRP2040: SKIP: {rp_skip}")
 
     line_bytes = 2 * size
     frame_bytes = 11 + line_bytes * size

@@ -19,6 +19,8 @@ FW      := $(BUILD)/fw
 # and the lists below are derived from them (at recipe time, once every
 # board.mk has been read). A bare-metal board's memory is its linker script.
 BOARDS_ALL := $(sort $(patsubst firmware/boards/%/board.mk,%,$(wildcard firmware/boards/*/board.mk)))
+# A board whose bench column needs more than the mps2-an385 image adds the
+# targets to BENCH_BOARD_PREREQS (made by bench-boards' recipe).
 BOARDS_BARE = $(foreach b,$(BOARDS_ALL),$(if $(filter bare-metal,$(BOARD_KIND.$(b))),$(b)))
 HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
@@ -42,7 +44,8 @@ qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its lin
 flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill with dfu-util (FLASH_TOOL=st-flash for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)
 
-bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
+bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 instructions and RP2040 (emulated M0+) cycles per pixel per scene next to the host, bus vs render time per line
+	@$(if $(strip $(BENCH_BOARD_PREREQS)),$(MAKE) --no-print-directory $(BENCH_BOARD_PREREQS))
 	@if [ -z "$(HAVE_ARM_CC)" ] || ! command -v $(QEMU_ARM) >/dev/null; then \
 	  echo "bench-boards: SKIP: needs $(ARM_CC) and $(QEMU_ARM)"; \
 	else $(VPY) firmware/boards/bench.py; fi

@@ -76,4 +76,7 @@ flash-rp2040-pico:
 .PHONY: fw-rp2040-pico emulate flash-rp2040-pico
 ifneq ($(HAVE_ARM_CC),)
 ALL_TARGETS += fw-rp2040-pico
+ifneq ($(HAVE_NODE),)
+BENCH_BOARD_PREREQS += fw-rp2040-pico rp2040-emulator
+endif
 endif
