@@ -201,3 +201,25 @@ def test_timed_spi_catches_dc_changing_mid_frame(tmp_path: Path, wait_bsy: bool,
         assert "DC changed while a frame was on the wire" in r.stdout
     else:
         assert "firmware fault (exception 7)" in r.stdout and "SPI:" not in r.stdout
+
+
+def test_make_flash_copies_the_uf2_to_an_rpi_rp2_drive(tmp_path: Path) -> None:
+    build("fw-rp2040-pico")
+    drive = tmp_path / "RPI-RP2"
+    drive.mkdir()
+    (drive / "INFO_UF2.TXT").write_text("UF2 Bootloader v3.0\nModel: Raspberry Pi RP2\n"
+                                        "Board-ID: RPI-RP2\n")
+    r = subprocess.run(["make", "--no-print-directory", "-s", "flash", "BOARD=rp2040-pico",
+                        f"RP2040_DRIVE={drive}"], cwd=ROOT, capture_output=True, text=True,
+                       check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (drive / "firmware.uf2").read_bytes() == UF2.read_bytes()
+
+
+def test_make_flash_refuses_a_folder_that_is_not_the_drive(tmp_path: Path) -> None:
+    build("fw-rp2040-pico")
+    r = subprocess.run(["make", "--no-print-directory", "-s", "flash", "BOARD=rp2040-pico",
+                        f"RP2040_DRIVE={tmp_path}"], cwd=ROOT, capture_output=True, text=True,
+                       check=False)
+    assert r.returncode != 0 and "not an RPI-RP2 drive" in r.stdout + r.stderr
+    assert not (tmp_path / "firmware.uf2").exists()

@@ -376,10 +376,19 @@ static void stats_end(sr_app_t *app)
     app->st_valid = 1;
 }
 
+void sr_app_set_line_renderer(sr_app_t *app,
+                              int (*fn)(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf),
+                              void *ctx)
+{
+    app->line_fn = fn;
+    app->line_ctx = ctx;
+}
+
 static int render_line(sr_app_t *app, uint16_t y, uint16_t *buf)
 {
     uint32_t t0 = ticks_now(app);
-    int err = sr_render_line_rgb565(&app->rc, y, buf);
+    int err = app->line_fn != NULL ? app->line_fn(app->line_ctx, &app->rc, y, buf)
+                                   : sr_render_line_rgb565(&app->rc, y, buf);
     app->st_ticks += ticks_now(app) - t0;
     app->st_lines++;
     return err;

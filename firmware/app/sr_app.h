@@ -155,12 +155,25 @@ typedef struct {
     /* Link health counters (reported in STATS). */
     uint32_t bad_frames, packets;
     uint8_t closed;                /* the transport failed; poll returns CLOSED */
+
+    /* Optional board hook (NULL: sr_render_line_rgb565): renders line y of
+     * the frame rc was begun for into buf, e.g. with a second core. It must
+     * produce what sr_render_line_rgb565 would and add its rays and tests
+     * to rc. Set with sr_app_set_line_renderer after sr_app_init. */
+    int (*line_fn)(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf);
+    void *line_ctx;
 } sr_app_t;
 
 /* Set up app over the seams (panel may be NULL) and load the boot scene.
  * Returns 0, SR_EAPP_NULL or SR_EAPP_BOOT. The seams must outlive app. */
 int sr_app_init(sr_app_t *app, const sr_transport_t *link, sr_panel_t *panel,
                 const sr_board_info_t *board);
+
+/* Render lines through fn(ctx, ...) instead of sr_render_line_rgb565 (see
+ * line_fn above); NULL restores the default. */
+void sr_app_set_line_renderer(sr_app_t *app,
+                              int (*fn)(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf),
+                              void *ctx);
 
 /* Forget any partial frame and abort an upload in progress (the running
  * scene stays); call when the transport is re-opened (a new connection). */

@@ -14,11 +14,19 @@
  * (DSS 15), so the RGB565 words leave MSB first with no byte swap, while
  * the app renders the next line into its other buffer.
  * STATS: SysTick counts core clock cycles (CLKSOURCE = processor clock).
+ * Cores (SR_BOARD_CORES=2): core 1, launched through the SIO mailbox
+ * FIFOs (datasheet 2.8.2), renders the odd line of each pair while core 0
+ * renders the even one and drives the bus and the link. Each job is a copy
+ * of the frame's render context; its rays and tests are added back, so the
+ * image and the STATS counts are those of one core. SR_BOARD_CORE1_INLINE=1
+ * runs core 1's jobs on core 0 at collection time instead (rp2040js has no
+ * core 1): the emulator checks the split, not the second core.
  * Faults: the LED on GP25 blinks, and WATCHDOG_SCRATCH0 gets a marker the
  * emulator runner reports.
  */
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "cortexm.h"
 #include "sr_board.h"
@@ -53,6 +61,15 @@
 #endif
 #ifndef SR_PIN_BL
 #define SR_PIN_BL 13
+#endif
+#ifndef SR_BOARD_CORES
+#define SR_BOARD_CORES 1
+#endif
+#ifndef SR_BOARD_CORE1_INLINE
+#define SR_BOARD_CORE1_INLINE 0
+#endif
+#if SR_BOARD_CORES != 1 && SR_BOARD_CORES != 2
+#error "SR_BOARD_CORES must be 1 or 2"
 #endif
 #define PIN_LED 25
 #define PIN_UART_TX 0
@@ -492,12 +509,133 @@ static void spi_init(uint32_t max_hz)
     SPI_CR1 = SPI_CR1_SSE; /* master */
 }
 
+/* ---- two cores: core 1 renders odd lines ---- */
+
+#if SR_BOARD_CORES == 2
+#define SIO_FIFO_ST SR_REG(0xD0000050u)
+#define SIO_FIFO_WR SR_REG(0xD0000054u)
+#define SIO_FIFO_RD SR_REG(0xD0000058u)
+#define FIFO_VLD (1u << 0)
+#define FIFO_RDY (1u << 1)
+#define CORE1_STACK_TOP 0x20041000u /* SRAM bank 4 (4 KiB), core 1's alone */
+
+static sr_render_t rc1;             /* core 1's job: a copy of the frame's context */
+static uint16_t line1[SR_APP_MAX_WIDTH];
+static volatile int32_t result1;
+static int32_t pending = -1;        /* the line core 1 is rendering; -1: none */
+
+static int core1_render(uint16_t y)
+{
+    return sr_render_line_rgb565(&rc1, y, line1);
+}
+
+#if !SR_BOARD_CORE1_INLINE
+static void fifo_push(uint32_t v)
+{
+    while (!(SIO_FIFO_ST & FIFO_RDY)) {
+    }
+    SIO_FIFO_WR = v;
+    __asm__ volatile("sev");
+}
+
+static uint32_t fifo_pop(void)
+{
+    while (!(SIO_FIFO_ST & FIFO_VLD)) {
+        __asm__ volatile("wfe");
+    }
+    return SIO_FIFO_RD;
+}
+
+static void core1_main(void)
+{
+    for (;;) {
+        uint32_t y = fifo_pop();
+        result1 = core1_render((uint16_t)y);
+        fifo_push(y);
+    }
+}
+
+/* The bootrom's core 1 waits for 0, 0, 1, vector table, stack pointer,
+ * entry point on its FIFO, echoing each; a wrong echo restarts the
+ * sequence (datasheet 2.8.2). */
+static void core1_launch(void)
+{
+    const uint32_t cmd[6] = { 0u, 0u, 1u, SCB_VTOR, CORE1_STACK_TOP,
+                              (uint32_t)(uintptr_t)core1_main };
+    uint32_t seq = 0;
+    while (seq < 6u) {
+        if (cmd[seq] == 0u) {
+            while (SIO_FIFO_ST & FIFO_VLD) {
+                (void)SIO_FIFO_RD;
+            }
+            __asm__ volatile("sev");
+        }
+        fifo_push(cmd[seq]);
+        seq = (fifo_pop() == cmd[seq]) ? seq + 1u : 0u;
+    }
+}
+#endif
+
+/* Wait for core 1's job, if any. */
+static int32_t core1_wait(void)
+{
+    int32_t err = 0;
+    if (pending >= 0) {
+#if SR_BOARD_CORE1_INLINE
+        err = core1_render((uint16_t)pending);
+#else
+        (void)fifo_pop();
+        err = result1;
+#endif
+        pending = -1;
+    }
+    return err;
+}
+
+/* 1 if core 1's job was for the frame rc describes (a frame cut short, or
+ * a camera move, leaves a job that must not be used). */
+static int same_frame(const sr_render_t *rc)
+{
+    return rc1.scene == rc->scene && rc1.width == rc->width && rc1.height == rc->height &&
+           memcmp(rc1.tr, rc->tr, sizeof rc->tr) == 0 &&
+           memcmp(rc1.tu, rc->tu, sizeof rc->tu) == 0 &&
+           memcmp(rc1.hf, rc->hf, sizeof rc->hf) == 0;
+}
+
+static int two_core_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
+{
+    (void)ctx;
+    if (pending == (int32_t)y && same_frame(rc)) {
+        int err = (int)core1_wait();
+        rc->rays += rc1.rays;
+        rc->tests += rc1.tests;
+        memcpy(buf, line1, (size_t)rc->width * sizeof buf[0]);
+        return err;
+    }
+    (void)core1_wait(); /* a stale job */
+    if ((y & 1u) == 0u && y + 1u < rc->height) {
+        rc1 = *rc;
+        rc1.rays = 0;
+        rc1.tests = 0;
+        pending = (int32_t)y + 1;
+#if !SR_BOARD_CORE1_INLINE
+        fifo_push((uint32_t)pending);
+#endif
+    }
+    return sr_render_line_rgb565(rc, y, buf);
+}
+#endif
+
 /* ---- board ---- */
 
 static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
                             sr_mipi_seam_end, NULL };
+#if SR_BOARD_CORES == 2
+static const sr_board_info_t info = { "rp2040-pico/2 cores", counter_cycles, 2u, 1u };
+#else
 static const sr_board_info_t info = { "rp2040-pico", counter_cycles, 2u, 1u };
+#endif
 static sr_app_t app;
 
 SR_BOARD_SIZE_FACTS(sizeof app.arena, sizeof app.staging, 0u);
@@ -521,6 +659,12 @@ int main(void)
     if (sr_app_init(&app, &link, p, &info) != 0) {
         sr_board_fault(0);
     }
+#if SR_BOARD_CORES == 2
+#if !SR_BOARD_CORE1_INLINE
+    core1_launch();
+#endif
+    sr_app_set_line_renderer(&app, two_core_line, NULL);
+#endif
     (void)sr_app_run(&app);
     sr_board_fault(0);
     return 0;

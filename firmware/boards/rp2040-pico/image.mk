@@ -1,6 +1,8 @@
 # rp2040-pico image flags (read by firmware/boards/fw.mk).
 # PACK picks the display pack's panel and pins; PANEL, ROTATION and each
-# PIN_* override them (PIN_RST=-1: the pack has no reset line).
+# PIN_* override them (PIN_RST=-1: the pack has no reset line). CORES=2
+# renders with both cores (CORE1_INLINE=1: core 1's jobs run on core 0, for
+# the emulator, which has no core 1).
 RP_PACK  := $(or $(PACK),lcd-1in3)
 ifeq ($(RP_PACK),display-pack)
 # Pimoroni Pico Display Pack (ST7789, 240x135 landscape), SPI0
@@ -28,5 +30,6 @@ FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),$(RP_PANEL))"' \
                -DSR_BOARD_ROTATION=$(or $(ROTATION),$(RP_ROTATION)) \
                -DSR_BOARD_BAUD=$(or $(LINK_BAUD),115200)u \
                -DSR_PIN_SCK=$(PIN_SCK) -DSR_PIN_MOSI=$(PIN_MOSI) -DSR_PIN_CS=$(PIN_CS) \
-               -DSR_PIN_DC=$(PIN_DC) -DSR_PIN_RST=$(PIN_RST) -DSR_PIN_BL=$(PIN_BL)
+               -DSR_PIN_DC=$(PIN_DC) -DSR_PIN_RST=$(PIN_RST) -DSR_PIN_BL=$(PIN_BL) \
+               -DSR_BOARD_CORES=$(or $(CORES),1) -DSR_BOARD_CORE1_INLINE=$(or $(CORE1_INLINE),0)
 FW_LDSCRIPT := firmware/boards/rp2040-pico/rp2040.ld
