@@ -15,7 +15,8 @@ The RP2040 column: Cortex-M0+ cycles per pixel from the rp2040-pico
 firmware's STATS (SysTick at the core clock) under the rp2040js emulator,
 whose cycle model takes the ARMv6-M instruction timings and no wait states
 (no XIP cache misses, no bus contention), and the render time of a
-240x240 frame at 125 MHz from it. Skipped, with the reason, when Node or
+240x240 frame at 125 MHz from it (one core: the emulator has no core 1,
+so the two-core build is not measured). Skipped, with the reason, when Node or
 the emulator is missing.
 
     bench.py [--size 240] [--scenes scenes/*.toml] [--no-rp2040]
@@ -184,6 +185,7 @@ def main() -> int:
         for name, ipp, _rpp, _host in rows:
             cpp = rp[name]
             print(f"  {name:<12} {cpp:14.0f} {cpp / ipp:11.2f}x {cpp * size * size / RP_HZ:23.2f}")
+        print("  two cores (CORES=2): not measured - rp2040js runs core 0 only")
     else:
         print(f"\nRP2040: SKIP: {rp_skip}")
 
