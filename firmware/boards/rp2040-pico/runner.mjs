@@ -213,6 +213,7 @@ function feed() {
 
 let client = null;
 let running = false;
+let looping = false; // one chain of loop() calls at a time
 let booted = false;
 
 function runSlice() {
@@ -256,7 +257,10 @@ function finish(status, why) {
 }
 
 function loop() {
-    if (!running) return;
+    if (!running) {
+        looping = false;
+        return;
+    }
     try {
         runSlice();
     } catch (e) {
@@ -299,7 +303,10 @@ const server = net.createServer((sock) => {
         process.stderr.write(`rp2040: booting ${opt.image} (${image.length} bytes of flash)\n`);
     }
     running = true;
-    setImmediate(loop);
+    if (!looping) {
+        looping = true;
+        setImmediate(loop);
+    }
 });
 server.on('error', (e) => usage(`cannot listen on ${opt.host}:${opt.port}: ${e.message}`));
 server.listen(opt.port, opt.host, () => {
