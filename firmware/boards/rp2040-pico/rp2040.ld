@@ -1,7 +1,8 @@
 /* RP2040 on the Raspberry Pi Pico: 2 MiB QSPI flash at 0x10000000 (XIP),
  * 256 KiB of striped SRAM (banks 0-3) at 0x20000000. The 4 KiB banks 4 and
- * 5 (0x20040000, 0x20041000) are left alone: the bootrom copies the boot
- * block to the top of bank 5. The first 256 bytes of flash are the second
+ * 5 (0x20040000, 0x20041000) are left alone: bank 4 is core 1's stack
+ * (CORES=2), and the bootrom copies the boot block to the top of bank 5.
+ * All code runs from flash through the 16 KiB XIP cache. The first 256 bytes of flash are the second
  * stage boot block (boot2.c), so the vector table lands at 0x10000100. */
 MEMORY
 {
