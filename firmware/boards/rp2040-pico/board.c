@@ -13,7 +13,8 @@
  * 8-bit frames; a line of pixels goes out by DMA channel 0 in 16-bit frames
  * (DSS 15), so the RGB565 words leave MSB first with no byte swap, while
  * the app renders the next line into its other buffer.
- * STATS: SysTick counts core clock cycles (CLKSOURCE = processor clock).
+ * STATS: SysTick counts core clock cycles (CLKSOURCE = processor clock),
+ * reported in units of 16.
  * Cores (SR_BOARD_CORES=2): core 1, launched through the SIO mailbox
  * FIFOs (datasheet 2.8.2), renders the odd line of each pair while core 0
  * renders the even one and drives the bus and the link. Each job is a copy
@@ -265,9 +266,14 @@ static void delay_ms(uint32_t ms)
     }
 }
 
+/* STATS counts in units of 16 cycles (counter_scale 16): a 32-bit count
+ * of single cycles would wrap after 34 s at 125 MHz, less than a 240x240
+ * frame of a heavy scene; 16 wraps after 9 minutes. Each line's reading is
+ * off by less than one unit. */
+#define CYCLES_PER_TICK 16u
 static uint32_t counter_cycles(void)
 {
-    return sr_systick_now();
+    return (uint32_t)(sr_systick_now64() / CYCLES_PER_TICK);
 }
 
 /* ---- faults ---- */
@@ -632,9 +638,9 @@ static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
                             sr_mipi_seam_end, NULL };
 #if SR_BOARD_CORES == 2
-static const sr_board_info_t info = { "rp2040-pico/2 cores", counter_cycles, 2u, 1u };
+static const sr_board_info_t info = { "rp2040-pico/2 cores", counter_cycles, 2u, CYCLES_PER_TICK };
 #else
-static const sr_board_info_t info = { "rp2040-pico", counter_cycles, 2u, 1u };
+static const sr_board_info_t info = { "rp2040-pico", counter_cycles, 2u, CYCLES_PER_TICK };
 #endif
 static sr_app_t app;
 
