@@ -11,7 +11,19 @@ from the bytes the driver sends (sr_mipi_frame_bytes: 2 bytes a pixel plus
 11 window bytes a frame) at stated SPI clocks, with the render time of a
 100 MHz Cortex-M at one instruction a cycle (a lower bound).
 
-    bench.py [--size 240] [--scenes scenes/*.toml]
+The RP2040 column: Cortex-M0+ cycles per pixel from the rp2040-pico
+firmware's STATS (SysTick at the core clock) under the rp2040js emulator,
+whose cycle model takes the ARMv6-M instruction timings and no wait states
+(no XIP cache misses, no bus contention), and the render time of a
+240x240 frame at 125 MHz from it (one core: the emulator has no core 1,
+so the two-core build is not measured). Skipped, with the reason, when Node or
+the emulator is missing.
+
+The Cortex-M0 column (with --elf-m0): the same mps2-an385 firmware built
+with CPU=cortex-m0 (ARMv6-M: no long multiply, divide or CLZ), run by the
+same QEMU and counted the same way, and its ratio to the M3.
+
+    bench.py [--size 240] [--scenes scenes/*.toml] [--elf-m0 ELF] [--no-rp2040]
 """
 from __future__ import annotations
 
@@ -24,6 +36,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,15 +46,19 @@ BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
 SIM = BUILD / "sim" / "scanray-sim"
 ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
 RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
+RP_OUT = BUILD / "fw" / "rp2040-pico"
+RP_MODULES = BUILD / "rp2040-node" / "node_modules"
+RP_RUNNER = ROOT / "firmware" / "boards" / "rp2040-pico" / "runner.mjs"
+RP_HZ = 125e6
 TARGETS = {"classic": 650, "raycast": 750, "sky": 550, "demo": 1400, "lights": 2000,
-           "triangles": 4000, "mirrors": 5000}  # M3 instructions per pixel
+           "triangles": 4000, "mirrors": 5000}  # M3 instructions per pixel (issue 8)
 CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
           ("linux-spidev default cap", 32e6),
           ("ILI9341 datasheet limit", 10e6)]
 
 
 def cli(*args: str) -> str:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=300,
+    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=1800,
                        check=False)
     if r.returncode:
         raise SystemExit(f"bench: scanray {' '.join(args)}: {r.stderr.strip()}")
@@ -71,32 +89,25 @@ def host_ns_per_pixel(blob: Path, size: int, out: Path) -> float:
     return max(0.0, best(size) - best(1)) / (size * size) * 1e9
 
 
-def qemu_stats(elf: Path, scenes: list[Path], size: int,
-               tmp: Path) -> dict[str, tuple[float, float]]:
-    """Instructions and rays per pixel of each scene, from the firmware's
-    STATS after a capture at size x size, the firmware `elf` under QEMU."""
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    url = f"socket://127.0.0.1:{port}"
+        return s.getsockname()[1]
+
+
+@contextmanager
+def serving(cmd: list[str], what: str) -> Iterator[None]:
+    """A runner (QEMU's or the emulator's) that prints "link on socket://"
+    when it listens; stopped when the block ends."""
     log = tempfile.NamedTemporaryFile("w+", suffix=".log")
-    proc = subprocess.Popen([sys.executable, str(RUNNER), "--port", str(port),
-                             "--timeout", "1200", str(elf)], stdout=log, stderr=log)
-    out = {}
+    proc = subprocess.Popen(cmd, stdout=log, stderr=log)
     try:
         deadline = time.monotonic() + 20
         while "link on socket://" not in Path(log.name).read_text():
             if proc.poll() is not None or time.monotonic() > deadline:
-                raise SystemExit("bench: QEMU did not start:\n" + Path(log.name).read_text())
+                raise SystemExit(f"bench: {what} did not start:\n" + Path(log.name).read_text())
             time.sleep(0.05)
-        for scene in scenes:
-            cli("upload", str(scene), "--port", url, "--no-progress")
-            cli("capture", "--port", url, "-o", str(tmp / "f.png"), "--width", str(size),
-                "--height", str(size), "--no-progress")
-            st = cli("stats", "--port", url)
-            ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
-            rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
-            out[scene.stem] = (ipp, rpp)
+        yield
     finally:
         proc.terminate()
         try:
@@ -104,33 +115,80 @@ def qemu_stats(elf: Path, scenes: list[Path], size: int,
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def qemu_stats(elf: Path, scenes: list[Path], size: int) -> dict[str, tuple[float, float]]:
+    """Instructions and rays per pixel of each scene from the STATS of the
+    firmware `elf` under QEMU, after a capture at size x size."""
+    port = free_port()
+    url = f"socket://127.0.0.1:{port}"
+    out = {}
+    with serving([sys.executable, str(RUNNER), "--port", str(port), "--timeout", "1200",
+                  str(elf)], "QEMU"), tempfile.TemporaryDirectory() as tmp:
+        for scene in scenes:
+            cli("upload", str(scene), "--port", url, "--no-progress")
+            cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
+                "--height", str(size), "--no-progress")
+            st = cli("stats", "--port", url)
+            ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
+            rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
+            out[scene.stem] = (ipp, rpp)
     return out
+
+
+def rp2040_cycles(url: str, scenes: list[Path], size: int) -> dict[str, float]:
+    """Cycles per pixel of each scene on the emulated RP2040 (STATS)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for scene in scenes:
+            cli("upload", str(scene), "--port", url, "--no-progress")
+            # A row of a heavy scene takes seconds of emulation: wait long.
+            cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
+                "--height", str(size), "--no-progress", "--timeout", "60")
+            st = cli("stats", "--port", url)
+            out[scene.stem] = float(re.search(r"^cycles per pixel: ([0-9.]+)", st, re.M).group(1))
+    return out
+
+
+def rp2040_skip_reason() -> str | None:
+    if shutil.which("node") is None:
+        return "node not found"
+    for p, hint in ((RP_MODULES / "rp2040js", "make rp2040-emulator"),
+                    (RP_OUT / "firmware.bin", "make firmware BOARD=rp2040-pico")):
+        if not p.exists():
+            return f"{p} missing ({hint})"
+    return None
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", type=int, default=240)
-    ap.add_argument("--elf-m0", type=Path, default=None,
-                    help="the mps2-an385 firmware built with CPU=cortex-m0, measured the same way")
     ap.add_argument("--scenes", nargs="*", type=Path,
                     default=sorted((ROOT / "scenes").glob("*.toml")))
+    ap.add_argument("--no-rp2040", action="store_true", help="skip the RP2040 emulator column")
+    ap.add_argument("--elf-m0", type=Path, default=None,
+                    help="the mps2-an385 firmware built with CPU=cortex-m0, measured the same way")
     args = ap.parse_args()
     size = args.size
+    rows = []
+    m3 = qemu_stats(ELF, args.scenes, size)
+    m0 = qemu_stats(args.elf_m0, args.scenes, size) if args.elf_m0 else {}
     with tempfile.TemporaryDirectory() as tmp:
-        blobs = {}
         for scene in args.scenes:
             blob = Path(tmp) / (scene.stem + ".srb")
             cli("compile", str(scene), "-o", str(blob))
-            blobs[scene] = blob
-        m3 = qemu_stats(ELF, args.scenes, size, Path(tmp))
-        m0 = qemu_stats(args.elf_m0, args.scenes, size, Path(tmp)) if args.elf_m0 else None
-        rows = []
-        for scene in args.scenes:
-            hipp = host_instr_per_pixel(blobs[scene], size, Path(tmp) / "h.png")
-            ns = host_ns_per_pixel(blobs[scene], size, Path(tmp) / "h.png") if hipp is None else 0
+            hipp = host_instr_per_pixel(blob, size, Path(tmp) / "h.png")
+            ns = host_ns_per_pixel(blob, size, Path(tmp) / "h.png") if hipp is None else 0
             ipp, rpp = m3[scene.stem]
-            rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns,
-                         m0[scene.stem][0] if m0 else None))
+            rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns))
+    rp: dict[str, float] = {}
+    rp_skip = "--no-rp2040" if args.no_rp2040 else rp2040_skip_reason()
+    if rp_skip is None:
+        port = free_port()
+        with serving(["node", str(RP_RUNNER), "--modules", str(RP_MODULES), "--bootrom",
+                      str(RP_OUT / "bootrom.bin"), "--keep", "--port", str(port), "--timeout",
+                      "3000", str(RP_OUT / "firmware.bin")], "the rp2040 emulator"):
+            rp = rp2040_cycles(f"socket://127.0.0.1:{port}", args.scenes, size)
 
     print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS"
           + ("; Cortex-M0: the same firmware built for -mcpu=cortex-m0, counted the same way:"
@@ -138,11 +196,24 @@ def main() -> int:
     host_label = "x86 instr/px" if shutil.which("valgrind") else "host ns/px"
     print(f"  {'scene':<12} {'M3 instr/px':>12} {'M0 instr/px':>12} {'M0/M3':>6} "
           f"{host_label:>13} {'rays/px':>8}  target (M3)")
-    for name, ipp, rpp, host, ipp0 in rows:
+    for name, ipp, rpp, host in rows:
         tgt = TARGETS.get(name)
         verdict = "" if tgt is None else f"<= {tgt}: {'met' if ipp <= tgt else 'MISSED'}"
-        m0s = f"{ipp0:12.0f} {ipp0 / ipp:6.2f}" if ipp0 else f"{'-':>12} {'-':>6}"
+        m0s = (f"{m0[name][0]:12.0f} {m0[name][0] / ipp:6.2f}" if name in m0
+               else f"{'-':>12} {'-':>6}")
         print(f"  {name:<12} {ipp:12.0f} {m0s} {host:13.0f} {rpp:8.3f}  {verdict}")
+
+    if rp:
+        print(f"\nRP2040 (rp2040-pico, rp2040js cycle model: M0+ timings, no XIP or bus wait "
+              f"states) at {size}x{size}, from STATS, one core:")
+        print(f"  {'scene':<12} {'M0+ cycles/px':>14} {'vs M3 instr':>12} "
+              f"{'render s/frame @125MHz':>23}")
+        for name, ipp, _rpp, _host in rows:
+            cpp = rp[name]
+            print(f"  {name:<12} {cpp:14.0f} {cpp / ipp:11.2f}x {cpp * size * size / RP_HZ:23.2f}")
+        print("  two cores (CORES=2): not measured - rp2040js runs core 0 only")
+    else:
+        print(f"\nRP2040: SKIP: {rp_skip}")
 
     line_bytes = 2 * size
     frame_bytes = 11 + line_bytes * size
@@ -153,7 +224,7 @@ def main() -> int:
         print(f"  SPI {hz / 1e6:4.0f} MHz ({label}): bus {bus_us:6.1f} us/line, "
               f"{frame_bytes * 8 / hz * 1e3:6.1f} ms/frame")
     print("  render at 100 MHz, 1 instruction/cycle (lower bound), us/line:")
-    for name, ipp, _rpp, _ns, _m0 in rows:
+    for name, ipp, _rpp, _ns in rows:
         r_us = ipp * size / 100e6 * 1e6
         bus50 = line_bytes * 8 / 50e6 * 1e6
         bound = "render-bound" if r_us > bus50 else "bus-bound"

@@ -12,7 +12,16 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU_ARM ?= qemu-system-arm
 FW      := $(BUILD)/fw
-BOARDS_ALL := linux-spidev lm3s6965evb mps2-an385 stm32f411-blackpill
+# Every folder with a board.mk is a board. Each board.mk declares its facts
+#   BOARD_KIND.NAME := bare-metal | native
+#   BOARD_CPU.NAME  := the -mcpu of a bare-metal board
+#   BOARD_CI.NAME   := what CI does with it: run-qemu | run-emulator | build
+# and the lists below are derived from them (at recipe time, once every
+# board.mk has been read). A bare-metal board's memory is its linker script.
+BOARDS_ALL := $(sort $(patsubst firmware/boards/%/board.mk,%,$(wildcard firmware/boards/*/board.mk)))
+# A board whose bench column needs more than the mps2-an385 image adds the
+# targets to BENCH_BOARD_PREREQS (made by bench-boards' recipe).
+BOARDS_BARE = $(foreach b,$(BOARDS_ALL),$(if $(filter bare-metal,$(BOARD_KIND.$(b))),$(b)))
 HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
 
@@ -20,10 +29,14 @@ ifneq ($(filter $(BOARD),$(BOARDS_ALL)),$(BOARD))
 $(error BOARD=$(BOARD) is not one of: $(BOARDS_ALL))
 endif
 
-firmware: fw-$(BOARD) ## build the firmware for BOARD=mps2-an385|stm32f411-blackpill|linux-spidev|lm3s6965evb (default mps2-an385)
+firmware: fw-$(BOARD) ## build the firmware for BOARD=NAME, a folder of firmware/boards (default mps2-an385)
 
-size: $(if $(HAVE_ARM_CC),fw-lm3s6965evb fw-mps2-an385 fw-stm32f411-blackpill) ## print flash and RAM (static and worst-case stack) of each board image
-	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),,--no-arm)
+size: ## print flash and RAM (static and worst-case stack) of each bare-metal board image
+	@$(if $(HAVE_ARM_CC),$(MAKE) --no-print-directory $(addprefix fw-,$(BOARDS_BARE)))
+	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),$(BOARDS_BARE),--no-arm)
+
+board-facts: ## one line per board: name, kind, CPU, what CI does with it
+	@$(foreach b,$(BOARDS_ALL),echo "$(b) $(or $(BOARD_KIND.$(b)),?) $(or $(BOARD_CPU.$(b)),-) $(or $(BOARD_CI.$(b)),build)";)
 
 qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its link on socket://127.0.0.1:PORT (default 4444), client after client until Ctrl-C (ONCE=1: until the first link closes)
 	$(PYTHON) firmware/boards/mps2-an385/qemu_run.py --port $(PORT) $(if $(ONCE),--once) $(FW)/mps2-an385/firmware.elf
@@ -31,14 +44,15 @@ qemu: fw-mps2-an385 ## run the mps2-an385 firmware in QEMU (icount) with its lin
 flash: fw-$(BOARD) ## flash BOARD=stm32f411-blackpill (built with the options of the last make firmware) with dfu-util (FLASH_TOOL=st-flash or openocd for an ST-Link)
 	@$(MAKE) --no-print-directory flash-$(BOARD)
 
-bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 and Cortex-M0 instructions per pixel per scene (QEMU STATS) next to the host, bus vs render time per line
+bench-boards: fw-mps2-an385 $(SIM) venv ## Cortex-M3 and Cortex-M0 instructions and RP2040 (emulated M0+) cycles per pixel per scene next to the host, bus vs render time per line
+	@$(if $(strip $(BENCH_BOARD_PREREQS)),$(MAKE) --no-print-directory $(BENCH_BOARD_PREREQS))
 	@if [ -z "$(HAVE_ARM_CC)" ] || ! command -v $(QEMU_ARM) >/dev/null; then \
 	  echo "bench-boards: SKIP: needs $(ARM_CC) and $(QEMU_ARM)"; \
 	else $(MAKE) --no-print-directory BUILD=$(BUILD)/m0 fw-mps2-an385 CPU=cortex-m0 >/dev/null && \
 	  $(VPY) firmware/boards/bench.py --elf-m0 $(BUILD)/m0/fw/mps2-an385/firmware.elf; fi
 
 BENCH_TARGETS += size bench-boards
-.PHONY: firmware size qemu flash bench-boards
+.PHONY: firmware size qemu flash bench-boards board-facts
 
 # One bare-metal image is built by a sub-make of firmware/boards/fw.mk,
 # which includes the portable modules itself (the top Makefile reads the

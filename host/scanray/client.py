@@ -148,6 +148,7 @@ class Stats:
     bad_frames: int
     packets: int
     frame_ticks: int
+    counts_cycles: bool = False  # the counter counts core clock cycles (byte 2 == 2)
 
     @staticmethod
     def parse(p: bytes) -> Stats:
@@ -159,8 +160,9 @@ class Stats:
             kind_name = link.StatsKind(kind).name.lower()
         except ValueError:
             kind_name = "?"
-        return Stats(bool(valid), kind_name, bool(instr), bool(has_counter), w, h,
-                     lines, ticks, scale, rays, tests, bad, packets, frame)
+        # byte 2: what the counter counts: 1 instructions (QEMU -icount), 2 cycles
+        return Stats(bool(valid), kind_name, instr == 1, bool(has_counter), w, h,
+                     lines, ticks, scale, rays, tests, bad, packets, frame, instr == 2)
 
 
 @dataclass(frozen=True)
