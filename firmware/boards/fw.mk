@@ -24,7 +24,7 @@ OUT := $(BUILD)/fw/$(FW_BOARD)
 DEMO_BLOB := $(BUILD)/sim/demo_blob.c
 # Every option any board takes; a board lists its own, NAME=default, in
 # FW_OPTIONS (image.mk).
-FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU
+FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE
 FW_GIVEN := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter command line environment%,$(origin $(v))),$(v)))
 -include $(OUT)/options.mk
 FW_SAVED := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter file,$(origin $(v))),$(v)))

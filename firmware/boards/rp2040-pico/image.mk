@@ -3,6 +3,9 @@
 # PIN_* override them (PIN_RST=-1: the pack has no reset line). CORES=2
 # renders with both cores (CORE1_INLINE=1: core 1's jobs run on core 0, for
 # the emulator, which has no core 1).
+# Options (NAME=default) that stick from one build to the next (fw.mk); an
+# empty PANEL or ROTATION follows the pack. The PIN_* overrides do not stick.
+FW_OPTIONS  := PACK=lcd-1in3 PANEL= ROTATION= LINK_BAUD=115200 CORES=1 CORE1_INLINE=0
 RP_PACK  := $(or $(PACK),lcd-1in3)
 ifeq ($(RP_PACK),display-pack)
 # Pimoroni Pico Display Pack (ST7789, 240x135 landscape), SPI0

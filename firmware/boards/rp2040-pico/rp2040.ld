@@ -9,7 +9,7 @@ MEMORY
     FLASH (rx)  : ORIGIN = 0x10000000, LENGTH = 2048K
     RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 256K
 }
-STACK_SIZE = 2048;
+STACK_SIZE = 3072; /* worst case ~2.7 KiB by the call graph (make size) */
 SR_BOOT_SIZE = 256;
 INCLUDE cortexm.ld
 ASSERT(_sr_boot_code_end - ORIGIN(FLASH) <= 252, "boot2 does not fit in 252 bytes (the CRC takes the last 4)")
