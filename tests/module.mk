@@ -85,7 +85,9 @@ TEST_TARGETS += lint
 # The simulator built under ASan + UBSan (the shading-overflow regression
 # test renders through it) and both fuzz targets built once with the
 # simulator's configuration (its larger limits change array sizes and the
-# saturating shading path): `fuzz-simcfg` builds them and runs each briefly.
+# saturating shading path): `fuzz-simcfg` builds them, replays the saved
+# reproducers (fuzz/regress_scene/) and runs each for 20000 inputs from a
+# fixed seed (the same inputs on every machine).
 SIM_SAN := $(BUILD)/san/scanray-sim
 SIM_SAN_OBJ := $(patsubst %.c,$(BUILD)/san/obj/%.o,$(SIM_SRC))
 
@@ -101,7 +103,7 @@ ALL_TARGETS += $(SIM_SAN)
 -include $(SIM_SAN_OBJ:.o=.d)
 
 FUZZ_SIMCFG_FLAGS = -DSR_CONFIG='"sim_config.h"' -Isim
-fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits and run each for 5 s (skips without clang unless SCANRAY_REQUIRE_ALL=1)
+fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits, replay fuzz/regress_scene, run each for 20000 seeded inputs (skips without clang unless SCANRAY_REQUIRE_ALL=1)
 	@if ! command -v $(CLANG) >/dev/null; then \
 	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-simcfg: FAIL: $(CLANG) not found"; exit 1; fi; \
 	  echo "fuzz-simcfg: SKIP: $(CLANG) not found"; exit 0; fi; \
@@ -111,9 +113,12 @@ fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits an
 	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $(BUILD)/fuzz/fuzz_link_simcfg fuzz/fuzz_link.c \
 	  $(CORE_SRC) $(APP_SRC) $(DEMO_BLOB_C) && \
 	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
-	$(BUILD)/fuzz/fuzz_scene_simcfg -max_total_time=5 -max_len=8192 $(FUZZ_SCENE_CORPUS) > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
+	$(BUILD)/fuzz/fuzz_scene_simcfg fuzz/regress_scene/* > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
+	$(BUILD)/fuzz/fuzz_scene_simcfg -seed=1 -runs=20000 -max_len=8192 -artifact_prefix=$(BUILD)/fuzz/ \
+	  $(FUZZ_SCENE_CORPUS) >> $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
 	mkdir -p $(BUILD)/fuzz/corpus_link_simcfg && \
-	$(BUILD)/fuzz/fuzz_link_simcfg -max_total_time=5 -max_len=4096 -timeout=10 $(BUILD)/fuzz/corpus_link_simcfg \
+	$(BUILD)/fuzz/fuzz_link_simcfg -seed=1 -runs=20000 -max_len=4096 -timeout=10 -artifact_prefix=$(BUILD)/fuzz/ \
+	  $(BUILD)/fuzz/corpus_link_simcfg \
 	  fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link_simcfg.log 2>&1 \
 	  && echo "fuzz-simcfg: ok" || { echo "fuzz-simcfg: FAIL (see $(BUILD)/fuzz/fuzz_*_simcfg.log)"; tail -30 $(BUILD)/fuzz/fuzz_*_simcfg.log; exit 1; }
 

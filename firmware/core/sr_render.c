@@ -420,6 +420,10 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         spec = 0;
         if (mat->ks != 0) {
             mdl = sr_dot_unit(m, &sh.d);
+            /* m.l <= 1 exactly; in fixed point a normal of a tiny sphere
+             * far away can be a few % long, and (m.l)^shininess of a value
+             * above 1 would leave Q2.30 (found by fuzz-simcfg) */
+            mdl = mdl > SR_UNIT_ONE ? SR_UNIT_ONE : mdl;
             if (mat->shininess == 0) {
                 spec = mat->ks;
             } else if (mdl > 0) {
