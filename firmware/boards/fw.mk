@@ -1,7 +1,8 @@
 # firmware/boards/fw.mk - builds one bare-metal image; run by boards.mk as
 #   $(MAKE) -f firmware/boards/fw.mk FW_BOARD=NAME BUILD=... 
 # It reads the portable modules' source lists and the board's image.mk
-# (FW_ARCH, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS), and writes
+# (FW_ARCH, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS, FW_OPT: -O2 unless
+# the board says otherwise), and writes
 # $(BUILD)/fw/NAME/firmware.elf, .bin and .map.
 #
 # Build options stick: the board's FW_OPTIONS (PANEL, ROTATION, ...) as
@@ -49,7 +50,7 @@ OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC)) $(OUT)/obj/demo_blob.o
 # Every firmware source obeys the project's warning set with -Werror; no
 # float anywhere (soft-float ABI, and `make size` fails an image that links
 # a soft-float helper).
-CFLAGS := $(FW_ARCH) $(WARN) -Werror -O2 -g -ffunction-sections -fdata-sections \
+CFLAGS := $(FW_ARCH) $(WARN) -Werror $(or $(FW_OPT),-O2) -g -ffunction-sections -fdata-sections \
           -fno-common -fstack-usage -fcallgraph-info=su $(FW_DEFS) $(CORE_INC) $(APP_INC) $(DRIVERS_INC) \
           -Ifirmware/boards/common
 LDFLAGS := $(FW_ARCH) -nostartfiles -Wl,--gc-sections --specs=nano.specs \

@@ -28,6 +28,9 @@ PIN_RST  ?= $(word 5,$(RP_PINS))
 PIN_BL   ?= $(word 6,$(RP_PINS))
 LINK_BAUD ?= 115200
 FW_ARCH     := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
+# -Os: Thumb-1 code of the renderer at -O2 takes the image past the 48 KiB
+# flash target (49 KiB), and all code runs through the 16 KiB XIP cache.
+FW_OPT      := -Os
 FW_SRC      := firmware/boards/rp2040-pico/board.c firmware/boards/rp2040-pico/boot2.c
 FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),$(RP_PANEL))"' \
                -DSR_BOARD_ROTATION=$(or $(ROTATION),$(RP_ROTATION)) \
