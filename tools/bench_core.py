@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
 SIM = BUILD / "sim" / "scanray-sim"
 SCANRAY = ROOT / ".venv" / "bin" / "scanray"
-CORE = ["sr_fx.c", "sr_fx_tables.c", "sr_render.c", "sr_scene.c"]
+CORE = sorted(p.name for p in (ROOT / "firmware" / "core").glob("*.c") if p.name != "sr_link.c")
 WARN = ("-std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion -Wdouble-promotion -Wundef "
         "-Wstrict-prototypes -Wmissing-prototypes -Werror").split()
 
