@@ -337,6 +337,30 @@ static void do_upload_commit(sr_app_t *app, const sr_link_packet_t *req)
         return;
     }
     need = sr_scene_arena_need(app->staging, total);
+    if (need == SR_EBLOB_COUNT) {
+        /* say which section and what this board takes: "10 lights; this
+         * board takes 8" */
+        uint8_t tag;
+        uint16_t n, max;
+        if (sr_scene_over_limit(app->staging, total, &tag, &n, &max)) {
+            char text[64];
+            const char *name = sr_scene_section_name(tag);
+            const char *tail = "; this board takes %u";
+            uint32_t k = 0, i;
+            text[k++] = '%';
+            text[k++] = 'u';
+            text[k++] = ' ';
+            for (i = 0; name[i] != '\0' && k < 40u; i++) {
+                text[k++] = name[i];
+            }
+            for (i = 0; tail[i] != '\0' && k < sizeof text - 1u; i++) {
+                text[k++] = tail[i];
+            }
+            text[k] = '\0';
+            send_error_ab(app, req->seq, SR_LINK_ERR_SCENE, (int16_t)need, text, n, max);
+            return;
+        }
+    }
     if (need < 0) {
         send_error(app, req->seq, SR_LINK_ERR_SCENE, (int16_t)need, sr_scene_strerror((int)need));
         return;

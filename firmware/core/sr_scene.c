@@ -769,6 +769,44 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     return 0;
 }
 
+int sr_scene_over_limit(const uint8_t *blob, uint32_t len, uint8_t *tag, uint16_t *count,
+                        uint16_t *limit)
+{
+    uint32_t off = SR_BLOB_HEADER_SIZE;
+    if (blob == NULL || tag == NULL || count == NULL || limit == NULL || check_header(blob, len)) {
+        return 0;
+    }
+    while (off < len && len - off >= 8u) {
+        uint8_t t = blob[off];
+        uint16_t n = rd16(blob + off + 2);
+        uint32_t size = rd32(blob + off + 4);
+        if (t < SR_TAG_COUNT && rec_size[t] != 0 && n > rec_max[t]) {
+            *tag = t;
+            *count = n;
+            *limit = rec_max[t];
+            return 1;
+        }
+        if (size > len - off - 8u) {
+            return 0;
+        }
+        off += 8u + size;
+    }
+    return 0;
+}
+
+const char *sr_scene_section_name(uint8_t tag)
+{
+    switch (tag) {
+    case SR_TAG_LIGHT: return "lights";
+    case SR_TAG_MATERIAL: return "materials";
+#define SR_X_NAME(NAME, name, plural, tag_, ...) case tag_: return #plural;
+    SR_OBJECT_KINDS(SR_X_NAME)
+#undef SR_X_NAME
+    default: break;
+    }
+    return "records";
+}
+
 const char *sr_scene_strerror(int err)
 {
     switch (err) {

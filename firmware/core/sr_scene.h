@@ -207,6 +207,15 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len,
                   void *arena, uint32_t arena_size);
 
+/* The first section of blob[0..len) whose count is over this build's limit
+ * (the reason for SR_EBLOB_COUNT): returns 1 and its tag, count and the
+ * limit, or 0 when there is none (or the headers cannot be read). */
+int sr_scene_over_limit(const uint8_t *blob, uint32_t len, uint8_t *tag, uint16_t *count,
+                        uint16_t *limit);
+
+/* What a section's records are, in the plural ("spheres", "lights"). */
+const char *sr_scene_section_name(uint8_t tag);
+
 /* Short English text for an SR_EBLOB_* code ("bad CRC"). */
 const char *sr_scene_strerror(int err);
 

@@ -588,6 +588,59 @@ static void test_bad_upload_keeps_scene(void)
     CHECK(memcmp(rows, direct, sizeof rows) == 0, "the old scene still renders");
 }
 
+/* A blob with one light more than the board takes: the device's error
+ * names the section and both counts (issue: "section count over the limit"
+ * said neither). The demo blob with its LIGHT section made SR_MAX_LIGHTS + 1
+ * copies of its first light. */
+static void test_count_error_names_the_section(void)
+{
+    static uint8_t b[8192];
+    uint32_t off = 16, len = 0, i;
+    uint8_t hdr[8], chunk[4 + 400];
+    const uint32_t step = SR_APP_MAX_PAYLOAD - 4 < 400 ? SR_APP_MAX_PAYLOAD - 4 : 400;
+    char want[64];
+    memcpy(b, sr_demo_blob, 16);
+    len = 16;
+    while (off + 8 <= sr_demo_blob_len) {
+        uint32_t body = sr_link_get32(sr_demo_blob + off + 4);
+        if (sr_demo_blob[off] == 4) { /* LIGHT: 24-byte records */
+            uint16_t n = SR_MAX_LIGHTS + 1;
+            b[len] = 4;
+            b[len + 1] = 0;
+            sr_link_put16(b + len + 2, n);
+            sr_link_put32(b + len + 4, 24u * n);
+            len += 8;
+            for (i = 0; i < n; i++) {
+                memcpy(b + len, sr_demo_blob + off + 8, 24);
+                len += 24;
+            }
+        } else {
+            memcpy(b + len, sr_demo_blob + off, 8 + body);
+            len += 8 + body;
+        }
+        off += 8 + body;
+    }
+    sr_link_put32(b + 8, len);
+    sr_link_put32(b + 12, sr_crc32(0, b + 16, len - 16));
+    start(NULL);
+    sr_link_put32(hdr, len);
+    sr_link_put32(hdr + 4, sr_crc32(0, b, len));
+    call(SR_PKT_UPLOAD_BEGIN, 70, hdr, 8);
+    for (off = 0; off < len; off += step) {
+        uint32_t m = len - off < step ? len - off : step;
+        sr_link_put32(chunk, off);
+        memcpy(chunk + 4, b + off, m);
+        call(SR_PKT_UPLOAD_CHUNK, 71, chunk, (uint16_t)(4 + m));
+    }
+    call(SR_PKT_UPLOAD_COMMIT, 72, hdr, 8);
+    snprintf(want, sizeof want, "%u lights; this board takes %u", (unsigned)(SR_MAX_LIGHTS + 1),
+             (unsigned)SR_MAX_LIGHTS);
+    CHECK(last_error() == SR_LINK_ERR_SCENE && got[n_got - 1].len == 4u + strlen(want) &&
+          memcmp(got[n_got - 1].payload + 4, want, strlen(want)) == 0,
+          "count error text: '%.*s', want '%s'", (int)(got[n_got - 1].len - 4),
+          (const char *)got[n_got - 1].payload + 4, want);
+}
+
 static void test_write_failure_closes(void)
 {
     start(NULL);
@@ -696,6 +749,7 @@ int main(void)
     test_glass();
     test_camera_units();
     test_bad_upload_keeps_scene();
+    test_count_error_names_the_section();
     test_write_failure_closes();
     test_capture_show();
     CHECK(bad_out == 0, "the app never wrote a damaged frame");
