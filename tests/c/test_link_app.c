@@ -468,12 +468,28 @@ static void camera(const float *p, const float *l, float tan_half)
 }
 
 /* Upload the demo blob with its RENDER scale_log2 replaced. */
+/* BEGIN, CHUNKs and COMMIT of blob b[0..len) with seqs seq.. seq + 2. */
+static void upload_blob(const uint8_t *b, uint32_t len, uint16_t seq)
+{
+    uint8_t hdr[8], chunk[4 + 400];
+    const uint32_t step = SR_APP_MAX_PAYLOAD - 4 < 400 ? SR_APP_MAX_PAYLOAD - 4 : 400;
+    uint32_t off;
+    sr_link_put32(hdr, len);
+    sr_link_put32(hdr + 4, sr_crc32(0, b, len));
+    call(SR_PKT_UPLOAD_BEGIN, seq, hdr, 8);
+    for (off = 0; off < len; off += step) {
+        uint32_t m = len - off < step ? len - off : step;
+        sr_link_put32(chunk, off);
+        memcpy(chunk + 4, b + off, m);
+        call(SR_PKT_UPLOAD_CHUNK, (uint16_t)(seq + 1), chunk, (uint16_t)(4 + m));
+    }
+    call(SR_PKT_UPLOAD_COMMIT, (uint16_t)(seq + 2), hdr, 8);
+}
+
 static void upload_scaled(int8_t scale)
 {
     static uint8_t b[4096];
     uint32_t off = 16, len = sr_demo_blob_len;
-    uint8_t hdr[8], chunk[4 + 400];
-    const uint32_t step = SR_APP_MAX_PAYLOAD - 4 < 400 ? SR_APP_MAX_PAYLOAD - 4 : 400;
     memcpy(b, sr_demo_blob, len);
     while (off + 8 <= len) {
         uint32_t body = sr_link_get32(b + off + 4);
@@ -483,16 +499,7 @@ static void upload_scaled(int8_t scale)
         off += 8 + body;
     }
     sr_link_put32(b + 12, sr_crc32(0, b + 16, len - 16));
-    sr_link_put32(hdr, len);
-    sr_link_put32(hdr + 4, sr_crc32(0, b, len));
-    call(SR_PKT_UPLOAD_BEGIN, 50, hdr, 8);
-    for (off = 0; off < len; off += step) {
-        uint32_t m = len - off < step ? len - off : step;
-        sr_link_put32(chunk, off);
-        memcpy(chunk + 4, b + off, m);
-        call(SR_PKT_UPLOAD_CHUNK, 51, chunk, (uint16_t)(4 + m));
-    }
-    call(SR_PKT_UPLOAD_COMMIT, 52, hdr, 8);
+    upload_blob(b, len, 50);
     CHECK(n_got == 1 && got[0].type == (SR_PKT_UPLOAD_COMMIT | SR_PKT_RESPONSE),
           "upload at scale %d", scale);
 }
@@ -596,8 +603,6 @@ static void test_count_error_names_the_section(void)
 {
     static uint8_t b[8192];
     uint32_t off = 16, len = 0, i;
-    uint8_t hdr[8], chunk[4 + 400];
-    const uint32_t step = SR_APP_MAX_PAYLOAD - 4 < 400 ? SR_APP_MAX_PAYLOAD - 4 : 400;
     char want[64];
     memcpy(b, sr_demo_blob, 16);
     len = 16;
@@ -623,16 +628,7 @@ static void test_count_error_names_the_section(void)
     sr_link_put32(b + 8, len);
     sr_link_put32(b + 12, sr_crc32(0, b + 16, len - 16));
     start(NULL);
-    sr_link_put32(hdr, len);
-    sr_link_put32(hdr + 4, sr_crc32(0, b, len));
-    call(SR_PKT_UPLOAD_BEGIN, 70, hdr, 8);
-    for (off = 0; off < len; off += step) {
-        uint32_t m = len - off < step ? len - off : step;
-        sr_link_put32(chunk, off);
-        memcpy(chunk + 4, b + off, m);
-        call(SR_PKT_UPLOAD_CHUNK, 71, chunk, (uint16_t)(4 + m));
-    }
-    call(SR_PKT_UPLOAD_COMMIT, 72, hdr, 8);
+    upload_blob(b, len, 70);
     snprintf(want, sizeof want, "%u lights; this board takes %u", (unsigned)(SR_MAX_LIGHTS + 1),
              (unsigned)SR_MAX_LIGHTS);
     CHECK(last_error() == SR_LINK_ERR_SCENE && got[n_got - 1].len == 4u + strlen(want) &&
