@@ -352,15 +352,33 @@ static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *s
     return 0;
 }
 
+/* An object record's trailing u16 material index and u16 flags (only the
+ * csg-operand bit may be set). */
+static int read_material_flags(const uint8_t *p, uint16_t *material, uint8_t *flags)
+{
+    *material = rd16(p);
+    if (rd16(p + 2) & ~SR_OBJ_OPERAND) {
+        return SR_EBLOB_RESERVED;
+    }
+    *flags = (uint8_t)rd16(p + 2);
+    return 0;
+}
+
+/* 1/r with 30 significant bits: a normal (p - c)/r needs them (a reflection
+ * off a curved mirror doubles the normal's error). */
+static void set_inv_radius(sr_fx_t radius, int32_t *inv, uint8_t *shift)
+{
+    *shift = (uint8_t)(31 - sr_clz32((uint32_t)radius));
+    *inv = sr_div_q(1, radius, 30 + *shift);
+}
+
 static int load_sphere(sr_sphere_t *o, const uint8_t *p, const sr_scene_t *sc)
 {
     rdvec(&o->center, p);
     o->radius = rdi32(p + 12);
-    o->material = rd16(p + 16);
-    if (rd16(p + 18) & ~SR_OBJ_OPERAND) {
+    if (read_material_flags(p + 16, &o->material, &o->flags)) {
         return SR_EBLOB_RESERVED;
     }
-    o->flags = (uint8_t)rd16(p + 18);
     if (!vec_in(&o->center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
         !in_range(o->radius, 16, FX_MAX(64))) {
         return SR_EBLOB_RANGE;
@@ -368,10 +386,7 @@ static int load_sphere(sr_sphere_t *o, const uint8_t *p, const sr_scene_t *sc)
     if (o->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
-    /* 1/r with 30 significant bits: the normal (p - c)/r needs them
-     * (a reflection off a curved mirror doubles the normal's error). */
-    o->inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)o->radius));
-    o->inv_radius = sr_div_q(1, o->radius, 30 + o->inv_shift);
+    set_inv_radius(o->radius, &o->inv_radius, &o->inv_shift);
     return 0;
 }
 
@@ -379,11 +394,9 @@ static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
 {
     rdvec(&o->n, p);
     o->k = rdi32(p + 12);
-    o->material = rd16(p + 16);
-    if (rd16(p + 18) & ~SR_OBJ_OPERAND) {
+    if (read_material_flags(p + 16, &o->material, &o->flags)) {
         return SR_EBLOB_RESERVED;
     }
-    o->flags = (uint8_t)rd16(p + 18);
     if (!in_range(o->k, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
         return SR_EBLOB_RANGE;
     }
@@ -413,11 +426,9 @@ static int load_box(sr_box_t *o, const uint8_t *p, const sr_scene_t *sc)
     }
     rdvec(&o->h, p + 48);
     o->bound_radius = rdi32(p + 60);
-    o->material = rd16(p + 64);
-    if (rd16(p + 66) & ~SR_OBJ_OPERAND) {
+    if (read_material_flags(p + 64, &o->material, &o->flags)) {
         return SR_EBLOB_RESERVED;
     }
-    o->flags = (uint8_t)rd16(p + 66);
     if (!vec_in(&o->center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
         !vec_in(&o->h, 1, FX_MAX(64)) || !in_range(o->bound_radius, 1, FX_MAX(128))) {
         return SR_EBLOB_RANGE;
@@ -447,11 +458,9 @@ static int load_cylinder(sr_cylinder_t *o, const uint8_t *p, const sr_scene_t *s
     o->radius = rdi32(p + 28);
     rdvec(&o->bound_center, p + 32);
     o->bound_radius = rdi32(p + 44);
-    o->material = rd16(p + 48);
-    if (rd16(p + 50) & ~SR_OBJ_OPERAND) {
+    if (read_material_flags(p + 48, &o->material, &o->flags)) {
         return SR_EBLOB_RESERVED;
     }
-    o->flags = (uint8_t)rd16(p + 50);
     if (!vec_in(&o->a, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
         !in_range(o->h, 1, FX_MAX(128)) || !in_range(o->radius, 16, FX_MAX(64)) ||
         !vec_in(&o->bound_center, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX)) ||
@@ -478,8 +487,7 @@ static int load_cylinder(sr_cylinder_t *o, const uint8_t *p, const sr_scene_t *s
     if (o->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
-    o->inv_shift = (uint8_t)(31 - sr_clz32((uint32_t)o->radius));
-    o->inv_radius = sr_div_q(1, o->radius, 30 + o->inv_shift);
+    set_inv_radius(o->radius, &o->inv_radius, &o->inv_shift);
     return 0;
 }
 
