@@ -43,28 +43,37 @@ typedef int32_t sr_unit_t; /* Q2.30  */
  * products, instead.
  * Elsewhere each is one smull/umull. The results are the same either way
  * (tests/c/test_fx.c checks the split forms against the plain products).
- * Cross terms: |a_hi| <= 2^15 and b_lo < 2^16, so a_hi b_lo fits int32. */
+ * The unsigned form adds the two cross products in 32 bits and carries by
+ * compare (what Thumb-1's adds/adcs do best); the signed forms take the
+ * unsigned product of the two's-complement bit patterns and subtract, from
+ * its high word, b for a < 0 and a for b < 0 (a = A - 2^32 [A >= 2^31]),
+ * modulo 2^64. The last conversion of a uint64_t above INT64_MAX to
+ * int64_t is modulo 2^64 (implementation-defined; so on every compiler we
+ * build with). */
 static inline uint64_t sr_umul64_split(uint32_t a, uint32_t b)
 {
     uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
-    uint32_t ll = al * bl, lh = al * bh, hl = ah * bl;
-    uint32_t mid = (ll >> 16) + (lh & 0xFFFFu) + (hl & 0xFFFFu);
-    uint32_t hi = ah * bh + (lh >> 16) + (hl >> 16) + (mid >> 16);
-    return ((uint64_t)hi << 32) | ((ll & 0xFFFFu) | (mid << 16));
+    uint32_t lo = al * bl, hi = ah * bh, c1 = al * bh, c2 = ah * bl;
+    uint32_t mid = c1 + c2, t;
+    hi += (uint32_t)(mid < c1) << 16; /* the cross sum's carry weighs 2^48 */
+    t = mid << 16;
+    lo += t;
+    hi += (mid >> 16) + (uint32_t)(lo < t);
+    return ((uint64_t)hi << 32) | lo;
 }
 static inline int64_t sr_mul64_split(int32_t a, int32_t b)
 {
-    int32_t ah = a >> 16, bh = b >> 16; /* arithmetic shifts (see sr_render.c) */
-    uint32_t al = (uint32_t)a & 0xFFFFu, bl = (uint32_t)b & 0xFFFFu;
-    int64_t cross = (int64_t)(ah * (int32_t)bl) + (int64_t)((int32_t)al * bh);
-    return (int64_t)(ah * bh) * 4294967296 + cross * 65536 + (int64_t)(al * bl);
+    uint64_t p = sr_umul64_split((uint32_t)a, (uint32_t)b);
+    uint32_t hi = (uint32_t)(p >> 32);
+    hi -= a < 0 ? (uint32_t)b : 0u;
+    hi -= b < 0 ? (uint32_t)a : 0u;
+    return (int64_t)(((uint64_t)hi << 32) | (uint32_t)p);
 }
 static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
 {
-    int32_t ah = a >> 16;
-    uint32_t al = (uint32_t)a & 0xFFFFu, bl = b & 0xFFFFu, bh = b >> 16;
-    int64_t cross = (int64_t)(ah * (int32_t)bl) + (int64_t)(al * bh);
-    return (int64_t)(ah * (int32_t)bh) * 4294967296 + cross * 65536 + (int64_t)(al * bl);
+    uint64_t p = sr_umul64_split((uint32_t)a, b);
+    uint32_t hi = (uint32_t)(p >> 32) - (a < 0 ? b : 0u);
+    return (int64_t)(((uint64_t)hi << 32) | (uint32_t)p);
 }
 #if SR_MUL_SPLIT
 /* Out of line (sr_fx.c): inlined everywhere, the 64-bit arithmetic of the
