@@ -29,12 +29,14 @@ CASES = {
     "SR_MAX_CSG_LEAVES": ("5", "5"),
     "SR_MUL_SPLIT": ("1", "1"),
     "SR_CULLING": ("0", "0"),
+    "SR_SHADOW_PAIRS": ("5", "5"),
     "SR_ASSERTS": ("1", "1"),
 }
 DEFAULTS = {"SR_MAX_LIGHTS": "8", "SR_MAX_MATERIALS": "64", "SR_MAX_SPHERES": "64",
             "SR_MAX_PLANES": "16", "SR_MAX_TRIANGLES": "128", "SR_MAX_SIZE": "4096",
             "SR_CULLING": "1", "SR_ASSERTS": "0", "SR_MAX_BOXES": "16", "SR_MAX_CYLINDERS": "16",
-            "SR_MAX_CSG_NODES": "16", "SR_MAX_CSG_LEAVES": "8", "SR_MUL_SPLIT": "0"}
+            "SR_MAX_CSG_NODES": "16", "SR_MAX_CSG_LEAVES": "8", "SR_MUL_SPLIT": "0",
+            "SR_SHADOW_PAIRS": "32"}
 
 
 def knobs() -> list[str]:

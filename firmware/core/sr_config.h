@@ -53,6 +53,16 @@
 #define SR_MAX_SIZE 4096
 #endif
 
+/* Shadow-ray culling table: (light, object) pairs, 8 bytes each in the
+ * renderer's context. Each light whose pairs fit (one per drawn object)
+ * lets its shadow rays skip, by one dot product, every object whose bound
+ * cannot lie between the point and the light (sr_render.c; the image is
+ * bit-identical either way, and with culling off). 32 pairs: 4 lights of a
+ * scene with 8 objects, 1 light of 32. */
+#ifndef SR_SHADOW_PAIRS
+#define SR_SHADOW_PAIRS 32
+#endif
+
 /* 1: primary rays test only the objects whose bounds cover the scanline
  * (per-scanline culling; the image is bit-identical either way). 0: test
  * every object. sr_render_set_culling() switches it at run time. */
@@ -99,6 +109,9 @@
 #endif
 #if SR_MAX_SIZE < 1 || SR_MAX_SIZE > 4096
 #error "SR_MAX_SIZE must be 1..4096 (primary-ray coefficients are sized for it)"
+#endif
+#if SR_SHADOW_PAIRS < 1 || SR_SHADOW_PAIRS > 65535
+#error "SR_SHADOW_PAIRS must be 1..65535"
 #endif
 #if SR_CULLING != 0 && SR_CULLING != 1
 #error "SR_CULLING must be 0 or 1"

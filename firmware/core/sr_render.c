@@ -142,6 +142,8 @@ static void setup_primary(sr_render_t *rc)
     }
 }
 
+static void setup_cones(sr_render_t *rc);
+
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
 {
     int i;
@@ -166,6 +168,7 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
         rc->n_active[i] = 0;
     }
     setup_primary(rc);
+    setup_cones(rc);
     return 0;
 }
 
@@ -245,16 +248,117 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
     rc->tests += a;
 }
 
-/* 1 when anything lies along ray at 0 < t < dist. */
-static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
+/* Shadow cones. A shadow ray from hit point p towards light L starts at
+ * p' = p + bias n (n a facing normal: each component of a Q2.30 vector is
+ * below 2, so |n| < 4) and runs along l ~ (L - p)/|L - p| for |L - p|:
+ * it is the segment p..L moved by less than 4 bias. The occlusion tests of
+ * an object whose bound is the ball (c, rho) report a hit only for a ray
+ * that comes within SR_CULL_MARGIN of that ball (the margin's argument
+ * above holds for any ray of the scene's range, and covers the few LSB by
+ * which the fixed-point ray leaves the exact segment), so only when the
+ * segment p..L meets the ball (c, R), R = rho + 4 bias + SR_CULL_MARGIN.
+ * With D = |L - c| > R and u = (L - c)/D, a point of p..L within R of c
+ * means the ray from L towards p passes within R of c on its forward side,
+ * so the angle between l and u has cosine l.u >= cos theta = sqrt(1 -
+ * R^2/D^2). Contrapositive: l.u < cos theta proves that the object cannot
+ * shadow p, for any p, and its tests are skipped.
+ * In Q2.14: u is the Q2.30 unit vector (within 3 LSB of exact) rounded
+ * (1/2 LSB); l is the ray's Q2.30 direction >> 16 (floor: within 1 LSB,
+ * and within 3 2^-30 of exact); their dot g (Q4.28, |g| < 2^29 by
+ * Cauchy-Schwarz, as |l|, |u| < 1 + 2^-12) is then within 2.6 x 2^-14 of
+ * l.u. cos theta = floor(sqrt(D^2 - R^2)) / D, with D > R >= 1/4 and the
+ * length D within 1 LSB + 2^-28 relative, is within 3 x 2^-14 of exact.
+ * The table keeps cos - 8 LSB, so g < cos 2^14 implies l.u < cos theta.
+ * Planes have no entry (unbounded); an unbounded csg root and an operand
+ * have INT16_MIN (always tested: g > -2^29). tests/test_shadow_cones.py
+ * renders 500 random scenes with culling on and off and compares. */
+#define CONE_ALWAYS INT16_MIN
+
+/* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
+#define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
+
+/* The cone entry of an object with bound (c, rho) for light position lp. */
+static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
+                       sr_fx_t rho, int16_t *e)
+{
+    sr_vec3_t v, u;
+    sr_fx_t big = rho + 4 * s->bias + SR_CULL_MARGIN, d, cs;
+    int64_t d2, r2;
+    e[0] = e[1] = e[2] = 0;
+    e[3] = CONE_ALWAYS;
+    v.x = lp->x - c->x; /* scene coordinates within +-64: no overflow */
+    v.y = lp->y - c->y;
+    v.z = lp->z - c->z;
+    d2 = sr_dot_fx64(&v, &v);
+    r2 = sr_mul64(big, big);
+    if (d2 <= r2) {
+        return; /* the light is inside the ball */
+    }
+    d = sr_unit_normalize(&u, &v);
+    cs = sr_div_q((int32_t)sr_sqrt_u64((uint64_t)(d2 - r2)), d, 14) - 8;
+    e[0] = (int16_t)((u.x + (1 << 15)) >> 16);
+    e[1] = (int16_t)((u.y + (1 << 15)) >> 16);
+    e[2] = (int16_t)((u.z + (1 << 15)) >> 16);
+    e[3] = (int16_t)cs; /* (-8, 2^14] */
+}
+
+/* The cone table: a row of entries for each light while rows fit. */
+static void setup_cones(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
+    uint16_t l, i, n = 0;
+    sr_vec3_t c;
+    sr_fx_t r;
+#define SR_X_COUNT(NAME, name, plural, ...) n = (uint16_t)(n + (CONE_KIND(NAME) ? s->n_##plural##_drawn : 0));
+    SR_OBJECT_KINDS(SR_X_COUNT)
+#undef SR_X_COUNT
+    rc->cone_stride = n;
+    rc->cone_lights = 0;
+    if (!(s->flags & SR_SCENE_SHADOWS) || n == 0) {
+        return;
+    }
+    for (l = 0; l < s->n_lights && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS; l++) {
+        int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];
+#define SR_X_CONE(NAME, name, plural, ...)                                        \
+        for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++) {          \
+            if (sr_geom_bound_##name(&s->plural[i], &c, &r) > 0) {                \
+                cone_entry(s, &s->lights[l].position, &c, r, *e);                 \
+            } else {                                                              \
+                (*e)[0] = (*e)[1] = (*e)[2] = 0;                                  \
+                (*e)[3] = CONE_ALWAYS;                                            \
+            }                                                                     \
+            e++;                                                                  \
+        }
+        SR_OBJECT_KINDS(SR_X_CONE)
+#undef SR_X_CONE
+        rc->cone_lights = (uint8_t)(l + 1);
+    }
+}
+
+/* 1 when the cone entry at *e proves the ray (direction l >> 16) misses;
+ * *e moves on to the next entry. */
+static inline int cone_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
+{
+    const int16_t *c = *e;
+    *e = c + 4;
+    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
+}
+
+/* 1 when anything lies along ray at 0 < t < dist; cone: the light's row of
+ * the cone table, or NULL. */
+static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
+{
+    const sr_scene_t *s = rc->scene;
+    int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i;
-#define SR_X_OCC(NAME, name, plural, ...)                            \
-    for (i = 0; i < s->n_##plural##_drawn; i++) {                    \
-        if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {  \
-            return 1;                                                \
-        }                                                            \
+#define SR_X_OCC(NAME, name, plural, ...)                                    \
+    for (i = 0; i < s->n_##plural##_drawn; i++) {                            \
+        if (CONE_KIND(NAME) && cone != NULL && cone_miss(&cone, lx, ly, lz)) { \
+            continue;                                                        \
+        }                                                                    \
+        if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {          \
+            return 1;                                                        \
+        }                                                                    \
     }
     SR_OBJECT_KINDS(SR_X_OCC)
 #undef SR_X_OCC
@@ -262,15 +366,21 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
 }
 
 /* The shadow ray's visibility in a scene with glass: the product of kt
- * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked). */
-static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist)
+ * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked); cone
+ * as for occluded(). */
+static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
 {
     const sr_scene_t *s = rc->scene;
     sr_fx_t vis = SR_FX_ONE;
+    int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i;
 #define SR_X_VIS(NAME, name, plural, ...)                                        \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
-        sr_fx_t v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);       \
+        sr_fx_t v_;                                                              \
+        if (CONE_KIND(NAME) && cone != NULL && cone_miss(&cone, lx, ly, lz)) { \
+            continue;                                                            \
+        }                                                                        \
+        v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);               \
         if (v_ != SR_FX_ONE) {                                                   \
             vis = sr_fx_mul(vis, v_);                                            \
             if (vis == 0) {                                                      \
@@ -406,13 +516,15 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
             continue;
         }
         if (shadows) {
+            const int16_t *cone =
+                rc->culling && i < rc->cone_lights ? rc->cone[(uint32_t)i * rc->cone_stride] : NULL;
             rc->rays++;
             if (s->flags & SR_SCENE_GLASS) {
-                vis = visibility(rc, &sh, dist);
+                vis = visibility(rc, &sh, dist, cone);
                 if (vis == 0) {
                     continue;
                 }
-            } else if (occluded(rc, &sh, dist)) {
+            } else if (occluded(rc, &sh, dist, cone)) {
                 continue;
             }
         }

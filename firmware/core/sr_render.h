@@ -47,6 +47,13 @@ typedef struct {
     int32_t dir_shift;        /* right shift that brings a primary ray into int32 */
     sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests, */
     uint16_t n_active[SR_KIND_END - 1];    /* a run of n_active[k] per kind */
+    /* Shadow cones (see sr_render.c): for light l < cone_lights, entry
+     * l * cone_stride + j is object j of the drawn objects in kind order:
+     * the unit vector from its bound's centre to the light and a cosine
+     * below which a shadow ray cannot meet it, Q2.14 (INT16_MIN: test). */
+    int16_t cone[SR_SHADOW_PAIRS][4];
+    uint16_t cone_stride;
+    uint8_t cone_lights;
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;

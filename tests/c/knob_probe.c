@@ -180,6 +180,7 @@ int main(void)
     printf("SR_MAX_SIZE %u\n", lo);
     sr_render_begin(&rc, &s, 8, 8);
     printf("SR_CULLING %u\n", (unsigned)rc.culling);
+    printf("SR_SHADOW_PAIRS %u\n", (unsigned)(sizeof rc.cone / sizeof rc.cone[0]));
     SR_ASSERT(0);
     printf("SR_ASSERTS %d\n", assert_fired);
     return 0;

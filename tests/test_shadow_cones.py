@@ -1,0 +1,101 @@
+"""Shadow cones (issue 8): with culling on, a shadow ray skips every object
+whose bound a one-dot-product cone test proves cannot lie between the point
+and the light (the argument is next to the code, in sr_render.c). The
+argument claims the image never changes; here 520 seeded random scenes
+(those of test_accuracy_random.py, with shadows forced on: spheres, planes,
+triangles, boxes, cylinders, csg trees, glass, 0-4 bounces, scales from
+centimetres to kilometres) are rendered with culling on and off, and every
+pixel must agree. A second check builds scenes whose lights sit next to,
+inside and far from an object's bound, where the cone is widest or absent."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from conftest import ROOT  # noqa: E402
+from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "host"))
+from scanray.blob import compile_scene  # noqa: E402
+from scanray.scene import load_text  # noqa: E402
+
+SIZE = 20
+PLAIN_SEEDS = range(50000, 50260)
+SOLID_SEEDS = range(60000, 60260)
+
+
+def _shadowed(text: str) -> str:
+    return text.replace("shadows = false", "shadows = true")
+
+
+def _near_light_scene(i: int) -> str:
+    """A light close to (sometimes inside) a sphere's or box's bound."""
+    d = [0.3, 0.9, 1.05, 1.6, 3.0, 40.0][i % 6]
+    kind = ["[[sphere]]\ncenter = [0, 1, 0]\nradius = 1",
+            "[[box]]\ncenter = [0, 1, 0]\nsize = [1.2, 1.2, 1.2]\nrotate = [10, 30, 0]"][i % 2]
+    return "\n".join([
+        "[render]", "max_bounces = 1", "shadows = true", f"bias = {0.001 * (1 + i % 3)}",
+        "[camera]", "position = [0, 2.5, 6]", "look_at = [0, 1, 0]", "fov = 60",
+        "[[light]]", f"position = [{d * 0.6}, {1 + d * 0.8}, 0.0]", "color = [1, 1, 1]",
+        "[[light]]", "position = [-3, 5, 2]", "color = [0.5, 0.5, 0.5]",
+        kind, "color = [0.8, 0.3, 0.3]",
+        "[[sphere]]", f"center = [{-1.5 + 0.1 * i}, 0.4, 1]", "radius = 0.4",
+        "[[plane]]", "normal = [0, 1, 0]", "offset = 0", "checker = [[1, 1, 1], [0.2, 0.2, 0.2]]",
+    ]) + "\n"
+
+
+def _render_pair(sim: Path, tmp: Path, name: str, text: str) -> str | None:
+    """None when culling on and off agree, else what differs."""
+    blob = tmp / f"{name}.srb"
+    blob.write_bytes(compile_scene(load_text(text, name)).blob)
+    imgs = []
+    for extra in ([], ["--no-cull"]):
+        png = tmp / f"{name}{len(extra)}.png"
+        r = subprocess.run([str(sim), str(blob), "-o", str(png), "--width", str(SIZE),
+                            "--height", str(SIZE), *extra], capture_output=True, text=True)
+        if r.returncode != 0:
+            return f"{name}: scanray-sim {' '.join(extra)}: {r.stderr.strip()}"
+        imgs.append(np.asarray(Image.open(png).convert("RGB")))
+    diff = np.any(imgs[0] != imgs[1], axis=2)
+    if diff.any():
+        return (f"{name}: {int(diff.sum())} pixels differ with culling off, e.g. (x, y) = "
+                f"{tuple(int(v) for v in np.argwhere(diff)[0][::-1])}")
+    return None
+
+
+def _run_all(sim: Path, tmp: Path, scenes: dict[str, str]) -> list[str]:
+    with ThreadPoolExecutor(max_workers=4) as ex:
+        found = ex.map(lambda kv: _render_pair(sim, tmp, *kv), scenes.items())
+        return [f for f in found if f is not None]
+
+
+def test_random_scenes_identical_with_and_without_shadow_cones(tmp_path: Path,
+                                                               sim: Path) -> None:
+    scenes = {f"plain{s}": _shadowed(random_scene(s)) for s in PLAIN_SEEDS}
+    scenes.update({f"solid{s}": _shadowed(random_solid_scene(s)) for s in SOLID_SEEDS})
+    assert len(scenes) >= 500
+    bad = _run_all(sim, tmp_path, scenes)
+    assert not bad, f"{len(bad)} of {len(scenes)} scenes differ:\n" + "\n".join(bad[:10])
+
+
+def test_lights_near_and_inside_bounds(tmp_path: Path, sim: Path) -> None:
+    scenes = {f"near{i}": _near_light_scene(i) for i in range(24)}
+    bad = _run_all(sim, tmp_path, scenes)
+    assert not bad, "\n".join(bad)
+
+
+def test_most_random_scenes_have_a_light_and_a_bounded_object() -> None:
+    """The cones are exercised: shadows on, a light, something bounded."""
+    n = 0
+    for seed in [*PLAIN_SEEDS, *SOLID_SEEDS]:
+        text = _shadowed(random_scene(seed) if seed < 60000 else random_solid_scene(seed))
+        c = compile_scene(load_text(text, "s"))
+        n += c.shadows and c.n_lights > 0 and (c.n_spheres + c.n_triangles + c.n_boxes
+                                               + c.n_cylinders + c.n_csgs) > 0
+    assert n >= 400, n
