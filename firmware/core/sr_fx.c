@@ -189,13 +189,31 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
     return p > INT32_MAX ? INT32_MAX : (int32_t)p;
 }
 
-int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
+/* x^2, exactly. Split into 16-bit halves of |x| = a_h 2^16 + a_l, it is
+ * a_h^2 2^32 + 2 a_h a_l 2^16 + a_l^2: three products where a general
+ * product takes four (Cortex-M0). */
+static inline uint64_t square64(int32_t x)
 {
-    uint64_t s = (uint64_t)sr_mul64(v->x, v->x) + (uint64_t)sr_mul64(v->y, v->y) +
-                 (uint64_t)sr_mul64(v->z, v->z);
+#if SR_MUL_SPLIT
+    uint32_t a = x < 0 ? 0u - (uint32_t)x : (uint32_t)x;
+    uint32_t al = a & 0xFFFFu, ah = a >> 16;
+    uint32_t lo = al * al, hi = ah * ah, c = al * ah, t = c << 17;
+    lo += t;
+    hi += (c >> 15) + (uint32_t)(lo < t);
+    return ((uint64_t)hi << 32) | lo;
+#else
+    return (uint64_t)sr_mul64(x, x);
+#endif
+}
+
+/* Normalise v into *out; returns 0 for the zero vector, else 1 with the
+ * mantissa m, its rsqrt r and the half shift h for the length. */
+static inline int unit_core(sr_vec3_t *out, const sr_vec3_t *v, uint32_t *m_out, uint32_t *r_out,
+                            int32_t *h_out)
+{
+    uint64_t s = square64(v->x) + square64(v->y) + square64(v->z);
     int32_t h, sh;
     uint32_t m, r;
-    uint64_t len;
     int64_t half;
     if (s == 0) {
         out->x = out->y = out->z = 0;
@@ -220,8 +238,29 @@ int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
         out->y = (int32_t)((sr_mul64su(v->y, r) + half) >> sh);
         out->z = (int32_t)((sr_mul64su(v->z, r) + half) >> sh);
     }
+    *m_out = m;
+    *r_out = r;
+    *h_out = h;
+    return 1;
+}
+
+int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
+{
+    uint32_t m, r;
+    int32_t h;
+    uint64_t len;
+    if (!unit_core(out, v, &m, &r, &h)) {
+        return 0;
+    }
     len = sr_umul64(m, r) >> (30 + h);
     return len > INT32_MAX ? INT32_MAX : (int32_t)len;
+}
+
+int sr_unit_dir(sr_vec3_t *out, const sr_vec3_t *v)
+{
+    uint32_t m, r;
+    int32_t h;
+    return unit_core(out, v, &m, &r, &h);
 }
 
 void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b)

@@ -148,6 +148,10 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q);
  * INT32_MAX), or 0 for the zero vector (then *out is zero too). */
 int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v);
 
+/* The direction of sr_unit_normalize (the same *out) without the length:
+ * returns 0 for the zero vector, else 1. */
+int sr_unit_dir(sr_vec3_t *out, const sr_vec3_t *v);
+
 /* Cross product of two Q2.30 vectors, Q2.30 result (|a|,|b| <= 1). */
 void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b);
 

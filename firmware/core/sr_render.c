@@ -591,7 +591,7 @@ static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t
     v.x = (int32_t)((((int64_t)e * d->x) >> 16) + ((coef * n->x) >> 30));
     v.y = (int32_t)((((int64_t)e * d->y) >> 16) + ((coef * n->y) >> 30));
     v.z = (int32_t)((((int64_t)e * d->z) >> 16) + ((coef * n->z) >> 30));
-    if (sr_unit_normalize(t, &v) == 0) {
+    if (sr_unit_dir(t, &v) == 0) {
         return 0;
     }
     return 1;
@@ -863,7 +863,7 @@ static void sample(sr_render_t *rc, const int64_t *v0, int32_t xx, sr_vec3_t *co
     nd.ray.o = rc->scene->camera.position;
     nd.w = SR_FX_ONE;
     nd.depth = 0;
-    sr_unit_normalize(&nd.ray.d, &dv);
+    (void)sr_unit_dir(&nd.ray.d, &dv);
     trace(rc, &nd, col);
 }
 
@@ -922,7 +922,7 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
             nd.ray.o = rc->scene->camera.position;
             nd.w = SR_FX_ONE;
             nd.depth = 0;
-            sr_unit_normalize(&nd.ray.d, &dv);
+            (void)sr_unit_dir(&nd.ray.d, &dv);
             trace(rc, &nd, &col);
         } else {
             /* the mean of the clamped samples, rounded (sums < 2^21) */
