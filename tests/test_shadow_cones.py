@@ -35,18 +35,24 @@ def _shadowed(text: str) -> str:
 
 
 def _near_light_scene(i: int) -> str:
-    """A light close to (sometimes inside) a sphere's or box's bound."""
+    """A light close to (sometimes inside) a sphere's or box's bound, and
+    close to (sometimes on) a wall plane: where the cone is widest or
+    absent and a plane's side of the light is unsure."""
     d = [0.3, 0.9, 1.05, 1.6, 3.0, 40.0][i % 6]
+    lx = round(d * 0.6, 4)
+    wall = lx + [0.0, 0.0005, -0.0005, 0.002, -0.004, 0.01, -0.03, 0.2][i % 8]
     kind = ["[[sphere]]\ncenter = [0, 1, 0]\nradius = 1",
             "[[box]]\ncenter = [0, 1, 0]\nsize = [1.2, 1.2, 1.2]\nrotate = [10, 30, 0]"][i % 2]
     return "\n".join([
         "[render]", "max_bounces = 1", "shadows = true", f"bias = {0.001 * (1 + i % 3)}",
         "[camera]", "position = [0, 2.5, 6]", "look_at = [0, 1, 0]", "fov = 60",
-        "[[light]]", f"position = [{d * 0.6}, {1 + d * 0.8}, 0.0]", "color = [1, 1, 1]",
+        "[[light]]", f"position = [{lx}, {1 + d * 0.8}, 0.0]", "color = [1, 1, 1]",
         "[[light]]", "position = [-3, 5, 2]", "color = [0.5, 0.5, 0.5]",
         kind, "color = [0.8, 0.3, 0.3]",
         "[[sphere]]", f"center = [{-1.5 + 0.1 * i}, 0.4, 1]", "radius = 0.4",
         "[[plane]]", "normal = [0, 1, 0]", "offset = 0", "checker = [[1, 1, 1], [0.2, 0.2, 0.2]]",
+        "[[plane]]", f"normal = [{[1, -1][i % 2]}, 0, 0]", f"offset = {wall * [1, -1][i % 2]}",
+        "color = [0.3, 0.6, 0.9]",
     ]) + "\n"
 
 
@@ -85,7 +91,7 @@ def test_random_scenes_identical_with_and_without_shadow_cones(tmp_path: Path,
 
 
 def test_lights_near_and_inside_bounds(tmp_path: Path, sim: Path) -> None:
-    scenes = {f"near{i}": _near_light_scene(i) for i in range(24)}
+    scenes = {f"near{i}": _near_light_scene(i) for i in range(48)}
     bad = _run_all(sim, tmp_path, scenes)
     assert not bad, "\n".join(bad)
 

@@ -206,15 +206,16 @@ static inline uint64_t square64(int32_t x)
 #endif
 }
 
-/* Normalise v into *out; returns 0 for the zero vector, else 1 with the
- * mantissa m, its rsqrt r and the half shift h for the length. */
-static inline int unit_core(sr_vec3_t *out, const sr_vec3_t *v, uint32_t *m_out, uint32_t *r_out,
-                            int32_t *h_out)
+/* Normalise v into *out; returns 0 for the zero vector, else |v| (as
+ * sr_unit_normalize) when want_len, else 1. One function for both entry
+ * points (each a tail call), so the render path's stack holds one frame. */
+static inline int32_t unit_impl(sr_vec3_t *out, const sr_vec3_t *v, int want_len)
 {
     uint64_t s = square64(v->x) + square64(v->y) + square64(v->z);
     int32_t h, sh;
     uint32_t m, r;
     int64_t half;
+    uint64_t len;
     if (s == 0) {
         out->x = out->y = out->z = 0;
         return 0;
@@ -238,29 +239,21 @@ static inline int unit_core(sr_vec3_t *out, const sr_vec3_t *v, uint32_t *m_out,
         out->y = (int32_t)((sr_mul64su(v->y, r) + half) >> sh);
         out->z = (int32_t)((sr_mul64su(v->z, r) + half) >> sh);
     }
-    *m_out = m;
-    *r_out = r;
-    *h_out = h;
-    return 1;
-}
-
-int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
-{
-    uint32_t m, r;
-    int32_t h;
-    uint64_t len;
-    if (!unit_core(out, v, &m, &r, &h)) {
-        return 0;
+    if (!want_len) {
+        return 1;
     }
     len = sr_umul64(m, r) >> (30 + h);
     return len > INT32_MAX ? INT32_MAX : (int32_t)len;
 }
 
+int32_t sr_unit_normalize(sr_vec3_t *out, const sr_vec3_t *v)
+{
+    return unit_impl(out, v, 1);
+}
+
 int sr_unit_dir(sr_vec3_t *out, const sr_vec3_t *v)
 {
-    uint32_t m, r;
-    int32_t h;
-    return unit_core(out, v, &m, &r, &h);
+    return unit_impl(out, v, 0) != 0;
 }
 
 void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b)

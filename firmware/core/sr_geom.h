@@ -244,12 +244,18 @@ static inline sr_fx_t sr_geom_hit_plane(const sr_scene_t *sc, const sr_plane_t *
     return sr_geom_hit_nk(&o->n, o->k, ray, tmax, &dn);
 }
 
+/* k - o.n: which side of plane p the ray starts on (> 0: below it). */
+static inline sr_fx_t sr_geom_plane_num(const sr_plane_t *p, const sr_ray_t *ray)
+{
+    return p->k - sr_dot_unit(&ray->o, &p->n);
+}
+
 /* 0 < (k - o.n)/(d.n) < dist, decided without dividing. */
 static inline int sr_geom_occludes_plane(const sr_scene_t *sc, const sr_plane_t *p,
                                          const sr_ray_t *ray, sr_fx_t dist)
 {
     sr_unit_t dn = sr_dot_unit(&ray->d, &p->n);
-    sr_fx_t num = p->k - sr_dot_unit(&ray->o, &p->n);
+    sr_fx_t num = sr_geom_plane_num(p, ray);
     (void)sc;
     if (dn != 0 && num != 0 && (num > 0) == (dn > 0)) {
         uint64_t an = num < 0 ? (uint64_t)(-(int64_t)num) : (uint64_t)num;

@@ -143,6 +143,7 @@ static void setup_primary(sr_render_t *rc)
 }
 
 static void setup_cones(sr_render_t *rc);
+static void setup_sides(sr_render_t *rc);
 
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
 {
@@ -169,6 +170,7 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     }
     setup_primary(rc);
     setup_cones(rc);
+    setup_sides(rc);
     return 0;
 }
 
@@ -335,6 +337,40 @@ static void setup_cones(sr_render_t *rc)
     }
 }
 
+/* Plane sides. The occlusion test of a plane (sr_geom_occludes_plane)
+ * reports a hit exactly when num = k - o.n (o the shadow ray's origin) is
+ * not 0 and F = num 2^30 - dist dn (dn = d.n; Q18.46, exact integers) has
+ * the other sign: F < 0 < num means dist dn > num 2^30 > 0, i.e. dn has
+ * num's sign and t = num/dn < dist; num < 0 < F likewise; num and F of one
+ * sign mean dn has the other sign or t >= dist. F does not depend on the
+ * point much: F/2^46 = k - L.n - (o - p).n + err, where L is the light, p
+ * the shaded point, |o - p| < 4 bias + 2^-15 (see the cones above), and
+ * err gathers num's floor (< 2^-16), dn's floor and d's 3 LSB per
+ * component over |L - p| < 2^14 (shadows start only at near points,
+ * within +-8192: < 2^-13), and dist's 1 LSB + 2^-28 relative (< 2^-13.5):
+ * |err| < 2^-11.5. So when s = k - L.n (floor, < 2^-16 off) exceeds 4 bias
+ * + 2^-8 in size, F has the sign of s for every shaded point, and the
+ * test is: num < 0 when s > 0, num > 0 when s < 0 - one dot product. */
+static void setup_sides(sr_render_t *rc)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t l, i;
+    sr_fx_t margin = 4 * s->bias + SR_FX_ONE / 256;
+    for (l = 0; l < 8; l++) {
+        rc->plane_known[l] = rc->plane_below[l] = 0;
+        for (i = 0; l < s->n_lights && i < 16 && i < s->n_planes_drawn; i++) {
+            const sr_plane_t *pl = &s->planes[i];
+            sr_fx_t side = pl->k - sr_dot_unit(&s->lights[l].position, &pl->n);
+            if (side > margin || side < -margin) {
+                rc->plane_known[l] = (uint16_t)(rc->plane_known[l] | (1u << i));
+            }
+            if (side > margin) {
+                rc->plane_below[l] = (uint16_t)(rc->plane_below[l] | (1u << i));
+            }
+        }
+    }
+}
+
 /* 1 when the cone entry at *e proves the ray (direction l >> 16) misses;
  * *e moves on to the next entry. */
 static inline int cone_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
@@ -345,14 +381,31 @@ static inline int cone_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t l
 }
 
 /* 1 when anything lies along ray at 0 < t < dist; cone: the light's row of
- * the cone table, or NULL. */
-static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
+ * the cone table, or NULL; l: the light (its plane sides when culling). */
+static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone,
+                    uint16_t l)
 {
     const sr_scene_t *s = rc->scene;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
-    uint16_t i;
+    uint16_t i, n_side = 0;
+    if (rc->culling && l < 8) {
+        /* the first 16 planes here, by their sides where known */
+        uint32_t known = rc->plane_known[l], below = rc->plane_below[l];
+        n_side = s->n_planes_drawn < 16 ? s->n_planes_drawn : 16;
+        for (i = 0; i < n_side; i++) {
+            const sr_plane_t *pl = &s->planes[i];
+            if ((known >> i) & 1u) {
+                sr_fx_t num = sr_geom_plane_num(pl, ray);
+                if (((below >> i) & 1u) ? num < 0 : num > 0) {
+                    return 1;
+                }
+            } else if (sr_geom_occludes_plane(s, pl, ray, dist)) {
+                return 1;
+            }
+        }
+    }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
-    for (i = 0; i < s->n_##plural##_drawn; i++) {                            \
+    for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
         if (CONE_KIND(NAME) && cone != NULL && cone_miss(&cone, lx, ly, lz)) { \
             continue;                                                        \
         }                                                                    \
@@ -524,7 +577,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 if (vis == 0) {
                     continue;
                 }
-            } else if (occluded(rc, &sh, dist, cone)) {
+            } else if (occluded(rc, &sh, dist, cone, i)) {
                 continue;
             }
         }

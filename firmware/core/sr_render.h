@@ -54,6 +54,10 @@ typedef struct {
     int16_t cone[SR_SHADOW_PAIRS][4];
     uint16_t cone_stride;
     uint8_t cone_lights;
+    /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
+     * light l (of the first 8) lies clearly off plane i (of the first 16),
+     * on the side n.p < k when bit i of plane_below[l] is set too. */
+    uint16_t plane_known[8], plane_below[8];
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;
