@@ -4,11 +4,13 @@ and the light (the argument is next to the code, in sr_render.c). The
 argument claims the image never changes; here 520 seeded random scenes
 (those of test_accuracy_random.py, with shadows forced on: spheres, planes,
 triangles, boxes, cylinders, csg trees, glass, 0-4 bounces, scales from
-centimetres to kilometres) are rendered with culling on and off, and every
-pixel must agree. A second check builds scenes whose lights sit next to,
+centimetres to kilometres) and 150 triangle meshes (more pairs than the
+table holds, so its entries cover groups of objects) are rendered with
+culling on and off, and every pixel must agree. A second check builds scenes whose lights sit next to,
 inside and far from an object's bound, where the cone is widest or absent."""
 from __future__ import annotations
 
+import random
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -19,7 +21,7 @@ from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from conftest import ROOT  # noqa: E402
-from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
+from test_accuracy_random import _vec, random_scene, random_solid_scene  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "host"))
 from scanray.blob import compile_scene  # noqa: E402
@@ -28,6 +30,7 @@ from scanray.scene import load_text  # noqa: E402
 SIZE = 20
 PLAIN_SEEDS = range(50000, 50260)
 SOLID_SEEDS = range(60000, 60260)
+MESH_SEEDS = range(70000, 70150)
 
 
 def _shadowed(text: str) -> str:
@@ -54,6 +57,36 @@ def _near_light_scene(i: int) -> str:
         "[[plane]]", f"normal = [{[1, -1][i % 2]}, 0, 0]", f"offset = {wall * [1, -1][i % 2]}",
         "color = [0.3, 0.6, 0.9]",
     ]) + "\n"
+
+
+def _mesh_scene(seed: int) -> str:
+    """Many triangles (strips and fans of 12-40, sometimes far from the
+    origin) and 1-3 lights: more (light, object) pairs than the table
+    holds, so the cone entries cover groups of 2-8 consecutive objects."""
+    r = random.Random(seed)
+    s = r.choice([0.05, 1.0, 1.0, 20.0])
+    out = ["[render]", f"max_bounces = {r.randint(0, 2)}", "shadows = true",
+           f"bias = {0.001 * s}", "[camera]", f"position = {[0, 3 * s, 7 * s]}",
+           f"look_at = {[0, 0.5 * s, 0]}", "fov = 60"]
+    for _ in range(r.randint(1, 3)):
+        out += ["[[light]]", f"position = {_vec(r, s, (-5, 5), (2, 7), (-3, 6))}",
+                "color = [0.7, 0.7, 0.7]"]
+    out += ["[[plane]]", "normal = [0, 1, 0]", "offset = 0", "color = [0.6, 0.6, 0.6]"]
+    for _ in range(r.randint(0, 3)):
+        out += ["[[sphere]]", f"center = {_vec(r, s, (-2, 2), (0.3, 2), (-2, 2))}",
+                f"radius = {round(r.uniform(0.1, 0.6), 2) * s}", "color = [0.9, 0.4, 0.3]"]
+    n = r.randint(12, 40)
+    c = [r.uniform(-2, 2), r.uniform(0.2, 1.5), r.uniform(-2, 1)]
+    for k in range(n):
+        if r.random() < 0.2:
+            c = [r.uniform(-3, 3), r.uniform(0.2, 2.0), r.uniform(-3, 2)]
+        vu = [[c[j] + r.uniform(-0.6, 0.6) for j in range(3)] for _ in range(3)]
+        c = vu[2] if k % 2 else c  # strips wander
+        vs = [[round(v * s, 3) for v in p] for p in vu]
+        out += ["[[triangle]]", f"vertices = {vs}",
+                f"double_sided = {str(r.random() < 0.7).lower()}",
+                f"color = {[round(r.random(), 2) for _ in range(3)]}"]
+    return "\n".join(out) + "\n"
 
 
 def _render_pair(sim: Path, tmp: Path, name: str, text: str) -> str | None:
@@ -86,6 +119,12 @@ def test_random_scenes_identical_with_and_without_shadow_cones(tmp_path: Path,
     scenes = {f"plain{s}": _shadowed(random_scene(s)) for s in PLAIN_SEEDS}
     scenes.update({f"solid{s}": _shadowed(random_solid_scene(s)) for s in SOLID_SEEDS})
     assert len(scenes) >= 500
+    bad = _run_all(sim, tmp_path, scenes)
+    assert not bad, f"{len(bad)} of {len(scenes)} scenes differ:\n" + "\n".join(bad[:10])
+
+
+def test_grouped_cones_on_triangle_meshes(tmp_path: Path, sim: Path) -> None:
+    scenes = {f"mesh{s}": _mesh_scene(s) for s in MESH_SEEDS}
     bad = _run_all(sim, tmp_path, scenes)
     assert not bad, f"{len(bad)} of {len(scenes)} scenes differ:\n" + "\n".join(bad[:10])
 

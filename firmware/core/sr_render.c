@@ -304,32 +304,81 @@ static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t
     e[3] = (int16_t)cs; /* (-8, 2^14] */
 }
 
-/* The cone table: a row of entries for each light while rows fit. */
+/* A ball holding the bounds of triangles i..end-1 (end - i >= 2): the
+ * centre of the box around their balls (floor: within sqrt 3 LSB), half
+ * its diagonal (the length within 1 LSB + 2^-28 relative) and 8 LSB more.
+ * Coordinates within +-(64 + 128): the sums and differences fit. */
+static void triangle_group_ball(const sr_scene_t *s, uint16_t i, uint16_t end, sr_vec3_t *gc,
+                                sr_fx_t *gr)
+{
+    sr_vec3_t lo, hi, ext, u;
+    int32_t len;
+    for (lo = hi = s->triangles[i].bound_center; i < end; i++) {
+        const sr_vec3_t *c = &s->triangles[i].bound_center;
+        sr_fx_t r = s->triangles[i].bound_radius;
+        lo.x = lo.x < c->x - r ? lo.x : c->x - r;
+        lo.y = lo.y < c->y - r ? lo.y : c->y - r;
+        lo.z = lo.z < c->z - r ? lo.z : c->z - r;
+        hi.x = hi.x > c->x + r ? hi.x : c->x + r;
+        hi.y = hi.y > c->y + r ? hi.y : c->y + r;
+        hi.z = hi.z > c->z + r ? hi.z : c->z + r;
+    }
+    gc->x = (lo.x + hi.x) >> 1;
+    gc->y = (lo.y + hi.y) >> 1;
+    gc->z = (lo.z + hi.z) >> 1;
+    ext.x = hi.x - lo.x;
+    ext.y = hi.y - lo.y;
+    ext.z = hi.z - lo.z;
+    len = sr_unit_normalize(&u, &ext);
+    *gr = (len + (len >> 27)) / 2 + 8;
+}
+
+/* The cone table: an entry per bounded object, triangles in groups of
+ * cone_group consecutive ones (the smallest group size, up to 8, that
+ * gives every light a row; a group's entry is for a ball that holds the
+ * group's bounds, and a cone miss skips the whole group), and a row for
+ * each light while rows fit. */
 static void setup_cones(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t l, i, n = 0;
+    uint16_t l, i, end, n = 0, g, n_tri = s->n_triangles_drawn;
     sr_vec3_t c;
     sr_fx_t r;
-#define SR_X_COUNT(NAME, name, plural, ...) n = (uint16_t)(n + (CONE_KIND(NAME) ? s->n_##plural##_drawn : 0));
-    SR_OBJECT_KINDS(SR_X_COUNT)
-#undef SR_X_COUNT
-    rc->cone_stride = n;
     rc->cone_lights = 0;
+    for (g = 1; g <= 8; g++) {
+        n = (uint16_t)((n_tri + g - 1) / g);
+#define SR_X_COUNT(NAME, name, plural, ...) \
+        n = (uint16_t)(n + (CONE_KIND(NAME) && SR_KIND_##NAME != SR_KIND_TRIANGLE ? s->n_##plural##_drawn : 0));
+        SR_OBJECT_KINDS(SR_X_COUNT)
+#undef SR_X_COUNT
+        if ((uint32_t)s->n_lights * n <= SR_SHADOW_PAIRS) {
+            break;
+        }
+    }
+    g = g > 8 ? 8 : g;
+    rc->cone_group = (uint8_t)g;
+    rc->cone_stride = n;
     if (!(s->flags & SR_SCENE_SHADOWS) || n == 0) {
         return;
     }
     for (l = 0; l < s->n_lights && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS; l++) {
         int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];
-#define SR_X_CONE(NAME, name, plural, ...)                                        \
-        for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++) {          \
-            if (sr_geom_bound_##name(&s->plural[i], &c, &r) > 0) {                \
-                cone_entry(s, &s->lights[l].position, &c, r, *e);                 \
-            } else {                                                              \
-                (*e)[0] = (*e)[1] = (*e)[2] = 0;                                  \
-                (*e)[3] = CONE_ALWAYS;                                            \
-            }                                                                     \
-            e++;                                                                  \
+#define SR_X_CONE(NAME, name, plural, ...)                                                \
+        for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i = end, e++) {         \
+            int ok_ = sr_geom_bound_##name(&s->plural[i], &c, &r) > 0;                    \
+            end = (uint16_t)(i + 1);                                                      \
+            if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                     \
+                end = (uint16_t)(n_tri - i > g ? i + g : n_tri);                          \
+                if (end - i > 1) {                                                        \
+                    triangle_group_ball(s, i, end, &c, &r);                               \
+                }                                                                         \
+            }                                                                             \
+            if (ok_) {                                                                    \
+                cone_entry(s, &s->lights[l].position, &c, r, *e);                         \
+            } else {                                                                      \
+                (*e)[0] = (*e)[1] = (*e)[2] = 0;                                          \
+                (*e)[3] = CONE_ALWAYS;                                                    \
+            }                                                                             \
         }
         SR_OBJECT_KINDS(SR_X_CONE)
 #undef SR_X_CONE
@@ -371,14 +420,33 @@ static void setup_sides(sr_render_t *rc)
     }
 }
 
-/* 1 when the cone entry at *e proves the ray (direction l >> 16) misses;
- * *e moves on to the next entry. */
-static inline int cone_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
+/* 1 when the cone entry c proves the ray (direction l >> 16) misses. */
+static inline int cone_miss(const int16_t *c, int32_t lx, int32_t ly, int32_t lz)
+{
+    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
+}
+
+/* cone_miss of the entry at *e, which moves on to the next entry. */
+static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
 {
     const int16_t *c = *e;
     *e = c + 4;
-    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
+    return cone_miss(c, lx, ly, lz);
 }
+
+/* Cone test in occluded() and visibility(): one entry per object, but
+ * triangles (meshes, the kind with many objects) in groups of g: the
+ * first triangle of each group (left counts down from 0 at the start of
+ * the triangles' run) reads the group's entry into miss, which then skips
+ * every triangle of the group. (Counting for every kind, or in a block of
+ * its own per kind, measured 40-190 instructions a pixel more on Cortex-M3
+ * in scenes without triangles.) */
+#define CONE_SKIP(NAME)                                                          \
+    (CONE_KIND(NAME) && cone != NULL &&                                          \
+     (SR_KIND_##NAME != SR_KIND_TRIANGLE                                         \
+          ? cone_next_miss(&cone, lx, ly, lz)                                    \
+          : (left == 0 ? (left = g, miss = cone_next_miss(&cone, lx, ly, lz)) : 0, \
+             left--, miss)))
 
 /* 1 when anything lies along ray at 0 < t < dist; cone: the light's row of
  * the cone table, or NULL; l: the light (its plane sides when culling). */
@@ -388,6 +456,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
     const sr_scene_t *s = rc->scene;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i, n_side = 0;
+    int g = rc->cone_group, left = 0, miss = 0;
     if (rc->culling && l < 8) {
         /* the first 16 planes here, by their sides where known */
         uint32_t known = rc->plane_known[l], below = rc->plane_below[l];
@@ -406,7 +475,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
     }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
     for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
-        if (CONE_KIND(NAME) && cone != NULL && cone_miss(&cone, lx, ly, lz)) { \
+        if (CONE_SKIP(NAME)) {                                               \
             continue;                                                        \
         }                                                                    \
         if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {          \
@@ -418,6 +487,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
     return 0;
 }
 
+
 /* The shadow ray's visibility in a scene with glass: the product of kt
  * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked); cone
  * as for occluded(). */
@@ -427,10 +497,11 @@ static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const
     sr_fx_t vis = SR_FX_ONE;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i;
+    int g = rc->cone_group, left = 0, miss = 0;
 #define SR_X_VIS(NAME, name, plural, ...)                                        \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
         sr_fx_t v_;                                                              \
-        if (CONE_KIND(NAME) && cone != NULL && cone_miss(&cone, lx, ly, lz)) { \
+        if (CONE_SKIP(NAME)) {                                                   \
             continue;                                                            \
         }                                                                        \
         v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);               \

@@ -48,12 +48,14 @@ typedef struct {
     sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests, */
     uint16_t n_active[SR_KIND_END - 1];    /* a run of n_active[k] per kind */
     /* Shadow cones (see sr_render.c): for light l < cone_lights, entry
-     * l * cone_stride + j is object j of the drawn objects in kind order:
-     * the unit vector from its bound's centre to the light and a cosine
-     * below which a shadow ray cannot meet it, Q2.14 (INT16_MIN: test). */
+     * l * cone_stride + j is group j of the drawn bounded objects in kind
+     * order (a group: one object, or cone_group consecutive triangles): the unit
+     * vector from the group's ball to the light and a cosine below which
+     * a shadow ray cannot meet it, Q2.14 (INT16_MIN: test). */
     int16_t cone[SR_SHADOW_PAIRS][4];
     uint16_t cone_stride;
     uint8_t cone_lights;
+    uint8_t cone_group;
     /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */
