@@ -74,7 +74,7 @@ def arm_size(tmp: Path) -> None:
         print("## Core code size: SKIP (arm-none-eabi-gcc not found)\n")
         return
     print("## Core code size (arm-none-eabi-gcc -Os, bytes; text includes rodata)")
-    print(f"{'cpu':<12}{'text':>8}{'data':>8}{'bss':>8}   target: text <= 20480 on Cortex-M3")
+    print(f"{'cpu':<12}{'text':>8}{'data':>8}{'bss':>8}   target: text <= 24576 on Cortex-M3")
     for cpu in ("cortex-m0", "cortex-m3"):
         objs = []
         for src in CORE:

@@ -63,9 +63,10 @@
 #define SR_SHADOW_PAIRS 32
 #endif
 
-/* 1: primary rays test only the objects whose bounds cover the scanline
- * (per-scanline culling; the image is bit-identical either way). 0: test
- * every object. sr_render_set_culling() switches it at run time. */
+/* 1: primary rays test only the objects whose bounds cover the scanline,
+ * shadow rays skip what the shadow cones and plane sides rule out (the
+ * image is bit-identical either way). 0: test every object in full.
+ * sr_render_set_culling() switches it at run time. */
 #ifndef SR_CULLING
 #define SR_CULLING 1
 #endif

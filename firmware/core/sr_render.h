@@ -38,7 +38,7 @@ typedef uint16_t sr_obj_index_t;
 typedef struct {
     const sr_scene_t *scene;
     uint16_t width, height;
-    uint8_t culling;          /* 1: per-scanline culling on */
+    uint8_t culling;          /* 1: culling on (scanlines, shadow cones, plane sides) */
     uint8_t dither;           /* 1: ordered dither of RGB565 output */
     uint8_t n;                /* samples per pixel along each axis: 1..4 */
     int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
@@ -68,7 +68,8 @@ typedef struct {
  * (if SR_CULLING) after this call. Returns 0 or SR_ERENDER_*. */
 int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height);
 
-/* Switch per-scanline culling (on != 0) for the lines rendered next. */
+/* Switch culling (on != 0) for the lines rendered next: per-scanline
+ * object lists, shadow cones and plane sides (the image is the same). */
 void sr_render_set_culling(sr_render_t *rc, int on);
 
 /* Rays per pixel for the lines rendered next, in place of the scene's
