@@ -6,8 +6,10 @@ argument claims the image never changes; here 520 seeded random scenes
 triangles, boxes, cylinders, csg trees, glass, 0-4 bounces, scales from
 centimetres to kilometres) and 150 triangle meshes (more pairs than the
 table holds, so its entries cover groups of objects) are rendered with
-culling on and off, and every pixel must agree. A second check builds scenes whose lights sit next to,
-inside and far from an object's bound, where the cone is widest or absent."""
+culling on and off, and every pixel must agree. A second check builds
+scenes whose lights sit next to, inside and far from an object's bound and
+next to or on a wall plane, where the cone is widest or absent and a
+plane's side of the light is unsure."""
 from __future__ import annotations
 
 import random
@@ -20,8 +22,9 @@ import numpy as np
 from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import ROOT  # noqa: E402
 from test_accuracy_random import _vec, random_scene, random_solid_scene  # noqa: E402
+
+from conftest import ROOT  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "host"))
 from scanray.blob import compile_scene  # noqa: E402
