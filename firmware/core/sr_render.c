@@ -273,7 +273,8 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
  * The table keeps cos - 8 LSB, so g < cos 2^14 implies l.u < cos theta.
  * Planes have no entry (unbounded); an unbounded csg root and an operand
  * have INT16_MIN (always tested: g > -2^29). tests/test_shadow_cones.py
- * renders 500 random scenes with culling on and off and compares. */
+ * renders 670 random scenes (and 48 with lights at bounds and planes) with
+ * culling on and off and compares every pixel. */
 #define CONE_ALWAYS INT16_MIN
 
 /* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
@@ -347,8 +348,10 @@ static void setup_cones(sr_render_t *rc)
     rc->cone_lights = 0;
     for (g = 1; g <= 8; g++) {
         n = (uint16_t)((n_tri + g - 1) / g);
-#define SR_X_COUNT(NAME, name, plural, ...) \
-        n = (uint16_t)(n + (CONE_KIND(NAME) && SR_KIND_##NAME != SR_KIND_TRIANGLE ? s->n_##plural##_drawn : 0));
+#define SR_X_COUNT(NAME, name, plural, ...)                                        \
+        if (CONE_KIND(NAME) && SR_KIND_##NAME != SR_KIND_TRIANGLE) {                \
+            n = (uint16_t)(n + s->n_##plural##_drawn);                              \
+        }
         SR_OBJECT_KINDS(SR_X_COUNT)
 #undef SR_X_COUNT
         if ((uint32_t)s->n_lights * n <= SR_SHADOW_PAIRS) {
