@@ -360,6 +360,7 @@ static void setup_cones(sr_render_t *rc)
     }
     g = g > 8 ? 8 : g;
     rc->cone_group = (uint8_t)g;
+    rc->cone_tri_groups = (uint16_t)((n_tri + g - 1) / g);
     rc->cone_stride = n;
     if (!(s->flags & SR_SCENE_SHADOWS) || n == 0) {
         return;
@@ -437,19 +438,37 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
     return cone_miss(c, lx, ly, lz);
 }
 
-/* Cone test in occluded() and visibility(): one entry per object, but
- * triangles (meshes, the kind with many objects) in groups of g: the
- * first triangle of each group (left counts down from 0 at the start of
- * the triangles' run) reads the group's entry into miss, which then skips
- * every triangle of the group. (Counting for every kind, or in a block of
- * its own per kind, measured 40-190 instructions a pixel more on Cortex-M3
- * in scenes without triangles.) */
-#define CONE_SKIP(NAME)                                                          \
-    (CONE_KIND(NAME) && cone != NULL &&                                          \
-     (SR_KIND_##NAME != SR_KIND_TRIANGLE                                         \
-          ? cone_next_miss(&cone, lx, ly, lz)                                    \
-          : (left == 0 ? (left = g, miss = cone_next_miss(&cone, lx, ly, lz)) : 0, \
-             left--, miss)))
+/* Cone test in occluded() and visibility(): one entry per object (for
+ * triangles in groups, the loop of triangles_grouped()). */
+#define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
+
+/* The triangles' part of occluded() when their cone entries cover groups
+ * of g = cone_group (cone_tri_groups entries from cone on): the first
+ * triangle of each group reads the group's entry, a miss skips the group.
+ * Out of line (and cone passed by value), so that the
+ * common loops keep their registers (inlined, this loop measured 40-190
+ * instructions a pixel more on Cortex-M3 in scenes without triangles). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int triangles_grouped(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist,
+                             const int16_t *cone, int32_t lx, int32_t ly, int32_t lz)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t i, end, n = s->n_triangles_drawn, g = rc->cone_group;
+    for (i = 0; i < n; i = end) {
+        end = (uint16_t)(n - i > g ? i + g : n);
+        if (cone_next_miss(&cone, lx, ly, lz)) {
+            continue;
+        }
+        for (; i < end; i++) {
+            if (sr_geom_occludes_triangle(s, &s->triangles[i], ray, dist)) {
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
 
 /* 1 when anything lies along ray at 0 < t < dist; cone: the light's row of
  * the cone table, or NULL; l: the light (its plane sides when culling). */
@@ -459,7 +478,6 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
     const sr_scene_t *s = rc->scene;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i, n_side = 0;
-    int g = rc->cone_group, left = 0, miss = 0;
     if (rc->culling && l < 8) {
         /* the first 16 planes here, by their sides where known */
         uint32_t known = rc->plane_known[l], below = rc->plane_below[l];
@@ -477,6 +495,12 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
         }
     }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && cone != NULL && rc->cone_group > 1) { \
+        if (triangles_grouped(rc, ray, dist, cone, lx, ly, lz)) {            \
+            return 1;                                                        \
+        }                                                                    \
+        cone += 4 * (uint32_t)rc->cone_tri_groups;                           \
+    } else                                                                   \
     for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
         if (CONE_SKIP(NAME)) {                                               \
             continue;                                                        \
@@ -493,14 +517,16 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
 
 /* The shadow ray's visibility in a scene with glass: the product of kt
  * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked); cone
- * as for occluded(). */
+ * as for occluded(), while it has an entry per object. */
 static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
 {
     const sr_scene_t *s = rc->scene;
     sr_fx_t vis = SR_FX_ONE;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i;
-    int g = rc->cone_group, left = 0, miss = 0;
+    if (rc->cone_group > 1) {
+        cone = NULL; /* grouped entries: the glass path tests every object */
+    }
 #define SR_X_VIS(NAME, name, plural, ...)                                        \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
         sr_fx_t v_;                                                              \
