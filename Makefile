@@ -10,6 +10,11 @@
 
 SHELL   := bash
 BUILD   ?= build
+# One spelling of a build directory inside the tree (BUILD=$$PWD/build is
+# build): GCC's dependency files name their targets as the compile did,
+# and make matches targets by spelling, so a tree once built as /abs/build
+# and then as build would miss every header change.
+override BUILD := $(patsubst $(CURDIR)/%,%,$(abspath $(BUILD)))
 CC      ?= cc
 PYTHON  ?= python3
 VENV    ?= .venv

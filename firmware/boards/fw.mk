@@ -12,6 +12,11 @@
 # before image.mk, with ?=, so a given value beats it and it beats the
 # board's default.
 BUILD ?= build
+# One spelling of a build directory inside the tree (BUILD=$$PWD/build is
+# build): GCC's dependency files name their targets as the compile did,
+# and make matches targets by spelling, so a tree once built as /abs/build
+# and then as build would miss every header change.
+override BUILD := $(patsubst $(CURDIR)/%,%,$(abspath $(BUILD)))
 VENV  ?= .venv
 ARM_CC ?= arm-none-eabi-gcc
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
