@@ -54,6 +54,59 @@ int sr_fx_mul_split(void)
 }
 
 #if SR_MUL_SPLIT
+#if defined(__GNUC__) && defined(__thumb__) && !defined(__thumb2__)
+/* Thumb-1 (Cortex-M0/M0+): the same products in 18 instructions, where
+ * GCC makes about 30 of the C forms (it masks with two shifts, and carries
+ * by compare where adcs does it in one). a = a_h 2^16 + a_l with a_h
+ * taken arithmetic (signed forms) or logical (unsigned), so each cross
+ * product fits 32 bits (|a_l b_h| < 2^31 signed, < 2^32 unsigned) and
+ * adds in as its low half << 16 into the low word (carry by adcs) and its
+ * high half >> 16 (the same shift kind) into the high word. The QEMU
+ * Cortex-M0 test (tests/test_qemu_m0.py) holds every scene bit-identical
+ * to the simulator, which uses plain 64-bit products. */
+#define SR_MUL_ASM(SHA, SHB, SH1, SH2)                                   \
+    ".syntax unified\n\t" /* GCC hands inline asm over in divided syntax */ \
+    "uxth %[al], %[a]\n\t"                                               \
+    SHA " %[a], %[a], #16\n\t"                                           \
+    "uxth %[bl], %[b]\n\t"                                               \
+    SHB " %[b], %[b], #16\n\t"                                           \
+    "movs %[lo], %[al]\n\t"                                              \
+    "muls %[lo], %[bl]\n\t" /* a_l b_l */                                \
+    "muls %[al], %[b]\n\t"  /* a_l b_h */                                \
+    "muls %[bl], %[a]\n\t"  /* b_l a_h */                                \
+    "muls %[a], %[b]\n\t"   /* a_h b_h: the high word */                 \
+    "lsls %[t], %[al], #16\n\t"                                          \
+    SH1 " %[al], %[al], #16\n\t"                                         \
+    "adds %[lo], %[lo], %[t]\n\t"                                        \
+    "adcs %[a], %[al]\n\t"                                               \
+    "lsls %[t], %[bl], #16\n\t"                                          \
+    SH2 " %[bl], %[bl], #16\n\t"                                         \
+    "adds %[lo], %[lo], %[t]\n\t"                                        \
+    "adcs %[a], %[bl]\n\t"                                               \
+    ".syntax divided\n\t"
+#define SR_MUL_OPERANDS                                                   \
+    : [lo] "=&l"(lo), [al] "=&l"(al), [bl] "=&l"(bl), [t] "=&l"(t), [a] "+l"(a), [b] "+l"(b) \
+    :                                                                     \
+    : "cc"
+int64_t sr_mul64_m0(int32_t a, int32_t b)
+{
+    uint32_t lo, al, bl, t;
+    __asm__(SR_MUL_ASM("asrs", "asrs", "asrs", "asrs") SR_MUL_OPERANDS);
+    return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
+}
+uint64_t sr_umul64_m0(uint32_t a, uint32_t b)
+{
+    uint32_t lo, al, bl, t;
+    __asm__(SR_MUL_ASM("lsrs", "lsrs", "lsrs", "lsrs") SR_MUL_OPERANDS);
+    return ((uint64_t)a << 32) | lo;
+}
+int64_t sr_mul64su_m0(int32_t a, uint32_t b)
+{
+    uint32_t lo, al, bl, t;
+    __asm__(SR_MUL_ASM("asrs", "lsrs", "lsrs", "asrs") SR_MUL_OPERANDS);
+    return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
+}
+#else
 int64_t sr_mul64_m0(int32_t a, int32_t b)
 {
     return sr_mul64_split(a, b);
@@ -66,6 +119,7 @@ int64_t sr_mul64su_m0(int32_t a, uint32_t b)
 {
     return sr_mul64su_split(a, b);
 }
+#endif
 #endif
 
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)

@@ -76,8 +76,9 @@ static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
     return (int64_t)(((uint64_t)hi << 32) | (uint32_t)p);
 }
 #if SR_MUL_SPLIT
-/* Out of line (sr_fx.c): inlined everywhere, the 64-bit arithmetic of the
- * split forms makes GCC's Thumb-1 code spill (frames of kilobytes). */
+/* Out of line (sr_fx.c; with GCC on Thumb-1 in inline assembly): inlined
+ * everywhere, the 64-bit arithmetic of the split forms makes GCC's Thumb-1
+ * code spill (frames of kilobytes). */
 int64_t sr_mul64_m0(int32_t a, int32_t b);
 uint64_t sr_umul64_m0(uint32_t a, uint32_t b);
 int64_t sr_mul64su_m0(int32_t a, uint32_t b);
