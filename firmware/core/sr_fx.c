@@ -94,18 +94,31 @@ int64_t sr_mul64_m0(int32_t a, int32_t b)
     __asm__(SR_MUL_ASM("asrs", "asrs", "asrs", "asrs") SR_MUL_OPERANDS);
     return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
 }
-uint64_t sr_umul64_m0(uint32_t a, uint32_t b)
+static inline uint64_t umul64_asm(uint32_t a, uint32_t b)
 {
     uint32_t lo, al, bl, t;
     __asm__(SR_MUL_ASM("lsrs", "lsrs", "lsrs", "lsrs") SR_MUL_OPERANDS);
     return ((uint64_t)a << 32) | lo;
 }
-int64_t sr_mul64su_m0(int32_t a, uint32_t b)
+static inline int64_t mul64su_asm(int32_t a, uint32_t b)
 {
     uint32_t lo, al, bl, t;
     __asm__(SR_MUL_ASM("asrs", "lsrs", "lsrs", "asrs") SR_MUL_OPERANDS);
     return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
 }
+uint64_t sr_umul64_m0(uint32_t a, uint32_t b)
+{
+    return umul64_asm(a, b);
+}
+int64_t sr_mul64su_m0(int32_t a, uint32_t b)
+{
+    return mul64su_asm(a, b);
+}
+/* this file's own products inline (rsqrt, normalisation, divide) */
+#undef sr_umul64
+#undef sr_mul64su
+#define sr_umul64(a, b) umul64_asm((a), (b))
+#define sr_mul64su(a, b) mul64su_asm((a), (b))
 #else
 int64_t sr_mul64_m0(int32_t a, int32_t b)
 {
