@@ -58,10 +58,11 @@ int sr_fx_mul_split(void)
 /* Thumb-1 (Cortex-M0/M0+): the same products in 18 instructions, where
  * GCC makes about 30 of the C forms (it masks with two shifts, and carries
  * by compare where adcs does it in one). a = a_h 2^16 + a_l with a_h
- * taken arithmetic (signed forms) or logical (unsigned), so each cross
- * product fits 32 bits (|a_l b_h| < 2^31 signed, < 2^32 unsigned) and
- * adds in as its low half << 16 into the low word (carry by adcs) and its
- * high half >> 16 (the same shift kind) into the high word. The QEMU
+ * taken arithmetic for a signed operand and logical for an unsigned one,
+ * so each cross product fits 32 bits (|a_l b_h| < 2^31 when b is signed,
+ * a_l b_h < 2^32 when it is unsigned) and adds in as its low half << 16
+ * into the low word (carry by adcs) and its high half >> 16 (arithmetic
+ * when the cross product is signed) into the high word. The QEMU
  * Cortex-M0 test (tests/test_qemu_m0.py) holds every scene bit-identical
  * to the simulator, which uses plain 64-bit products. */
 #define SR_MUL_ASM(SHA, SHB, SH1, SH2)                                   \
