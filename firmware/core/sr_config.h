@@ -53,12 +53,13 @@
 #define SR_MAX_SIZE 4096
 #endif
 
-/* Shadow-ray culling table: (light, object) pairs, 8 bytes each in the
- * renderer's context. Each light whose pairs fit (one per drawn object)
- * lets its shadow rays skip, by one dot product, every object whose bound
+/* Shadow-ray culling table: (light, object) entries, 8 bytes each in the
+ * renderer's context. Each light with a row of entries (one per bounded
+ * object; consecutive triangles share one when rows would not fit) lets
+ * its shadow rays skip, by one dot product, every object whose bound
  * cannot lie between the point and the light (sr_render.c; the image is
- * bit-identical either way, and with culling off). 32 pairs: 4 lights of a
- * scene with 8 objects, 1 light of 32. */
+ * bit-identical either way, and with culling off). 32 entries: 4 lights
+ * of a scene with 8 bounded objects, 2 lights of 16. */
 #ifndef SR_SHADOW_PAIRS
 #define SR_SHADOW_PAIRS 32
 #endif

@@ -411,7 +411,10 @@ static void setup_sides(sr_render_t *rc)
     sr_fx_t margin = 4 * s->bias + SR_FX_ONE / 256;
     for (l = 0; l < 8; l++) {
         rc->plane_known[l] = rc->plane_below[l] = 0;
-        for (i = 0; l < s->n_lights && i < 16 && i < s->n_planes_drawn; i++) {
+        if (l >= s->n_lights) {
+            continue;
+        }
+        for (i = 0; i < 16 && i < s->n_planes_drawn; i++) {
             const sr_plane_t *pl = &s->planes[i];
             sr_fx_t side = pl->k - sr_dot_unit(&s->lights[l].position, &pl->n);
             if (side > margin || side < -margin) {
@@ -424,18 +427,13 @@ static void setup_sides(sr_render_t *rc)
     }
 }
 
-/* 1 when the cone entry c proves the ray (direction l >> 16) misses. */
-static inline int cone_miss(const int16_t *c, int32_t lx, int32_t ly, int32_t lz)
-{
-    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
-}
-
-/* cone_miss of the entry at *e, which moves on to the next entry. */
+/* 1 when the cone entry at *e proves the ray (direction l >> 16) misses;
+ * *e moves on to the next entry. */
 static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
 {
     const int16_t *c = *e;
     *e = c + 4;
-    return cone_miss(c, lx, ly, lz);
+    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
 }
 
 /* Cone test in occluded() and visibility(): one entry per object (for

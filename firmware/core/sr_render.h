@@ -56,7 +56,8 @@ typedef struct {
     uint16_t cone_stride;
     uint8_t cone_lights;
     uint8_t cone_group;
-    uint16_t cone_tri_groups; /* entries the triangles take in a row */
+    uint16_t cone_tri_groups; /* entries the triangles take in a row (kept:
+                                 a divide per shadow ray on M0 otherwise) */
     /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */
