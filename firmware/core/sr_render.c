@@ -764,16 +764,20 @@ typedef struct {
     uint8_t depth; /* 0..max_bounces */
 } node_t;
 
-/* Linear colour of a primary ray: the spec's ray tree, walked depth-first
- * with an explicit stack. A node's reflected child is walked next without
+/* Linear colour of the primary ray along dv (any length, not 0): the
+ * spec's ray tree, walked depth-first with an explicit stack. A node's reflected child is walked next without
  * a push (it would be pushed last and popped first), its transmitted child
  * is pushed; so the stack holds at most one pending child per depth
  * 1..max_bounces, and a mirror chain never touches it. */
-static void trace(sr_render_t *rc, node_t *cur, sr_vec3_t *colour)
+static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
 {
     const sr_scene_t *s = rc->scene;
-    node_t stack[SR_MAX_BOUNCES];
+    node_t stack[SR_MAX_BOUNCES], node, *cur = &node;
     int sp = 0;
+    node.ray.o = s->camera.position;
+    node.w = SR_FX_ONE;
+    node.depth = 0;
+    (void)sr_unit_dir(&node.ray.d, dv);
     colour->x = colour->y = colour->z = 0;
     for (;;) {
         const ray_t *ray = &cur->ray;
@@ -930,6 +934,11 @@ static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho
     return (e0 <= 0) != (e1 <= 0);
 }
 
+/* Fills the cull list for row y. Out of line: its frame is not on the
+ * stack while trace runs. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static void build_active(sr_render_t *rc, uint16_t y)
 {
     const sr_scene_t *s = rc->scene;
@@ -1001,35 +1010,64 @@ uint16_t sr_rgb565_dither(uint8_t r, uint8_t g, uint8_t b, uint16_t x, uint16_t 
                       dither_channel(b, 31, m));
 }
 
-/* Linear colour of the sample at ray-grid column xx of the row whose
- * direction before the column term is v0 (see sr_render_begin). */
-static void sample(sr_render_t *rc, const int64_t *v0, int32_t xx, sr_vec3_t *col)
-{
-    node_t nd;
-    sr_vec3_t dv;
-    int64_t a = 2 * (int64_t)xx + 1 - (int64_t)rc->width * rc->n;
-    dv.x = (int32_t)((v0[0] + a * rc->tr[0]) >> rc->dir_shift);
-    dv.y = (int32_t)((v0[1] + a * rc->tr[1]) >> rc->dir_shift);
-    dv.z = (int32_t)((v0[2] + a * rc->tr[2]) >> rc->dir_shift);
-    nd.ray.o = rc->scene->camera.position;
-    nd.w = SR_FX_ONE;
-    nd.depth = 0;
-    (void)sr_unit_dir(&nd.ray.d, &dv);
-    trace(rc, &nd, col);
-}
-
 static sr_fx_t clamp01(sr_fx_t v)
 {
     return v < 0 ? 0 : v > SR_FX_ONE ? SR_FX_ONE : v;
 }
 
+/* A primary ray's int32 direction component from its 64-bit sum v: v >>
+ * shift, the high word when shift is 32 (the usual case, see
+ * setup_primary; a variable 64-bit shift costs ~10 instructions on M3). */
+static inline int32_t dir_word(int64_t v, int32_t shift)
+{
+    return shift == 32 ? (int32_t)(v >> 32) : (int32_t)(v >> shift);
+}
+
+/* Linear colour of pixel (x, y) with n x n samples: the mean of the
+ * clamped samples, rounded (sums < 2^21). The sample at ray-grid point
+ * (xx, yy) has direction  hf + (nH - 2 yy - 1) tu + (2 xx + 1 - nW) tr
+ * (see setup_primary). Out of line, so that render_row's frame (on the
+ * stack with trace's on every path) holds none of this. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void pixel_aa(sr_render_t *rc, uint16_t x, uint16_t y, sr_vec3_t *col)
+{
+    int32_t sum[3] = {0, 0, 0}, nn = rc->n * rc->n;
+    int64_t a0 = 2 * (int64_t)x * rc->n + 1 - (int64_t)rc->width * rc->n;
+    int64_t b0 = (int64_t)rc->height * rc->n - 2 * (int64_t)y * rc->n - 1;
+    int64_t row[3];
+    int i, j, k;
+    for (k = 0; k < 3; k++) {
+        row[k] = rc->hf[k] + b0 * rc->tu[k];
+    }
+    for (j = 0; j < rc->n; j++) {
+        for (i = 0; i < rc->n; i++) {
+            int64_t a = a0 + 2 * i;
+            sr_vec3_t dv, sc;
+            dv.x = dir_word(row[0] + a * rc->tr[0], rc->dir_shift);
+            dv.y = dir_word(row[1] + a * rc->tr[1], rc->dir_shift);
+            dv.z = dir_word(row[2] + a * rc->tr[2], rc->dir_shift);
+            trace(rc, &dv, &sc);
+            sum[0] += clamp01(sc.x);
+            sum[1] += clamp01(sc.y);
+            sum[2] += clamp01(sc.z);
+        }
+        for (k = 0; k < 3; k++) {
+            row[k] -= 2 * rc->tu[k]; /* the next sub-row: yy + 1 */
+        }
+    }
+    col->x = (sum[0] + nn / 2) / nn;
+    col->y = (sum[1] + nn / 2) / nn;
+    col->z = (sum[2] + nn / 2) / nn;
+}
+
 /* Renders row y into rgb (3 bytes a pixel) or px565. */
 static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
-    node_t nd;
-    int64_t v[3], step[3], rows[4][3];
+    int64_t v[3], step[3];
     uint16_t x;
-    int i, j;
+    int i;
     int64_t b, a0;
     if (rc == NULL || rc->scene == NULL || (rgb == NULL && px565 == NULL)) {
         return SR_ERENDER_NULL;
@@ -1040,15 +1078,6 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
     build_active(rc, y);
     b = (int64_t)rc->height - 2 * (int64_t)y - 1;
     a0 = 1 - (int64_t)rc->width;
-    if (rc->n > 1) {
-        int64_t hh = (int64_t)rc->height * rc->n;
-        for (j = 0; j < rc->n; j++) {
-            int64_t bj = hh - 2 * ((int64_t)y * rc->n + j) - 1;
-            for (i = 0; i < 3; i++) {
-                rows[j][i] = rc->hf[i] + bj * rc->tu[i];
-            }
-        }
-    }
     for (i = 0; i < 3; i++) {
         v[i] = rc->hf[i] + b * rc->tu[i] + a0 * rc->tr[i];
         step[i] = 2 * rc->tr[i];
@@ -1058,38 +1087,15 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         uint8_t r8, g8, b8;
         if (rc->n == 1) {
             sr_vec3_t dv;
-            if (rc->dir_shift == 32) {
-                dv.x = (int32_t)(v[0] >> 32);
-                dv.y = (int32_t)(v[1] >> 32);
-                dv.z = (int32_t)(v[2] >> 32);
-            } else {
-                dv.x = (int32_t)(v[0] >> rc->dir_shift);
-                dv.y = (int32_t)(v[1] >> rc->dir_shift);
-                dv.z = (int32_t)(v[2] >> rc->dir_shift);
-            }
+            dv.x = dir_word(v[0], rc->dir_shift);
+            dv.y = dir_word(v[1], rc->dir_shift);
+            dv.z = dir_word(v[2], rc->dir_shift);
             for (i = 0; i < 3; i++) {
                 v[i] += step[i];
             }
-            nd.ray.o = rc->scene->camera.position;
-            nd.w = SR_FX_ONE;
-            nd.depth = 0;
-            (void)sr_unit_dir(&nd.ray.d, &dv);
-            trace(rc, &nd, &col);
+            trace(rc, &dv, &col);
         } else {
-            /* the mean of the clamped samples, rounded (sums < 2^21) */
-            int32_t sum[3] = {0, 0, 0}, nn = rc->n * rc->n;
-            for (j = 0; j < rc->n; j++) {
-                for (i = 0; i < rc->n; i++) {
-                    sr_vec3_t sc;
-                    sample(rc, rows[j], (int32_t)x * rc->n + i, &sc);
-                    sum[0] += clamp01(sc.x);
-                    sum[1] += clamp01(sc.y);
-                    sum[2] += clamp01(sc.z);
-                }
-            }
-            col.x = (sum[0] + nn / 2) / nn;
-            col.y = (sum[1] + nn / 2) / nn;
-            col.z = (sum[2] + nn / 2) / nn;
+            pixel_aa(rc, x, y, &col);
         }
         r8 = sr_encode8(col.x);
         g8 = sr_encode8(col.y);
