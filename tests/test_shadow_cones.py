@@ -4,9 +4,10 @@ and the light (the argument is next to the code, in sr_render.c). The
 argument claims the image never changes; here 520 seeded random scenes
 (those of test_accuracy_random.py, with shadows forced on: spheres, planes,
 triangles, boxes, cylinders, csg trees, glass, 0-4 bounces, scales from
-centimetres to kilometres) and 150 triangle meshes (more pairs than the
-table holds, so its entries cover groups of objects) are rendered with
-culling on and off, and every pixel must agree. A second check builds
+centimetres to kilometres) and 150 triangle meshes (in the loader's
+clusters of consecutive triangles, which every kind of ray skips when it
+misses a cluster's ball; the argument is in sr_render.c too) are rendered
+with culling on and off, and every pixel must agree. A second check builds
 scenes whose lights sit next to, inside and far from an object's bound and
 next to or on a wall plane, where the cone is widest or absent and a
 plane's side of the light is unsure."""
@@ -64,8 +65,9 @@ def _near_light_scene(i: int) -> str:
 
 def _mesh_scene(seed: int) -> str:
     """Many triangles (strips and fans of 12-40, sometimes far from the
-    origin) and 1-3 lights: more (light, object) pairs than the table
-    holds, so the cone entries cover groups of 2-8 consecutive objects."""
+    origin, some mirrors and some glass) and 1-3 lights: the loader puts
+    them in clusters, which primary, reflected and shadow rays skip when
+    they miss a cluster's ball or cone."""
     r = random.Random(seed)
     s = r.choice([0.05, 1.0, 1.0, 20.0])
     out = ["[render]", f"max_bounces = {r.randint(0, 2)}", "shadows = true",
@@ -77,7 +79,8 @@ def _mesh_scene(seed: int) -> str:
     out += ["[[plane]]", "normal = [0, 1, 0]", "offset = 0", "color = [0.6, 0.6, 0.6]"]
     for _ in range(r.randint(0, 3)):
         out += ["[[sphere]]", f"center = {_vec(r, s, (-2, 2), (0.3, 2), (-2, 2))}",
-                f"radius = {round(r.uniform(0.1, 0.6), 2) * s}", "color = [0.9, 0.4, 0.3]"]
+                f"radius = {round(r.uniform(0.1, 0.6), 2) * s}", "color = [0.9, 0.4, 0.3]",
+                f"reflect = {r.choice([0, 0, 0.6])}"]
     n = r.randint(12, 40)
     c = [r.uniform(-2, 2), r.uniform(0.2, 1.5), r.uniform(-2, 1)]
     for k in range(n):
@@ -86,9 +89,14 @@ def _mesh_scene(seed: int) -> str:
         vu = [[c[j] + r.uniform(-0.6, 0.6) for j in range(3)] for _ in range(3)]
         c = vu[2] if k % 2 else c  # strips wander
         vs = [[round(v * s, 3) for v in p] for p in vu]
+        look = r.random()
         out += ["[[triangle]]", f"vertices = {vs}",
                 f"double_sided = {str(r.random() < 0.7).lower()}",
                 f"color = {[round(r.random(), 2) for _ in range(3)]}"]
+        if look < 0.15:
+            out += ["reflect = 0.7"]
+        elif look < 0.25:
+            out += ["transparency = 0.6"]
     return "\n".join(out) + "\n"
 
 
@@ -126,7 +134,7 @@ def test_random_scenes_identical_with_and_without_shadow_cones(tmp_path: Path,
     assert not bad, f"{len(bad)} of {len(scenes)} scenes differ:\n" + "\n".join(bad[:10])
 
 
-def test_grouped_cones_on_triangle_meshes(tmp_path: Path, sim: Path) -> None:
+def test_triangle_clusters_on_meshes(tmp_path: Path, sim: Path) -> None:
     scenes = {f"mesh{s}": _mesh_scene(s) for s in MESH_SEEDS}
     bad = _run_all(sim, tmp_path, scenes)
     assert not bad, f"{len(bad)} of {len(scenes)} scenes differ:\n" + "\n".join(bad[:10])

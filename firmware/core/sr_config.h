@@ -55,8 +55,8 @@
 
 /* Shadow-ray culling table: (light, object) entries, 8 bytes each in the
  * renderer's context. Each light with a row of entries (one per bounded
- * object; consecutive triangles share one when rows would not fit) lets
- * its shadow rays skip, by one dot product, every object whose bound
+ * object; triangles have one per cluster, at most 16, see sr_scene.h)
+ * lets its shadow rays skip, by one dot product, every object whose bound
  * cannot lie between the point and the light (sr_render.c; the image is
  * bit-identical either way, and with culling off). 32 entries: 4 lights
  * of a scene with 8 bounded objects, 2 lights of 16. */
@@ -65,8 +65,9 @@
 #endif
 
 /* 1: primary rays test only the objects whose bounds cover the scanline,
- * shadow rays skip what the shadow cones and plane sides rule out (the
- * image is bit-identical either way). 0: test every object in full.
+ * every ray skips the triangle clusters whose balls it misses, shadow rays
+ * skip what the shadow cones and plane sides rule out (the image is
+ * bit-identical either way). 0: test every object in full.
  * sr_render_set_culling() switches it at run time. */
 #ifndef SR_CULLING
 #define SR_CULLING 1

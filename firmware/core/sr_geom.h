@@ -206,15 +206,12 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
 
 /* ---- plane ------------------------------------------------------------- */
 
-/* t of the plane n.p = k if 0 < t < tmax, else -1; a t beyond SR_T_CLAMP
- * is returned as SR_T_CLAMP (only planes get that far). *dn_out gets d.n. */
-static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray_t *ray,
-                                     sr_fx_t tmax, sr_unit_t *dn_out)
+/* sr_geom_hit_nk() for a given dn = d.n (sr_dot_unit(&ray->d, n)). */
+static inline sr_fx_t sr_geom_hit_nk_dn(const sr_vec3_t *n, sr_fx_t k, const sr_ray_t *ray,
+                                        sr_fx_t tmax, sr_unit_t dn)
 {
-    sr_unit_t dn = sr_dot_unit(&ray->d, n);
     sr_fx_t num;
     uint32_t an, ad;
-    *dn_out = dn;
     if (dn == 0) {
         return -1;
     }
@@ -233,6 +230,15 @@ static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray
         num = sr_div_q((int32_t)an, (int32_t)ad, 30);
     }
     return num > 0 && num < tmax ? num : -1;
+}
+
+/* t of the plane n.p = k if 0 < t < tmax, else -1; a t beyond SR_T_CLAMP
+ * is returned as SR_T_CLAMP (only planes get that far). *dn_out gets d.n. */
+static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray_t *ray,
+                                     sr_fx_t tmax, sr_unit_t *dn_out)
+{
+    *dn_out = sr_dot_unit(&ray->d, n);
+    return sr_geom_hit_nk_dn(n, k, ray, tmax, *dn_out);
 }
 
 static inline sr_fx_t sr_geom_hit_plane(const sr_scene_t *sc, const sr_plane_t *o,
@@ -314,9 +320,11 @@ static inline sr_fx_t sr_geom_transmit_plane(const sr_scene_t *sc, const sr_plan
 /* 1 when the ray certainly misses the sphere (c, r) before tmax. tca is
  * within 2^-15 of exact, so d^2 = |oc|^2 - tca^2 is within 4 |tca_raw| + 1
  * (Q32.32 units) of exact; the test allows for that, so it never rejects a
- * ray that the exact geometry (or the triangle test) would let through. */
-static inline int sr_geom_misses_bound(const sr_vec3_t *c, sr_fx_t r, const sr_ray_t *ray,
-                                       sr_fx_t tmax)
+ * ray that the exact geometry (or the triangle test) would let through.
+ * sr_geom_misses_ball() also gives up (returns 0) when tca > tca_max, for
+ * callers whose argument needs a bound on |tca|. */
+static inline int sr_geom_misses_ball(const sr_vec3_t *c, sr_fx_t r, const sr_ray_t *ray,
+                                      sr_fx_t tmax, sr_fx_t tca_max)
 {
     sr_vec3_t oc;
     sr_fx_t tca;
@@ -328,9 +336,18 @@ static inline int sr_geom_misses_bound(const sr_vec3_t *c, sr_fx_t r, const sr_r
     if (tca < -r - 2 || tca - r - 2 >= tmax) {
         return 1;
     }
+    if (tca > tca_max) {
+        return 0;
+    }
     d2 = sr_dot_fx64(&oc, &oc) - sr_mul64(tca, tca);
     slack = 4 * (int64_t)(tca < 0 ? -tca : tca) + 16;
     return d2 > sr_mul64(r, r) + slack;
+}
+
+static inline int sr_geom_misses_bound(const sr_vec3_t *c, sr_fx_t r, const sr_ray_t *ray,
+                                       sr_fx_t tmax)
+{
+    return sr_geom_misses_ball(c, r, ray, tmax, INT32_MAX);
 }
 
 static inline sr_fx_t sr_geom_hit_triangle(const sr_scene_t *sc, const sr_triangle_t *tr,
@@ -342,11 +359,20 @@ static inline sr_fx_t sr_geom_hit_triangle(const sr_scene_t *sc, const sr_triang
     int i;
     (void)sc;
     (void)sf;
-    if (sr_geom_misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
+    /* A one-sided triangle first rejects rays along its normal (one dot
+     * product; half the faces of a closed mesh), then the bound test. */
+    if (!(tr->flags & SR_TRI_DOUBLE_SIDED)) {
+        dn = sr_dot_unit(&ray->d, &tr->n);
+        if (dn >= 0 || sr_geom_misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
+            return -1;
+        }
+        t = sr_geom_hit_nk_dn(&tr->n, tr->k, ray, tmax, dn);
+    } else if (sr_geom_misses_bound(&tr->bound_center, tr->bound_radius, ray, tmax)) {
         return -1;
+    } else {
+        t = sr_geom_hit_nk(&tr->n, tr->k, ray, tmax, &dn);
     }
-    t = sr_geom_hit_nk(&tr->n, tr->k, ray, tmax, &dn);
-    if (t < 0 || (!(tr->flags & SR_TRI_DOUBLE_SIDED) && dn >= 0)) {
+    if (t < 0) {
         return -1;
     }
     sr_geom_at(&q, ray, t);

@@ -66,6 +66,40 @@
  * culling-off test proves the images identical). */
 #define SR_CULL_MARGIN (SR_FX_ONE / 4)
 
+/* Clusters (sr_scene.c builds them): a run of triangles whose ball holds
+ * every member's bound ball with SR_CLUSTER_MARGIN (1/4) to spare. When
+ * the ball test says the ray misses, every member's own bound test (the
+ * first step of its hit test) would have said so too, so the run is
+ * skipped without changing any result:
+ *  - misses_bound passes a ray only if its exact d^2 to the centre is
+ *    within r^2 + 8 |tca| + 17 raw Q32.32 units (computed d^2 within 4
+ *    |tca| + 1 of exact, the test allowing 4 |tca| + 16). For |tca| < 256
+ *    that is r^2 + 2^-5, so a member's test passes only for rays within
+ *    r_m + 2^-2.5 of its centre c_m, hence within r - 1/4 + 2^-2.5 < r of
+ *    the cluster's centre: such a ray is never rejected by the cluster's
+ *    test (which never rejects a ray the exact geometry lets through).
+ *  - its tca range tests: tca at the centre differs from a member's by at
+ *    most |c - c_m| <= r - r_m - 1/4 (plus 2^-14 of rounding), so a member
+ *    inside its range puts the cluster inside its own.
+ * |tca_m| <= |tca| + |c - c_m| < 128 + 112 when the cluster's tca <= 128
+ * (and tca >= -r - 2 after the range test), so the cluster test applies
+ * only there and passes the ray on otherwise: rays from the scene's own
+ * region (the camera, hit points near objects) always use it. */
+#define SR_CLUSTER_TCA_MAX (128 * SR_FX_ONE)
+
+/* 1 when some cluster of scene s holds two or more triangles; else each
+ * triangle is its own cluster and the loops test them one by one as the
+ * other kinds (without a cluster loop's overhead). */
+#define CLUSTERED(s) ((s)->n_clusters < (s)->n_triangles_drawn)
+
+/* 1 when the ray certainly meets none of cluster c's triangles before
+ * tmax (a run of one: its own hit test decides, at the same cost). */
+static inline int cluster_misses(const sr_cluster_t *c, const sr_ray_t *ray, sr_fx_t tmax)
+{
+    return c->end - c->first > 1 &&
+           sr_geom_misses_ball(&c->center, c->radius, ray, tmax, SR_CLUSTER_TCA_MAX);
+}
+
 typedef sr_ray_t ray_t;
 
 #define SR_MAX_BOUNCES 8                  /* the blob's limit on max_bounces */
@@ -220,22 +254,37 @@ void sr_render_set_culling(sr_render_t *rc, int on)
         }                                                                   \
     } while (0)
 
-/* Nearest hit over every object (secondary rays). */
+/* Nearest hit over every object (secondary rays); triangles by clusters
+ * when culling. */
 static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t i;
-#define SR_X_ALL(NAME, name, plural, ...)                  \
-    for (i = 0; i < s->n_##plural##_drawn; i++) {          \
-        CONSIDER(NAME, name, &s->plural[i], i);            \
-    }                                                      \
+    uint16_t i, c;
+#define SR_X_ALL(NAME, name, plural, ...)                                        \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
+        for (c = 0; c < s->n_clusters; c++) {                                    \
+            const sr_cluster_t *cl = &s->clusters[c];                            \
+            if (rc->culling && cluster_misses(cl, ray, best->t)) {               \
+                continue;                                                        \
+            }                                                                    \
+            for (i = cl->first; i < cl->end; i++) {                              \
+                CONSIDER(TRIANGLE, triangle, &s->triangles[i], i);               \
+            }                                                                    \
+        }                                                                        \
+    } else {                                                                     \
+        for (i = 0; i < s->n_##plural##_drawn; i++) {                            \
+            CONSIDER(NAME, name, &s->plural[i], i);                              \
+        }                                                                        \
+    }                                                                            \
     rc->tests += s->n_##plural##_drawn;
     SR_OBJECT_KINDS(SR_X_ALL)
 #undef SR_X_ALL
 }
 
 /* Nearest hit over the objects the current line's cull list keeps: the
- * list holds each kind's indices in a run of its own, kinds in table order. */
+ * list holds each kind's indices in a run of its own, kinds in table order;
+ * in the triangles' run, SR_CLUSTER_CODE + j and a count k stand before k
+ * triangles of cluster j, skipped when the ray misses its ball. */
 static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
@@ -243,6 +292,13 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
 #define SR_X_ACTIVE(NAME, name, plural, ...)                     \
     for (end = (uint16_t)(a + rc->n_active[SR_KIND_##NAME - 1]); a < end; a++) { \
         uint16_t i = rc->active[a];                              \
+        if (SR_KIND_##NAME == SR_KIND_TRIANGLE && i >= SR_CLUSTER_CODE) { \
+            a++;                                                 \
+            if (cluster_misses(&s->clusters[i - SR_CLUSTER_CODE], ray, best->t)) { \
+                a = (uint16_t)(a + rc->active[a]);               \
+            }                                                    \
+            continue;                                            \
+        }                                                        \
         CONSIDER(NAME, name, &s->plural[i], i);                  \
     }
     SR_OBJECT_KINDS(SR_X_ACTIVE)
@@ -305,83 +361,43 @@ static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t
     e[3] = (int16_t)cs; /* (-8, 2^14] */
 }
 
-/* A ball holding the bounds of triangles i..end-1 (end - i >= 2): the
- * centre of the box around their balls (floor: within sqrt 3 LSB), half
- * its diagonal (the length within 1 LSB + 2^-28 relative) and 8 LSB more.
- * Coordinates within +-(64 + 128): the sums and differences fit. */
-static void triangle_group_ball(const sr_scene_t *s, uint16_t i, uint16_t end, sr_vec3_t *gc,
-                                sr_fx_t *gr)
-{
-    sr_vec3_t lo, hi, ext, u;
-    int32_t len;
-    for (lo = hi = s->triangles[i].bound_center; i < end; i++) {
-        const sr_vec3_t *c = &s->triangles[i].bound_center;
-        sr_fx_t r = s->triangles[i].bound_radius;
-        lo.x = lo.x < c->x - r ? lo.x : c->x - r;
-        lo.y = lo.y < c->y - r ? lo.y : c->y - r;
-        lo.z = lo.z < c->z - r ? lo.z : c->z - r;
-        hi.x = hi.x > c->x + r ? hi.x : c->x + r;
-        hi.y = hi.y > c->y + r ? hi.y : c->y + r;
-        hi.z = hi.z > c->z + r ? hi.z : c->z + r;
-    }
-    gc->x = (lo.x + hi.x) >> 1;
-    gc->y = (lo.y + hi.y) >> 1;
-    gc->z = (lo.z + hi.z) >> 1;
-    ext.x = hi.x - lo.x;
-    ext.y = hi.y - lo.y;
-    ext.z = hi.z - lo.z;
-    len = sr_unit_normalize(&u, &ext);
-    *gr = (len + (len >> 27)) / 2 + 8;
-}
-
-/* The cone table: an entry per bounded object, triangles in groups of
- * cone_group consecutive ones (the smallest group size, up to 8, that
- * gives every light a row; a group's entry is for a ball that holds the
- * group's bounds, and a cone miss skips the whole group), and a row for
- * each light while rows fit. */
+/* The cone table: an entry per bounded object (for triangles, per
+ * cluster: a cone miss skips the cluster), a row for each light while rows
+ * fit. */
 static void setup_cones(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t l, i, end, n = 0, g, n_tri = s->n_triangles_drawn;
+    uint16_t l, i, n = 0;
     sr_vec3_t c;
     sr_fx_t r;
     rc->cone_lights = 0;
-    for (g = 1; g <= 8; g++) {
-        n = (uint16_t)((n_tri + g - 1) / g);
-#define SR_X_COUNT(NAME, name, plural, ...)                                        \
-        if (CONE_KIND(NAME) && SR_KIND_##NAME != SR_KIND_TRIANGLE) {                \
-            n = (uint16_t)(n + s->n_##plural##_drawn);                              \
-        }
-        SR_OBJECT_KINDS(SR_X_COUNT)
-#undef SR_X_COUNT
-        if ((uint32_t)s->n_lights * n <= SR_SHADOW_PAIRS) {
-            break;
-        }
+#define SR_X_COUNT(NAME, name, plural, ...)                                               \
+    if (CONE_KIND(NAME)) {                                                                \
+        n = (uint16_t)(n + (SR_KIND_##NAME == SR_KIND_TRIANGLE ? s->n_clusters            \
+                                                               : s->n_##plural##_drawn)); \
     }
-    g = g > 8 ? 8 : g;
-    rc->cone_group = (uint8_t)g;
-    rc->cone_tri_groups = (uint16_t)((n_tri + g - 1) / g);
+    SR_OBJECT_KINDS(SR_X_COUNT)
+#undef SR_X_COUNT
     rc->cone_stride = n;
     if (!(s->flags & SR_SCENE_SHADOWS) || n == 0) {
         return;
     }
     for (l = 0; l < s->n_lights && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS; l++) {
         int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];
+        const sr_vec3_t *lp = &s->lights[l].position;
 #define SR_X_CONE(NAME, name, plural, ...)                                                \
-        for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i = end, e++) {         \
-            int ok_ = sr_geom_bound_##name(&s->plural[i], &c, &r) > 0;                    \
-            end = (uint16_t)(i + 1);                                                      \
-            if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                     \
-                end = (uint16_t)(n_tri - i > g ? i + g : n_tri);                          \
-                if (end - i > 1) {                                                        \
-                    triangle_group_ball(s, i, end, &c, &r);                               \
-                }                                                                         \
+        if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                         \
+            for (i = 0; i < s->n_clusters; i++, e++) {                                    \
+                cone_entry(s, lp, &s->clusters[i].center, s->clusters[i].radius, *e);     \
             }                                                                             \
-            if (ok_) {                                                                    \
-                cone_entry(s, &s->lights[l].position, &c, r, *e);                         \
-            } else {                                                                      \
-                (*e)[0] = (*e)[1] = (*e)[2] = 0;                                          \
-                (*e)[3] = CONE_ALWAYS;                                                    \
+        } else {                                                                          \
+            for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++, e++) {         \
+                if (sr_geom_bound_##name(&s->plural[i], &c, &r) > 0) {                    \
+                    cone_entry(s, lp, &c, r, *e);                                         \
+                } else {                                                                  \
+                    (*e)[0] = (*e)[1] = (*e)[2] = 0;                                      \
+                    (*e)[3] = CONE_ALWAYS;                                                \
+                }                                                                         \
             }                                                                             \
         }
         SR_OBJECT_KINDS(SR_X_CONE)
@@ -437,31 +453,43 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
 }
 
 /* Cone test in occluded() and visibility(): one entry per object (for
- * triangles in groups, the loop of triangles_grouped()). */
+ * triangles, per cluster: triangles_block()). */
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
-/* The triangles' part of occluded() when their cone entries cover groups
- * of g = cone_group (cone_tri_groups entries from cone on): the first
- * triangle of each group reads the group's entry, a miss skips the group.
- * Out of line (and cone passed by value), so that the
- * common loops keep their registers (inlined, this loop measured 40-190
- * instructions a pixel more on Cortex-M3 in scenes without triangles). */
+/* The triangles' part of occluded() (vis NULL: 1 when one lies along ray
+ * at 0 < t < dist) and of visibility() (*vis times the kt of each crossed,
+ * 1 once *vis is 0), cluster by cluster: a cone miss (cone: the light's
+ * entries for the clusters, or NULL) or a ball miss skips a cluster.
+ * Out of line (and cone passed by value), so that the common loops keep
+ * their registers (inlined, a triangle loop measured 40-190 instructions a
+ * pixel more on Cortex-M3 in scenes without triangles). */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-static int triangles_grouped(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist,
-                             const int16_t *cone, int32_t lx, int32_t ly, int32_t lz)
+static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist,
+                           const int16_t *cone, int32_t lx, int32_t ly, int32_t lz, sr_fx_t *vis)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t i, end, n = s->n_triangles_drawn, g = rc->cone_group;
-    for (i = 0; i < n; i = end) {
-        end = (uint16_t)(n - i > g ? i + g : n);
-        if (cone_next_miss(&cone, lx, ly, lz)) {
+    uint16_t c, i;
+    for (c = 0; c < s->n_clusters; c++) {
+        const sr_cluster_t *cl = &s->clusters[c];
+        if ((cone != NULL && cone_next_miss(&cone, lx, ly, lz)) ||
+            (rc->culling && cluster_misses(cl, ray, dist))) {
             continue;
         }
-        for (; i < end; i++) {
-            if (sr_geom_occludes_triangle(s, &s->triangles[i], ray, dist)) {
-                return 1;
+        for (i = cl->first; i < cl->end; i++) {
+            if (vis == NULL) {
+                if (sr_geom_occludes_triangle(s, &s->triangles[i], ray, dist)) {
+                    return 1;
+                }
+            } else {
+                sr_fx_t v = sr_geom_transmit_triangle(s, &s->triangles[i], ray, dist);
+                if (v != SR_FX_ONE) {
+                    *vis = sr_fx_mul(*vis, v);
+                    if (*vis == 0) {
+                        return 1;
+                    }
+                }
             }
         }
     }
@@ -493,11 +521,11 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
         }
     }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
-    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && cone != NULL && rc->cone_group > 1) { \
-        if (triangles_grouped(rc, ray, dist, cone, lx, ly, lz)) {            \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                \
+        if (triangles_block(rc, ray, dist, cone, lx, ly, lz, NULL)) {        \
             return 1;                                                        \
         }                                                                    \
-        cone += 4 * (uint32_t)rc->cone_tri_groups;                           \
+        cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;     \
     } else                                                                   \
     for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
         if (CONE_SKIP(NAME)) {                                               \
@@ -515,17 +543,20 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
 
 /* The shadow ray's visibility in a scene with glass: the product of kt
  * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked); cone
- * as for occluded(), while it has an entry per object. */
+ * as for occluded(). */
 static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
 {
     const sr_scene_t *s = rc->scene;
     sr_fx_t vis = SR_FX_ONE;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i;
-    if (rc->cone_group > 1) {
-        cone = NULL; /* grouped entries: the glass path tests every object */
-    }
 #define SR_X_VIS(NAME, name, plural, ...)                                        \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
+        if (triangles_block(rc, ray, dist, cone, lx, ly, lz, &vis)) {            \
+            return 0;                                                            \
+        }                                                                        \
+        cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;         \
+    } else                                                                       \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
         sr_fx_t v_;                                                              \
         if (CONE_SKIP(NAME)) {                                                   \
@@ -934,6 +965,46 @@ static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho
     return (e0 <= 0) != (e1 <= 0);
 }
 
+/* The triangles' run of the cull list from active[n] on, cluster by
+ * cluster; returns the new end. With culling, a cluster whose ball misses
+ * the row's band is left out whole (its ball holds its members' bounds),
+ * and a cluster of two or more triangles that keeps two or more is written
+ * as its code, their count and their indices. */
+static uint16_t cull_triangles(sr_render_t *rc, uint16_t n, sr_fx_t s0, int64_t q0, sr_fx_t s1,
+                               int64_t q1)
+{
+    const sr_scene_t *s = rc->scene;
+    uint16_t c, i;
+    for (c = 0; c < s->n_clusters; c++) {
+        const sr_cluster_t *cl = &s->clusters[c];
+        uint16_t head = n, k;
+        int group = rc->culling && cl->end - cl->first > 1;
+        if (group) {
+            if (!cull_keep_band(rc, &cl->center, cl->radius, s0, q0, s1, q1)) {
+                continue;
+            }
+            n = (uint16_t)(n + 2);
+        }
+        for (i = cl->first; i < cl->end; i++) {
+            const sr_triangle_t *t = &s->triangles[i];
+            if (!rc->culling || cull_keep_band(rc, &t->bound_center, t->bound_radius, s0, q0, s1, q1)) {
+                rc->active[n++] = (sr_obj_index_t)i;
+            }
+        }
+        if (group) {
+            k = (uint16_t)(n - head - 2);
+            if (k <= 1) {
+                rc->active[head] = rc->active[head + 2]; /* (unused when k = 0) */
+                n = (uint16_t)(head + k);
+            } else {
+                rc->active[head] = (sr_obj_index_t)(SR_CLUSTER_CODE + c);
+                rc->active[head + 1] = (sr_obj_index_t)k;
+            }
+        }
+    }
+    return n;
+}
+
 /* Fills the cull list for row y. Out of line: its frame is not on the
  * stack while trace runs. */
 #if defined(__GNUC__)
@@ -954,6 +1025,9 @@ static void build_active(sr_render_t *rc, uint16_t y)
      * nodes that are not roots never. */
 #define SR_X_CULL(NAME, name, plural, ...)                                              \
     start = n;                                                                          \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                           \
+        n = cull_triangles(rc, n, s0, q0, s1, q1);                                      \
+    } else                                                                              \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                       \
         int b_ = sr_geom_bound_##name(&s->plural[i], &c, &r);                           \
         if (b_ == 0 || (b_ > 0 && (!rc->culling ||                                      \

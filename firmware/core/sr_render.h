@@ -25,10 +25,12 @@ enum sr_render_error {
     SR_ERENDER_SAMPLES = -45 /* samples not 1, 4, 9 or 16 */
 };
 
-/* Index into the per-line cull list (an index within one kind): a byte
- * while every kind's limit allows it. */
+/* Index into the per-line cull list (an index within one kind, or in the
+ * triangles' run a cluster's code SR_CLUSTER_CODE + j followed by how many
+ * of its triangles follow): a byte while every kind's limit allows it. */
+#define SR_CLUSTER_CODE SR_MAX_TRIANGLES
 #define SR_X_BIG(NAME, name, plural, tag, size, max, solid) || ((max) > 256)
-#if !(0 SR_OBJECT_KINDS(SR_X_BIG))
+#if !(0 SR_OBJECT_KINDS(SR_X_BIG)) && SR_MAX_TRIANGLES + SR_MAX_CLUSTERS <= 256
 typedef uint8_t sr_obj_index_t;
 #else
 typedef uint16_t sr_obj_index_t;
@@ -38,26 +40,26 @@ typedef uint16_t sr_obj_index_t;
 typedef struct {
     const sr_scene_t *scene;
     uint16_t width, height;
-    uint8_t culling;          /* 1: culling on (scanlines, shadow cones, plane sides) */
+    uint8_t culling;          /* 1: culling on (scanlines, clusters, shadow cones,
+                                 plane sides) */
     uint8_t dither;           /* 1: ordered dither of RGB565 output */
     uint8_t n;                /* samples per pixel along each axis: 1..4 */
     int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
     int32_t dir_shift;        /* right shift that brings a primary ray into int32 */
-    sr_obj_index_t active[SR_MAX_OBJECTS]; /* objects the current line tests, */
-    uint16_t n_active[SR_KIND_END - 1];    /* a run of n_active[k] per kind */
+    /* objects the current line tests, a run of n_active[k] per kind (the
+     * triangles' run with a code and a count before each cluster's) */
+    sr_obj_index_t active[SR_MAX_OBJECTS + 2 * SR_MAX_CLUSTERS];
+    uint16_t n_active[SR_KIND_END - 1];
     /* Shadow cones (see sr_render.c): for light l < cone_lights, entry
-     * l * cone_stride + j is group j of the drawn bounded objects in kind
-     * order (a group: one object, or cone_group consecutive triangles): the unit
-     * vector from the group's ball to the light and a cosine below which
-     * a shadow ray cannot meet it, Q2.14 (INT16_MIN: test). */
+     * l * cone_stride + j is the j-th drawn bounded object in kind order
+     * (for triangles: the j-th cluster): the unit vector from its ball to
+     * the light and a cosine below which a shadow ray cannot meet it,
+     * Q2.14 (INT16_MIN: test). */
     int16_t cone[SR_SHADOW_PAIRS][4];
     uint16_t cone_stride;
     uint8_t cone_lights;
-    uint8_t cone_group;
-    uint16_t cone_tri_groups; /* entries the triangles take in a row (kept:
-                                 a divide per shadow ray on M0 otherwise) */
     /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */

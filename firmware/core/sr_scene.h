@@ -121,6 +121,17 @@ typedef struct {
     uint8_t flags;
 } sr_triangle_t;
 
+/* Triangle clusters: the loader splits the drawn triangles into at most
+ * SR_MAX_CLUSTERS runs of consecutive ones (sr_scene.c says how), each
+ * with a ball that holds the bounds of its triangles with a margin, so
+ * that a ray that misses the ball skips the run (sr_render.c). */
+#define SR_MAX_CLUSTERS 16
+typedef struct {
+    sr_vec3_t center;        /* Q16.16 */
+    sr_fx_t radius;          /* Q16.16; a run of one: the triangle's bound */
+    uint16_t first, end;     /* triangles first..end-1 */
+} sr_cluster_t;
+
 typedef struct {
     sr_vec3_t center;        /* Q16.16 */
     sr_vec3_t e[3];          /* Q2.30 unit axes (columns of the rotation) */
@@ -185,6 +196,8 @@ typedef struct {
     uint16_t n_##plural, n_##plural##_drawn;
     SR_OBJECT_KINDS(SR_X_FIELDS)
 #undef SR_X_FIELDS
+    const sr_cluster_t *clusters; /* n_clusters runs covering the drawn */
+    uint16_t n_clusters;          /* triangles in order (0 without any) */
 } sr_scene_t;
 
 /* Bytes of arena the loader needs for the counts in a blob; computed from
@@ -197,7 +210,8 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 #define SR_X_ARENA(NAME, name, plural, tag, size, max, solid) +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t)
 #define SR_SCENE_ARENA_MAX                                                                   \
     ((uint32_t)SR_MAX_LIGHTS * (uint32_t)sizeof(sr_light_t) +                                \
-     (uint32_t)SR_MAX_MATERIALS * (uint32_t)sizeof(sr_material_t) SR_OBJECT_KINDS(SR_X_ARENA) + 8u)
+     (uint32_t)SR_MAX_MATERIALS * (uint32_t)sizeof(sr_material_t) SR_OBJECT_KINDS(SR_X_ARENA) + \
+     (uint32_t)SR_MAX_CLUSTERS * (uint32_t)sizeof(sr_cluster_t) + 8u)
 
 /* Validate blob[0..len) and build *scene with its arrays in arena (any
  * alignment; arena_size bytes). Returns 0, or a negative SR_EBLOB_* code;

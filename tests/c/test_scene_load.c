@@ -712,6 +712,76 @@ static void test_camera_degenerate(void)
     CHECK(sr_camera_check(&cam) == SR_EBLOB_CAMERA, "left-handed basis");
 }
 
+/* The triangle (x, y, z), (x + e, y, z), (x, y + e, z): n = +z, bound
+ * centred at its centroid with radius e (the far vertex is 0.75 e away). */
+static void rec_triangle_at(blob_t *w, int32_t x, int32_t y, int32_t z, int32_t e)
+{
+    putv(w, x, y, z); putv(w, x + e, y, z); putv(w, x, y + e, z);
+    putv(w, 0, 0, U1); puti(w, z);
+    putv(w, 0, e, 0); putv(w, -e, -e, 0); putv(w, e, 0, 0);
+    putv(w, x + e / 3, y + e / 3, z); puti(w, e);
+    put16(w, 0); put8(w, 0); put8(w, 0);
+}
+
+/* The loader's triangle clusters (sr_scene.c): runs of consecutive drawn
+ * triangles that cover them all in order, at most SR_MAX_CLUSTERS, each
+ * ball holding every member's bound with the 1/4 margin sr_render.c's
+ * argument needs; and clumps of small triangles far apart get clusters of
+ * their own. Random scenes of 1..SR_MAX_TRIANGLES triangles in clumps. */
+static void test_clusters(void)
+{
+    static blob_t w;
+    uint32_t seed = 12345u, k;
+    int grouped = 0;
+    for (k = 0; k < 200; k++) {
+        sr_scene_t s;
+        uint16_t n = (uint16_t)(1u + (k * 37u) % SR_MAX_TRIANGLES), i, c, next = 0;
+        int32_t cx = 0, cy = 0, cz = 0;
+        int err, ok = 1;
+        w.n = 0;
+        header(&w);
+        section(&w, 1, 1); rec_render(&w);
+        section(&w, 2, 1); rec_camera(&w);
+        section(&w, 4, 1); rec_light(&w);
+        section(&w, 5, 1); rec_material(&w);
+        section(&w, T_TRI, n);
+        for (i = 0; i < n; i++) {
+            if (i % (1u + k % 9u) == 0) { /* a new clump somewhere in +-48 */
+                seed = seed * 1103515245u + 12345u; cx = (int32_t)((seed >> 8) % 96u) * ONE - 48 * ONE;
+                seed = seed * 1103515245u + 12345u; cy = (int32_t)((seed >> 8) % 96u) * ONE - 48 * ONE;
+                seed = seed * 1103515245u + 12345u; cz = (int32_t)((seed >> 8) % 96u) * ONE - 48 * ONE;
+            }
+            seed = seed * 1103515245u + 12345u;
+            rec_triangle_at(&w, cx + (int32_t)(seed >> 16) % ONE, cy + (int32_t)(i % 3u) * (ONE / 4), cz,
+                            ONE / 8 + (int32_t)((seed >> 4) % (uint32_t)ONE));
+        }
+        finish(&w);
+        err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+        CHECK(err == 0, "clusters %u: load %d (%s)", (unsigned)k, err, sr_scene_strerror(err));
+        if (err != 0) {
+            continue;
+        }
+        CHECK(s.n_clusters >= 1 && s.n_clusters <= SR_MAX_CLUSTERS && s.n_clusters <= n,
+              "clusters %u: %u clusters for %u triangles", (unsigned)k, s.n_clusters, n);
+        for (c = 0; c < s.n_clusters; c++) {
+            const sr_cluster_t *cl = &s.clusters[c];
+            ok &= cl->first == next && cl->end > cl->first && cl->end <= n;
+            next = cl->end;
+            grouped += cl->end - cl->first > 1;
+            for (i = cl->first; ok && i < cl->end && cl->end - cl->first > 1; i++) {
+                const sr_triangle_t *t = &s.triangles[i];
+                int64_t dx = (int64_t)t->bound_center.x - cl->center.x;
+                int64_t dy = (int64_t)t->bound_center.y - cl->center.y;
+                int64_t dz = (int64_t)t->bound_center.z - cl->center.z;
+                int64_t room = (int64_t)cl->radius - t->bound_radius - ONE / 4;
+                ok &= room >= 0 && dx * dx + dy * dy + dz * dz <= room * room;
+            }
+        }
+        CHECK(ok && next == n, "clusters %u: runs do not cover 0..%u in order with room", (unsigned)k, n);
+    }
+    CHECK(grouped > 200, "only %d clusters of two or more", grouped);
+}
+
 int main(void)
 {
     test_good();
@@ -727,5 +797,6 @@ int main(void)
     test_box_fields();
     test_cylinder_fields();
     test_optional_tags();
+    test_clusters();
     return sr_test_done("test_scene_load");
 }
