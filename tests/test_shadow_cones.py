@@ -43,11 +43,14 @@ def _shadowed(text: str) -> str:
 
 def _near_light_scene(i: int) -> str:
     """A light close to (sometimes inside) a sphere's or box's bound, and
-    close to (sometimes on) a wall plane: where the cone is widest or
-    absent and a plane's side of the light is unsure."""
+    close to (sometimes on) a wall plane and a triangle's plane: where the
+    cone is widest or absent and a plane's side of the light is unsure."""
     d = [0.3, 0.9, 1.05, 1.6, 3.0, 40.0][i % 6]
     lx = round(d * 0.6, 4)
     wall = lx + [0.0, 0.0005, -0.0005, 0.002, -0.004, 0.01, -0.03, 0.2][i % 8]
+    ty = round(1 + d * 0.8 + [0.0, 0.0005, -0.0005, 0.003, -0.006, 0.02, -0.2][i % 7], 5)
+    tri = [f"[{lx + 0.4}, {ty}, -1], [{lx - 2}, {ty}, 1.5]",   # normal -y
+           f"[{lx - 2}, {ty}, 1.5], [{lx + 0.4}, {ty}, -1]"]   # normal +y
     kind = ["[[sphere]]\ncenter = [0, 1, 0]\nradius = 1",
             "[[box]]\ncenter = [0, 1, 0]\nsize = [1.2, 1.2, 1.2]\nrotate = [10, 30, 0]"][i % 2]
     return "\n".join([
@@ -60,6 +63,9 @@ def _near_light_scene(i: int) -> str:
         "[[plane]]", "normal = [0, 1, 0]", "offset = 0", "checker = [[1, 1, 1], [0.2, 0.2, 0.2]]",
         "[[plane]]", f"normal = [{[1, -1][i % 2]}, 0, 0]", f"offset = {wall * [1, -1][i % 2]}",
         "color = [0.3, 0.6, 0.9]",
+        # a horizontal triangle just above, on or just below the light
+        "[[triangle]]", f"vertices = [[{lx - 2}, {ty}, -1], {tri[i % 2]}]",
+        f"double_sided = {str(i % 3 == 0).lower()}", "color = [0.9, 0.9, 0.2]",
     ]) + "\n"
 
 

@@ -456,6 +456,39 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
  * triangles, per cluster: triangles_block()). */
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
+/* Triangle sides. The loader marks, for each of the first 8 lights, the
+ * triangles whose plane the light lies clearly off (by more than 4 bias +
+ * 2^-8, the margin of the plane sides below) and on which side. The plane
+ * part of a triangle's hit test (sr_geom_hit_triangle: num = k - o.n and
+ * dn = d.n nonzero, of one sign, and t < dist by the same multiply-compare
+ * as a plane's occlusion test) passes exactly when the plane sides' F has
+ * the other sign from num, and F has the sign of s = k - L.n (the argument
+ * at setup_sides); so a shadow ray towards such a light can meet the
+ * triangle only when num < 0 for s > 0, num > 0 for s < 0. A one-sided
+ * triangle is met only with dn < 0, so with num < 0: never when the light
+ * is on its front (s < 0). 1 when the ray cannot meet t; sh: 2 l for
+ * light l < 8 with culling on, else 16 (no bits). */
+static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh)
+{
+    uint32_t b = (uint32_t)t->sides >> sh;
+    sr_fx_t num;
+    if (!(b & 1u)) {
+        return 0;
+    }
+    if ((b & 2u) && !(t->flags & SR_TRI_DOUBLE_SIDED)) {
+        return 1;
+    }
+    num = t->k - sr_dot_unit(&ray->o, &t->n);
+    return (b & 2u) ? num <= 0 : num >= 0;
+}
+
+/* side_skip() in the loops generated for every kind: only the triangles'
+ * loop calls it (the cast is never evaluated for another kind). */
+#define SIDE_SHIFT (rc->culling && l < 8 ? 2u * l : 16u)
+#define SIDE_SKIP(NAME, obj)                                                                  \
+    (SR_KIND_##NAME == SR_KIND_TRIANGLE &&                                                    \
+     side_skip((const sr_triangle_t *)(const void *)(obj), ray, SIDE_SHIFT))
+
 /* The triangles' part of occluded() (vis NULL: 1 when one lies along ray
  * at 0 < t < dist) and of visibility() (*vis times the kt of each crossed,
  * 1 once *vis is 0), cluster by cluster: a cone miss (cone: the light's
@@ -467,7 +500,8 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
 __attribute__((noinline))
 #endif
 static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist,
-                           const int16_t *cone, int32_t lx, int32_t ly, int32_t lz, sr_fx_t *vis)
+                           const int16_t *cone, int32_t lx, int32_t ly, int32_t lz, uint32_t sh,
+                           sr_fx_t *vis)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t c, i;
@@ -478,6 +512,9 @@ static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist
             continue;
         }
         for (i = cl->first; i < cl->end; i++) {
+            if (side_skip(&s->triangles[i], ray, sh)) {
+                continue;
+            }
             if (vis == NULL) {
                 if (sr_geom_occludes_triangle(s, &s->triangles[i], ray, dist)) {
                     return 1;
@@ -520,11 +557,24 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
             }
         }
     }
+    /* The triangles first (which object blocks does not matter here), so
+     * that l is not live across the other loops (measured: 10-170
+     * instructions a pixel on Cortex-M3 in scenes without triangles). */
+    if (CLUSTERED(s)) {
+        uint32_t before = 0;
+#define SR_X_BEFORE(NAME, name, plural, ...)                                   \
+        if (CONE_KIND(NAME) && SR_KIND_##NAME < SR_KIND_TRIANGLE) {            \
+            before += s->n_##plural##_drawn;                                   \
+        }
+        SR_OBJECT_KINDS(SR_X_BEFORE)
+#undef SR_X_BEFORE
+        if (triangles_block(rc, ray, dist, cone != NULL ? cone + 4 * before : NULL, lx, ly, lz,
+                            SIDE_SHIFT, NULL)) {
+            return 1;
+        }
+    }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                \
-        if (triangles_block(rc, ray, dist, cone, lx, ly, lz, NULL)) {        \
-            return 1;                                                        \
-        }                                                                    \
         cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;     \
     } else                                                                   \
     for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
@@ -544,7 +594,8 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
 /* The shadow ray's visibility in a scene with glass: the product of kt
  * over every surface crossed at 0 < t < dist, Q16.16 (0: blocked); cone
  * as for occluded(). */
-static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone)
+static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16_t *cone,
+                          uint16_t l)
 {
     const sr_scene_t *s = rc->scene;
     sr_fx_t vis = SR_FX_ONE;
@@ -552,14 +603,14 @@ static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const
     uint16_t i;
 #define SR_X_VIS(NAME, name, plural, ...)                                        \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
-        if (triangles_block(rc, ray, dist, cone, lx, ly, lz, &vis)) {            \
+        if (triangles_block(rc, ray, dist, cone, lx, ly, lz, SIDE_SHIFT, &vis)) { \
             return 0;                                                            \
         }                                                                        \
         cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;         \
     } else                                                                       \
     for (i = 0; i < s->n_##plural##_drawn; i++) {                                \
         sr_fx_t v_;                                                              \
-        if (CONE_SKIP(NAME)) {                                                   \
+        if (CONE_SKIP(NAME) || SIDE_SKIP(NAME, &s->plural[i])) {                 \
             continue;                                                            \
         }                                                                        \
         v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);               \
@@ -702,7 +753,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 rc->culling && i < rc->cone_lights ? rc->cone[(uint32_t)i * rc->cone_stride] : NULL;
             rc->rays++;
             if (s->flags & SR_SCENE_GLASS) {
-                vis = visibility(rc, &sh, dist, cone);
+                vis = visibility(rc, &sh, dist, cone, i);
                 if (vis == 0) {
                     continue;
                 }

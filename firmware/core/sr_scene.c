@@ -352,6 +352,20 @@ static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *s
     if (t->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
+    /* Which side of the plane each of the first 8 lights is on, when it is
+     * clearly off it: by more than 4 bias + 2^-8, the margin of the plane
+     * sides' argument in sr_render.c (lights and bias are fixed at load). */
+    t->sides = 0;
+    for (i = 0; i < 8 && i < (int)sc->n_lights; i++) {
+        sr_fx_t side = t->k - sr_dot_unit(&sc->lights[i].position, &t->n);
+        sr_fx_t margin = 4 * sc->bias + SR_FX_ONE / 256;
+        if (side > margin || side < -margin) {
+            t->sides = (uint16_t)(t->sides | (1u << (2 * i)));
+        }
+        if (side < -margin) {
+            t->sides = (uint16_t)(t->sides | (2u << (2 * i)));
+        }
+    }
     return 0;
 }
 
@@ -904,6 +918,7 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         }
     }
 
+    sc.lights = lights; /* the triangles' light sides read them */
     /* Object kinds, in table order: each array follows the last in the
      * arena (every struct holds int32 fields, so 4-byte alignment carries
      * over). Objects drawn on their own come first, csg operands last. */

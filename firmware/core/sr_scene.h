@@ -119,6 +119,9 @@ typedef struct {
     sr_fx_t bound_radius;    /* Q16.16 */
     uint16_t material;
     uint8_t flags;
+    uint16_t sides;          /* loader: for light l < 8, bit 2l: the light lies
+                                clearly off the plane, bit 2l + 1: on its front
+                                (n.L > k); see sr_render.c */
 } sr_triangle_t;
 
 /* Triangle clusters: the loader splits the drawn triangles into at most
