@@ -1016,11 +1016,23 @@ static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho
     return (e0 <= 0) != (e1 <= 0);
 }
 
+/* 1 when one-sided triangle t turns its back to the camera (k - c.n >= 0
+ * for the camera position c): a primary ray meets it only travelling
+ * against its normal (dn < 0), and then the plane's t > 0 needs num = k -
+ * o.n < 0 of the same sign; o = c is the same for every primary ray and
+ * num is computed as here, so no primary ray can meet it. */
+static int back_to_camera(const sr_scene_t *s, const sr_triangle_t *t)
+{
+    return !(t->flags & SR_TRI_DOUBLE_SIDED) &&
+           t->k - sr_dot_unit(&s->camera.position, &t->n) >= 0;
+}
+
 /* The triangles' run of the cull list from active[n] on, cluster by
  * cluster; returns the new end. With culling, a cluster whose ball misses
  * the row's band is left out whole (its ball holds its members' bounds),
- * and a cluster of two or more triangles that keeps two or more is written
- * as its code, their count and their indices. */
+ * so is a triangle that turns its back to the camera, and a cluster of two
+ * or more triangles that keeps two or more is written as its code, their
+ * count and their indices. */
 static uint16_t cull_triangles(sr_render_t *rc, uint16_t n, sr_fx_t s0, int64_t q0, sr_fx_t s1,
                                int64_t q1)
 {
@@ -1038,7 +1050,8 @@ static uint16_t cull_triangles(sr_render_t *rc, uint16_t n, sr_fx_t s0, int64_t 
         }
         for (i = cl->first; i < cl->end; i++) {
             const sr_triangle_t *t = &s->triangles[i];
-            if (!rc->culling || cull_keep_band(rc, &t->bound_center, t->bound_radius, s0, q0, s1, q1)) {
+            if (!rc->culling || (!back_to_camera(s, t) &&
+                                 cull_keep_band(rc, &t->bound_center, t->bound_radius, s0, q0, s1, q1))) {
                 rc->active[n++] = (sr_obj_index_t)i;
             }
         }
