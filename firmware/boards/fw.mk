@@ -76,9 +76,16 @@ $(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 	@echo '$(CFLAGS)' > $@
 	@printf '$(FW_RECORD)' | sed 's/^ //' > $(OUT)/options.mk
 
+# The loader (and the CRC) and the command loop run once per upload or
+# command, not per pixel: they are built -Os, which keeps every image
+# within the 48 KiB flash target (on mps2-an385 about 2.4 KB less than
+# -O2) without slowing a frame.
+FW_COLD := firmware/core/sr_scene.c firmware/app/sr_app.c
+$(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
+
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(CFLAGS) -MMD -MP -c $< -o $@
+	$(ARM_CC) $(CFLAGS) $(FW_FILE_OPT) -MMD -MP -c $< -o $@
 
 $(OUT)/obj/demo_blob.o: $(DEMO_BLOB) $(OUT)/defs.txt
 	@mkdir -p $(dir $@)
