@@ -206,17 +206,13 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
 
 /* ---- plane ------------------------------------------------------------- */
 
-/* sr_geom_hit_nk() for a given dn = d.n (sr_dot_unit(&ray->d, n)). */
-static inline sr_fx_t sr_geom_hit_nk_dn(const sr_vec3_t *n, sr_fx_t k, const sr_ray_t *ray,
-                                        sr_fx_t tmax, sr_unit_t dn)
+/* t = num / dn (num = k - o.n, dn = d.n, so the plane n.p = k) if 0 < t <
+ * tmax, else -1; a t beyond SR_T_CLAMP is returned as SR_T_CLAMP (only
+ * planes get that far). */
+static inline sr_fx_t sr_geom_plane_t(sr_fx_t num, sr_unit_t dn, sr_fx_t tmax)
 {
-    sr_fx_t num;
     uint32_t an, ad;
-    if (dn == 0) {
-        return -1;
-    }
-    num = k - sr_dot_unit(&ray->o, n);
-    if (num == 0 || (num > 0) != (dn > 0)) {
+    if (dn == 0 || num == 0 || (num > 0) != (dn > 0)) {
         return -1;
     }
     an = num < 0 ? (uint32_t)(-num) : (uint32_t)num;
@@ -230,6 +226,16 @@ static inline sr_fx_t sr_geom_hit_nk_dn(const sr_vec3_t *n, sr_fx_t k, const sr_
         num = sr_div_q((int32_t)an, (int32_t)ad, 30);
     }
     return num > 0 && num < tmax ? num : -1;
+}
+
+/* sr_geom_hit_nk() for a given dn = d.n (sr_dot_unit(&ray->d, n)). */
+static inline sr_fx_t sr_geom_hit_nk_dn(const sr_vec3_t *n, sr_fx_t k, const sr_ray_t *ray,
+                                        sr_fx_t tmax, sr_unit_t dn)
+{
+    if (dn == 0) {
+        return -1;
+    }
+    return sr_geom_plane_t(k - sr_dot_unit(&ray->o, n), dn, tmax);
 }
 
 /* t of the plane n.p = k if 0 < t < tmax, else -1; a t beyond SR_T_CLAMP

@@ -205,6 +205,12 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     setup_primary(rc);
     setup_cones(rc);
     setup_sides(rc);
+    /* Primary rays start at the camera, so the plane test's k - o.n is
+     * the same number for all of them (computed as the test would). */
+    for (i = 0; i < 4 && i < scene->n_planes_drawn; i++) {
+        const sr_plane_t *pl = &scene->planes[i];
+        rc->cam_num[i] = pl->k - sr_dot_unit(&scene->camera.position, &pl->n);
+    }
     return 0;
 }
 
@@ -240,12 +246,13 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 /* Each loop below is generated from the kind table (sr_kinds.h) and calls
  * the kind's functions of sr_geom.h, in table order. */
 
-#define CONSIDER(NAME, name, obj, i)                                        \
+/* best = the hit at t = T (an expression of sf_) when T >= 0. */
+#define CONSIDER_T(NAME, i, T)                                              \
     do {                                                                    \
         sr_surf_t sf_;                                                      \
         sr_fx_t t_;                                                         \
         sf_.part = 0;                                                       \
-        t_ = sr_geom_hit_##name(s, (obj), ray, best->t, &sf_);              \
+        t_ = (T);                                                           \
         if (t_ >= 0) {                                                      \
             best->t = t_;                                                   \
             best->kind = SR_KIND_##NAME;                                    \
@@ -253,6 +260,8 @@ void sr_render_set_culling(sr_render_t *rc, int on)
             best->index = (i);                                              \
         }                                                                   \
     } while (0)
+#define CONSIDER(NAME, name, obj, i) \
+    CONSIDER_T(NAME, i, sr_geom_hit_##name(s, (obj), ray, best->t, &sf_))
 
 /* Nearest hit over every object (secondary rays); triangles by clusters
  * when culling. */
@@ -297,6 +306,13 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
             if (cluster_misses(&s->clusters[i - SR_CLUSTER_CODE], ray, best->t)) { \
                 a = (uint16_t)(a + rc->active[a]);               \
             }                                                    \
+            continue;                                            \
+        }                                                        \
+        if (SR_KIND_##NAME == SR_KIND_PLANE && i < 4) {          \
+            /* a primary ray starts at the camera: k - o.n is known */ \
+            const sr_plane_t *p_ = (const sr_plane_t *)(const void *)&s->plural[i]; \
+            CONSIDER_T(PLANE, i, sr_geom_plane_t(rc->cam_num[i],  \
+                                                 sr_dot_unit(&ray->d, &p_->n), best->t)); \
             continue;                                            \
         }                                                        \
         CONSIDER(NAME, name, &s->plural[i], i);                  \

@@ -64,6 +64,7 @@ typedef struct {
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */
     uint16_t plane_known[8], plane_below[8];
+    sr_fx_t cam_num[4];       /* k - c.n of the first 4 planes (c: the camera) */
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
 } sr_render_t;
