@@ -207,7 +207,7 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     setup_sides(rc);
     /* Primary rays start at the camera, so the plane test's k - o.n is
      * the same number for all of them (computed as the test would). */
-    for (i = 0; i < 4 && i < scene->n_planes_drawn; i++) {
+    for (i = 0; i < 4 && (uint16_t)i < scene->n_planes_drawn; i++) {
         const sr_plane_t *pl = &scene->planes[i];
         rc->cam_num[i] = pl->k - sr_dot_unit(&scene->camera.position, &pl->n);
     }
