@@ -246,13 +246,12 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 /* Each loop below is generated from the kind table (sr_kinds.h) and calls
  * the kind's functions of sr_geom.h, in table order. */
 
-/* best = the hit at t = T (an expression of sf_) when T >= 0. */
-#define CONSIDER_T(NAME, i, T)                                              \
+#define CONSIDER(NAME, name, obj, i)                                        \
     do {                                                                    \
         sr_surf_t sf_;                                                      \
         sr_fx_t t_;                                                         \
         sf_.part = 0;                                                       \
-        t_ = (T);                                                           \
+        t_ = sr_geom_hit_##name(s, (obj), ray, best->t, &sf_);              \
         if (t_ >= 0) {                                                      \
             best->t = t_;                                                   \
             best->kind = SR_KIND_##NAME;                                    \
@@ -260,8 +259,6 @@ void sr_render_set_culling(sr_render_t *rc, int on)
             best->index = (i);                                              \
         }                                                                   \
     } while (0)
-#define CONSIDER(NAME, name, obj, i) \
-    CONSIDER_T(NAME, i, sr_geom_hit_##name(s, (obj), ray, best->t, &sf_))
 
 /* Nearest hit over every object (secondary rays); triangles by clusters
  * when culling. */
@@ -311,8 +308,13 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
         if (SR_KIND_##NAME == SR_KIND_PLANE && i < 4) {          \
             /* a primary ray starts at the camera: k - o.n is known */ \
             const sr_plane_t *p_ = (const sr_plane_t *)(const void *)&s->plural[i]; \
-            CONSIDER_T(PLANE, i, sr_geom_plane_t(rc->cam_num[i],  \
-                                                 sr_dot_unit(&ray->d, &p_->n), best->t)); \
+            sr_fx_t t_ = sr_geom_plane_t(rc->cam_num[i], sr_dot_unit(&ray->d, &p_->n), best->t); \
+            if (t_ >= 0) {                                       \
+                best->t = t_;                                    \
+                best->kind = SR_KIND_PLANE;                      \
+                best->sf.part = 0;                               \
+                best->index = i;                                 \
+            }                                                    \
             continue;                                            \
         }                                                        \
         CONSIDER(NAME, name, &s->plural[i], i);                  \
