@@ -442,7 +442,7 @@ static void setup_sides(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t l, i;
-    sr_fx_t margin = 4 * s->bias + SR_FX_ONE / 256;
+    sr_fx_t margin = SR_SIDE_MARGIN(s->bias);
     for (l = 0; l < 8; l++) {
         rc->plane_known[l] = rc->plane_below[l] = 0;
         if (l >= s->n_lights) {
@@ -475,8 +475,8 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
 /* Triangle sides. The loader marks, for each of the first 8 lights, the
- * triangles whose plane the light lies clearly off (by more than 4 bias +
- * 2^-8, the margin of the plane sides below) and on which side. The plane
+ * triangles whose plane the light lies clearly off (by more than
+ * SR_SIDE_MARGIN, the margin of the plane sides below) and on which side. The plane
  * part of a triangle's hit test (sr_geom_hit_triangle: num = k - o.n and
  * dn = d.n nonzero, of one sign, and t < dist by the same multiply-compare
  * as a plane's occlusion test) passes exactly when the plane sides' F has
@@ -485,7 +485,11 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
  * triangle only when num < 0 for s > 0, num > 0 for s < 0. A one-sided
  * triangle is met only with dn < 0, so with num < 0: never when the light
  * is on its front (s < 0). 1 when the ray cannot meet t; sh: 2 l for
- * light l < 8 with culling on, else 16 (no bits). */
+ * light l < 8 with culling on, else 16 (no bits). The clustered
+ * triangles' loop (triangles_block) and visibility() use it; occluded()'s
+ * plain loop (a scene of a few unclustered triangles) does not: there it
+ * measured 10-170 instructions a pixel slower on M3 in scenes without
+ * triangles. */
 static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh)
 {
     uint32_t b = (uint32_t)t->sides >> sh;
@@ -500,8 +504,9 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
     return (b & 2u) ? num <= 0 : num >= 0;
 }
 
-/* side_skip() in the loops generated for every kind: only the triangles'
- * loop calls it (the cast is never evaluated for another kind). */
+/* side_skip() in the loops generated for every kind, with its sh for
+ * light l: only the triangles' loop calls it (the cast is never evaluated
+ * for another kind). */
 #define SIDE_SHIFT (rc->culling && l < 8 ? 2u * l : 16u)
 #define SIDE_SKIP(NAME, obj)                                                                  \
     (SR_KIND_##NAME == SR_KIND_TRIANGLE &&                                                    \
@@ -865,10 +870,11 @@ typedef struct {
 } node_t;
 
 /* Linear colour of the primary ray along dv (any length, not 0): the
- * spec's ray tree, walked depth-first with an explicit stack. A node's reflected child is walked next without
- * a push (it would be pushed last and popped first), its transmitted child
- * is pushed; so the stack holds at most one pending child per depth
- * 1..max_bounces, and a mirror chain never touches it. */
+ * spec's ray tree, walked depth-first with an explicit stack. A node's
+ * reflected child is walked next without a push (it would be pushed last
+ * and popped first), its transmitted child is pushed; so the stack holds
+ * at most one pending child per depth 1..max_bounces, and a mirror chain
+ * never touches it. */
 static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
 {
     const sr_scene_t *s = rc->scene;

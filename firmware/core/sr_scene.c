@@ -316,6 +316,7 @@ static int within(const sr_vec3_t *a, const sr_vec3_t *c, sr_fx_t r)
 static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *sc)
 {
     int i;
+    sr_fx_t margin;
     for (i = 0; i < 3; i++) {
         rdvec(&t->v[i], p + 12 * i);
         rdvec(&t->e[i], p + 52 + 12 * i);
@@ -353,12 +354,11 @@ static int load_triangle(sr_triangle_t *t, const uint8_t *p, const sr_scene_t *s
         return SR_EBLOB_INDEX;
     }
     /* Which side of the plane each of the first 8 lights is on, when it is
-     * clearly off it: by more than 4 bias + 2^-8, the margin of the plane
-     * sides' argument in sr_render.c (lights and bias are fixed at load). */
+     * clearly off it (lights and bias are fixed at load). */
     t->sides = 0;
+    margin = SR_SIDE_MARGIN(sc->bias);
     for (i = 0; i < 8 && i < (int)sc->n_lights; i++) {
         sr_fx_t side = t->k - sr_dot_unit(&sc->lights[i].position, &t->n);
-        sr_fx_t margin = 4 * sc->bias + SR_FX_ONE / 256;
         if (side > margin || side < -margin) {
             t->sides = (uint16_t)(t->sides | (1u << (2 * i)));
         }
@@ -741,7 +741,6 @@ static int64_t best_split(const sr_triangle_t *t, const sr_cluster_t *c, int64_t
  * far side of every member's bound (each distance within 1 LSB + 2^-28
  * relative: 2 LSB are added) plus SR_CLUSTER_MARGIN, which sr_render.c's
  * argument needs (it covers the bound tests' rounding). */
-#define SR_CLUSTER_MARGIN (SR_FX_ONE / 4)
 static void cluster_ball(const sr_triangle_t *t, sr_cluster_t *c)
 {
     box_t b;
