@@ -124,10 +124,22 @@ static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t
     /* d^2 = |oc|^2 - tca^2 computed as |oc - tca d|^2: the perpendicular
      * part is insensitive to tca's rounding (first order), where the
      * difference of squares would carry 2 |tca| 2^-16 of error into thc and
-     * pull every hit point inside the sphere. */
+     * pull every hit point inside the sphere. A component of q longer
+     * than r makes d^2 > r^2 on its own: such a miss returns before the
+     * squares (exactly the test below; it saves most of a miss's products,
+     * which Cortex-M0 forms in software). */
     q.x = oc.x - sr_mul_unit(tca, ray->d.x);
+    if (q.x > s->radius || q.x < -s->radius) {
+        return -1;
+    }
     q.y = oc.y - sr_mul_unit(tca, ray->d.y);
+    if (q.y > s->radius || q.y < -s->radius) {
+        return -1;
+    }
     q.z = oc.z - sr_mul_unit(tca, ray->d.z);
+    if (q.z > s->radius || q.z < -s->radius) {
+        return -1;
+    }
     d2 = sr_dot_fx64(&q, &q);
     r2 = sr_mul64(s->radius, s->radius);
     if (d2 > r2) {
