@@ -218,6 +218,29 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
 
 /* ---- plane ------------------------------------------------------------- */
 
+/* v.n for plane p's normal n, the same number as sr_dot_unit(v, &p->n):
+ * when n is an axis (p->axis), the dot product is v_i 2^30 >> 30 = v_i, or
+ * -v_i (modulo 2^32, as sr_dot_unit's conversion), so it is that
+ * component, without the three products. Only where products are formed
+ * in software (SR_MUL_SPLIT: Cortex-M0 saves about 70 instructions a dot
+ * product); with a long multiply the dot product measured cheaper on
+ * Cortex-M3 than the branch. */
+static inline int32_t sr_geom_plane_dot(const sr_plane_t *p, const sr_vec3_t *v)
+{
+#if SR_MUL_SPLIT
+    uint32_t c;
+    switch (p->axis & 3u) {
+    case 1u: c = (uint32_t)v->x; break;
+    case 2u: c = (uint32_t)v->y; break;
+    case 3u: c = (uint32_t)v->z; break;
+    default: return sr_dot_unit(v, &p->n);
+    }
+    return (int32_t)((p->axis & SR_AXIS_NEG) ? 0u - c : c);
+#else
+    return sr_dot_unit(v, &p->n);
+#endif
+}
+
 /* t = num / dn (num = k - o.n, dn = d.n, so the plane n.p = k) if 0 < t <
  * tmax, else -1; a t beyond SR_T_CLAMP is returned as SR_T_CLAMP (only
  * planes get that far). */
@@ -262,23 +285,26 @@ static inline sr_fx_t sr_geom_hit_nk(const sr_vec3_t *n, sr_fx_t k, const sr_ray
 static inline sr_fx_t sr_geom_hit_plane(const sr_scene_t *sc, const sr_plane_t *o,
                                         const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
 {
-    sr_unit_t dn;
+    sr_unit_t dn = sr_geom_plane_dot(o, &ray->d);
     (void)sc;
     (void)sf;
-    return sr_geom_hit_nk(&o->n, o->k, ray, tmax, &dn);
+    if (dn == 0) {
+        return -1;
+    }
+    return sr_geom_plane_t(o->k - sr_geom_plane_dot(o, &ray->o), dn, tmax);
 }
 
 /* k - o.n: which side of plane p the ray starts on (> 0: below it). */
 static inline sr_fx_t sr_geom_plane_num(const sr_plane_t *p, const sr_ray_t *ray)
 {
-    return p->k - sr_dot_unit(&ray->o, &p->n);
+    return p->k - sr_geom_plane_dot(p, &ray->o);
 }
 
 /* 0 < (k - o.n)/(d.n) < dist, decided without dividing. */
 static inline int sr_geom_occludes_plane(const sr_scene_t *sc, const sr_plane_t *p,
                                          const sr_ray_t *ray, sr_fx_t dist)
 {
-    sr_unit_t dn = sr_dot_unit(&ray->d, &p->n);
+    sr_unit_t dn = sr_geom_plane_dot(p, &ray->d);
     sr_fx_t num = sr_geom_plane_num(p, ray);
     (void)sc;
     if (dn != 0 && num != 0 && (num > 0) == (dn > 0)) {
@@ -311,8 +337,8 @@ static inline int sr_geom_bound_plane(const sr_plane_t *o, sr_vec3_t *c, sr_fx_t
  * is clamped to +-SR_T_CLAMP (as a plane hit is). 0 when the line misses. */
 static inline int sr_geom_span_plane(const sr_plane_t *o, const sr_ray_t *ray, sr_span_t *sp)
 {
-    sr_unit_t dn = sr_dot_unit(&ray->d, &o->n);
-    sr_fx_t num = o->k - sr_dot_unit(&ray->o, &o->n);
+    sr_unit_t dn = sr_geom_plane_dot(o, &ray->d);
+    sr_fx_t num = o->k - sr_geom_plane_dot(o, &ray->o);
     sr_fx_t t;
     sp->p0 = sp->p1 = 0;
     if (dn == 0) {

@@ -308,7 +308,7 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
         if (SR_KIND_##NAME == SR_KIND_PLANE && i < 4) {          \
             /* a primary ray starts at the camera: k - o.n is known */ \
             const sr_plane_t *p_ = (const sr_plane_t *)(const void *)&s->plural[i]; \
-            sr_fx_t t_ = sr_geom_plane_t(rc->cam_num[i], sr_dot_unit(&ray->d, &p_->n), best->t); \
+            sr_fx_t t_ = sr_geom_plane_t(rc->cam_num[i], sr_geom_plane_dot(p_, &ray->d), best->t); \
             if (t_ >= 0) {                                       \
                 best->t = t_;                                    \
                 best->kind = SR_KIND_PLANE;                      \

@@ -423,6 +423,17 @@ static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
     if (o->material >= sc->n_materials) {
         return SR_EBLOB_INDEX;
     }
+    o->axis = 0;
+    if (o->n.y == 0 && o->n.z == 0 && (o->n.x == SR_UNIT_ONE || o->n.x == -SR_UNIT_ONE)) {
+        o->axis = 1u;
+    } else if (o->n.x == 0 && o->n.z == 0 && (o->n.y == SR_UNIT_ONE || o->n.y == -SR_UNIT_ONE)) {
+        o->axis = 2u;
+    } else if (o->n.x == 0 && o->n.y == 0 && (o->n.z == SR_UNIT_ONE || o->n.z == -SR_UNIT_ONE)) {
+        o->axis = 3u;
+    }
+    if (o->axis != 0 && o->n.x + o->n.y + o->n.z < 0) {
+        o->axis = (uint8_t)(o->axis + SR_AXIS_NEG);
+    }
     return 0;
 }
 

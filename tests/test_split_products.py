@@ -1,0 +1,80 @@
+"""The Cortex-M0 code paths on random scenes. Where a chip has no long
+multiply the core forms 64-bit products from 16-bit ones (SR_MUL_SPLIT)
+and takes a few shortcuts that are exact only by argument (a plane whose
+normal is an axis takes the dot product as one component; the argument is
+at sr_geom_plane_dot). test_qemu_m0.py holds the real M0 firmware to the
+simulator on the shipped scenes; here the simulator itself is built with
+SR_MUL_SPLIT=1 and must agree, pixel for pixel, with the default one on
+seeded random scenes (planes along +-x, +-y, +-z and tilted, csg
+half-spaces, triangles, glass, 0-4 bounces, centimetres to kilometres)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
+from test_shadow_cones import _mesh_scene, _near_light_scene  # noqa: E402
+
+from conftest import BUILD, ROOT, require_tool  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "host"))
+from scanray.blob import compile_scene  # noqa: E402
+from scanray.scene import load_text  # noqa: E402
+
+SPLIT_BUILD = BUILD / "split"
+SIZE = 24
+
+
+@pytest.fixture(scope="module")
+def split_sim() -> Path:
+    require_tool("cc")
+    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={SPLIT_BUILD}", "sim",
+                    "CFLAGS=-O2 -g -DSR_MUL_SPLIT=1"], cwd=ROOT, check=True,
+                   capture_output=True)
+    exe = SPLIT_BUILD / "sim" / "scanray-sim"
+    assert exe.exists()
+    return exe
+
+
+def _pair(sims: tuple[Path, Path], tmp: Path, name: str, text: str) -> str | None:
+    blob = tmp / f"{name}.srb"
+    blob.write_bytes(compile_scene(load_text(text, name)).blob)
+    imgs = []
+    for k, exe in enumerate(sims):
+        png = tmp / f"{name}_{k}.png"
+        r = subprocess.run([str(exe), str(blob), "-o", str(png), "--width", str(SIZE),
+                            "--height", str(SIZE)], capture_output=True, text=True)
+        if r.returncode != 0:
+            return f"{name}: {exe}: {r.stderr.strip()}"
+        imgs.append(np.asarray(Image.open(png).convert("RGB")))
+    diff = np.any(imgs[0] != imgs[1], axis=2)
+    if diff.any():
+        return (f"{name}: {int(diff.sum())} pixels differ with SR_MUL_SPLIT=1, e.g. (x, y) = "
+                f"{tuple(int(v) for v in np.argwhere(diff)[0][::-1])}")
+    return None
+
+
+def test_split_build_uses_the_split_products(split_sim: Path) -> None:
+    syms = subprocess.run(["nm", str(split_sim)], capture_output=True, text=True).stdout
+    if not syms:
+        pytest.skip("nm gave no symbols")
+    assert "sr_mul64_m0" in syms
+
+
+def test_random_scenes_identical_with_split_products(tmp_path: Path, sim: Path,
+                                                     split_sim: Path) -> None:
+    scenes = {f"plain{s}": random_scene(s) for s in range(80000, 80260)}
+    scenes.update({f"solid{s}": random_solid_scene(s) for s in range(81000, 81260)})
+    scenes.update({f"mesh{s}": _mesh_scene(s) for s in range(82000, 82040)})
+    scenes.update({f"near{i}": _near_light_scene(i) for i in range(48)})
+    with ThreadPoolExecutor(max_workers=4) as ex:
+        found = [f for f in ex.map(lambda kv: _pair((sim, split_sim), tmp_path, *kv),
+                                   scenes.items()) if f is not None]
+    assert not found, f"{len(found)} of {len(scenes)} scenes differ:\n" + "\n".join(found[:10])
