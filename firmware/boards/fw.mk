@@ -77,10 +77,14 @@ $(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 	@printf '$(FW_RECORD)' | sed 's/^ //' > $(OUT)/options.mk
 
 # The loader (and the CRC) and the command loop run once per upload or
-# command, not per pixel: they are built -Os, which keeps every image
-# within the 48 KiB flash target (on mps2-an385 about 2.4 KB less than
-# -O2) without slowing a frame.
-FW_COLD := firmware/core/sr_scene.c firmware/app/sr_app.c
+# command, not per pixel, the link codec once per byte on a serial line
+# (thousands of cycles a byte at 921600 baud), and the virtual panel's
+# decoder (mps2-an385's emulated LCD, a test device) once per byte sent to
+# it: they are built -Os, which keeps every image within the 48 KiB flash
+# target (on mps2-an385 about 3.4 KB less than -O2) without slowing a
+# frame's rendering.
+FW_COLD := firmware/core/sr_scene.c firmware/app/sr_app.c firmware/core/sr_link.c \
+           firmware/drivers/sr_vpanel.c
 $(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
 
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt

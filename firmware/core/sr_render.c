@@ -822,6 +822,12 @@ static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, s
 {
     sr_vec3_t bg;
     background(s, d, &bg);
+    if (w == SR_FX_ONE) {
+        colour->x += bg.x; /* as in trace: w x = x for w = 1 */
+        colour->y += bg.y;
+        colour->z += bg.z;
+        return;
+    }
     colour->x += sr_fx_mul(w, bg.x);
     colour->y += sr_fx_mul(w, bg.y);
     colour->z += sr_fx_mul(w, bg.z);
@@ -932,9 +938,16 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         }
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
         wl = sr_fx_mul(cur->w, SR_FX_ONE - kr - kt);
-        colour->x += sr_fx_mul(wl, L.x);
-        colour->y += sr_fx_mul(wl, L.y);
-        colour->z += sr_fx_mul(wl, L.z);
+        if (wl == SR_FX_ONE) {
+            /* the weight 1 of most primary rays: w x = x (x 2^16 >> 16) */
+            colour->x += L.x;
+            colour->y += L.y;
+            colour->z += L.z;
+        } else {
+            colour->x += sr_fx_mul(wl, L.x);
+            colour->y += sr_fx_mul(wl, L.y);
+            colour->z += sr_fx_mul(wl, L.z);
+        }
         if (kt > 0) {
             node_t *c = &stack[sp];
             int go = 1;
