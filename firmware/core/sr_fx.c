@@ -55,7 +55,7 @@ int sr_fx_mul_split(void)
 
 #if SR_MUL_SPLIT
 #if defined(__GNUC__) && defined(__thumb__) && !defined(__thumb2__)
-/* Thumb-1 (Cortex-M0/M0+): the same products in 18 instructions, where
+/* Thumb-1 (Cortex-M0/M0+): the same products in 17 instructions, where
  * GCC makes about 30 of the C forms (it masks with two shifts, and carries
  * by compare where adcs does it in one). a = a_h 2^16 + a_l with a_h
  * taken arithmetic for a signed operand and logical for an unsigned one,
@@ -68,44 +68,46 @@ int sr_fx_mul_split(void)
 #define SR_MUL_ASM(SHA, SHB, SH1, SH2)                                   \
     ".syntax unified\n\t" /* GCC hands inline asm over in divided syntax */ \
     "uxth %[al], %[a]\n\t"                                               \
-    SHA " %[a], %[a], #16\n\t"                                           \
-    "uxth %[bl], %[b]\n\t"                                               \
-    SHB " %[b], %[b], #16\n\t"                                           \
-    "movs %[lo], %[al]\n\t"                                              \
-    "muls %[lo], %[bl]\n\t" /* a_l b_l */                                \
-    "muls %[al], %[b]\n\t"  /* a_l b_h */                                \
-    "muls %[bl], %[a]\n\t"  /* b_l a_h */                                \
-    "muls %[a], %[b]\n\t"   /* a_h b_h: the high word */                 \
-    "lsls %[t], %[al], #16\n\t"                                          \
+    SHA " %[ah], %[a], #16\n\t"                                          \
+    "uxth %[a], %[b]\n\t"  /* a: b_l, then the low word */              \
+    SHB " %[b], %[b], #16\n\t" /* b: b_h, then the high word */         \
+    "movs %[t], %[a]\n\t"                                                \
+    "muls %[a], %[al]\n\t" /* a_l b_l */                                 \
+    "muls %[al], %[b]\n\t" /* a_l b_h */                                 \
+    "muls %[t], %[ah]\n\t" /* b_l a_h */                                 \
+    "muls %[b], %[ah]\n\t" /* a_h b_h */                                 \
+    "lsls %[ah], %[al], #16\n\t"                                         \
     SH1 " %[al], %[al], #16\n\t"                                         \
-    "adds %[lo], %[lo], %[t]\n\t"                                        \
-    "adcs %[a], %[al]\n\t"                                               \
-    "lsls %[t], %[bl], #16\n\t"                                          \
-    SH2 " %[bl], %[bl], #16\n\t"                                         \
-    "adds %[lo], %[lo], %[t]\n\t"                                        \
-    "adcs %[a], %[bl]\n\t"                                               \
+    "adds %[a], %[a], %[ah]\n\t"                                         \
+    "adcs %[b], %[al]\n\t"                                               \
+    "lsls %[ah], %[t], #16\n\t"                                          \
+    SH2 " %[t], %[t], #16\n\t"                                           \
+    "adds %[a], %[a], %[ah]\n\t"                                         \
+    "adcs %[b], %[t]\n\t"                                                \
     ".syntax divided\n\t"
+/* a and b come in as the operands and leave as the low and high words
+ * (so the functions below return them where they arrived, r0 and r1). */
 #define SR_MUL_OPERANDS                                                   \
-    : [lo] "=&l"(lo), [al] "=&l"(al), [bl] "=&l"(bl), [t] "=&l"(t), [a] "+l"(a), [b] "+l"(b) \
+    : [al] "=&l"(al), [ah] "=&l"(ah), [t] "=&l"(t), [a] "+l"(a), [b] "+l"(b) \
     :                                                                     \
     : "cc"
 int64_t sr_mul64_m0(int32_t a, int32_t b)
 {
-    uint32_t lo, al, bl, t;
+    uint32_t al, ah, t;
     __asm__(SR_MUL_ASM("asrs", "asrs", "asrs", "asrs") SR_MUL_OPERANDS);
-    return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
+    return (int64_t)(((uint64_t)(uint32_t)b << 32) | (uint32_t)a);
 }
 static inline uint64_t umul64_asm(uint32_t a, uint32_t b)
 {
-    uint32_t lo, al, bl, t;
+    uint32_t al, ah, t;
     __asm__(SR_MUL_ASM("lsrs", "lsrs", "lsrs", "lsrs") SR_MUL_OPERANDS);
-    return ((uint64_t)a << 32) | lo;
+    return ((uint64_t)b << 32) | a;
 }
 static inline int64_t mul64su_asm(int32_t a, uint32_t b)
 {
-    uint32_t lo, al, bl, t;
+    uint32_t al, ah, t;
     __asm__(SR_MUL_ASM("asrs", "lsrs", "lsrs", "asrs") SR_MUL_OPERANDS);
-    return (int64_t)(((uint64_t)(uint32_t)a << 32) | lo);
+    return (int64_t)(((uint64_t)b << 32) | (uint32_t)a);
 }
 uint64_t sr_umul64_m0(uint32_t a, uint32_t b)
 {
