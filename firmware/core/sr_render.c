@@ -670,22 +670,6 @@ static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const s
 
 /* ---- shading ---------------------------------------------------------- */
 
-/* x^e for x in [0, 1] Q2.30, by squaring. */
-static sr_unit_t pow_unit(sr_unit_t x, uint16_t e)
-{
-    sr_unit_t r = SR_UNIT_ONE;
-    while (e) {
-        if (e & 1u) {
-            r = sr_mul_unit(r, x);
-        }
-        e = (uint16_t)(e >> 1);
-        if (e) {
-            x = sr_mul_unit(x, x);
-        }
-    }
-    return r;
-}
-
 static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
 {
     return sr_mul64(p, inv) >> 32;
@@ -794,8 +778,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
             mdl = mdl > SR_UNIT_ONE ? SR_UNIT_ONE : mdl;
             if (mat->shininess == 0) {
                 spec = mat->ks;
-            } else if (mdl > 0) {
-                spec = sr_mul_unit(mat->ks, pow_unit(mdl, mat->shininess));
+            } else if (mdl > 0 && (mdl >> 22) >= mat->spec_zero) {
+                /* below spec_zero 2^22 the power is 0 (sr_material_t) */
+                spec = sr_mul_unit(mat->ks, sr_pow_unit(mdl, mat->shininess));
             }
         }
         term.x = sr_fx_mul(lt->color.x, sr_fx_mul(diff, c->x) + spec);

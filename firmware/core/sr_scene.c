@@ -275,6 +275,26 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len)
     return (int32_t)arena_need(&s);
 }
 
+/* The largest x (Q2.30) whose power e is 0, >> 22; the power never rises
+ * as x falls (sr_pow_unit), so a bisection between a zero (0) and a
+ * nonzero (1) finds it. */
+static uint8_t spec_zero(uint16_t e)
+{
+    sr_unit_t lo = 0, hi = SR_UNIT_ONE;
+    if (e == 0) {
+        return 0;
+    }
+    while (hi - lo > 1) {
+        sr_unit_t mid = lo + (hi - lo) / 2;
+        if (sr_pow_unit(mid, e) == 0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return (uint8_t)(lo >> 22);
+}
+
 static int load_material(sr_material_t *m, const uint8_t *p)
 {
     rdvec(&m->color[0], p);
@@ -297,6 +317,7 @@ static int load_material(sr_material_t *m, const uint8_t *p)
         return SR_EBLOB_RANGE;
     }
     m->inv_ior = sr_div_q(1, m->ior, 32);
+    m->spec_zero = m->ks != 0 ? spec_zero(m->shininess) : 0u;
     if ((m->flags & SR_MAT_CHECKER) && !in_range(m->checker_inv, 1, FX_MAX(32767))) {
         return SR_EBLOB_RANGE;
     }

@@ -84,6 +84,9 @@ typedef struct {
     sr_fx_t checker_inv;     /* 1/checker_size in scene space, Q16.16 */
     uint16_t shininess;
     uint8_t flags;
+    /* sr_pow_unit(x, shininess) is 0 for 0 <= x < spec_zero 2^22 (Q2.30):
+     * the highlight of a mirror direction that far from the light is 0 */
+    uint8_t spec_zero;
 } sr_material_t;
 
 /* Object flags (the low byte of each record's flags field, and bits the

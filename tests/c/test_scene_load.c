@@ -782,6 +782,42 @@ static void test_clusters(void)
     CHECK(grouped > 200, "only %d clusters of two or more", grouped);
 }
 
+/* spec_zero: the loader's bound below which a material's highlight power
+ * is 0 (shade() then skips the power). Every x under it gives 0, and one
+ * step of 2^-8 above it does not (it is the tightest such bound). */
+static void test_spec_zero(void)
+{
+    static const uint16_t es[] = {1, 2, 3, 4, 5, 7, 8, 9, 16, 20, 32, 33, 64, 96, 100,
+                                  200, 255, 256, 500, 1000, 1023, 1024};
+    static blob_t w;
+    sr_scene_t s;
+    size_t i;
+    for (i = 0; i < sizeof es / sizeof es[0]; i++) {
+        uint32_t sz;
+        int err;
+        build(&w);
+        set32(w.b + off_mat + 28, (uint32_t)(ONE / 2)); /* ks */
+        set32(w.b + off_mat + 40, es[i]);                /* shininess, flags 0 */
+        finish(&w);
+        err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+        CHECK(err == 0, "shininess %u loads: %d", (unsigned)es[i], err);
+        if (err != 0) {
+            continue;
+        }
+        sz = s.materials[0].spec_zero;
+        CHECK(sz == 0 || sr_pow_unit((sr_unit_t)(sz << 22) - 1, es[i]) == 0,
+              "shininess %u: below spec_zero %u the power is 0", (unsigned)es[i], (unsigned)sz);
+        CHECK(sr_pow_unit((sr_unit_t)((sz + 1u) << 22), es[i]) != 0,
+              "shininess %u: spec_zero %u is the tightest", (unsigned)es[i], (unsigned)sz);
+        CHECK(es[i] < 8 || sz > 0, "shininess %u: a bound at all", (unsigned)es[i]);
+    }
+    build(&w); /* ks 0: no highlight, no bound */
+    set32(w.b + off_mat + 40, 64u);
+    finish(&w);
+    CHECK(sr_scene_load(&s, w.b, w.n, arena, sizeof arena) == 0 && s.materials[0].spec_zero == 0,
+          "ks 0: spec_zero 0");
+}
+
 int main(void)
 {
     test_good();
@@ -798,5 +834,6 @@ int main(void)
     test_cylinder_fields();
     test_optional_tags();
     test_clusters();
+    test_spec_zero();
     return sr_test_done("test_scene_load");
 }
