@@ -202,6 +202,13 @@ int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, ui
     for (i = 0; i < SR_KIND_END - 1; i++) {
         rc->n_active[i] = 0;
     }
+    rc->last_kind = SR_KIND_NONE;
+#define SR_X_LAST(NAME, name, plural, ...)         \
+    if (scene->n_##plural##_drawn > 0) {           \
+        rc->last_kind = (uint8_t)SR_KIND_##NAME;   \
+    }
+    SR_OBJECT_KINDS(SR_X_LAST)
+#undef SR_X_LAST
     setup_primary(rc);
     setup_cones(rc);
     setup_sides(rc);
@@ -244,7 +251,15 @@ void sr_render_set_culling(sr_render_t *rc, int on)
 /* ---- intersection ---------------------------------------------------- */
 
 /* Each loop below is generated from the kind table (sr_kinds.h) and calls
- * the kind's functions of sr_geom.h, in table order. */
+ * the kind's functions of sr_geom.h, in table order. A loop stops at
+ * kind K when no later kind has a drawn object (rc->last_kind < K): the
+ * test is made before the triangles and before the boxes only, where
+ * scenes of spheres and planes, or of those and triangles, end (each test
+ * costs a compare and a branch on every ray; at every kind it measured
+ * 30-90 instructions a pixel slower on Cortex-M3 in csg scenes). */
+#define KIND_STOP(NAME)                                                    \
+    ((SR_KIND_##NAME == SR_KIND_TRIANGLE || SR_KIND_##NAME == SR_KIND_BOX) && \
+     SR_KIND_##NAME > rc->last_kind)
 
 #define CONSIDER(NAME, name, obj, i)                                        \
     do {                                                                    \
@@ -267,6 +282,9 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t i, c;
 #define SR_X_ALL(NAME, name, plural, ...)                                        \
+    if (KIND_STOP(NAME)) {                                        \
+        return;                                                                  \
+    }                                                                            \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
         for (c = 0; c < s->n_clusters; c++) {                                    \
             const sr_cluster_t *cl = &s->clusters[c];                            \
@@ -296,6 +314,9 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t a = 0, end;
 #define SR_X_ACTIVE(NAME, name, plural, ...)                     \
+    if (KIND_STOP(NAME)) {                        \
+        goto done;                                               \
+    }                                                            \
     for (end = (uint16_t)(a + rc->n_active[SR_KIND_##NAME - 1]); a < end; a++) { \
         uint16_t i = rc->active[a];                              \
         if (SR_KIND_##NAME == SR_KIND_TRIANGLE && i >= SR_CLUSTER_CODE) { \
@@ -321,6 +342,7 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
     }
     SR_OBJECT_KINDS(SR_X_ACTIVE)
 #undef SR_X_ACTIVE
+done:
     rc->tests += a;
 }
 
@@ -597,6 +619,9 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
         }
     }
 #define SR_X_OCC(NAME, name, plural, ...)                                    \
+    if (KIND_STOP(NAME)) {                                    \
+        return 0;                                                            \
+    }                                                                        \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                \
         cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;     \
     } else                                                                   \

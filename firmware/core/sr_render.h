@@ -44,6 +44,8 @@ typedef struct {
                                  plane sides) */
     uint8_t dither;           /* 1: ordered dither of RGB565 output */
     uint8_t n;                /* samples per pixel along each axis: 1..4 */
+    uint8_t last_kind;        /* the last kind (sr_kinds.h order) with a drawn
+                                 object; a ray's loops stop after it */
     int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
