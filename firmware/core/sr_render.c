@@ -138,7 +138,16 @@ static int32_t bit_length64(uint64_t v)
  * formula at (x + (i + 1/2)/n, y + (j + 1/2)/n), times n H). Q18.46 for
  * n = 1; for n > 1 every constant is divided by 4 (exactly, for hf), which
  * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
-static void setup_primary(sr_render_t *rc)
+/* Once-a-frame set-up (sr_render_begin and what it calls) is built for
+ * size (GCC's cold attribute): it keeps the firmware within its flash
+ * target and costs nothing a pixel. */
+#if defined(__GNUC__)
+#define SR_COLD __attribute__((cold))
+#else
+#define SR_COLD
+#endif
+
+SR_COLD static void setup_primary(sr_render_t *rc)
 {
     const sr_scene_t *scene = rc->scene;
     int64_t t = scene->camera.tan_half_fov; /* Q4.28, (0, 8) */
@@ -176,10 +185,11 @@ static void setup_primary(sr_render_t *rc)
     }
 }
 
-static void setup_cones(sr_render_t *rc);
-static void setup_sides(sr_render_t *rc);
+SR_COLD static void setup_cones(sr_render_t *rc);
+SR_COLD static void setup_sides(sr_render_t *rc);
 
-int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width, uint16_t height)
+SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t width,
+                            uint16_t height)
 {
     int i;
     if (rc == NULL || scene == NULL) {
@@ -377,7 +387,7 @@ done:
 #define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
 
 /* The cone entry of an object with bound (c, rho) for light position lp. */
-static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
+SR_COLD static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
                        sr_fx_t rho, int16_t *e)
 {
     sr_vec3_t v, u;
@@ -404,7 +414,7 @@ static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t
 /* The cone table: an entry per bounded object (for triangles, per
  * cluster: a cone miss skips the cluster), a row for each light while rows
  * fit. */
-static void setup_cones(sr_render_t *rc)
+SR_COLD static void setup_cones(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t l, i, n = 0;
@@ -460,7 +470,7 @@ static void setup_cones(sr_render_t *rc)
  * |err| < 2^-11.5. So when s = k - L.n (floor, < 2^-16 off) exceeds 4 bias
  * + 2^-8 in size, F has the sign of s for every shaded point, and the
  * test is: num < 0 when s > 0, num > 0 when s < 0 - one dot product. */
-static void setup_sides(sr_render_t *rc)
+SR_COLD static void setup_sides(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t l, i;
