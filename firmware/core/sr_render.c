@@ -1163,28 +1163,48 @@ static void build_active(sr_render_t *rc, uint16_t y)
 
 /* Linear Q16.16 -> 8-bit: encode (sqrt) and round, exactly as the spec's
  * floor(sqrt(c) 255 + 1/2): start from the value of the bucket of 64 that
- * holds c and step up past every threshold <= c (one step or none except in
- * the darkest buckets, where the square root is steep). */
-uint8_t sr_encode8(sr_fx_t c)
+ * holds c and step up past every threshold <= c. From the tables
+ * (tools/gen_fx_tables.py): every c from ENCODE_TOP = 65280 (the last
+ * threshold) on encodes to 255, and from ENCODE_ONE_STEP = 768 on no
+ * bucket holds two thresholds, so one compare finishes there; below it
+ * the square root is steep and the search loops. tests/c/test_encode.c
+ * checks every input. */
+#define ENCODE_TOP 65280u
+#define ENCODE_ONE_STEP 768u
+static inline uint8_t encode8(sr_fx_t c)
 {
-    uint32_t v;
-    if (c <= 0) {
-        return 0;
+    uint32_t u = (uint32_t)c, v;
+    if (u >= ENCODE_TOP) {
+        return c < 0 ? 0 : 255; /* (a negative c is a large u) */
     }
-    if (c >= SR_FX_ONE) {
-        return 255;
+    v = sr_encode_start[u >> 6];
+    if (u >= ENCODE_ONE_STEP) {
+        return (uint8_t)(v + (sr_encode_threshold[v] <= u));
     }
-    v = sr_encode_start[(uint32_t)c >> 6];
-    while (v < 255u && sr_encode_threshold[v] <= (uint32_t)c) {
+    while (sr_encode_threshold[v] <= u) {
         v++;
     }
     return (uint8_t)v;
+}
+
+uint8_t sr_encode8(sr_fx_t c)
+{
+    return encode8(c);
 }
 
 /* n / 255 for 0 <= n < 65536, exactly, without a divide. */
 static uint32_t div255(uint32_t n)
 {
     return (n + 1u + (n >> 8)) >> 8;
+}
+
+/* The spec's RGB565 rounding of an 8-bit colour. */
+static inline uint16_t rgb565(uint8_t r, uint8_t g, uint8_t b)
+{
+    uint32_t r5 = div255((uint32_t)r * 31u + 127u);
+    uint32_t g6 = div255((uint32_t)g * 63u + 127u);
+    uint32_t b5 = div255((uint32_t)b * 31u + 127u);
+    return (uint16_t)((r5 << 11) | (g6 << 5) | b5);
 }
 
 /* The spec's ordered dither of one 8-bit channel to `max` (31 or 63) at
@@ -1285,16 +1305,16 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
             dv.x = dir_word(v[0], rc->dir_shift);
             dv.y = dir_word(v[1], rc->dir_shift);
             dv.z = dir_word(v[2], rc->dir_shift);
-            for (i = 0; i < 3; i++) {
-                v[i] += step[i];
-            }
+            v[0] += step[0];
+            v[1] += step[1];
+            v[2] += step[2];
             trace(rc, &dv, &col);
         } else {
             pixel_aa(rc, x, y, &col);
         }
-        r8 = sr_encode8(col.x);
-        g8 = sr_encode8(col.y);
-        b8 = sr_encode8(col.z);
+        r8 = encode8(col.x);
+        g8 = encode8(col.y);
+        b8 = encode8(col.z);
         if (rgb) {
             rgb[0] = r8;
             rgb[1] = g8;
@@ -1303,7 +1323,7 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         } else if (rc->dither) {
             *px565++ = sr_rgb565_dither(r8, g8, b8, x, y);
         } else {
-            *px565++ = sr_rgb565(r8, g8, b8);
+            *px565++ = rgb565(r8, g8, b8);
         }
     }
     return 0;
@@ -1325,10 +1345,8 @@ int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out)
     return render_row(rc, y, NULL, out);
 }
 
+
 uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b)
 {
-    uint32_t r5 = div255((uint32_t)r * 31u + 127u);
-    uint32_t g6 = div255((uint32_t)g * 63u + 127u);
-    uint32_t b5 = div255((uint32_t)b * 31u + 127u);
-    return (uint16_t)((r5 << 11) | (g6 << 5) | b5);
+    return rgb565(r, g, b);
 }
