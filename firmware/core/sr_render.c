@@ -140,7 +140,10 @@ static int32_t bit_length64(uint64_t v)
  * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
 /* Once-a-frame set-up (sr_render_begin and what it calls) is built for
  * size (GCC's cold attribute): it keeps the firmware within its flash
- * target and costs nothing a pixel. */
+ * target and costs nothing a pixel. (Not the once-a-line cull list: GCC
+ * takes a path that calls a cold function for a cold path, and render_row
+ * calls build_active on every line; so marked, every scene measured
+ * 5-14% slower.) */
 #if defined(__GNUC__)
 #define SR_COLD __attribute__((cold))
 #else
@@ -1187,7 +1190,8 @@ static inline uint8_t encode8(sr_fx_t c)
     return (uint8_t)v;
 }
 
-uint8_t sr_encode8(sr_fx_t c)
+/* (render_row inlines encode8 and rgb565; these are for other callers) */
+SR_COLD uint8_t sr_encode8(sr_fx_t c)
 {
     return encode8(c);
 }
@@ -1345,8 +1349,7 @@ int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out)
     return render_row(rc, y, NULL, out);
 }
 
-
-uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b)
+SR_COLD uint16_t sr_rgb565(uint8_t r, uint8_t g, uint8_t b)
 {
     return rgb565(r, g, b);
 }
