@@ -165,9 +165,18 @@ sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b)
 /* rsqrt of mu = m / 2^32 in [0.25, 1): R = 2^30 / sqrt(mu), in [2^30, 2^31]. */
 static uint32_t rsqrt_mantissa(uint32_t m)
 {
-    uint32_t r = (uint32_t)sr_rsqrt_seed[(m >> 24) - 64u] << 15;
-    int32_t i;
-    for (i = 0; i < 2; i++) {
+    uint32_t s = sr_rsqrt_seed[(m >> 24) - 64u], r = s << 15;
+    int32_t i = 0;
+#if SR_MUL_SPLIT
+    {
+        /* the first step's products, r = s 2^15 having a 16-bit factor */
+        uint32_t t = sr_mul16_shr(m, s, 17);                /* m r >> 32 */
+        uint32_t y = sr_mul16_shr(t, s, 15);                /* t r >> 30 */
+        r = sr_mul16_shr(3221225472u - y, s, 16);           /* r (3 - y) >> 31 */
+        i = 1;
+    }
+#endif
+    for (; i < 2; i++) {
         uint32_t t = (uint32_t)(sr_umul64(m, r) >> 32);   /* mu r, Q2.30 */
         uint32_t y = (uint32_t)(sr_umul64(t, r) >> 30);   /* mu r^2 ~ 1 */
         r = (uint32_t)(sr_umul64(r, 3221225472u - y) >> 31);
@@ -238,7 +247,16 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
     c = sr_clz32(ad);
     m = ad << c; /* mu = m / 2^32 in [0.5, 1); ad = mu * 2^(32 - c) */
     r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
-    for (i = 0; i < 2; i++) {
+    i = 0;
+#if SR_MUL_SPLIT
+    {
+        /* the first step's products, as in rsqrt_mantissa */
+        uint32_t t = sr_mul16_shr(m, r >> 15, 17);          /* m r >> 32 */
+        r = sr_mul16_shr(2147483648u - t, r >> 15, 15);     /* r (2 - t) >> 30 */
+        i = 1;
+    }
+#endif
+    for (; i < 2; i++) {
         uint32_t t = (uint32_t)(sr_umul64(m, r) >> 32); /* mu r, Q2.30 */
         r = (uint32_t)(sr_umul64(r, 2147483648u - t) >> 30);
     }

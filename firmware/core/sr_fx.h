@@ -75,6 +75,18 @@ static inline int64_t sr_mul64su_split(int32_t a, uint32_t b)
     uint32_t hi = (uint32_t)(p >> 32) - (a < 0 ? b : 0u);
     return (int64_t)(((uint64_t)hi << 32) | (uint32_t)p);
 }
+/* (x s) >> k modulo 2^32 for a 16-bit s, from two 16 x 16 products: with
+ * x s = A 2^16 + B (A = x_h s, B = x_l s), it is A 2^(16-k) + B >> k for
+ * k <= 16, and (A + B >> 16) >> (k - 16) for k > 16 (floors nest), where
+ * A + B >> 16 = x s >> 16 < 2^32. The seeds of the Newton steps in
+ * sr_fx.c are 16-bit numbers times 2^15, so their first step needs
+ * nothing longer (tests/c/test_fx.c checks this against 64-bit products). */
+static inline uint32_t sr_mul16_shr(uint32_t x, uint32_t s, int k)
+{
+    uint32_t a = (x >> 16) * s, b = (x & 0xFFFFu) * s;
+    return k > 16 ? (a + (b >> 16)) >> (k - 16) : (a << (16 - k)) + (b >> k);
+}
+
 #if SR_MUL_SPLIT
 /* Out of line (sr_fx.c; with GCC on Thumb-1 in inline assembly): inlined
  * everywhere, the 64-bit arithmetic of the split forms makes GCC's Thumb-1

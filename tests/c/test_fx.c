@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include "sr_fx.h"
+#include "sr_fx_tables.h"
 #include "sr_test.h"
 
 static uint64_t rng = 0x9E3779B97F4A7C15u;
@@ -196,9 +197,29 @@ static void test_mul_split(void)
     }
 }
 
+/* sr_mul16_shr (the first Newton step's products on Cortex-M0) against
+ * 64-bit products, for every seed of both tables and k = 15, 16, 17. */
+static void test_mul16_shr(void)
+{
+    static const uint32_t edges[] = {0, 1, 0xFFFFu, 0x10000u, 0x3FFFFFFFu, 0x40000000u,
+                                     0x7FFFFFFFu, 0x80000000u, 0xFFFF0000u, 0xFFFFFFFFu};
+    int i, j, k, bad = 0;
+    for (j = 0; j < 192 + 128; j++) {
+        uint32_t s = j < 192 ? sr_rsqrt_seed[j] : sr_recip_seed[j - 192];
+        for (i = 0; i < 2000; i++) {
+            uint32_t x = i < 10 ? edges[i] : (uint32_t)next64();
+            for (k = 15; k <= 17; k++) {
+                bad += sr_mul16_shr(x, s, k) != (uint32_t)(((uint64_t)x * s) >> k);
+            }
+        }
+    }
+    CHECK(bad == 0, "sr_mul16_shr: %d mismatches", bad);
+}
+
 int main(void)
 {
     test_mul_split();
+    test_mul16_shr();
     test_clz();
     test_sat();
     test_rsqrt();
