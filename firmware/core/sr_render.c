@@ -92,6 +92,20 @@
  * other kinds (without a cluster loop's overhead). */
 #define CLUSTERED(s) ((s)->n_clusters < (s)->n_triangles_drawn)
 
+/* sr_fx_mul(a, b) for a >= 0 and 0 <= b <= 1 (Q16.16: b <= 2^16): the
+ * colours, weights and transmittances of the shading. b = 1 gives a
+ * (a 2^16 >> 16); below 1, b has 16 bits and, where products are formed
+ * in software (SR_MUL_SPLIT), sr_mul16_shr takes two 16 x 16 products
+ * for a full product's four and a call. The same number either way. */
+static inline sr_fx_t mul_frac(sr_fx_t a, sr_fx_t b)
+{
+#if SR_MUL_SPLIT
+    return b >= SR_FX_ONE ? a : (sr_fx_t)sr_mul16_shr((uint32_t)a, (uint32_t)b, 16);
+#else
+    return sr_fx_mul(a, b);
+#endif
+}
+
 /* 1 when the ray certainly meets none of cluster c's triangles before
  * tmax (a run of one: its own hit test decides, at the same cost). */
 static inline int cluster_misses(const sr_cluster_t *c, const sr_ray_t *ray, sr_fx_t tmax)
@@ -580,7 +594,7 @@ static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist
             } else {
                 sr_fx_t v = sr_geom_transmit_triangle(s, &s->triangles[i], ray, dist);
                 if (v != SR_FX_ONE) {
-                    *vis = sr_fx_mul(*vis, v);
+                    *vis = mul_frac(*vis, v);
                     if (*vis == 0) {
                         return 1;
                     }
@@ -676,7 +690,7 @@ static sr_fx_t visibility(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const
         }                                                                        \
         v_ = sr_geom_transmit_##name(s, &s->plural[i], ray, dist);               \
         if (v_ != SR_FX_ONE) {                                                   \
-            vis = sr_fx_mul(vis, v_);                                            \
+            vis = mul_frac(vis, v_);                                             \
             if (vis == 0) {                                                      \
                 return 0;                                                        \
             }                                                                    \
@@ -772,9 +786,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     ray_t sh;
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
-    L->x = sr_fx_mul(s->ambient, c->x);
-    L->y = sr_fx_mul(s->ambient, c->y);
-    L->z = sr_fx_mul(s->ambient, c->z);
+    L->x = mul_frac(s->ambient, c->x);
+    L->y = mul_frac(s->ambient, c->y);
+    L->z = mul_frac(s->ambient, c->z);
     if (shadows) {
         sh.o.x = p->x + sr_mul_unit(s->bias, n->x);
         sh.o.y = p->y + sr_mul_unit(s->bias, n->y);
@@ -821,13 +835,13 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 spec = sr_mul_unit(mat->ks, sr_pow_unit(mdl, mat->shininess));
             }
         }
-        term.x = sr_fx_mul(lt->color.x, sr_fx_mul(diff, c->x) + spec);
-        term.y = sr_fx_mul(lt->color.y, sr_fx_mul(diff, c->y) + spec);
-        term.z = sr_fx_mul(lt->color.z, sr_fx_mul(diff, c->z) + spec);
+        term.x = sr_fx_mul(lt->color.x, mul_frac(diff, c->x) + spec);
+        term.y = sr_fx_mul(lt->color.y, mul_frac(diff, c->y) + spec);
+        term.z = sr_fx_mul(lt->color.z, mul_frac(diff, c->z) + spec);
         if (vis != SR_FX_ONE) {
-            term.x = sr_fx_mul(vis, term.x);
-            term.y = sr_fx_mul(vis, term.y);
-            term.z = sr_fx_mul(vis, term.z);
+            term.x = mul_frac(term.x, vis);
+            term.y = mul_frac(term.y, vis);
+            term.z = mul_frac(term.z, vis);
         }
         SHADE_ADD(L->x, term.x);
         SHADE_ADD(L->y, term.y);
@@ -851,9 +865,9 @@ static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, s
         colour->z += bg.z;
         return;
     }
-    colour->x += sr_fx_mul(w, bg.x);
-    colour->y += sr_fx_mul(w, bg.y);
-    colour->z += sr_fx_mul(w, bg.z);
+    colour->x += mul_frac(bg.x, w);
+    colour->y += mul_frac(bg.y, w);
+    colour->z += mul_frac(bg.z, w);
 }
 
 /* The transmitted direction through a solid's surface (the spec's
@@ -960,23 +974,23 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             mirror(&m, &ray->d, &n, dn);
         }
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
-        wl = sr_fx_mul(cur->w, SR_FX_ONE - kr - kt);
+        wl = mul_frac(cur->w, SR_FX_ONE - kr - kt);
         if (wl == SR_FX_ONE) {
             /* the weight 1 of most primary rays: w x = x (x 2^16 >> 16) */
             colour->x += L.x;
             colour->y += L.y;
             colour->z += L.z;
         } else {
-            colour->x += sr_fx_mul(wl, L.x);
-            colour->y += sr_fx_mul(wl, L.y);
-            colour->z += sr_fx_mul(wl, L.z);
+            colour->x += mul_frac(L.x, wl);
+            colour->y += mul_frac(L.y, wl);
+            colour->z += mul_frac(L.z, wl);
         }
         if (kt > 0) {
             node_t *c = &stack[sp];
             int go = 1;
             if (far) {
                 /* no ray can start out there: take what it would see */
-                add_background(s, &ray->d, sr_fx_mul(cur->w, kt), colour);
+                add_background(s, &ray->d, mul_frac(cur->w, kt), colour);
                 go = 0;
             } else if (!kind_solid[h.kind]) {
                 c->ray.d = ray->d; /* no thickness: straight on */
@@ -990,13 +1004,13 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                 c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
                 c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
                 c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
-                c->w = sr_fx_mul(cur->w, kt);
+                c->w = mul_frac(cur->w, kt);
                 c->depth = (uint8_t)(cur->depth + 1);
                 sp++;
             }
         }
         if (kr > 0) {
-            sr_fx_t w = sr_fx_mul(cur->w, kr);
+            sr_fx_t w = mul_frac(cur->w, kr);
             if (far) {
                 add_background(s, &m, w, colour);
                 goto next;
