@@ -394,11 +394,14 @@ done:
  * l.u. cos theta = floor(sqrt(D^2 - R^2)) / D, with D > R >= 1/4 and the
  * length D within 1 LSB + 2^-28 relative, is within 3 x 2^-14 of exact.
  * The table keeps cos - 8 LSB, so g < cos 2^14 implies l.u < cos theta.
- * Planes have no entry (unbounded); an unbounded csg root and an operand
- * have INT16_MIN (always tested: g > -2^29). tests/test_shadow_cones.py
+ * Planes have no entry (unbounded); an unbounded csg root has INT16_MIN
+ * (always tested: g > -2^29), a csg operand INT16_MAX (never: g < 2^29). tests/test_shadow_cones.py
  * renders 670 random scenes (and 48 with lights at bounds and planes) with
  * culling on and off and compares every pixel. */
 #define CONE_ALWAYS INT16_MIN
+/* A csg node that is not a root (bound -1) is no object of its own: its
+ * hit test returns -1 and it transmits 1, so its entry is never passed. */
+#define CONE_NEVER INT16_MAX
 
 /* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
 #define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
@@ -459,11 +462,12 @@ SR_COLD static void setup_cones(sr_render_t *rc)
             }                                                                             \
         } else {                                                                          \
             for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++, e++) {         \
-                if (sr_geom_bound_##name(&s->plural[i], &c, &r) > 0) {                    \
+                int b_ = sr_geom_bound_##name(&s->plural[i], &c, &r);                     \
+                if (b_ > 0) {                                                             \
                     cone_entry(s, lp, &c, r, *e);                                         \
                 } else {                                                                  \
                     (*e)[0] = (*e)[1] = (*e)[2] = 0;                                      \
-                    (*e)[3] = CONE_ALWAYS;                                                \
+                    (*e)[3] = b_ < 0 ? CONE_NEVER : CONE_ALWAYS;                          \
                 }                                                                         \
             }                                                                             \
         }
@@ -519,8 +523,26 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
     return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
 }
 
-/* Cone test in occluded() and visibility(): one entry per object (for
- * triangles, per cluster: triangles_block()). */
+/* The first entry from e on (before end) whose cone the ray (direction
+ * l >> 16) may cross, or end: occluded() scans a light's whole row in this
+ * tight loop, which keeps l in registers (tested object by object inside
+ * the kinds' loops, an entry cost 20 instructions on Cortex-M3; here 11). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx, int32_t ly,
+                                int32_t lz)
+{
+    for (; e != end; e += 4) {
+        if (lx * e[0] + ly * e[1] + lz * e[2] >= (int32_t)e[3] * 16384) {
+            break;
+        }
+    }
+    return e;
+}
+
+/* Cone test in visibility() and triangles_block(): one entry per object
+ * (for triangles, per cluster). */
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
 /* Triangle sides. The loader marks, for each of the first 8 lights, the
@@ -613,6 +635,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
     const sr_scene_t *s = rc->scene;
     int32_t lx = ray->d.x >> 16, ly = ray->d.y >> 16, lz = ray->d.z >> 16;
     uint16_t i, n_side = 0;
+    uint32_t before = 0; /* cone entries before the triangles' */
     if (rc->culling && l < 8) {
         /* the first 16 planes here, by their sides where known */
         uint32_t known = rc->plane_known[l], below = rc->plane_below[l];
@@ -633,7 +656,6 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
      * that l is not live across the other loops (measured: 10-170
      * instructions a pixel on Cortex-M3 in scenes without triangles). */
     if (CLUSTERED(s)) {
-        uint32_t before = 0;
 #define SR_X_BEFORE(NAME, name, plural, ...)                                   \
         if (CONE_KIND(NAME) && SR_KIND_##NAME < SR_KIND_TRIANGLE) {            \
             before += s->n_##plural##_drawn;                                   \
@@ -645,24 +667,50 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
             return 1;
         }
     }
-#define SR_X_OCC(NAME, name, plural, ...)                                    \
-    if (KIND_STOP(NAME)) {                                    \
-        return 0;                                                            \
-    }                                                                        \
-    if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                \
-        cone = cone != NULL ? cone + 4 * (uint32_t)s->n_clusters : NULL;     \
-    } else                                                                   \
-    for (i = SR_KIND_##NAME == SR_KIND_PLANE ? n_side : 0; i < s->n_##plural##_drawn; i++) { \
-        if (CONE_SKIP(NAME)) {                                               \
-            continue;                                                        \
-        }                                                                    \
-        if (sr_geom_occludes_##name(s, &s->plural[i], ray, dist)) {          \
-            return 1;                                                        \
-        }                                                                    \
+    /* The planes past the sides' 16, then every bounded object by its cone
+     * entry j (the row's order: each kind's run, for clustered triangles a
+     * run of clusters, which is stepped over: triangles_block tested them
+     * above): object j - base of the kind whose run holds j. With the
+     * light's cone row, the entries whose cone the ray cannot cross are
+     * skipped in one tight scan (cone_find). */
+    for (i = n_side; i < s->n_planes_drawn; i++) {
+        if (sr_geom_occludes_plane(s, &s->planes[i], ray, dist)) {
+            return 1;
+        }
     }
-    SR_OBJECT_KINDS(SR_X_OCC)
-#undef SR_X_OCC
-    return 0;
+    {
+        uint32_t j = 0, end = rc->cone_stride, stop = CLUSTERED(s) ? before : end;
+        for (;;) {
+            uint32_t base = 0;
+            if (cone != NULL && j != stop) {
+                j = (uint32_t)(cone_find(cone + 4 * j, cone + 4 * stop, lx, ly, lz) - cone) >> 2;
+            }
+            if (j == stop) {
+                if (stop == end) {
+                    return 0;
+                }
+                j = stop + s->n_clusters;
+                stop = end;
+                continue;
+            }
+#define SR_X_HIT(NAME, name, plural, ...)                                            \
+            if (CONE_KIND(NAME)) {                                                   \
+                uint32_t n_ = SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)     \
+                                  ? s->n_clusters : s->n_##plural##_drawn;           \
+                if (j < base + n_) {                                                 \
+                    if (sr_geom_occludes_##name(s, &s->plural[j - base], ray, dist)) { \
+                        return 1;                                                    \
+                    }                                                                \
+                    j++;                                                             \
+                    continue;                                                        \
+                }                                                                    \
+                base += n_;                                                          \
+            }
+            SR_OBJECT_KINDS(SR_X_HIT)
+#undef SR_X_HIT
+            return 0; /* (not reached: the runs cover the row) */
+        }
+    }
 }
 
 
