@@ -533,10 +533,17 @@ __attribute__((noinline))
 static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx, int32_t ly,
                                 int32_t lz)
 {
-    for (; e != end; e += 4) {
+    /* two entries a turn (the loop's own compare and branch per two) */
+    for (; end - e >= 8; e += 8) {
         if (lx * e[0] + ly * e[1] + lz * e[2] >= (int32_t)e[3] * 16384) {
-            break;
+            return e;
         }
+        if (lx * e[4] + ly * e[5] + lz * e[6] >= (int32_t)e[7] * 16384) {
+            return e + 4;
+        }
+    }
+    if (e != end && lx * e[0] + ly * e[1] + lz * e[2] < (int32_t)e[3] * 16384) {
+        e += 4;
     }
     return e;
 }
