@@ -87,6 +87,19 @@ static inline uint32_t sr_mul16_shr(uint32_t x, uint32_t s, int k)
     return k > 16 ? (a + (b >> 16)) >> (k - 16) : (a << (16 - k)) + (b >> k);
 }
 
+/* (a s) >> 30 (floor) for a signed a and 0 <= s < 2^16, from two 16 x 16
+ * products: a = a_h 2^16 + a_l (a_h = a >> 16, arithmetic), so a s >> 16
+ * = a_h s + (a_l s >> 16) (the first term a multiple of 2^16, the second
+ * >= 0), which stays within int32 (|a_h s| <= 2^15 (2^16 - 1)), and the
+ * rest of the shift is >> 14. The same number as sr_mul_unit(s, a)
+ * (tests/c/test_fx.c checks it). */
+static inline int32_t sr_mul16_unit(int32_t a, uint32_t s)
+{
+    int32_t hi = (a >> 16) * (int32_t)s;
+    uint32_t lo = ((uint32_t)a & 0xFFFFu) * s;
+    return (hi + (int32_t)(lo >> 16)) >> 14;
+}
+
 #if SR_MUL_SPLIT
 /* Out of line (sr_fx.c; with GCC on Thumb-1 in inline assembly): inlined
  * everywhere, the 64-bit arithmetic of the split forms makes GCC's Thumb-1

@@ -106,6 +106,19 @@ static inline sr_fx_t mul_frac(sr_fx_t a, sr_fx_t b)
 #endif
 }
 
+/* bias x u (a unit vector's component): sr_mul_unit(bias, u). A bias
+ * below 1 (2^16) has 16 bits, and where products are formed in software
+ * (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16 products for it. */
+static inline sr_fx_t mul_bias(sr_fx_t bias, sr_unit_t u)
+{
+#if SR_MUL_SPLIT
+    if ((uint32_t)bias < 65536u) {
+        return sr_mul16_unit(u, (uint32_t)bias);
+    }
+#endif
+    return sr_mul_unit(bias, u);
+}
+
 /* 1 when the ray certainly meets none of cluster c's triangles before
  * tmax (a run of one: its own hit test decides, at the same cost). */
 static inline int cluster_misses(const sr_cluster_t *c, const sr_ray_t *ray, sr_fx_t tmax)
@@ -845,9 +858,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     L->y = mul_frac(s->ambient, c->y);
     L->z = mul_frac(s->ambient, c->z);
     if (shadows) {
-        sh.o.x = p->x + sr_mul_unit(s->bias, n->x);
-        sh.o.y = p->y + sr_mul_unit(s->bias, n->y);
-        sh.o.z = p->z + sr_mul_unit(s->bias, n->z);
+        sh.o.x = p->x + mul_bias(s->bias, n->x);
+        sh.o.y = p->y + mul_bias(s->bias, n->y);
+        sh.o.z = p->z + mul_bias(s->bias, n->z);
     }
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
@@ -1056,9 +1069,9 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                 go = 0;
             }
             if (go) {
-                c->ray.o.x = p.x - sr_mul_unit(s->bias, n.x);
-                c->ray.o.y = p.y - sr_mul_unit(s->bias, n.y);
-                c->ray.o.z = p.z - sr_mul_unit(s->bias, n.z);
+                c->ray.o.x = p.x - mul_bias(s->bias, n.x);
+                c->ray.o.y = p.y - mul_bias(s->bias, n.y);
+                c->ray.o.z = p.z - mul_bias(s->bias, n.z);
                 c->w = mul_frac(cur->w, kt);
                 c->depth = (uint8_t)(cur->depth + 1);
                 sp++;
@@ -1070,9 +1083,9 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                 add_background(s, &m, w, colour);
                 goto next;
             }
-            cur->ray.o.x = p.x + sr_mul_unit(s->bias, n.x);
-            cur->ray.o.y = p.y + sr_mul_unit(s->bias, n.y);
-            cur->ray.o.z = p.z + sr_mul_unit(s->bias, n.z);
+            cur->ray.o.x = p.x + mul_bias(s->bias, n.x);
+            cur->ray.o.y = p.y + mul_bias(s->bias, n.y);
+            cur->ray.o.z = p.z + mul_bias(s->bias, n.z);
             cur->ray.d = m;
             cur->w = w;
             cur->depth++;

@@ -214,6 +214,15 @@ static void test_mul16_shr(void)
         }
     }
     CHECK(bad == 0, "sr_mul16_shr: %d mismatches", bad);
+    for (i = 0, bad = 0; i < 400000; i++) {
+        int32_t a = i < 10 ? (int32_t)edges[i] : (int32_t)next64();
+        uint32_t s = i < 100 ? edges[i % 4] & 0xFFFFu : (uint32_t)next64() & 0xFFFFu;
+        if ((i & 7) == 3) {
+            a >>= next64() % 31; /* small values too */
+        }
+        bad += sr_mul16_unit(a, s) != (int32_t)(((int64_t)a * (int64_t)s) >> 30);
+    }
+    CHECK(bad == 0, "sr_mul16_unit: %d mismatches", bad);
 }
 
 int main(void)
