@@ -106,17 +106,18 @@ static inline sr_fx_t mul_frac(sr_fx_t a, sr_fx_t b)
 #endif
 }
 
-/* bias x u (a unit vector's component): sr_mul_unit(bias, u). A bias
- * below 1 (2^16) has 16 bits, and where products are formed in software
- * (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16 products for it. */
-static inline sr_fx_t mul_bias(sr_fx_t bias, sr_unit_t u)
+/* k u for a Q16.16 k >= 0 (the bias, kd, ks) and a Q2.30 u:
+ * sr_mul_unit(k, u). A k below 1 (2^16) has 16 bits, and where products
+ * are formed in software (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16
+ * products for it. */
+static inline sr_fx_t mul_small(sr_fx_t k, sr_unit_t u)
 {
 #if SR_MUL_SPLIT
-    if ((uint32_t)bias < 65536u) {
-        return sr_mul16_unit(u, (uint32_t)bias);
+    if ((uint32_t)k < 65536u) {
+        return sr_mul16_unit(u, (uint32_t)k);
     }
 #endif
-    return sr_mul_unit(bias, u);
+    return sr_mul_unit(k, u);
 }
 
 /* 1 when the ray certainly meets none of cluster c's triangles before
@@ -858,9 +859,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     L->y = mul_frac(s->ambient, c->y);
     L->z = mul_frac(s->ambient, c->z);
     if (shadows) {
-        sh.o.x = p->x + mul_bias(s->bias, n->x);
-        sh.o.y = p->y + mul_bias(s->bias, n->y);
-        sh.o.z = p->z + mul_bias(s->bias, n->z);
+        sh.o.x = p->x + mul_small(s->bias, n->x);
+        sh.o.y = p->y + mul_small(s->bias, n->y);
+        sh.o.z = p->z + mul_small(s->bias, n->z);
     }
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
@@ -888,7 +889,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 continue;
             }
         }
-        diff = sr_mul_unit(mat->kd, ndl);
+        diff = mul_small(mat->kd, ndl);
         spec = 0;
         if (mat->ks != 0) {
             mdl = sr_dot_unit(m, &sh.d);
@@ -900,7 +901,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 spec = mat->ks;
             } else if (mdl > 0 && (mdl >> 22) >= mat->spec_zero) {
                 /* below spec_zero 2^22 the power is 0 (sr_material_t) */
-                spec = sr_mul_unit(mat->ks, sr_pow_unit(mdl, mat->shininess));
+                spec = mul_small(mat->ks, sr_pow_unit(mdl, mat->shininess));
             }
         }
         term.x = sr_fx_mul(lt->color.x, mul_frac(diff, c->x) + spec);
@@ -1069,9 +1070,9 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                 go = 0;
             }
             if (go) {
-                c->ray.o.x = p.x - mul_bias(s->bias, n.x);
-                c->ray.o.y = p.y - mul_bias(s->bias, n.y);
-                c->ray.o.z = p.z - mul_bias(s->bias, n.z);
+                c->ray.o.x = p.x - mul_small(s->bias, n.x);
+                c->ray.o.y = p.y - mul_small(s->bias, n.y);
+                c->ray.o.z = p.z - mul_small(s->bias, n.z);
                 c->w = mul_frac(cur->w, kt);
                 c->depth = (uint8_t)(cur->depth + 1);
                 sp++;
@@ -1083,9 +1084,9 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                 add_background(s, &m, w, colour);
                 goto next;
             }
-            cur->ray.o.x = p.x + mul_bias(s->bias, n.x);
-            cur->ray.o.y = p.y + mul_bias(s->bias, n.y);
-            cur->ray.o.z = p.z + mul_bias(s->bias, n.z);
+            cur->ray.o.x = p.x + mul_small(s->bias, n.x);
+            cur->ray.o.y = p.y + mul_small(s->bias, n.y);
+            cur->ray.o.z = p.z + mul_small(s->bias, n.z);
             cur->ray.d = m;
             cur->w = w;
             cur->depth++;
