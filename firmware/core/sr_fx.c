@@ -138,6 +138,21 @@ int64_t sr_mul64su_m0(int32_t a, uint32_t b)
 #endif
 #endif
 
+sr_unit_t sr_pow_unit(sr_unit_t x, uint16_t e)
+{
+    sr_unit_t r = SR_UNIT_ONE;
+    while (e) {
+        if (e & 1u) {
+            r = sr_mul_unit(r, x);
+        }
+        e = (uint16_t)(e >> 1);
+        if (e) {
+            x = sr_mul_unit(x, x);
+        }
+    }
+    return r;
+}
+
 sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
 {
     int64_t p = sr_mul64(a, b) >> SR_FX_SHIFT;

@@ -158,20 +158,7 @@ static inline int64_t sr_dot_fx64(const sr_vec3_t *a, const sr_vec3_t *b)
 
 /* x^e for x in [0, 1] Q2.30, by squaring: every step a floor of a product
  * of values >= 0, so the result never rises when x falls. */
-static inline sr_unit_t sr_pow_unit(sr_unit_t x, uint16_t e)
-{
-    sr_unit_t r = SR_UNIT_ONE;
-    while (e) {
-        if (e & 1u) {
-            r = sr_mul_unit(r, x);
-        }
-        e = (uint16_t)(e >> 1);
-        if (e) {
-            x = sr_mul_unit(x, x);
-        }
-    }
-    return r;
-}
+sr_unit_t sr_pow_unit(sr_unit_t x, uint16_t e);
 
 /* Reciprocal square root of x > 0. Returns R in [2^30, 2^31] and sets
  * *half_shift = e/2, where e is the even left shift that brought x into

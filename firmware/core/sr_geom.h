@@ -104,6 +104,11 @@ static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
 
 /* ---- sphere ------------------------------------------------------------ */
 
+/* |q| > r for 0 < r <= 64 and |q| < 2^30 (a component of a ray's offset
+ * from a centre in the scene's range): one unsigned compare, q + r being
+ * below 0 or above 2 r exactly then. */
+#define OUTSIDE_R(q, r) ((uint32_t)((q) + (r)) > 2u * (uint32_t)(r))
+
 /* First t > 0 where ray meets the sphere, if below tmax; else -1. */
 static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t *s,
                                          const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
@@ -129,15 +134,15 @@ static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t
      * squares (exactly the test below; it saves most of a miss's products,
      * which Cortex-M0 forms in software). */
     q.x = oc.x - sr_mul_unit(tca, ray->d.x);
-    if (q.x > s->radius || q.x < -s->radius) {
+    if (OUTSIDE_R(q.x, s->radius)) {
         return -1;
     }
     q.y = oc.y - sr_mul_unit(tca, ray->d.y);
-    if (q.y > s->radius || q.y < -s->radius) {
+    if (OUTSIDE_R(q.y, s->radius)) {
         return -1;
     }
     q.z = oc.z - sr_mul_unit(tca, ray->d.z);
-    if (q.z > s->radius || q.z < -s->radius) {
+    if (OUTSIDE_R(q.z, s->radius)) {
         return -1;
     }
     d2 = sr_dot_fx64(&q, &q);

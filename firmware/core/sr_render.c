@@ -243,13 +243,12 @@ SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t w
     for (i = 0; i < SR_KIND_END - 1; i++) {
         rc->n_active[i] = 0;
     }
-    rc->last_kind = SR_KIND_NONE;
-#define SR_X_LAST(NAME, name, plural, ...)         \
-    if (scene->n_##plural##_drawn > 0) {           \
-        rc->last_kind = (uint8_t)SR_KIND_##NAME;   \
-    }
+    i = SR_KIND_NONE;
+#define SR_X_LAST(NAME, name, plural, ...) \
+    i = scene->n_##plural##_drawn > 0 ? SR_KIND_##NAME : i;
     SR_OBJECT_KINDS(SR_X_LAST)
 #undef SR_X_LAST
+    rc->last_kind = (uint8_t)i;
     setup_primary(rc);
     setup_cones(rc);
     setup_sides(rc);
@@ -547,17 +546,10 @@ __attribute__((noinline))
 static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx, int32_t ly,
                                 int32_t lz)
 {
-    /* two entries a turn (the loop's own compare and branch per two) */
-    for (; end - e >= 8; e += 8) {
+    for (; e != end; e += 4) {
         if (lx * e[0] + ly * e[1] + lz * e[2] >= (int32_t)e[3] * 16384) {
-            return e;
+            break;
         }
-        if (lx * e[4] + ly * e[5] + lz * e[6] >= (int32_t)e[7] * 16384) {
-            return e + 4;
-        }
-    }
-    if (e != end && lx * e[0] + ly * e[1] + lz * e[2] < (int32_t)e[3] * 16384) {
-        e += 4;
     }
     return e;
 }
@@ -928,12 +920,6 @@ static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, s
 {
     sr_vec3_t bg;
     background(s, d, &bg);
-    if (w == SR_FX_ONE) {
-        colour->x += bg.x; /* as in trace: w x = x for w = 1 */
-        colour->y += bg.y;
-        colour->z += bg.z;
-        return;
-    }
     colour->x += mul_frac(bg.x, w);
     colour->y += mul_frac(bg.y, w);
     colour->z += mul_frac(bg.z, w);
@@ -1044,16 +1030,9 @@ static void trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         }
         shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
         wl = mul_frac(cur->w, SR_FX_ONE - kr - kt);
-        if (wl == SR_FX_ONE) {
-            /* the weight 1 of most primary rays: w x = x (x 2^16 >> 16) */
-            colour->x += L.x;
-            colour->y += L.y;
-            colour->z += L.z;
-        } else {
-            colour->x += mul_frac(L.x, wl);
-            colour->y += mul_frac(L.y, wl);
-            colour->z += mul_frac(L.z, wl);
-        }
+        colour->x += mul_frac(L.x, wl);
+        colour->y += mul_frac(L.y, wl);
+        colour->z += mul_frac(L.z, wl);
         if (kt > 0) {
             node_t *c = &stack[sp];
             int go = 1;
@@ -1249,14 +1228,12 @@ static void build_active(sr_render_t *rc, uint16_t y)
 
 /* Linear Q16.16 -> 8-bit: encode (sqrt) and round, exactly as the spec's
  * floor(sqrt(c) 255 + 1/2): start from the value of the bucket of 64 that
- * holds c and step up past every threshold <= c. From the tables
- * (tools/gen_fx_tables.py): every c from ENCODE_TOP = 65280 (the last
- * threshold) on encodes to 255, and from ENCODE_ONE_STEP = 768 on no
- * bucket holds two thresholds, so one compare finishes there; below it
- * the square root is steep and the search loops. tests/c/test_encode.c
- * checks every input. */
+ * holds c and step up past every threshold <= c (one step or none except
+ * in the darkest buckets, where the square root is steep). Every c from
+ * ENCODE_TOP = 65280 (the last threshold, tools/gen_fx_tables.py) on
+ * encodes to 255, so below it the search ends by 254 without a bound
+ * check. tests/c/test_encode.c checks every input. */
 #define ENCODE_TOP 65280u
-#define ENCODE_ONE_STEP 768u
 static inline uint8_t encode8(sr_fx_t c)
 {
     uint32_t u = (uint32_t)c, v;
@@ -1264,9 +1241,6 @@ static inline uint8_t encode8(sr_fx_t c)
         return c < 0 ? 0 : 255; /* (a negative c is a large u) */
     }
     v = sr_encode_start[u >> 6];
-    if (u >= ENCODE_ONE_STEP) {
-        return (uint8_t)(v + (sr_encode_threshold[v] <= u));
-    }
     while (sr_encode_threshold[v] <= u) {
         v++;
     }
