@@ -104,9 +104,11 @@ static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
 
 /* ---- sphere ------------------------------------------------------------ */
 
-/* |q| > r for 0 < r <= 64 and |q| < 2^30 (a component of a ray's offset
- * from a centre in the scene's range): one unsigned compare, q + r being
- * below 0 or above 2 r exactly then. */
+/* |q| > r for 0 < r <= 64 and |q| < 2^30: one unsigned compare, q + r
+ * (no overflow) being below 0 or above 2 r exactly then. In the sphere
+ * test q is the part of oc across the ray, |q| <= |oc| (plus a few LSB),
+ * and rays start within SR_FAR of the origin (farther hit points spawn
+ * none), centres within 64: |oc| < sqrt(3) 8256 < 2^14 units = 2^30. */
 #define OUTSIDE_R(q, r) ((uint32_t)((q) + (r)) > 2u * (uint32_t)(r))
 
 /* First t > 0 where ray meets the sphere, if below tmax; else -1. */
