@@ -106,23 +106,32 @@ def _mesh_scene(seed: int) -> str:
     return "\n".join(out) + "\n"
 
 
-def _render_pair(sim: Path, tmp: Path, name: str, text: str) -> str | None:
-    """None when culling on and off agree, else what differs."""
+def compare_renders(tmp: Path, name: str, text: str, runs: list[tuple[Path, list[str]]],
+                    size: int = SIZE) -> str | None:
+    """Render scene `text` once per (simulator, extra arguments) in `runs`
+    and compare every image with the first: None when all agree, else what
+    differs (a pixel, or a simulator's error)."""
     blob = tmp / f"{name}.srb"
     blob.write_bytes(compile_scene(load_text(text, name)).blob)
     imgs = []
-    for extra in ([], ["--no-cull"]):
-        png = tmp / f"{name}{len(extra)}.png"
-        r = subprocess.run([str(sim), str(blob), "-o", str(png), "--width", str(SIZE),
-                            "--height", str(SIZE), *extra], capture_output=True, text=True)
+    for k, (exe, extra) in enumerate(runs):
+        png = tmp / f"{name}_{k}.png"
+        r = subprocess.run([str(exe), str(blob), "-o", str(png), "--width", str(size),
+                            "--height", str(size), *extra], capture_output=True, text=True)
         if r.returncode != 0:
-            return f"{name}: scanray-sim {' '.join(extra)}: {r.stderr.strip()}"
+            return f"{name}: {exe.name} {' '.join(extra)}: {r.stderr.strip()}"
         imgs.append(np.asarray(Image.open(png).convert("RGB")))
-    diff = np.any(imgs[0] != imgs[1], axis=2)
-    if diff.any():
-        return (f"{name}: {int(diff.sum())} pixels differ with culling off, e.g. (x, y) = "
-                f"{tuple(int(v) for v in np.argwhere(diff)[0][::-1])}")
+    for k in range(1, len(imgs)):
+        diff = np.any(imgs[0] != imgs[k], axis=2)
+        if diff.any():
+            return (f"{name}: {int(diff.sum())} pixels differ in run {k} ({' '.join(runs[k][1])}), "
+                    f"e.g. (x, y) = {tuple(int(v) for v in np.argwhere(diff)[0][::-1])}")
     return None
+
+
+def _render_pair(sim: Path, tmp: Path, name: str, text: str) -> str | None:
+    """None when culling on and off agree, else what differs."""
+    return compare_renders(tmp, name, text, [(sim, []), (sim, ["--no-cull"])])
 
 
 def _run_all(sim: Path, tmp: Path, scenes: dict[str, str]) -> list[str]:

@@ -14,19 +14,13 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
 import pytest
-from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
-from test_shadow_cones import _mesh_scene, _near_light_scene  # noqa: E402
+from test_shadow_cones import _mesh_scene, _near_light_scene, compare_renders  # noqa: E402
 
 from conftest import BUILD, ROOT, require_tool  # noqa: E402
-
-sys.path.insert(0, str(ROOT / "host"))
-from scanray.blob import compile_scene  # noqa: E402
-from scanray.scene import load_text  # noqa: E402
 
 SPLIT_BUILD = BUILD / "split"
 SIZE = 24
@@ -43,24 +37,6 @@ def split_sim() -> Path:
     return exe
 
 
-def _pair(sims: tuple[Path, Path], tmp: Path, name: str, text: str) -> str | None:
-    blob = tmp / f"{name}.srb"
-    blob.write_bytes(compile_scene(load_text(text, name)).blob)
-    imgs = []
-    for k, exe in enumerate(sims):
-        png = tmp / f"{name}_{k}.png"
-        r = subprocess.run([str(exe), str(blob), "-o", str(png), "--width", str(SIZE),
-                            "--height", str(SIZE)], capture_output=True, text=True)
-        if r.returncode != 0:
-            return f"{name}: {exe}: {r.stderr.strip()}"
-        imgs.append(np.asarray(Image.open(png).convert("RGB")))
-    diff = np.any(imgs[0] != imgs[1], axis=2)
-    if diff.any():
-        return (f"{name}: {int(diff.sum())} pixels differ with SR_MUL_SPLIT=1, e.g. (x, y) = "
-                f"{tuple(int(v) for v in np.argwhere(diff)[0][::-1])}")
-    return None
-
-
 def test_split_build_uses_the_split_products(split_sim: Path) -> None:
     syms = subprocess.run(["nm", str(split_sim)], capture_output=True, text=True).stdout
     if not syms:
@@ -75,6 +51,7 @@ def test_random_scenes_identical_with_split_products(tmp_path: Path, sim: Path,
     scenes.update({f"mesh{s}": _mesh_scene(s) for s in range(82000, 82040)})
     scenes.update({f"near{i}": _near_light_scene(i) for i in range(48)})
     with ThreadPoolExecutor(max_workers=4) as ex:
-        found = [f for f in ex.map(lambda kv: _pair((sim, split_sim), tmp_path, *kv),
-                                   scenes.items()) if f is not None]
+        found = [f for f in ex.map(
+            lambda kv: compare_renders(tmp_path, *kv, [(sim, []), (split_sim, [])], SIZE),
+            scenes.items()) if f is not None]
     assert not found, f"{len(found)} of {len(scenes)} scenes differ:\n" + "\n".join(found[:10])
