@@ -160,12 +160,6 @@ static int32_t bit_length64(uint64_t v)
     return 64 - sr_clz64(v);
 }
 
-/* The per-frame primary-ray constants for n x n samples: the ray grid is
- * (n W) x (n H) and the direction of grid point (xx, yy), scaled by n H,
- * is  n H f + (2 xx + 1 - n W) t r + (n H - 2 yy - 1) t u  (the camera
- * formula at (x + (i + 1/2)/n, y + (j + 1/2)/n), times n H). Q18.46 for
- * n = 1; for n > 1 every constant is divided by 4 (exactly, for hf), which
- * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
 /* Once-a-frame set-up (sr_render_begin and what it calls) is built for
  * size (GCC's cold attribute): it keeps the firmware within its flash
  * target and costs nothing a pixel. (Not the once-a-line cull list: GCC
@@ -178,6 +172,12 @@ static int32_t bit_length64(uint64_t v)
 #define SR_COLD
 #endif
 
+/* The per-frame primary-ray constants for n x n samples: the ray grid is
+ * (n W) x (n H) and the direction of grid point (xx, yy), scaled by n H,
+ * is  n H f + (2 xx + 1 - n W) t r + (n H - 2 yy - 1) t u  (the camera
+ * formula at (x + (i + 1/2)/n, y + (j + 1/2)/n), times n H). Q18.46 for
+ * n = 1; for n > 1 every constant is divided by 4 (exactly, for hf), which
+ * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
 SR_COLD static void setup_primary(sr_render_t *rc)
 {
     const sr_scene_t *scene = rc->scene;
@@ -322,7 +322,7 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t i, c;
 #define SR_X_ALL(NAME, name, plural, ...)                                        \
-    if (KIND_STOP(NAME)) {                                        \
+    if (KIND_STOP(NAME)) {                                                       \
         return;                                                                  \
     }                                                                            \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
@@ -354,7 +354,7 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t a = 0, end;
 #define SR_X_ACTIVE(NAME, name, plural, ...)                     \
-    if (KIND_STOP(NAME)) {                        \
+    if (KIND_STOP(NAME)) {                                       \
         goto done;                                               \
     }                                                            \
     for (end = (uint16_t)(a + rc->n_active[SR_KIND_##NAME - 1]); a < end; a++) { \
@@ -408,9 +408,10 @@ done:
  * length D within 1 LSB + 2^-28 relative, is within 3 x 2^-14 of exact.
  * The table keeps cos - 8 LSB, so g < cos 2^14 implies l.u < cos theta.
  * Planes have no entry (unbounded); an unbounded csg root has INT16_MIN
- * (always tested: g > -2^29), a csg operand INT16_MAX (never: g < 2^29). tests/test_shadow_cones.py
- * renders 670 random scenes (and 48 with lights at bounds and planes) with
- * culling on and off and compares every pixel. */
+ * (always tested: g > -2^29), a csg operand INT16_MAX (never: g < 2^29).
+ * tests/test_shadow_cones.py renders 670 random scenes (and 48 with
+ * lights at bounds and planes) with culling on and off and compares every
+ * pixel. */
 #define CONE_ALWAYS INT16_MIN
 /* A csg node that is not a root (bound -1) is no object of its own: its
  * hit test returns -1 and it transmits 1, so its entry is never passed. */
@@ -421,7 +422,7 @@ done:
 
 /* The cone entry of an object with bound (c, rho) for light position lp. */
 SR_COLD static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
-                       sr_fx_t rho, int16_t *e)
+                               sr_fx_t rho, int16_t *e)
 {
     sr_vec3_t v, u;
     sr_fx_t big = rho + 4 * s->bias + SR_CULL_MARGIN, d, cs;
