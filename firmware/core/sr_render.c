@@ -528,13 +528,19 @@ SR_COLD static void setup_sides(sr_render_t *rc)
     }
 }
 
-/* 1 when the cone entry at *e proves the ray (direction l >> 16) misses;
- * *e moves on to the next entry. */
+/* 1 when the ray (direction l >> 16) may cross the cone of entry c. */
+static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t lz)
+{
+    return lx * c[0] + ly * c[1] + lz * c[2] >= (int32_t)c[3] * 16384;
+}
+
+/* 1 when the cone entry at *e proves the ray misses; *e moves on to the
+ * next entry. */
 static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int32_t lz)
 {
     const int16_t *c = *e;
     *e = c + 4;
-    return lx * c[0] + ly * c[1] + lz * c[2] < (int32_t)c[3] * 16384;
+    return !cone_crossed(c, lx, ly, lz);
 }
 
 /* The first entry from e on (before end) whose cone the ray (direction
@@ -547,10 +553,8 @@ __attribute__((noinline))
 static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx, int32_t ly,
                                 int32_t lz)
 {
-    for (; e != end; e += 4) {
-        if (lx * e[0] + ly * e[1] + lz * e[2] >= (int32_t)e[3] * 16384) {
-            break;
-        }
+    while (e != end && !cone_crossed(e, lx, ly, lz)) {
+        e += 4;
     }
     return e;
 }
@@ -571,8 +575,8 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * triangle is met only with dn < 0, so with num < 0: never when the light
  * is on its front (s < 0). 1 when the ray cannot meet t; sh: 2 l for
  * light l < 8 with culling on, else 16 (no bits). The clustered
- * triangles' loop (triangles_block) and visibility() use it; occluded()'s
- * plain loop (a scene of a few unclustered triangles) does not: there it
+ * triangles' loop (triangles_block) and visibility() use it; occluded()
+ * does not for unclustered triangles (a scene of a few): there it
  * measured 10-170 instructions a pixel slower on M3 in scenes without
  * triangles. */
 static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh)
