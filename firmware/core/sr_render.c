@@ -315,6 +315,15 @@ void sr_render_set_culling(sr_render_t *rc, int on)
         }                                                                   \
     } while (0)
 
+/* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
+#define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
+
+/* 1 when the ray (direction l >> 16) may cross the cone of entry c. */
+static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t lz)
+{
+    return lx * c[0] + ly * c[1] + lz * c[2] >= (int32_t)c[3] * 16384;
+}
+
 /* Nearest hit over every object (secondary rays); triangles by clusters
  * when culling. */
 static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
@@ -345,6 +354,23 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
 #undef SR_X_ALL
 }
 
+/* Camera cones. A primary ray starts at the camera, so the shadow cones'
+ * argument (at cone_entry below) holds for it with the camera in the
+ * light's place and the ray's direction reversed: an object's hit test
+ * reports a hit at t > 0 only where the ray comes within SR_CULL_MARGIN of
+ * its bound ball (c, rho), and a ray from the camera at distance D > R =
+ * rho + 4 bias + SR_CULL_MARGIN (the light's R; the camera needs less)
+ * that passes within R of c has d.(c - camera)/D >= sqrt(1 - R^2/D^2).
+ * So a ray whose Q2.14 direction fails the entry's test cannot meet the
+ * object, and its hit test is skipped. When the cone table has a row to
+ * spare after the lights' (setup_cones), it holds the camera's, with u =
+ * (camera - c)/D negated. Only where products are formed in software
+ * (SR_MUL_SPLIT): on Cortex-M0 it measured 44-546 instructions a pixel
+ * fewer (most where boxes and cylinders are), on Cortex-M3, whose sphere
+ * and bound tests take a few long multiplies, 9-50 more (the loop's
+ * registers). tests/test_split_products.py compares the two builds. */
+#define CAMERA_CONES SR_MUL_SPLIT
+
 /* Nearest hit over the objects the current line's cull list keeps: the
  * list holds each kind's indices in a run of its own, kinds in table order;
  * in the triangles' run, SR_CLUSTER_CODE + j and a count k stand before k
@@ -353,6 +379,13 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t a = 0, end;
+    /* the camera's cone row (see setup_cones), stepped kind by kind */
+    const int16_t *cam = CAMERA_CONES && rc->culling && rc->cone_camera
+                             ? rc->cone[(uint32_t)rc->cone_lights * rc->cone_stride] : NULL;
+    /* (the direction's words are read at each test: nothing more is live
+     * across the loops when the row is absent) */
+#define CAM_MISS(j) (cam != NULL && !cone_crossed(cam + 4 * (uint32_t)(j), ray->d.x >> 16, \
+                                                   ray->d.y >> 16, ray->d.z >> 16))
 #define SR_X_ACTIVE(NAME, name, plural, ...)                     \
     if (KIND_STOP(NAME)) {                                       \
         goto done;                                               \
@@ -361,7 +394,8 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
         uint16_t i = rc->active[a];                              \
         if (SR_KIND_##NAME == SR_KIND_TRIANGLE && i >= SR_CLUSTER_CODE) { \
             a++;                                                 \
-            if (cluster_misses(&s->clusters[i - SR_CLUSTER_CODE], ray, best->t)) { \
+            if (CAM_MISS(i - SR_CLUSTER_CODE) ||                 \
+                cluster_misses(&s->clusters[i - SR_CLUSTER_CODE], ray, best->t)) { \
                 a = (uint16_t)(a + rc->active[a]);               \
             }                                                    \
             continue;                                            \
@@ -378,10 +412,19 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
             }                                                    \
             continue;                                            \
         }                                                        \
+        /* (a clustered triangle's entry is its cluster's) */    \
+        if (CONE_KIND(NAME) && (SR_KIND_##NAME != SR_KIND_TRIANGLE || !CLUSTERED(s)) && \
+            CAM_MISS(i)) {                                       \
+            continue;                                            \
+        }                                                        \
         CONSIDER(NAME, name, &s->plural[i], i);                  \
+    }                                                            \
+    if (cam != NULL && CONE_KIND(NAME)) {                        \
+        cam += 4 * (SR_KIND_##NAME == SR_KIND_TRIANGLE ? s->n_clusters : s->n_##plural##_drawn); \
     }
     SR_OBJECT_KINDS(SR_X_ACTIVE)
 #undef SR_X_ACTIVE
+#undef CAM_MISS
 done:
     rc->tests += a;
 }
@@ -417,8 +460,6 @@ done:
  * hit test returns -1 and it transmits 1, so its entry is never passed. */
 #define CONE_NEVER INT16_MAX
 
-/* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
-#define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
 
 /* The cone entry of an object with bound (c, rho) for light position lp. */
 SR_COLD static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
@@ -445,16 +486,42 @@ SR_COLD static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const s
     e[3] = (int16_t)cs; /* (-8, 2^14] */
 }
 
-/* The cone table: an entry per bounded object (for triangles, per
- * cluster: a cone miss skips the cluster), a row for each light while rows
- * fit. */
+/* One row of the cone table, for a light (or the camera) at lp: an entry
+ * per bounded object, for triangles per cluster (a cone miss skips the
+ * cluster). */
+SR_COLD static void cone_row(const sr_scene_t *s, const sr_vec3_t *lp, int16_t (*e)[4])
+{
+    uint16_t i;
+    sr_vec3_t c;
+    sr_fx_t r;
+#define SR_X_CONE(NAME, name, plural, ...)                                                \
+    if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                             \
+        for (i = 0; i < s->n_clusters; i++, e++) {                                        \
+            cone_entry(s, lp, &s->clusters[i].center, s->clusters[i].radius, *e);         \
+        }                                                                                 \
+    } else {                                                                              \
+        for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++, e++) {             \
+            int b_ = sr_geom_bound_##name(&s->plural[i], &c, &r);                         \
+            if (b_ > 0) {                                                                 \
+                cone_entry(s, lp, &c, r, *e);                                             \
+            } else {                                                                      \
+                (*e)[0] = (*e)[1] = (*e)[2] = 0;                                          \
+                (*e)[3] = b_ < 0 ? CONE_NEVER : CONE_ALWAYS;                              \
+            }                                                                             \
+        }                                                                                 \
+    }
+    SR_OBJECT_KINDS(SR_X_CONE)
+#undef SR_X_CONE
+}
+
+/* The cone table: a row for each light while rows fit (with shadows on),
+ * then one for the camera if it fits too (primary rays, nearest_active). */
 SR_COLD static void setup_cones(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
-    uint16_t l, i, n = 0;
-    sr_vec3_t c;
-    sr_fx_t r;
+    uint16_t l, n = 0;
     rc->cone_lights = 0;
+    rc->cone_camera = 0;
 #define SR_X_COUNT(NAME, name, plural, ...)                                               \
     if (CONE_KIND(NAME)) {                                                                \
         n = (uint16_t)(n + (SR_KIND_##NAME == SR_KIND_TRIANGLE ? s->n_clusters            \
@@ -463,31 +530,26 @@ SR_COLD static void setup_cones(sr_render_t *rc)
     SR_OBJECT_KINDS(SR_X_COUNT)
 #undef SR_X_COUNT
     rc->cone_stride = n;
-    if (!(s->flags & SR_SCENE_SHADOWS) || n == 0) {
+    if (n == 0) {
         return;
     }
-    for (l = 0; l < s->n_lights && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS; l++) {
-        int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];
-        const sr_vec3_t *lp = &s->lights[l].position;
-#define SR_X_CONE(NAME, name, plural, ...)                                                \
-        if (SR_KIND_##NAME == SR_KIND_TRIANGLE) {                                         \
-            for (i = 0; i < s->n_clusters; i++, e++) {                                    \
-                cone_entry(s, lp, &s->clusters[i].center, s->clusters[i].radius, *e);     \
-            }                                                                             \
-        } else {                                                                          \
-            for (i = 0; CONE_KIND(NAME) && i < s->n_##plural##_drawn; i++, e++) {         \
-                int b_ = sr_geom_bound_##name(&s->plural[i], &c, &r);                     \
-                if (b_ > 0) {                                                             \
-                    cone_entry(s, lp, &c, r, *e);                                         \
-                } else {                                                                  \
-                    (*e)[0] = (*e)[1] = (*e)[2] = 0;                                      \
-                    (*e)[3] = b_ < 0 ? CONE_NEVER : CONE_ALWAYS;                          \
-                }                                                                         \
-            }                                                                             \
-        }
-        SR_OBJECT_KINDS(SR_X_CONE)
-#undef SR_X_CONE
+    for (l = 0; (s->flags & SR_SCENE_SHADOWS) && l < s->n_lights &&
+                (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS;
+         l++) {
+        cone_row(s, &s->lights[l].position, &rc->cone[(uint32_t)l * n]);
         rc->cone_lights = (uint8_t)(l + 1);
+    }
+    if (CAMERA_CONES && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS) {
+        /* A primary ray runs from the camera towards the object: its cone
+         * axis is -u (rounded u negated: still within 1/2 LSB). */
+        int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];
+        cone_row(s, &s->camera.position, e);
+        for (l = 0; l < n; l++) {
+            e[l][0] = (int16_t)-e[l][0];
+            e[l][1] = (int16_t)-e[l][1];
+            e[l][2] = (int16_t)-e[l][2];
+        }
+        rc->cone_camera = 1;
     }
 }
 
@@ -526,12 +588,6 @@ SR_COLD static void setup_sides(sr_render_t *rc)
             }
         }
     }
-}
-
-/* 1 when the ray (direction l >> 16) may cross the cone of entry c. */
-static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t lz)
-{
-    return lx * c[0] + ly * c[1] + lz * c[2] >= (int32_t)c[3] * 16384;
 }
 
 /* 1 when the cone entry at *e proves the ray misses; *e moves on to the

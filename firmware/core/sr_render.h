@@ -58,10 +58,13 @@ typedef struct {
      * l * cone_stride + j is the j-th drawn bounded object in kind order
      * (for triangles: the j-th cluster): the unit vector from its ball to
      * the light and a cosine below which a shadow ray cannot meet it,
-     * Q2.14 (INT16_MIN: test). */
+     * Q2.14 (INT16_MIN: test). With SR_MUL_SPLIT, a row to spare after the
+     * lights' holds the camera's (cone_camera). */
     int16_t cone[SR_SHADOW_PAIRS][4];
     uint16_t cone_stride;
     uint8_t cone_lights;
+    uint8_t cone_camera;      /* 1: row cone_lights is the camera's (its cones
+                                 hold the primary rays that can meet an object) */
     /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */
