@@ -1360,43 +1360,55 @@ static inline int32_t dir_word(int64_t v, int32_t shift)
     return shift == 32 ? (int32_t)(v >> 32) : (int32_t)(v >> shift);
 }
 
-/* Linear colour of pixel (x, y) with n x n samples: the mean of the
- * clamped samples, rounded (sums < 2^21). The sample at ray-grid point
- * (xx, yy) has direction  hf + (nH - 2 yy - 1) tu + (2 xx + 1 - nW) tr
- * (see setup_primary). Out of line, so that render_row's frame (on the
- * stack with trace's on every path) holds none of this. */
+/* n / (k k) rounded, for k = 2, 3, 4 and 0 <= n < 2^21: shifts for 4 and
+ * 16; for 9 the product by M = ceil(2^35 / 9) (9 M - 2^35 = 4 <= 2^(35-21),
+ * so floor(x M / 2^35) = floor(x / 9) for every x < 2^21: Granlund and
+ * Montgomery's bound). No divide: Cortex-M0 has none. */
+static int32_t mean_of(int32_t sum, uint8_t k)
+{
+    uint32_t x = (uint32_t)sum + (uint32_t)(k * k / 2);
+    if (k == 3) {
+        return (int32_t)(sr_umul64(x, 3817748708u) >> 35);
+    }
+    return (int32_t)(x >> (k == 2 ? 2 : 4));
+}
+
+/* Linear colour of the pixel whose first sample (ray-grid point xx, yy)
+ * has the Q18.46 direction v, with n x n samples: the mean of the clamped
+ * samples, rounded (sums < 2^21). The sample at (xx + i, yy + j) has
+ * direction v + 2 i tr - 2 j tu (see setup_primary), stepped by adding.
+ * Out of line, so that render_row's frame (on the stack with trace's on
+ * every path) holds none of this. */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-static void pixel_aa(sr_render_t *rc, uint16_t x, uint16_t y, sr_vec3_t *col)
+static void pixel_aa(sr_render_t *rc, const int64_t *v, sr_vec3_t *col)
 {
-    int32_t sum[3] = {0, 0, 0}, nn = rc->n * rc->n;
-    int64_t a0 = 2 * (int64_t)x * rc->n + 1 - (int64_t)rc->width * rc->n;
-    int64_t b0 = (int64_t)rc->height * rc->n - 2 * (int64_t)y * rc->n - 1;
-    int64_t row[3];
-    int i, j, k;
-    for (k = 0; k < 3; k++) {
-        row[k] = rc->hf[k] + b0 * rc->tu[k];
-    }
+    int32_t sum[3] = {0, 0, 0};
+    int64_t r0 = v[0], r1 = v[1], r2 = v[2];
+    int i, j;
     for (j = 0; j < rc->n; j++) {
+        int64_t a0 = r0, a1 = r1, a2 = r2;
+        r0 -= 2 * rc->tu[0]; /* the next sub-row: yy + 1 */
+        r1 -= 2 * rc->tu[1];
+        r2 -= 2 * rc->tu[2];
         for (i = 0; i < rc->n; i++) {
-            int64_t a = a0 + 2 * i;
             sr_vec3_t dv, sc;
-            dv.x = dir_word(row[0] + a * rc->tr[0], rc->dir_shift);
-            dv.y = dir_word(row[1] + a * rc->tr[1], rc->dir_shift);
-            dv.z = dir_word(row[2] + a * rc->tr[2], rc->dir_shift);
+            dv.x = dir_word(a0, rc->dir_shift);
+            dv.y = dir_word(a1, rc->dir_shift);
+            dv.z = dir_word(a2, rc->dir_shift);
+            a0 += 2 * rc->tr[0]; /* xx + 1 */
+            a1 += 2 * rc->tr[1];
+            a2 += 2 * rc->tr[2];
             trace(rc, &dv, &sc);
             sum[0] += clamp01(sc.x);
             sum[1] += clamp01(sc.y);
             sum[2] += clamp01(sc.z);
         }
-        for (k = 0; k < 3; k++) {
-            row[k] -= 2 * rc->tu[k]; /* the next sub-row: yy + 1 */
-        }
     }
-    col->x = (sum[0] + nn / 2) / nn;
-    col->y = (sum[1] + nn / 2) / nn;
-    col->z = (sum[2] + nn / 2) / nn;
+    col->x = mean_of(sum[0], rc->n);
+    col->y = mean_of(sum[1], rc->n);
+    col->z = mean_of(sum[2], rc->n);
 }
 
 /* Renders row y into rgb (3 bytes a pixel) or px565. */
@@ -1413,11 +1425,13 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         return SR_ERENDER_LINE;
     }
     build_active(rc, y);
-    b = (int64_t)rc->height - 2 * (int64_t)y - 1;
-    a0 = 1 - (int64_t)rc->width;
+    /* the first ray (sample) of the row, ray-grid point (0, n y), and the
+     * step to the next pixel's, 2 n tr (see setup_primary) */
+    b = (int64_t)rc->height * rc->n - 2 * (int64_t)y * rc->n - 1;
+    a0 = 1 - (int64_t)rc->width * rc->n;
     for (i = 0; i < 3; i++) {
         v[i] = rc->hf[i] + b * rc->tu[i] + a0 * rc->tr[i];
-        step[i] = 2 * rc->tr[i];
+        step[i] = 2 * rc->n * rc->tr[i];
     }
     for (x = 0; x < rc->width; x++) {
         sr_vec3_t col;
@@ -1427,13 +1441,13 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
             dv.x = dir_word(v[0], rc->dir_shift);
             dv.y = dir_word(v[1], rc->dir_shift);
             dv.z = dir_word(v[2], rc->dir_shift);
-            v[0] += step[0];
-            v[1] += step[1];
-            v[2] += step[2];
             trace(rc, &dv, &col);
         } else {
-            pixel_aa(rc, x, y, &col);
+            pixel_aa(rc, v, &col);
         }
+        v[0] += step[0];
+        v[1] += step[1];
+        v[2] += step[2];
         r8 = encode8(col.x);
         g8 = encode8(col.y);
         b8 = encode8(col.z);
