@@ -9,6 +9,8 @@ seeded random scenes (planes along +-x, +-y, +-z and tilted, csg
 half-spaces, triangles, glass, 0-4 bounces, centimetres to kilometres)."""
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -42,6 +44,28 @@ def test_split_build_uses_the_split_products(split_sim: Path) -> None:
     if not syms:
         pytest.skip("nm gave no symbols")
     assert "sr_mul64_m0" in syms
+
+
+def _fx_digest(build: Path, cflags: list[str]) -> str:
+    """Build test_fx into `build` and return the digest line it prints."""
+    rel = os.path.relpath(build, ROOT)  # (the object rules want BUILD relative)
+    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={rel}", f"{rel}/tests/test_fx",
+                    *cflags], cwd=ROOT, check=True, capture_output=True)
+    out = subprocess.run([str(build / "tests" / "test_fx")], capture_output=True, text=True,
+                         check=True).stdout
+    m = re.search(r"fx digest: ([0-9a-f]{8}) \(SR_MUL_SPLIT=(\d)\)", out)
+    assert m, out[:500]
+    return m.group(1) + "/" + m.group(2)
+
+
+def test_newton_steps_identical_with_split_products() -> None:
+    """rsqrt, sqrt, divide and normalise over 2^20 inputs of every
+    magnitude: the digest test_fx prints must not depend on SR_MUL_SPLIT."""
+    require_tool("cc")
+    plain = _fx_digest(BUILD, [])
+    split = _fx_digest(SPLIT_BUILD, ["CFLAGS=-O2 -g -DSR_MUL_SPLIT=1"])
+    assert plain.endswith("/0") and split.endswith("/1"), (plain, split)
+    assert plain.split("/")[0] == split.split("/")[0], (plain, split)
 
 
 def test_random_scenes_identical_with_split_products(tmp_path: Path, sim: Path,

@@ -200,12 +200,85 @@ static uint32_t rsqrt_mantissa(uint32_t m)
 }
 
 /* Normalise x (> 0) by an even left shift e into [2^62, 2^64); returns the
- * top 32 bits, sets *half = e / 2. */
-static uint32_t rsqrt_normalise(uint64_t x, int32_t *half)
+ * top 32 bits, sets *half = e / 2. (Without CLZ inlined in each caller,
+ * as the clz and shift are where the chip has the instruction.) */
+#if defined(__GNUC__) && SR_MUL_SPLIT
+__attribute__((always_inline))
+#endif
+static inline uint32_t rsqrt_normalise(uint64_t x, int32_t *half)
 {
+#if SR_MUL_SPLIT
+    /* No CLZ instruction (Cortex-M0): shift by 32, 16, 8, 4 and 2 while
+     * the top bits are clear, which finds e (clz rounded down to even) and
+     * the shifted top word together; the library's clz and a variable
+     * 64-bit shift took about 40 instructions. */
+    uint32_t hi = (uint32_t)(x >> 32), lo = (uint32_t)x;
+    int32_t e = 0;
+    if (hi == 0) {
+        hi = lo;
+        lo = 0;
+        e = 32;
+    }
+    if (hi <= 0xFFFFu) {
+        hi = hi << 16 | lo >> 16;
+        lo <<= 16;
+        e += 16;
+    }
+    if (hi <= 0xFFFFFFu) {
+        hi = hi << 8 | lo >> 24;
+        lo <<= 8;
+        e += 8;
+    }
+    if (hi <= 0xFFFFFFFu) {
+        hi = hi << 4 | lo >> 28;
+        lo <<= 4;
+        e += 4;
+    }
+    if (hi <= 0x3FFFFFFFu) {
+        hi = hi << 2 | lo >> 30;
+        e += 2;
+    }
+    *half = e >> 1;
+    return hi;
+#else
     int32_t e = sr_clz64(x) & ~1;
     *half = e >> 1;
     return (uint32_t)((x << e) >> 32);
+#endif
+}
+
+/* *c = clz(a) for a > 0, returns a << *c: by steps where there is no CLZ
+ * instruction (as rsqrt_normalise). */
+static uint32_t norm32(uint32_t a, int32_t *c)
+{
+#if SR_MUL_SPLIT
+    int32_t n = 0;
+    if (a <= 0xFFFFu) {
+        a <<= 16;
+        n += 16;
+    }
+    if (a <= 0xFFFFFFu) {
+        a <<= 8;
+        n += 8;
+    }
+    if (a <= 0xFFFFFFFu) {
+        a <<= 4;
+        n += 4;
+    }
+    if (a <= 0x3FFFFFFFu) {
+        a <<= 2;
+        n += 2;
+    }
+    if (a <= 0x7FFFFFFFu) {
+        a <<= 1;
+        n += 1;
+    }
+    *c = n;
+    return a;
+#else
+    *c = sr_clz32(a);
+    return a << *c;
+#endif
 }
 
 uint32_t sr_rsqrt_u64(uint64_t x, int32_t *half_shift)
@@ -259,8 +332,7 @@ int32_t sr_div_q(int32_t num, int32_t den, int32_t q)
     }
     an = num < 0 ? 0u - (uint32_t)num : (uint32_t)num;
     ad = den < 0 ? 0u - (uint32_t)den : (uint32_t)den;
-    c = sr_clz32(ad);
-    m = ad << c; /* mu = m / 2^32 in [0.5, 1); ad = mu * 2^(32 - c) */
+    m = norm32(ad, &c); /* mu = m / 2^32 in [0.5, 1); ad = mu * 2^(32 - c) */
     r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
     i = 0;
 #if SR_MUL_SPLIT

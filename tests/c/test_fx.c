@@ -5,6 +5,7 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include "sr_fx.h"
 #include "sr_fx_tables.h"
@@ -225,8 +226,41 @@ static void test_mul16_shr(void)
     CHECK(bad == 0, "sr_mul16_unit: %d mismatches", bad);
 }
 
+/* A digest of the Newton-step results over 2^20 inputs (every magnitude),
+ * printed: tests/test_split_products.py runs this program built with and
+ * without SR_MUL_SPLIT, whose Cortex-M0 paths (16-bit first steps, shifts
+ * by steps where there is no CLZ) must give the same numbers. */
+static void print_digest(void)
+{
+    uint32_t h = 2166136261u;
+    uint64_t st = 0x2545F4914F6CDD1Du;
+    int i;
+    for (i = 0; i < (1 << 20); i++) {
+        uint64_t x;
+        int32_t sh, n, d;
+        sr_vec3_t v, u;
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        x = st >> (st % 64u);
+        h = (h ^ sr_rsqrt_u64(x, &sh)) * 16777619u;
+        h = (h ^ (uint32_t)sh) * 16777619u;
+        h = (h ^ sr_sqrt_u64(x)) * 16777619u;
+        n = (int32_t)(uint32_t)(st >> 32);
+        d = (int32_t)((uint32_t)st >> (uint32_t)(i % 32));
+        h = (h ^ (uint32_t)sr_div_q(n, d, i % 40)) * 16777619u;
+        v.x = n >> (i % 17);
+        v.y = d >> (i % 13);
+        v.z = (int32_t)(uint32_t)x >> (i % 23);
+        h = (h ^ (uint32_t)sr_unit_normalize(&u, &v)) * 16777619u;
+        h = (h ^ (uint32_t)u.x ^ ((uint32_t)u.y << 1) ^ ((uint32_t)u.z << 2)) * 16777619u;
+    }
+    printf("fx digest: %08lx (SR_MUL_SPLIT=%d)\n", (unsigned long)h, sr_fx_mul_split());
+}
+
 int main(void)
 {
+    print_digest();
     test_mul_split();
     test_mul16_shr();
     test_clz();
