@@ -993,19 +993,30 @@ static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, s
  * T = e d + (e c - sqrt k) n (|T| = 1 in exact arithmetic; renormalised). */
 static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t e, sr_vec3_t *t)
 {
-    int64_t c = -(int64_t)dn;                                  /* Q2.30 */
-    int64_t one_c2 = SR_UNIT_ONE - ((c * c) >> 30);           /* Q2.30, 0..1 */
-    int64_t e2 = ((int64_t)e * e) >> 16;                      /* Q16.16, <= 9 */
-    int64_t k = SR_UNIT_ONE - ((e2 * one_c2) >> 16);          /* Q2.30 */
+    /* every factor below fits 32 bits (c <= 2^30, e < 2^18, e^2 < 2^20),
+     * so each product is one 32 x 32 one, not a 64 x 64 (Cortex-M0 has
+     * neither; this is where the glass scene called the library's) */
+    int32_t c = -dn;                                                /* Q2.30 */
+    int64_t one_c2 = SR_UNIT_ONE - (sr_mul64(c, c) >> 30);         /* Q2.30, 0..1 */
+    int32_t e2 = (int32_t)(sr_mul64(e, e) >> 16);                  /* Q16.16, <= 9 */
+    int64_t k = SR_UNIT_ONE - (sr_mul64(e2, (int32_t)one_c2) >> 16); /* Q2.30 */
     int64_t coef;
     sr_vec3_t v;
     if (k < 0) {
         return 0;
     }
-    coef = ((e * c) >> 16) - (int64_t)sr_sqrt_u64((uint64_t)k << 30);
-    v.x = (int32_t)((((int64_t)e * d->x) >> 16) + ((coef * n->x) >> 30));
-    v.y = (int32_t)((((int64_t)e * d->y) >> 16) + ((coef * n->y) >> 30));
-    v.z = (int32_t)((((int64_t)e * d->z) >> 16) + ((coef * n->z) >> 30));
+    coef = (sr_mul64(e, c) >> 16) - (int64_t)sr_sqrt_u64((uint64_t)k << 30);
+    if (coef >= INT32_MIN && coef <= INT32_MAX) {
+        /* (coef is below 3 in Q2.30: above 2 only for e > 2) */
+        int32_t cf = (int32_t)coef;
+        v.x = (int32_t)((sr_mul64(e, d->x) >> 16) + (sr_mul64(cf, n->x) >> 30));
+        v.y = (int32_t)((sr_mul64(e, d->y) >> 16) + (sr_mul64(cf, n->y) >> 30));
+        v.z = (int32_t)((sr_mul64(e, d->z) >> 16) + (sr_mul64(cf, n->z) >> 30));
+    } else {
+        v.x = (int32_t)((sr_mul64(e, d->x) >> 16) + ((coef * n->x) >> 30));
+        v.y = (int32_t)((sr_mul64(e, d->y) >> 16) + ((coef * n->y) >> 30));
+        v.z = (int32_t)((sr_mul64(e, d->z) >> 16) + ((coef * n->z) >> 30));
+    }
     if (sr_unit_dir(t, &v) == 0) {
         return 0;
     }
