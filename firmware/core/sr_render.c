@@ -900,6 +900,21 @@ static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
 #define SHADE_ADD(a, b) ((a) += (b))
 #endif
 
+/* A light clearly behind the surface. The light's term needs ndl =
+ * floor(n.l 2^30) > 0 (Q2.30; n.l the exact sum of the products), l the
+ * normalised lv = L - p, each component within 3 LSB of lv/|lv|, so n.l
+ * = n.lv/|lv| + e with |e| <= 3 (|n_x| + |n_y| + |n_z|) 2^-30 < 18 2^-30
+ * (components of n below 2). |lv| < 2^16 (shaded points lie within
+ * +-32768, lights within +-64), so n.lv < -18 2^-14 makes n.l < 0 and ndl
+ * <= -1: the light is skipped before its normalisation. n.lv in Q18.46
+ * (|n_i lv_i| < 2^61, the sum of three within int64): below -2^37 =
+ * -32 2^-14 is enough. Where a product is one instruction: measured on
+ * Cortex-M3 at 120x120, -14 to -44 instructions a pixel in the scenes with
+ * two or more lights (demo, glass, lights, mirrors, raycast), +1 to +11 in
+ * some with one; on Cortex-M0 the three products cost more than the
+ * normalisations they save (+35 to +300). */
+#define BEHIND (-((int64_t)1 << 37))
+
 /* Local shading L at p with facing normal n, base colour c, mirror m. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                   const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
@@ -924,6 +939,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         lv.x = lt->position.x - p->x;
         lv.y = lt->position.y - p->y;
         lv.z = lt->position.z - p->z;
+        if (!SR_MUL_SPLIT && sr_dot_fx64(n, &lv) < BEHIND) {
+            continue; /* ndl <= 0 below, without the normalisation */
+        }
         dist = sr_unit_normalize(&sh.d, &lv);
         ndl = sr_dot_unit(n, &sh.d);
         if (ndl <= 0) {
