@@ -2,7 +2,9 @@
 `qemu-system-arm -icount shift=0` a loop of a known number of instructions
 takes ticks x 40 = instructions of SysTick time (counter_scale = 40 in
 firmware/boards/mps2-an385/board.c), within the few instructions of the
-two readings."""
+two readings. The same program reads the count back to back across two
+SysTick wraps: no reading may run backwards or skip ahead (a wrap counted
+late or twice)."""
 from __future__ import annotations
 
 import re
@@ -27,10 +29,13 @@ def test_systick_ticks_are_40_instructions(tmp_path: Path) -> None:
     r = subprocess.run([qemu, "-M", "mps2-an385", "-icount", "shift=0", "-display", "none",
                         "-monitor", "none", "-serial", "null", "-semihosting-config",
                         "enable=on,target=native", "-kernel", str(elf)],
-                       capture_output=True, text=True, timeout=60, check=False)
+                       capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0, r.stderr
     m = re.search(r"ticks (\d+) for (\d+) instructions", r.stdout + r.stderr)
     assert m, r.stdout + r.stderr
     ticks, instr = int(m.group(1)), int(m.group(2))
     assert instr == 10_000_000
     assert abs(ticks * 40 - instr) <= 200, f"{ticks} ticks x 40 != {instr} instructions"
+    m = re.search(r"steps back (\d+), jumps (\d+)", r.stdout + r.stderr)
+    assert m, r.stdout + r.stderr
+    assert (int(m.group(1)), int(m.group(2))) == (0, 0), m.group(0)

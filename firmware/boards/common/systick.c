@@ -2,12 +2,11 @@
  * systick.c - a 32-bit tick counter from the 24-bit SysTick.
  *
  * SysTick counts down from 0xFFFFFF at the core clock; its interrupt adds
- * one to `wraps`. A reader takes VAL with interrupts off and checks the
- * pending bit: if the wrap happened but its interrupt has not run yet, it
- * re-reads VAL (now certainly after the wrap) and counts the wrap itself,
- * so the count never runs backwards. Ticks = wraps * 2^24 + (0xFFFFFF - VAL),
- * 56 bits wide; the 32-bit reading is that modulo 2^32, which is all a
- * difference of two readings needs.
+ * one to `wraps`. A reader takes VAL with interrupts off, away from a
+ * reload (see sr_systick_now64), and counts a wrap whose interrupt is
+ * still pending itself, so the count never runs backwards. Ticks = wraps *
+ * 2^24 + (0xFFFFFF - VAL), 56 bits wide; the 32-bit reading is that modulo
+ * 2^32, which is all a difference of two readings needs.
  */
 #include "cortexm.h"
 
@@ -34,15 +33,29 @@ uint32_t sr_systick_now(void)
     return (uint32_t)sr_systick_now64();
 }
 
+/* Reads near a reload wait until it has passed: for GUARD ticks after one,
+ * the wrap's pending bit may not show yet (QEMU raises it when it next runs
+ * its timers, a few instructions after VAL has reloaded: such a reading
+ * came out one period low, and a STATS figure of 11 million instructions
+ * a pixel), and at VAL = 0 it already shows for the period that is ending.
+ * Away from a reload a wrap ISR has run or is pending, never half-done.
+ * The wait is under GUARD ticks, on 2 GUARD in 2^24 readings. */
+#define GUARD 64u
+
 uint64_t sr_systick_now64(void)
 {
     uint32_t w, v;
-    sr_irq_disable();
-    v = SYST_CVR;
+    for (;;) {
+        sr_irq_disable();
+        v = SYST_CVR;
+        if (v >= GUARD && v <= 0x00FFFFFFu - GUARD) {
+            break;
+        }
+        sr_irq_enable(); /* let the reload and its interrupt pass */
+    }
     w = wraps;
     if (SCB_ICSR & SCB_ICSR_PENDSTSET) {
-        v = SYST_CVR;
-        w++;
+        w++; /* (interrupts were off since the wrap: it is before v) */
     }
     sr_irq_enable();
     return ((uint64_t)w << 24) + (0x00FFFFFFu - v);

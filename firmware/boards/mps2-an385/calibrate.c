@@ -3,7 +3,10 @@
  * of exactly 2 x N instructions (subs + bne) between two SysTick readings
  * and reports, by semihosting, "ticks T for I instructions". Under
  * -icount shift=0 T x 40 must equal I (plus the few instructions of the
- * readings), which is what counter_scale = 40 in board.c claims.
+ * readings), which is what counter_scale = 40 in board.c claims. Then it
+ * reads the 64-bit count back to back across two SysTick wraps and
+ * reports "steps back B, jumps J": readings that ran backwards, and ones
+ * more than 2^12 ticks past the one before (a wrap counted twice).
  * Built and run by tests/test_qemu_counter.py.
  */
 #include <stdint.h>
@@ -50,6 +53,25 @@ int main(void)
     for (k = 0; c[k]; k++) { buf[i++] = c[k]; }
     buf[i] = '\0';
     semihost(0x04u, buf);
+    {
+        static const char d[] = "steps back ", e[] = ", jumps ";
+        uint64_t prev = sr_systick_now64(), end = prev + (2u << 24) + 4096u, t;
+        uint32_t back = 0, jumps = 0;
+        do {
+            t = sr_systick_now64();
+            back += t < prev;
+            jumps += t > prev + 4096u;
+            prev = t;
+        } while (t < end);
+        i = 0;
+        for (k = 0; d[k]; k++) { buf[i++] = d[k]; }
+        i = put(buf, i, back);
+        for (k = 0; e[k]; k++) { buf[i++] = e[k]; }
+        i = put(buf, i, jumps);
+        buf[i++] = '\n';
+        buf[i] = '\0';
+        semihost(0x04u, buf);
+    }
     semihost(0x18u, (const void *)(uintptr_t)0x20026u);
     return 0;
 }
