@@ -106,6 +106,19 @@ static inline sr_fx_t mul_frac(sr_fx_t a, sr_fx_t b)
 #endif
 }
 
+/* sr_fx_mul(a, b) for a >= 0 and a light's colour channel b >= 0 (times
+ * its intensity: above 1 only for a light brighter than 1): mul_frac's
+ * shorter products where b <= 1. */
+static inline sr_fx_t mul_light(sr_fx_t a, sr_fx_t b)
+{
+#if SR_MUL_SPLIT
+    if (b <= SR_FX_ONE) {
+        return mul_frac(a, b);
+    }
+#endif
+    return sr_fx_mul(a, b);
+}
+
 /* k u for a Q16.16 k >= 0 (the bias, kd, ks) and a Q2.30 u:
  * sr_mul_unit(k, u). A k below 1 (2^16) has 16 bits, and where products
  * are formed in software (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16
@@ -975,9 +988,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                 spec = mul_small(mat->ks, sr_pow_unit(mdl, mat->shininess));
             }
         }
-        term.x = sr_fx_mul(lt->color.x, mul_frac(diff, c->x) + spec);
-        term.y = sr_fx_mul(lt->color.y, mul_frac(diff, c->y) + spec);
-        term.z = sr_fx_mul(lt->color.z, mul_frac(diff, c->z) + spec);
+        term.x = mul_light(mul_frac(diff, c->x) + spec, lt->color.x);
+        term.y = mul_light(mul_frac(diff, c->y) + spec, lt->color.y);
+        term.z = mul_light(mul_frac(diff, c->z) + spec, lt->color.z);
         if (vis != SR_FX_ONE) {
             term.x = mul_frac(term.x, vis);
             term.y = mul_frac(term.y, vis);
