@@ -111,6 +111,26 @@ static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
  * none), centres within 64: |oc| < sqrt(3) 8256 < 2^14 units = 2^30. */
 #define OUTSIDE_R(q, r) ((uint32_t)((q) + (r)) > 2u * (uint32_t)(r))
 
+/* A sphere behind the ray's origin along an axis: the ball (c, r + 1/4)
+ * lies where x < o.x (oc.x < -(r + 1/4)) and the ray runs towards +x (d.x
+ * >= 0), or the same with the signs turned, on x, y or z. Every point of
+ * the exact line within r + 1/4 of c then has t < -1/4 (or, for d.x = 0,
+ * there is none), and the test below reports a hit only near such a
+ * point: its d^2 is within 2^-10 units^2 of exact for |q| <= r (the cull
+ * margin's argument, sr_render.c), so within r + 2^-5 of c, and its
+ * t = tca +- thc within a few 2^-14 of that point's. So the test would
+ * miss: 1 then. */
+static inline int sr_geom_behind_sphere(const sr_sphere_t *s, const sr_ray_t *ray)
+{
+    sr_fx_t rr = s->radius + SR_FX_ONE / 4;
+    sr_fx_t x = s->center.x - ray->o.x, y = s->center.y - ray->o.y, z = s->center.z - ray->o.z;
+    int32_t sx = -(int32_t)((uint32_t)ray->d.x >> 31), sy = -(int32_t)((uint32_t)ray->d.y >> 31),
+            sz = -(int32_t)((uint32_t)ray->d.z >> 31);
+    /* (x ^ sx) - sx is x for d.x >= 0 (sx = 0), -x below (sx = -1; no
+     * overflow: |x| < 2^30) */
+    return ((x ^ sx) - sx) < -rr || ((y ^ sy) - sy) < -rr || ((z ^ sz) - sz) < -rr;
+}
+
 /* First t > 0 where ray meets the sphere, if below tmax; else -1. */
 static inline sr_fx_t sr_geom_hit_sphere(const sr_scene_t *sc, const sr_sphere_t *s,
                                          const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)

@@ -337,6 +337,12 @@ static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t
     return lx * c[0] + ly * c[1] + lz * c[2] >= (int32_t)c[3] * 16384;
 }
 
+/* Secondary rays skip a sphere behind their origin along an axis
+ * (sr_geom_behind_sphere) before its test. */
+#ifndef SR_SPHERE_AXES
+#define SR_SPHERE_AXES 1
+#endif
+
 /* Nearest hit over every object (secondary rays); triangles by clusters
  * when culling. */
 static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
@@ -359,6 +365,10 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
         }                                                                        \
     } else {                                                                     \
         for (i = 0; i < s->n_##plural##_drawn; i++) {                            \
+            if (SR_SPHERE_AXES && SR_KIND_##NAME == SR_KIND_SPHERE &&               \
+                sr_geom_behind_sphere((const sr_sphere_t *)(const void *)&s->plural[i], ray)) { \
+                continue;                                                        \
+            }                                                                    \
             CONSIDER(NAME, name, &s->plural[i], i);                              \
         }                                                                        \
     }                                                                            \
