@@ -129,8 +129,22 @@ static inline sr_fx_t mul_small(sr_fx_t k, sr_unit_t u)
     if ((uint32_t)k < 65536u) {
         return sr_mul16_unit(u, (uint32_t)k);
     }
+    if (k == SR_FX_ONE) {
+        return u >> 14; /* floor(2^16 u / 2^30); a kd of 1 is common */
+    }
 #endif
     return sr_mul_unit(k, u);
+}
+
+/* sr_mul_unit(k, u) for a Q16.16 k in [-1, 1] (a difference of colours)
+ * and u >= 0: k u = |k| (-u) for k < 0, so mul_small's forms serve. */
+static inline sr_fx_t mul_diff(sr_fx_t k, sr_unit_t u)
+{
+#if SR_MUL_SPLIT
+    return k < 0 ? mul_small(-k, -u) : mul_small(k, u);
+#else
+    return sr_mul_unit(k, u);
+#endif
 }
 
 /* 1 when the ray certainly meets none of cluster c's triangles before
@@ -900,9 +914,9 @@ static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, c
 static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
 {
     sr_unit_t dy = d->y > 0 ? d->y : 0;
-    out->x = s->horizon.x + sr_mul_unit(s->zenith.x - s->horizon.x, dy);
-    out->y = s->horizon.y + sr_mul_unit(s->zenith.y - s->horizon.y, dy);
-    out->z = s->horizon.z + sr_mul_unit(s->zenith.z - s->horizon.z, dy);
+    out->x = s->horizon.x + mul_diff(s->zenith.x - s->horizon.x, dy);
+    out->y = s->horizon.y + mul_diff(s->zenith.y - s->horizon.y, dy);
+    out->z = s->horizon.z + mul_diff(s->zenith.z - s->horizon.z, dy);
 }
 
 /* Shading sums. A light's term is at most 64 (colour x intensity) x (16
