@@ -883,6 +883,16 @@ static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const s
 
 static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
 {
+#if SR_MUL_SPLIT
+    /* a checker of size 1 or more: inv has 16 bits, p inv = hi 2^16 + lo
+     * (hi = (p >> 16) inv, lo = (p & 0xFFFF) inv >= 0), and the floors
+     * nest; both fit 32 bits */
+    if ((uint32_t)inv <= 65536u) {
+        int32_t hi = (p >> 16) * inv;
+        uint32_t lo = ((uint32_t)p & 0xFFFFu) * (uint32_t)inv;
+        return (int64_t)((hi + (int32_t)(lo >> 16)) >> 16);
+    }
+#endif
     return sr_mul64(p, inv) >> 32;
 }
 
