@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -43,3 +44,15 @@ def require_file(path: Path, hint: str) -> Path:
 def sim() -> Path:
     """The simulator binary, built by `make`."""
     return require_file(SIM, "run `make` first")
+
+
+def sim_variant(name: str, cflags: str) -> Path:
+    """The simulator built into BUILD/name with CFLAGS=cflags (a variant of
+    the core, e.g. -DSR_MUL_SPLIT=1, to hold against the default one)."""
+    require_tool("cc")
+    build = BUILD / name
+    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={build}", "sim",
+                    f"CFLAGS={cflags}"], cwd=ROOT, check=True, capture_output=True)
+    exe = build / "sim" / "scanray-sim"
+    assert exe.exists()
+    return exe

@@ -7,7 +7,6 @@ kilometres) and on mirror-heavy ones, where most rays are secondary."""
 from __future__ import annotations
 
 import random
-import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -18,21 +17,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
 from test_shadow_cones import compare_renders  # noqa: E402
 
-from conftest import BUILD, ROOT, require_tool  # noqa: E402
+from conftest import sim_variant  # noqa: E402
 
-NOAXES_BUILD = BUILD / "noaxes"
 SIZE = 24
 
 
 @pytest.fixture(scope="module")
 def noaxes_sim() -> Path:
-    require_tool("cc")
-    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={NOAXES_BUILD}", "sim",
-                    "CFLAGS=-O2 -g -DSR_SPHERE_AXES=0"], cwd=ROOT, check=True,
-                   capture_output=True)
-    exe = NOAXES_BUILD / "sim" / "scanray-sim"
-    assert exe.exists()
-    return exe
+    return sim_variant("noaxes", "-O2 -g -DSR_SPHERE_AXES=0")
 
 
 def _mirror_scene(seed: int) -> str:

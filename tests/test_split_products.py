@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
 from test_shadow_cones import _mesh_scene, _near_light_scene, compare_renders  # noqa: E402
 
-from conftest import BUILD, ROOT, require_tool  # noqa: E402
+from conftest import BUILD, ROOT, require_tool, sim_variant  # noqa: E402
 
 SPLIT_BUILD = BUILD / "split"
 SIZE = 24
@@ -30,13 +30,7 @@ SIZE = 24
 
 @pytest.fixture(scope="module")
 def split_sim() -> Path:
-    require_tool("cc")
-    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={SPLIT_BUILD}", "sim",
-                    "CFLAGS=-O2 -g -DSR_MUL_SPLIT=1"], cwd=ROOT, check=True,
-                   capture_output=True)
-    exe = SPLIT_BUILD / "sim" / "scanray-sim"
-    assert exe.exists()
-    return exe
+    return sim_variant("split", "-O2 -g -DSR_MUL_SPLIT=1")
 
 
 def test_split_build_uses_the_split_products(split_sim: Path) -> None:
