@@ -497,7 +497,6 @@ done:
  * hit test returns -1 and it transmits 1, so its entry is never passed. */
 #define CONE_NEVER INT16_MAX
 
-
 /* The cone entry of an object with bound (c, rho) for light position lp. */
 SR_COLD static void cone_entry(const sr_scene_t *s, const sr_vec3_t *lp, const sr_vec3_t *c,
                                sr_fx_t rho, int16_t *e)
@@ -1436,10 +1435,11 @@ static inline int32_t dir_word(int64_t v, int32_t shift)
     return shift == 32 ? (int32_t)(v >> 32) : (int32_t)(v >> shift);
 }
 
-/* n / (k k) rounded, for k = 2, 3, 4 and 0 <= n < 2^21: shifts for 4 and
- * 16; for 9 the product by M = ceil(2^35 / 9) (9 M - 2^35 = 4 <= 2^(35-21),
- * so floor(x M / 2^35) = floor(x / 9) for every x < 2^21: Granlund and
- * Montgomery's bound). No divide: Cortex-M0 has none. */
+/* sum / (k k) rounded, for k = 2, 3, 4 and 0 <= sum <= 16 2^16 (k k
+ * clamped samples): x = sum + k k / 2 < 2^21, shifted for 4 and 16
+ * samples; for 9, x times M = ceil(2^35 / 9) (9 M - 2^35 = 4 <=
+ * 2^(35-21), so floor(x M / 2^35) = floor(x / 9) for every x < 2^21:
+ * Granlund and Montgomery's bound). No divide: Cortex-M0 has none. */
 static int32_t mean_of(int32_t sum, uint8_t k)
 {
     uint32_t x = (uint32_t)sum + (uint32_t)(k * k / 2);

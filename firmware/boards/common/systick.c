@@ -55,7 +55,7 @@ uint64_t sr_systick_now64(void)
     }
     w = wraps;
     if (SCB_ICSR & SCB_ICSR_PENDSTSET) {
-        w++; /* (interrupts were off since the wrap: it is before v) */
+        w++; /* (a wrap pending here came GUARD ticks or more before v) */
     }
     sr_irq_enable();
     return ((uint64_t)w << 24) + (0x00FFFFFFu - v);
