@@ -153,30 +153,6 @@ sr_unit_t sr_pow_unit(sr_unit_t x, uint16_t e)
     return r;
 }
 
-sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b)
-{
-    int64_t p = sr_mul64(a, b) >> SR_FX_SHIFT;
-    if (p > INT32_MAX) {
-        return INT32_MAX;
-    }
-    if (p < INT32_MIN) {
-        return INT32_MIN;
-    }
-    return (sr_fx_t)p;
-}
-
-sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b)
-{
-    int64_t s = (int64_t)a + b;
-    if (s > INT32_MAX) {
-        return INT32_MAX;
-    }
-    if (s < INT32_MIN) {
-        return INT32_MIN;
-    }
-    return (sr_fx_t)s;
-}
-
 /* rsqrt of mu = m / 2^32 in [0.25, 1): R = 2^30 / sqrt(mu), in [2^30, 2^31]. */
 static uint32_t rsqrt_mantissa(uint32_t m)
 {

@@ -125,16 +125,11 @@ typedef struct {
 } sr_vec3_t;
 
 /* a*b for two Q16.16 values, truncated toward minus infinity. The result
- * must fit Q16.16 (caller's range); sr_fx_smul saturates instead. */
+ * must fit Q16.16 (caller's range). */
 static inline sr_fx_t sr_fx_mul(sr_fx_t a, sr_fx_t b)
 {
     return (sr_fx_t)(sr_mul64(a, b) >> SR_FX_SHIFT);
 }
-sr_fx_t sr_fx_smul(sr_fx_t a, sr_fx_t b);
-
-/* Saturating add of two Q16.16 values. */
-sr_fx_t sr_fx_sadd(sr_fx_t a, sr_fx_t b);
-
 /* a (any Q format) times u (Q2.30): result in a's format. */
 static inline int32_t sr_mul_unit(int32_t a, sr_unit_t u)
 {
@@ -147,6 +142,16 @@ static inline int32_t sr_dot_unit(const sr_vec3_t *v, const sr_vec3_t *u)
 {
     int64_t s = sr_mul64(v->x, u->x) + sr_mul64(v->y, u->y) + sr_mul64(v->z, u->z);
     return (int32_t)(s >> SR_UNIT_SHIFT);
+}
+
+/* sum a_i (l_i >> 15) modulo 2^32, for a_i = n_i >> 15 of a Q2.30 vector
+ * n and a unit l: n.l in Q2.30 within 2^17.4 LSB for |n| < 2 (the bound
+ * and its use: ndl_of, sr_render.c). Three 32-bit multiplies where a
+ * 64-bit product is several (Cortex-M0). */
+static inline uint32_t sr_dot_halves(int32_t a0, int32_t a1, int32_t a2, const sr_vec3_t *l)
+{
+    return (uint32_t)a0 * (uint32_t)(l->x >> 15) + (uint32_t)a1 * (uint32_t)(l->y >> 15) +
+           (uint32_t)a2 * (uint32_t)(l->z >> 15);
 }
 
 /* Dot product of two Q16.16 vectors whose components are below 2^30 raw

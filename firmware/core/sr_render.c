@@ -961,6 +961,43 @@ static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
  * normalisations they save (+35 to +300). */
 #define BEHIND (-((int64_t)1 << 37))
 
+/* The diffuse cosine from 16-bit halves (sr_dot_halves): g = sum a_i b_i
+ * with a_i = n_i >> 15, b_i = l_i >> 15 is n.l in Q2.30 but for E = sum
+ * (a_i 2^15 q_i + r_i l_i) 2^-30 (n_i = a_i 2^15 + r_i, l_i = b_i 2^15 +
+ * q_i, 0 <= r_i, q_i < 2^15), |E| < 2^-15 (|n_x| + |n_y| + |n_z| + |l_x| +
+ * |l_y| + |l_z| + 3 2^-15) < 2^-15 (2 sqrt 3 + sqrt 3 + 2^-13) < 2^(17.4
+ * - 30) for |n| < 2 (which ndl's Q2.30 needs anyway) and |l| <= 1 +
+ * 2^-20: g is within 2^17.4 LSB of n.l 2^30. So g > 2^18 makes n.l > 0
+ * (ndl >= 1) and g < -2^18 makes n.l < 0 (ndl <= -1), and then g is the
+ * cosine, within 2^-12.6 of the exact dot product's (accuracy at 240x240
+ * against the double reference: lights 67.56 -> 67.32 dB, no other scene
+ * more than 0.07 dB lower). In between the exact ndl decides and is the
+ * cosine, so a light's on/off (the spec's n.l > 0) is always the exact
+ * dot product's, and BEHIND above (n.l 2^30 <= -18, so g < 2^18) skips
+ * only lights this skips too. g is within int32 (|n.l| < 2). Where
+ * products are formed in software (Cortex-M0) this is three multiplies
+ * for three 64-bit products: at 120x120, -27 to -376 instructions a pixel
+ * there (lights -231, mirrors -376), +11 to +72 on Cortex-M3 (the shifts
+ * and the range test, a few instructions a light). a: n's a_i, formed by
+ * the caller once a hit where that is cheaper (Cortex-M0; on Cortex-M3
+ * they are shifts at the use: formed once a hit they cost 16 bytes of
+ * stack beyond the 2 KiB budget).
+ * tests/c/test_fx.c checks the bound. */
+#define NDL_NEAR ((int32_t)1 << 18)
+static inline sr_unit_t ndl_of(const int32_t *a, const sr_vec3_t *n, const sr_vec3_t *l)
+{
+#if SR_MUL_SPLIT
+    uint32_t g = sr_dot_halves(a[0], a[1], a[2], l);
+#else
+    uint32_t g = sr_dot_halves(n->x >> 15, n->y >> 15, n->z >> 15, l);
+    (void)a;
+#endif
+    if ((int32_t)g > NDL_NEAR || (int32_t)g < -NDL_NEAR) {
+        return (int32_t)g;
+    }
+    return sr_dot_unit(n, l);
+}
+
 /* Local shading L at p with facing normal n, base colour c, mirror m. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                   const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
@@ -969,6 +1006,12 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     ray_t sh;
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
+    int32_t a[3]; /* n >> 15, for ndl_of */
+#if SR_MUL_SPLIT
+    a[0] = n->x >> 15;
+    a[1] = n->y >> 15;
+    a[2] = n->z >> 15;
+#endif
     L->x = mul_frac(s->ambient, c->x);
     L->y = mul_frac(s->ambient, c->y);
     L->z = mul_frac(s->ambient, c->z);
@@ -989,7 +1032,7 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
             continue; /* ndl <= 0 below, without the normalisation */
         }
         dist = sr_unit_normalize(&sh.d, &lv);
-        ndl = sr_dot_unit(n, &sh.d);
+        ndl = ndl_of(a, n, &sh.d);
         if (ndl <= 0) {
             continue;
         }

@@ -163,14 +163,60 @@ static void test_clz(void)
     }
 }
 
-static void test_sat(void)
+static void test_mul_makers(void)
 {
-    CHECK(sr_fx_sadd(INT32_MAX, 1) == INT32_MAX, "sadd hi");
-    CHECK(sr_fx_sadd(INT32_MIN, -1) == INT32_MIN, "sadd lo");
-    CHECK(sr_fx_smul(SR_FX(30000), SR_FX(30000)) == INT32_MAX, "smul hi");
-    CHECK(sr_fx_smul(SR_FX(-30000), SR_FX(30000)) == INT32_MIN, "smul lo");
     CHECK(sr_fx_mul(SR_FX(1.5), SR_FX(-2)) == SR_FX(-3), "mul");
     CHECK(SR_FX(1.5) == 98304 && SR_FX(-0.5) == -32768 && SR_UNIT(1) == SR_UNIT_ONE, "makers");
+}
+
+/* sr_dot_halves against the exact dot product: within 2^17.4 LSB for |n|
+ * < 2 and a normalised l (the bound ndl_of in sr_render.c rests on), so
+ * beyond +-2^18 its sign is the exact ndl's. Random directions and
+ * lengths, and the axes at the longest n. */
+static void test_dot_halves(void)
+{
+    double worst = 0;
+    int i;
+    for (i = 0; i < 400000; i++) {
+        sr_vec3_t n, l, v;
+        double x, y, z, len, scale, exact, err;
+        int32_t g, ndl;
+        if (i < 6) {
+            /* n = 2^31 - 1 along an axis, l the same axis either way */
+            n.x = n.y = n.z = 0;
+            l = n;
+            (&n.x)[i % 3] = INT32_MAX;
+            (&l.x)[i % 3] = i < 3 ? SR_UNIT_ONE : -SR_UNIT_ONE;
+        } else {
+            do {
+                x = (double)(int32_t)(uint32_t)next64();
+                y = (double)(int32_t)(uint32_t)next64();
+                z = (double)(int32_t)(uint32_t)next64();
+                len = sqrt(x * x + y * y + z * z);
+            } while (len < 1e6);
+            scale = (i & 1 ? 1.0 + (double)(next64() % 1000) / 1e5 : (double)(next64() % 1999) / 1e3) *
+                    1073741824.0 / len;
+            n.x = (int32_t)(x * scale);
+            n.y = (int32_t)(y * scale);
+            n.z = (int32_t)(z * scale);
+            v.x = (int32_t)(uint32_t)next64() >> (next64() % 20);
+            v.y = (int32_t)(uint32_t)next64() >> (next64() % 20);
+            v.z = (int32_t)(uint32_t)next64() >> (next64() % 20);
+            if (sr_unit_normalize(&l, &v) == 0) {
+                continue;
+            }
+        }
+        g = (int32_t)sr_dot_halves(n.x >> 15, n.y >> 15, n.z >> 15, &l);
+        exact = ((double)n.x * l.x + (double)n.y * l.y + (double)n.z * l.z) / 1073741824.0;
+        err = fabs((double)g - exact);
+        worst = err > worst ? err : worst;
+        CHECK(err < 173000.0, "dot_halves %ld off by %.0f LSB (bound 2^17.4)", (long)g, err);
+        ndl = sr_dot_unit(&n, &l);
+        if (g > (1 << 18) || g < -(1 << 18)) {
+            CHECK((g > 0) == (ndl > 0), "dot_halves sign %ld vs ndl %ld", (long)g, (long)ndl);
+        }
+    }
+    printf("dot_halves: worst %.0f LSB (2^%.2f; bound 2^17.4)\n", worst, log2(worst));
 }
 
 /* The 16 x 16 split products (SR_MUL_SPLIT, Cortex-M0) against the plain
@@ -264,7 +310,8 @@ int main(void)
     test_mul_split();
     test_mul16_shr();
     test_clz();
-    test_sat();
+    test_mul_makers();
+    test_dot_halves();
     test_rsqrt();
     test_sqrt();
     test_div();
