@@ -183,10 +183,13 @@ static void test_dot_halves(void)
         int32_t g, ndl;
         if (i < 6) {
             /* n = 2^31 - 1 along an axis, l the same axis either way */
-            n.x = n.y = n.z = 0;
-            l = n;
-            (&n.x)[i % 3] = INT32_MAX;
-            (&l.x)[i % 3] = i < 3 ? SR_UNIT_ONE : -SR_UNIT_ONE;
+            int32_t u = i < 3 ? SR_UNIT_ONE : -SR_UNIT_ONE;
+            n.x = i % 3 == 0 ? INT32_MAX : 0;
+            n.y = i % 3 == 1 ? INT32_MAX : 0;
+            n.z = i % 3 == 2 ? INT32_MAX : 0;
+            l.x = i % 3 == 0 ? u : 0;
+            l.y = i % 3 == 1 ? u : 0;
+            l.z = i % 3 == 2 ? u : 0;
         } else {
             do {
                 x = (double)(int32_t)(uint32_t)next64();
