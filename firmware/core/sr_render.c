@@ -655,6 +655,32 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * (for triangles, per cluster). */
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
+/* Where products are formed in software (Cortex-M0), side_skip takes the
+ * sign of num = k - o.n from 16-bit halves when it is clear: with a_i =
+ * o_i >> 8 for |o_i| <= 2^23 (o_i = a_i 2^8 + r_i, 0 <= r_i < 2^8) and
+ * n_i = b_i 2^15 + q_i (0 <= q_i < 2^15), o_i n_i - a_i b_i 2^23 = a_i
+ * 2^8 q_i + r_i n_i, whose sum is below 2^15 (3 2^23 + 3 2^8) + 2^8 sqrt
+ * 3 (1 + 2^-20) 2^30 < 2^40.3 (Q18.46): so g = sum a_i b_i
+ * (sr_dot_halves; within int32, as |o.n| < 2^23.8 2^30) gives g >> 7
+ * within 2^10.3 + 1 of o.n's floor in Q16.16, and k - (g >> 7) beyond
+ * +-2^11 has num's sign. Otherwise (and for an origin beyond +-128) the exact dot product
+ * decides: the same answer either way (tests/c/test_geom.c compares the
+ * two on random rays and triangles; tests/test_split_products.py the
+ * builds). a: the origin's a_i for the ray (side_halves), or NULL. */
+#define SIDE_NEAR ((sr_fx_t)1 << 11)
+static inline const int32_t *side_halves(const ray_t *ray, int32_t *a)
+{
+    const uint32_t lim = (uint32_t)1 << 23; /* -2^23 <= o_i < 2^23 */
+    if (!SR_MUL_SPLIT || (uint32_t)ray->o.x + lim >= 2u * lim ||
+        (uint32_t)ray->o.y + lim >= 2u * lim || (uint32_t)ray->o.z + lim >= 2u * lim) {
+        return NULL;
+    }
+    a[0] = ray->o.x >> 8;
+    a[1] = ray->o.y >> 8;
+    a[2] = ray->o.z >> 8;
+    return a;
+}
+
 /* Triangle sides. The loader marks, for each of the first 8 lights, the
  * triangles whose plane the light lies clearly off (by more than
  * SR_SIDE_MARGIN, the margin of the plane sides below) and on which side. The plane
@@ -671,7 +697,8 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * does not for unclustered triangles (a scene of a few): there it
  * measured 10-170 instructions a pixel slower on M3 in scenes without
  * triangles. */
-static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh)
+static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh,
+                            const int32_t *a)
 {
     uint32_t b = (uint32_t)t->sides >> sh;
     sr_fx_t num;
@@ -680,6 +707,13 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
     }
     if ((b & 2u) && !(t->flags & SR_TRI_DOUBLE_SIDED)) {
         return 1;
+    }
+    if (SR_MUL_SPLIT && a != NULL) {
+        /* num's sign from 16-bit halves (side_halves) where it is clear */
+        num = t->k - ((int32_t)sr_dot_halves(a[0], a[1], a[2], &t->n) >> 7);
+        if (num > SIDE_NEAR || num < -SIDE_NEAR) {
+            return (b & 2u) ? num < 0 : num > 0;
+        }
     }
     num = t->k - sr_dot_unit(&ray->o, &t->n);
     return (b & 2u) ? num <= 0 : num >= 0;
@@ -691,7 +725,7 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
 #define SIDE_SHIFT (rc->culling && l < 8 ? 2u * l : 16u)
 #define SIDE_SKIP(NAME, obj)                                                                  \
     (SR_KIND_##NAME == SR_KIND_TRIANGLE &&                                                    \
-     side_skip((const sr_triangle_t *)(const void *)(obj), ray, SIDE_SHIFT))
+     side_skip((const sr_triangle_t *)(const void *)(obj), ray, SIDE_SHIFT, NULL))
 
 /* The triangles' part of occluded() (vis NULL: 1 when one lies along ray
  * at 0 < t < dist) and of visibility() (*vis times the kt of each crossed,
@@ -709,6 +743,8 @@ static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist
 {
     const sr_scene_t *s = rc->scene;
     uint16_t c, i;
+    int32_t a_[3];
+    const int32_t *a = side_halves(ray, a_);
     for (c = 0; c < s->n_clusters; c++) {
         const sr_cluster_t *cl = &s->clusters[c];
         if ((cone != NULL && cone_next_miss(&cone, lx, ly, lz)) ||
@@ -716,7 +752,7 @@ static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist
             continue;
         }
         for (i = cl->first; i < cl->end; i++) {
-            if (side_skip(&s->triangles[i], ray, sh)) {
+            if (side_skip(&s->triangles[i], ray, sh, a)) {
                 continue;
             }
             if (vis == NULL) {

@@ -222,6 +222,43 @@ static void test_dot_halves(void)
     printf("dot_halves: worst %.0f LSB (2^%.2f; bound 2^17.4)\n", worst, log2(worst));
 }
 
+/* side_skip's halves (sr_render.c, Cortex-M0): for an origin o within
+ * +-2^23 (raw) and a unit n, sr_dot_halves of a_i = o_i >> 8 and n, >> 7,
+ * is within 2^10.3 + 1 of floor(o.n) in Q16.16 (sr_dot_unit), so k - it
+ * beyond +-2^11 has the sign of k - o.n; k is drawn near o.n to meet
+ * that edge. */
+static void test_side_halves(void)
+{
+    double worst = 0;
+    int i;
+    for (i = 0; i < 400000; i++) {
+        sr_vec3_t o, n, v;
+        int32_t dot, approx, k, num, num_fast;
+        o.x = (int32_t)((int64_t)(next64() % 16777216u) - 8388608) >> (next64() % 12);
+        o.y = (int32_t)((int64_t)(next64() % 16777216u) - 8388608) >> (next64() % 12);
+        o.z = (int32_t)((int64_t)(next64() % 16777216u) - 8388608) >> (next64() % 12);
+        v.x = (int32_t)(uint32_t)next64() >> (next64() % 20);
+        v.y = (int32_t)(uint32_t)next64() >> (next64() % 20);
+        v.z = (int32_t)(uint32_t)next64() >> (next64() % 20);
+        if (sr_unit_normalize(&n, &v) == 0) {
+            continue;
+        }
+        dot = sr_dot_unit(&o, &n);
+        approx = (int32_t)sr_dot_halves(o.x >> 8, o.y >> 8, o.z >> 8, &n) >> 7;
+        worst = fabs((double)approx - dot) > worst ? fabs((double)approx - dot) : worst;
+        CHECK(fabs((double)approx - dot) < 1262.0, "side halves %ld vs %ld (bound 2^10.3 + 1)",
+              (long)approx, (long)dot);
+        k = dot + (int32_t)(next64() % 8193u) - 4096;
+        num = k - dot;
+        num_fast = k - approx;
+        if (num_fast > 2048 || num_fast < -2048) {
+            CHECK((num_fast > 0) == (num > 0) && num != 0, "side halves sign %ld vs %ld",
+                  (long)num_fast, (long)num);
+        }
+    }
+    printf("side halves: worst %.0f (2^%.2f; bound 2^10.3 + 1)\n", worst, log2(worst));
+}
+
 /* The 16 x 16 split products (SR_MUL_SPLIT, Cortex-M0) against the plain
  * 64-bit ones, at the edges and on random operands. */
 static void test_mul_split(void)
@@ -315,6 +352,7 @@ int main(void)
     test_clz();
     test_mul_makers();
     test_dot_halves();
+    test_side_halves();
     test_rsqrt();
     test_sqrt();
     test_div();
