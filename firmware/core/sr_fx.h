@@ -130,6 +130,7 @@ static inline sr_fx_t sr_fx_mul(sr_fx_t a, sr_fx_t b)
 {
     return (sr_fx_t)(sr_mul64(a, b) >> SR_FX_SHIFT);
 }
+
 /* a (any Q format) times u (Q2.30): result in a's format. */
 static inline int32_t sr_mul_unit(int32_t a, sr_unit_t u)
 {

@@ -663,10 +663,11 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * 3 (1 + 2^-20) 2^30 < 2^40.3 (Q18.46): so g = sum a_i b_i
  * (sr_dot_halves; within int32, as |o.n| < 2^23.8 2^30) gives g >> 7
  * within 2^10.3 + 1 of o.n's floor in Q16.16, and k - (g >> 7) beyond
- * +-2^11 has num's sign. Otherwise (and for an origin beyond +-128) the exact dot product
- * decides: the same answer either way (tests/c/test_geom.c compares the
- * two on random rays and triangles; tests/test_split_products.py the
- * builds). a: the origin's a_i for the ray (side_halves), or NULL. */
+ * +-2^11 has num's sign. Otherwise (and for an origin beyond +-128) the
+ * exact dot product decides: the same answer either way (tests/c/test_fx.c
+ * checks the bound and the sign near the edge; tests/test_split_products.py
+ * compares the builds). a: the origin's a_i for the ray (side_halves), or
+ * NULL. */
 #define SIDE_NEAR ((sr_fx_t)1 << 11)
 static inline const int32_t *side_halves(const ray_t *ray, int32_t *a)
 {
