@@ -26,7 +26,7 @@ def c_table() -> list[tuple[str, int, int, bool]]:
     for name, tag, size in re.findall(r"X\((\w+), (\d+), (\d+), \w+\)",
                                       _macro_body(text, "SR_SECTIONS")):
         rows.append((name.lower(), int(tag), int(size), False))
-    for name, tag, size in re.findall(r"X\((\w+), \w+, \w+, (\d+), (\d+), \w+, [01]\)",
+    for name, tag, size in re.findall(r"X\((\w+), \w+, \w+, (\d+), (\d+), \w+, [01], [01]\)",
                                       _macro_body(text, "SR_OBJECT_KINDS")):
         rows.append((name.lower(), int(tag), int(size), True))
     return rows

@@ -13,9 +13,11 @@
  * SR_OBJECT_KINDS(X): the drawable object kinds, in the order their hits
  * are tested (which decides exact ties between kinds) and loaded (a csg
  * node refers to objects of the kinds before it),
- *   X(NAME, name, plural, tag, record bytes, largest count, solid)
+ *   X(NAME, name, plural, tag, record bytes, largest count, solid, leaf)
  * where solid is 1 for a closed solid (an interval along a ray; refraction
- * enters and leaves it) and 0 for a surface without thickness.
+ * enters and leaves it) and 0 for a surface without thickness, and leaf is
+ * 1 for a kind that can be a csg operand's leaf (a solid, or a plane as a
+ * half-space) and 0 otherwise (a triangle; a csg node is an inner node).
  * For each object kind `name`, the core has a struct sr_<name>_t
  * (sr_scene.h), a record loader load_<name>() (sr_scene.c) and the geometry
  * functions of sr_geom.h: hit_<name>(), occludes_<name>(), normal_<name>()
@@ -34,12 +36,12 @@
     X(MATERIAL, 5, 52, SR_MAX_MATERIALS)
 
 #define SR_OBJECT_KINDS(X)                                            \
-    X(SPHERE, sphere, spheres, 6, 20, SR_MAX_SPHERES, 1)             \
-    X(PLANE, plane, planes, 7, 20, SR_MAX_PLANES, 0)                 \
-    X(TRIANGLE, triangle, triangles, 8, 108, SR_MAX_TRIANGLES, 0)    \
-    X(BOX, box, boxes, 9, 68, SR_MAX_BOXES, 1)                       \
-    X(CYLINDER, cylinder, cylinders, 10, 52, SR_MAX_CYLINDERS, 1)    \
-    X(CSG, csg, csgs, 11, 24, SR_MAX_CSG_NODES, 1)
+    X(SPHERE, sphere, spheres, 6, 20, SR_MAX_SPHERES, 1, 1)          \
+    X(PLANE, plane, planes, 7, 20, SR_MAX_PLANES, 0, 1)              \
+    X(TRIANGLE, triangle, triangles, 8, 108, SR_MAX_TRIANGLES, 0, 0) \
+    X(BOX, box, boxes, 9, 68, SR_MAX_BOXES, 1, 1)                    \
+    X(CYLINDER, cylinder, cylinders, 10, 52, SR_MAX_CYLINDERS, 1, 1) \
+    X(CSG, csg, csgs, 11, 24, SR_MAX_CSG_NODES, 1, 0)
 
 /* SR_TAG_<NAME> for every section, SR_TAG_COUNT one past the largest. */
 enum sr_tag {
@@ -64,7 +66,7 @@ enum sr_kind {
 };
 
 /* Sum of the object limits (the per-line cull list's size). */
-#define SR_X_SUM(NAME, name, plural, tag, size, max, solid) +(max)
+#define SR_X_SUM(NAME, name, plural, tag, size, max, ...) +(max)
 #define SR_MAX_OBJECTS (0 SR_OBJECT_KINDS(SR_X_SUM))
 
 #endif /* SR_KINDS_H */

@@ -170,7 +170,7 @@ typedef struct {
 /* 1 for the kinds that are solids (sr_kinds.h). */
 static const uint8_t kind_solid[SR_KIND_END] = {
     0,
-#define SR_X_SOLID(NAME, name, plural, tag, size, max, solid) solid,
+#define SR_X_SOLID(NAME, name, plural, tag, size, max, solid, ...) solid,
     SR_OBJECT_KINDS(SR_X_SOLID)
 #undef SR_X_SOLID
 };

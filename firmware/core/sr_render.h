@@ -29,7 +29,7 @@ enum sr_render_error {
  * triangles' run a cluster's code SR_CLUSTER_CODE + j followed by how many
  * of its triangles follow): a byte while every kind's limit allows it. */
 #define SR_CLUSTER_CODE SR_MAX_TRIANGLES
-#define SR_X_BIG(NAME, name, plural, tag, size, max, solid) || ((max) > 256)
+#define SR_X_BIG(NAME, name, plural, tag, size, max, ...) || ((max) > 256)
 #if !(0 SR_OBJECT_KINDS(SR_X_BIG)) && SR_MAX_TRIANGLES + SR_MAX_CLUSTERS <= 256
 typedef uint8_t sr_obj_index_t;
 #else
