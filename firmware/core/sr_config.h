@@ -133,4 +133,16 @@ void sr_assert_fail(const char *file, int line);
 #define SR_ASSERT(c) do { } while (0)
 #endif
 
+/* Once-a-frame set-up (sr_render_begin and what it calls) is built for
+ * size (GCC's cold attribute): it keeps the firmware within its flash
+ * target and costs nothing a pixel. (Not the once-a-line cull list: GCC
+ * takes a path that calls a cold function for a cold path, and render_row
+ * calls build_active on every line; so marked, every scene measured
+ * 5-14% slower.) */
+#if defined(__GNUC__)
+#define SR_COLD __attribute__((cold))
+#else
+#define SR_COLD
+#endif
+
 #endif /* SR_CONFIG_H */

@@ -195,4 +195,59 @@ void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b);
 int32_t sr_clz32(uint32_t x);
 int32_t sr_clz64(uint64_t x);
 
+/* sr_fx_mul(a, b) for a >= 0 and 0 <= b <= 1 (Q16.16: b <= 2^16): the
+ * colours, weights and transmittances of the shading. b = 1 gives a
+ * (a 2^16 >> 16); below 1, b has 16 bits and, where products are formed
+ * in software (SR_MUL_SPLIT), sr_mul16_shr takes two 16 x 16 products
+ * for a full product's four and a call. The same number either way. */
+static inline sr_fx_t sr_mul_frac(sr_fx_t a, sr_fx_t b)
+{
+#if SR_MUL_SPLIT
+    return b >= SR_FX_ONE ? a : (sr_fx_t)sr_mul16_shr((uint32_t)a, (uint32_t)b, 16);
+#else
+    return sr_fx_mul(a, b);
+#endif
+}
+
+/* sr_fx_mul(a, b) for a >= 0 and a light's colour channel b >= 0 (times
+ * its intensity: above 1 only for a light brighter than 1): mul_frac's
+ * shorter products where b <= 1. */
+static inline sr_fx_t sr_mul_light(sr_fx_t a, sr_fx_t b)
+{
+#if SR_MUL_SPLIT
+    if (b <= SR_FX_ONE) {
+        return sr_mul_frac(a, b);
+    }
+#endif
+    return sr_fx_mul(a, b);
+}
+
+/* k u for a Q16.16 k >= 0 (the bias, kd, ks) and a Q2.30 u:
+ * sr_mul_unit(k, u). A k below 1 (2^16) has 16 bits, and where products
+ * are formed in software (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16
+ * products for it. */
+static inline sr_fx_t sr_mul_small(sr_fx_t k, sr_unit_t u)
+{
+#if SR_MUL_SPLIT
+    if ((uint32_t)k < 65536u) {
+        return sr_mul16_unit(u, (uint32_t)k);
+    }
+    if (k == SR_FX_ONE) {
+        return u >> 14; /* floor(2^16 u / 2^30); a kd of 1 is common */
+    }
+#endif
+    return sr_mul_unit(k, u);
+}
+
+/* sr_mul_unit(k, u) for a Q16.16 k in [-1, 1] (a difference of colours)
+ * and u >= 0: k u = |k| (-u) for k < 0, so mul_small's forms serve. */
+static inline sr_fx_t sr_mul_diff(sr_fx_t k, sr_unit_t u)
+{
+#if SR_MUL_SPLIT
+    return k < 0 ? sr_mul_small(-k, -u) : sr_mul_small(k, u);
+#else
+    return sr_mul_unit(k, u);
+#endif
+}
+
 #endif /* SR_FX_H */

@@ -1,0 +1,467 @@
+/*
+ * sr_render.c - the scanline renderer: primary rays, hits, shading,
+ * shadows, checker, background and bounces, per the Render spec in
+ * DESIGN.md.
+ *
+ * Formats. Points and t are Q16.16 in scene space, directions and normals
+ * Q2.30, colours Q16.16 linear. Products go through 64 bits.
+ *
+ * Ranges (why nothing overflows). The loader keeps every scene coordinate
+ * within +-64 (SR_COORD_MAX). A hit point is "near" when t < SR_T_NEAR
+ * (4096) and every coordinate is within +-SR_FAR (8192); only near points
+ * start shadow and reflection rays, so ray origins stay within +-8192 (raw
+ * < 2^29), differences of an origin and a scene point within +-8256 (raw <
+ * 2^30), and the three-term 64-bit dot products of such vectors below
+ * 3 * 2^60. Spheres and triangles lie within +-64, so their hits are always
+ * near. A plane can be hit far away (towards its horizon): such a hit is
+ * placed at t = min(t, SR_T_CLAMP), within +-32256 of the origin (fits
+ * Q16.16), and shaded without shadow rays, its reflection taking the
+ * background in the mirror direction (see the readings below). Shading sums
+ * are bounded by ambient (<= 16) + 8 lights x 64 x (kd + ks <= 32) < 2^15.
+ *
+ * Primary rays are built without division: the direction of pixel (x, y)
+ * scaled by H is  H f + (2x + 1 - W) t r + (H - 2y - 1) t u,  an exact
+ * integer combination of per-frame constants in Q18.46 (see
+ * sr_render_begin), normalised once per pixel with the table-and-Newton
+ * reciprocal square root. Each component is below (W t + H t + H) 2^46,
+ * under 2^63 for W, H <= 4096 and t < 8.
+ *
+ * Divides and square roots are kept off the common path: a sphere takes its
+ * square root only when the ray passes the closest-approach test and could
+ * beat the nearest hit so far; a plane or triangle divides only after a
+ * sign test and a multiply-compare show that its t is positive and nearer.
+ * Shadow rays against planes need no division at all.
+ *
+ * Readings of the spec this implementation chose (also in the closing
+ * notes of issue 2):
+ *  - "miss if d.n = 0" is taken in fixed point: d.n rounding to 0 misses.
+ *  - Far plane hits (t >= 4096 scene units, 256x the compiled scene's
+ *    size, or beyond +-8192): Q16.16 cannot carry rays from there, and the
+ *    checker phase there is below the format's precision anyway. Such a
+ *    point is shaded unshadowed (its shadow ray would cross 4096+ units at
+ *    a grazing angle), its reflection is the background in the mirror
+ *    direction (what a ray leaving the scene's far outskirts sees), and
+ *    beyond t = 24000 the hit is placed at t = 24000 along the ray. The
+ *    pixels this touches are the rows next to a plane's horizon.
+ *  - The sphere's d^2 = |c-o|^2 - tca^2 is computed as |(c-o) - tca d|^2,
+ *    the same number for a unit d, but stable in fixed point.
+ *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
+ *    lit point.
+ *  - The sphere normal is (p - c) / rho as the spec says, computed as
+ *    (p - c) * (1/rho) with 1/rho to 30 bits, not renormalised.
+ *  - Signed right shifts are arithmetic (floor), as on gcc and clang for
+ *    every target we build.
+ */
+#include <stddef.h>
+#include "sr_trace.h"
+#include "sr_accel_ray.h"
+
+#define SR_MAX_BOUNCES 8                  /* the blob's limit on max_bounces */
+#define SR_L_MAX ((sr_fx_t)16384 * SR_FX_ONE) /* cap on a local colour L */
+
+/* 1 for the kinds that are solids (sr_kinds.h). */
+static const uint8_t kind_solid[SR_KIND_END] = {
+    0,
+#define SR_X_SOLID(NAME, name, plural, tag, size, max, solid, ...) solid,
+    SR_OBJECT_KINDS(SR_X_SOLID)
+#undef SR_X_SOLID
+};
+
+/* Geometric normal and material of hit h at p. */
+static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const sr_vec3_t *p,
+                                    sr_vec3_t *gn)
+{
+    switch (h->kind) {
+#define SR_X_SURF(NAME, name, plural, ...)                                             \
+    case SR_KIND_##NAME:                                                               \
+        return &s->materials[sr_geom_surface_##name(s, &s->plural[h->index], p, &h->sf, gn)];
+    SR_OBJECT_KINDS(SR_X_SURF)
+#undef SR_X_SURF
+    default:
+        break;
+    }
+    SR_ASSERT(0);
+    gn->x = gn->y = 0;
+    gn->z = SR_UNIT_ONE;
+    return &s->materials[0];
+}
+
+/* ---- shading ---------------------------------------------------------- */
+
+static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
+{
+#if SR_MUL_SPLIT
+    /* a checker of size 1 or more: inv has 16 bits, p inv = hi 2^16 + lo
+     * (hi = (p >> 16) inv, lo = (p & 0xFFFF) inv >= 0), and the floors
+     * nest; both fit 32 bits */
+    if ((uint32_t)inv <= 65536u) {
+        int32_t hi = (p >> 16) * inv;
+        uint32_t lo = ((uint32_t)p & 0xFFFFu) * (uint32_t)inv;
+        return (int64_t)((hi + (int32_t)(lo >> 16)) >> 16);
+    }
+#endif
+    return sr_mul64(p, inv) >> 32;
+}
+
+/* Base colour of material m at p whose geometric normal is gn. */
+static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, const sr_vec3_t *gn)
+{
+    int32_t ax = gn->x < 0 ? -gn->x : gn->x;
+    int32_t ay = gn->y < 0 ? -gn->y : gn->y;
+    int32_t az = gn->z < 0 ? -gn->z : gn->z;
+    sr_fx_t pi, pj;
+    if (!(m->flags & SR_MAT_CHECKER)) {
+        return &m->color[0];
+    }
+    /* k = axis of the largest |n_k|, lowest on a tie; i < j the others */
+    if (ax >= ay && ax >= az) {
+        pi = p->y;
+        pj = p->z;
+    } else if (ay >= az) {
+        pi = p->x;
+        pj = p->z;
+    } else {
+        pi = p->x;
+        pj = p->y;
+    }
+    return ((floor_scaled(pi, m->checker_inv) + floor_scaled(pj, m->checker_inv)) & 1) ? &m->color[1]
+                                                                                      : &m->color[0];
+}
+
+static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
+{
+    sr_unit_t dy = d->y > 0 ? d->y : 0;
+    out->x = s->horizon.x + sr_mul_diff(s->zenith.x - s->horizon.x, dy);
+    out->y = s->horizon.y + sr_mul_diff(s->zenith.y - s->horizon.y, dy);
+    out->z = s->horizon.z + sr_mul_diff(s->zenith.z - s->horizon.z, dy);
+}
+
+/* Shading sums. A light's term is at most 64 (colour x intensity) x (16
+ * kd + 16 ks) = 2^11 and ambient x colour at most 16, so with up to 15
+ * lights L < 16 + 15 x 2^11 < 2^15 fits Q16.16, and a pixel's colour (the
+ * ray tree's weights, each rounded down, sum to at most 1) stays below L's
+ * bound. With more lights (the simulator takes 32) the sum saturates and L
+ * is capped at SR_L_MAX = 2^14, which differs from the exact colour only
+ * where L's weight is below 2^-14. */
+#define SR_SHADE_SATURATE (SR_MAX_LIGHTS > 15)
+#if SR_SHADE_SATURATE
+static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
+{
+    return a > INT32_MAX - b ? INT32_MAX : a + b;
+}
+#define SHADE_ADD(a, b) ((a) = add_sat((a), (b)))
+#else
+#define SHADE_ADD(a, b) ((a) += (b))
+#endif
+
+/* A light clearly behind the surface. The light's term needs ndl =
+ * floor(n.l 2^30) > 0 (Q2.30; n.l the exact sum of the products), l the
+ * normalised lv = L - p, each component within 3 LSB of lv/|lv|, so n.l
+ * = n.lv/|lv| + e with |e| <= 3 (|n_x| + |n_y| + |n_z|) 2^-30 < 18 2^-30
+ * (components of n below 2). |lv| < 2^16 (shaded points lie within
+ * +-32768, lights within +-64), so n.lv < -18 2^-14 makes n.l < 0 and ndl
+ * <= -1: the light is skipped before its normalisation. n.lv in Q18.46
+ * (|n_i lv_i| < 2^61, the sum of three within int64): below -2^37 =
+ * -32 2^-14 is enough. Where a product is one instruction: measured on
+ * Cortex-M3 at 120x120, -14 to -44 instructions a pixel in the scenes with
+ * two or more lights (demo, glass, lights, mirrors, raycast), +1 to +11 in
+ * some with one; on Cortex-M0 the three products cost more than the
+ * normalisations they save (+35 to +300). */
+#define BEHIND (-((int64_t)1 << 37))
+
+/* The diffuse cosine from 16-bit halves (sr_dot_halves): g = sum a_i b_i
+ * with a_i = n_i >> 15, b_i = l_i >> 15 is n.l in Q2.30 but for E = sum
+ * (a_i 2^15 q_i + r_i l_i) 2^-30 (n_i = a_i 2^15 + r_i, l_i = b_i 2^15 +
+ * q_i, 0 <= r_i, q_i < 2^15), |E| < 2^-15 (|n_x| + |n_y| + |n_z| + |l_x| +
+ * |l_y| + |l_z| + 3 2^-15) < 2^-15 (2 sqrt 3 + sqrt 3 + 2^-13) < 2^(17.4
+ * - 30) for |n| < 2 (which ndl's Q2.30 needs anyway) and |l| <= 1 +
+ * 2^-20: g is within 2^17.4 LSB of n.l 2^30. So g > 2^18 makes n.l > 0
+ * (ndl >= 1) and g < -2^18 makes n.l < 0 (ndl <= -1), and then g is the
+ * cosine, within 2^-12.6 of the exact dot product's (accuracy at 240x240
+ * against the double reference: lights 67.56 -> 67.32 dB, no other scene
+ * more than 0.07 dB lower). In between the exact ndl decides and is the
+ * cosine, so a light's on/off (the spec's n.l > 0) is always the exact
+ * dot product's, and BEHIND above (n.l 2^30 <= -18, so g < 2^18) skips
+ * only lights this skips too. g is within int32 (|n.l| < 2). Where
+ * products are formed in software (Cortex-M0) this is three multiplies
+ * for three 64-bit products: at 120x120, -27 to -376 instructions a pixel
+ * there (lights -231, mirrors -376), +11 to +72 on Cortex-M3 (the shifts
+ * and the range test, a few instructions a light). a: n's a_i, formed by
+ * the caller once a hit where that is cheaper (Cortex-M0; on Cortex-M3
+ * they are shifts at the use: formed once a hit they cost 16 bytes of
+ * stack beyond the 2 KiB budget).
+ * tests/c/test_fx.c checks the bound. */
+#define NDL_NEAR ((int32_t)1 << 18)
+static inline sr_unit_t ndl_of(const int32_t *a, const sr_vec3_t *n, const sr_vec3_t *l)
+{
+#if SR_MUL_SPLIT
+    uint32_t g = sr_dot_halves(a[0], a[1], a[2], l);
+#else
+    uint32_t g = sr_dot_halves(n->x >> 15, n->y >> 15, n->z >> 15, l);
+    (void)a;
+#endif
+    if ((int32_t)g > NDL_NEAR || (int32_t)g < -NDL_NEAR) {
+        return (int32_t)g;
+    }
+    return sr_dot_unit(n, l);
+}
+
+/* Local shading L at p with facing normal n, base colour c, mirror m. */
+static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
+                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
+{
+    const sr_scene_t *s = rc->scene;
+    ray_t sh;
+    uint16_t i;
+    int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
+    int32_t a[3]; /* n >> 15, for ndl_of */
+#if SR_MUL_SPLIT
+    a[0] = n->x >> 15;
+    a[1] = n->y >> 15;
+    a[2] = n->z >> 15;
+#endif
+    L->x = sr_mul_frac(s->ambient, c->x);
+    L->y = sr_mul_frac(s->ambient, c->y);
+    L->z = sr_mul_frac(s->ambient, c->z);
+    if (shadows) {
+        sh.o.x = p->x + sr_mul_small(s->bias, n->x);
+        sh.o.y = p->y + sr_mul_small(s->bias, n->y);
+        sh.o.z = p->z + sr_mul_small(s->bias, n->z);
+    }
+    for (i = 0; i < s->n_lights; i++) {
+        const sr_light_t *lt = &s->lights[i];
+        sr_vec3_t lv, term;
+        sr_fx_t dist, diff, spec, vis = SR_FX_ONE;
+        sr_unit_t ndl, mdl;
+        lv.x = lt->position.x - p->x;
+        lv.y = lt->position.y - p->y;
+        lv.z = lt->position.z - p->z;
+        if (!SR_MUL_SPLIT && sr_dot_fx64(n, &lv) < BEHIND) {
+            continue; /* ndl <= 0 below, without the normalisation */
+        }
+        dist = sr_unit_normalize(&sh.d, &lv);
+        ndl = ndl_of(a, n, &sh.d);
+        if (ndl <= 0) {
+            continue;
+        }
+        if (shadows) {
+            const int16_t *cone =
+                rc->culling && i < rc->cone_lights ? rc->cone[(uint32_t)i * rc->cone_stride] : NULL;
+            rc->rays++;
+            if (s->flags & SR_SCENE_GLASS) {
+                vis = visibility(rc, &sh, dist, cone, i);
+                if (vis == 0) {
+                    continue;
+                }
+            } else if (occluded(rc, &sh, dist, cone, i)) {
+                continue;
+            }
+        }
+        diff = sr_mul_small(mat->kd, ndl);
+        spec = 0;
+        if (mat->ks != 0) {
+            mdl = sr_dot_unit(m, &sh.d);
+            /* m.l <= 1 exactly; in fixed point a normal of a tiny sphere
+             * far away can be a few % long, and (m.l)^shininess of a value
+             * above 1 would leave Q2.30 (found by fuzz-simcfg) */
+            mdl = mdl > SR_UNIT_ONE ? SR_UNIT_ONE : mdl;
+            if (mat->shininess == 0) {
+                spec = mat->ks;
+            } else if (mdl > 0 && (mdl >> 22) >= mat->spec_zero) {
+                /* below spec_zero 2^22 the power is 0 (sr_material_t) */
+                spec = sr_mul_small(mat->ks, sr_pow_unit(mdl, mat->shininess));
+            }
+        }
+        term.x = sr_mul_light(sr_mul_frac(diff, c->x) + spec, lt->color.x);
+        term.y = sr_mul_light(sr_mul_frac(diff, c->y) + spec, lt->color.y);
+        term.z = sr_mul_light(sr_mul_frac(diff, c->z) + spec, lt->color.z);
+        if (vis != SR_FX_ONE) {
+            term.x = sr_mul_frac(term.x, vis);
+            term.y = sr_mul_frac(term.y, vis);
+            term.z = sr_mul_frac(term.z, vis);
+        }
+        SHADE_ADD(L->x, term.x);
+        SHADE_ADD(L->y, term.y);
+        SHADE_ADD(L->z, term.z);
+    }
+#if SR_SHADE_SATURATE
+    L->x = L->x > SR_L_MAX ? SR_L_MAX : L->x;
+    L->y = L->y > SR_L_MAX ? SR_L_MAX : L->y;
+    L->z = L->z > SR_L_MAX ? SR_L_MAX : L->z;
+#endif
+}
+
+/* colour += w bg(d) */
+static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, sr_vec3_t *colour)
+{
+    sr_vec3_t bg;
+    background(s, d, &bg);
+    colour->x += sr_mul_frac(bg.x, w);
+    colour->y += sr_mul_frac(bg.y, w);
+    colour->z += sr_mul_frac(bg.z, w);
+}
+
+/* The transmitted direction through a solid's surface (the spec's
+ * Transmission): facing normal n, dn = d.n <= 0, e = eta_in/eta_out in
+ * Q16.16 (1/3..3). Returns 0 on total internal reflection. With c = -dn
+ * in [0, 1], k = 1 - e^2 (1 - c^2) is computed in 64 bits (e^2 <= 9), and
+ * T = e d + (e c - sqrt k) n (|T| = 1 in exact arithmetic; renormalised). */
+static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t e, sr_vec3_t *t)
+{
+    /* every factor below fits 32 bits (c <= 2^30, e < 2^18, e^2 < 2^20),
+     * so each product is one 32 x 32 one, not a 64 x 64 (Cortex-M0 has
+     * neither; this is where the glass scene called the library's) */
+    int32_t c = -dn;                                                /* Q2.30 */
+    int64_t one_c2 = SR_UNIT_ONE - (sr_mul64(c, c) >> 30);         /* Q2.30, 0..1 */
+    int32_t e2 = (int32_t)(sr_mul64(e, e) >> 16);                  /* Q16.16, <= 9 */
+    int64_t k = SR_UNIT_ONE - (sr_mul64(e2, (int32_t)one_c2) >> 16); /* Q2.30 */
+    int64_t coef;
+    sr_vec3_t v;
+    if (k < 0) {
+        return 0;
+    }
+    coef = (sr_mul64(e, c) >> 16) - (int64_t)sr_sqrt_u64((uint64_t)k << 30);
+    if (coef >= INT32_MIN && coef <= INT32_MAX) {
+        /* (coef is below 3 in Q2.30: above 2 only for e > 2) */
+        int32_t cf = (int32_t)coef;
+        v.x = (int32_t)((sr_mul64(e, d->x) >> 16) + (sr_mul64(cf, n->x) >> 30));
+        v.y = (int32_t)((sr_mul64(e, d->y) >> 16) + (sr_mul64(cf, n->y) >> 30));
+        v.z = (int32_t)((sr_mul64(e, d->z) >> 16) + (sr_mul64(cf, n->z) >> 30));
+    } else {
+        v.x = (int32_t)((sr_mul64(e, d->x) >> 16) + ((coef * n->x) >> 30));
+        v.y = (int32_t)((sr_mul64(e, d->y) >> 16) + ((coef * n->y) >> 30));
+        v.z = (int32_t)((sr_mul64(e, d->z) >> 16) + ((coef * n->z) >> 30));
+    }
+    if (sr_unit_dir(t, &v) == 0) {
+        return 0;
+    }
+    return 1;
+}
+
+/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
+ * d = -n, though m itself is a unit vector. */
+static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
+{
+    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
+    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
+    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
+}
+
+/* One ray of the ray tree: where it starts, its weight and depth. */
+typedef struct {
+    ray_t ray;
+    sr_fx_t w;     /* Q16.16, (0, 1] */
+    uint8_t depth; /* 0..max_bounces */
+} node_t;
+
+/* Linear colour of the primary ray along dv (any length, not 0): the
+ * spec's ray tree, walked depth-first with an explicit stack. A node's
+ * reflected child is walked next without a push (it would be pushed last
+ * and popped first), its transmitted child is pushed; so the stack holds
+ * at most one pending child per depth 1..max_bounces, and a mirror chain
+ * never touches it. */
+void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
+{
+    const sr_scene_t *s = rc->scene;
+    node_t stack[SR_MAX_BOUNCES], node, *cur = &node;
+    int sp = 0;
+    node.ray.o = s->camera.position;
+    node.w = SR_FX_ONE;
+    node.depth = 0;
+    (void)sr_unit_dir(&node.ray.d, dv);
+    colour->x = colour->y = colour->z = 0;
+    for (;;) {
+        const ray_t *ray = &cur->ray;
+        hit_t h;
+        sr_vec3_t p, gn, n, m, L;
+        const sr_material_t *mat;
+        sr_unit_t dn;
+        sr_fx_t kr, kt, wl;
+        int far;
+        h.t = SR_T_INF;
+        h.kind = SR_KIND_NONE;
+        h.sf.part = 0;
+        h.index = 0;
+        rc->rays++;
+        if (cur->depth == 0) {
+            nearest_active(rc, ray, &h);
+        } else {
+            nearest_all(rc, ray, &h);
+        }
+        if (h.kind == SR_KIND_NONE) {
+            add_background(s, &ray->d, cur->w, colour);
+            goto next;
+        }
+        sr_geom_at(&p, ray, h.t);
+        far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
+              p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
+        SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
+        mat = surface(s, &h, &p, &gn);
+        n = gn;
+        dn = sr_dot_unit(&n, &ray->d);
+        if (dn > 0) {
+            n.x = -n.x;
+            n.y = -n.y;
+            n.z = -n.z;
+            dn = -dn;
+        }
+        kr = 0;
+        kt = 0;
+        if (cur->depth < s->max_bounces) {
+            kr = mat->kr;
+            kt = mat->kt;
+        }
+        /* m (for highlights and the reflected ray) only when used */
+        if (mat->ks != 0 || kr > 0 || kt > 0) {
+            mirror(&m, &ray->d, &n, dn);
+        }
+        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
+        wl = sr_mul_frac(cur->w, SR_FX_ONE - kr - kt);
+        colour->x += sr_mul_frac(L.x, wl);
+        colour->y += sr_mul_frac(L.y, wl);
+        colour->z += sr_mul_frac(L.z, wl);
+        if (kt > 0) {
+            node_t *c = &stack[sp];
+            int go = 1;
+            if (far) {
+                /* no ray can start out there: take what it would see */
+                add_background(s, &ray->d, sr_mul_frac(cur->w, kt), colour);
+                go = 0;
+            } else if (!kind_solid[h.kind]) {
+                c->ray.d = ray->d; /* no thickness: straight on */
+            } else if (!refract(&ray->d, &n, dn,
+                                sr_dot_unit(&ray->d, &gn) < 0 ? mat->inv_ior : mat->ior,
+                                &c->ray.d)) {
+                kr += kt; /* total internal reflection */
+                go = 0;
+            }
+            if (go) {
+                c->ray.o.x = p.x - sr_mul_small(s->bias, n.x);
+                c->ray.o.y = p.y - sr_mul_small(s->bias, n.y);
+                c->ray.o.z = p.z - sr_mul_small(s->bias, n.z);
+                c->w = sr_mul_frac(cur->w, kt);
+                c->depth = (uint8_t)(cur->depth + 1);
+                sp++;
+            }
+        }
+        if (kr > 0) {
+            sr_fx_t w = sr_mul_frac(cur->w, kr);
+            if (far) {
+                add_background(s, &m, w, colour);
+                goto next;
+            }
+            cur->ray.o.x = p.x + sr_mul_small(s->bias, n.x);
+            cur->ray.o.y = p.y + sr_mul_small(s->bias, n.y);
+            cur->ray.o.z = p.z + sr_mul_small(s->bias, n.z);
+            cur->ray.d = m;
+            cur->w = w;
+            cur->depth++;
+            continue;
+        }
+    next:
+        if (sp == 0) {
+            return;
+        }
+        *cur = stack[--sp];
+    }
+}
