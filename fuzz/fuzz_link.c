@@ -26,6 +26,7 @@
 
 #include "sr_app.h"
 #include "sr_link.h"
+#include "sr_crc.h"
 
 static sr_app_t app;
 

@@ -43,6 +43,7 @@
  * only, so the figure is rendering work, not link or bus time.
  */
 #include "sr_app.h"
+#include "sr_crc.h"
 
 #include <stddef.h>
 #include <string.h>

@@ -83,7 +83,8 @@ $(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 # it: they are built -Os, which keeps every image within the 48 KiB flash
 # target (on mps2-an385 about 3.4 KB less than -O2) without slowing a
 # frame's rendering.
-FW_COLD := firmware/core/sr_scene.c firmware/app/sr_app.c firmware/core/sr_link.c \
+FW_COLD := firmware/core/sr_scene.c firmware/core/sr_cluster.c firmware/core/sr_crc.c \
+           firmware/app/sr_app.c firmware/core/sr_link.c \
            firmware/drivers/sr_vpanel.c
 $(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
 

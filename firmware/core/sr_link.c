@@ -22,7 +22,7 @@
 #include "sr_link.h"
 
 #include <stddef.h>
-#include "sr_scene.h" /* sr_crc32 */
+#include "sr_crc.h"
 
 uint16_t sr_link_get16(const uint8_t *p)
 {

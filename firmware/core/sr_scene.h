@@ -251,8 +251,4 @@ const char *sr_scene_section_name(uint8_t tag);
 /* Short English text for an SR_EBLOB_* code ("bad CRC"). */
 const char *sr_scene_strerror(int err);
 
-/* CRC-32 (IEEE 802.3, reflected, init and final xor 0xFFFFFFFF, as zlib)
- * of data[0..len), continuing from crc (start with 0). */
-uint32_t sr_crc32(uint32_t crc, const uint8_t *data, uint32_t len);
-
 #endif /* SR_SCENE_H */

@@ -28,6 +28,7 @@
 #include "sr_app.h"
 #include "sr_link.h"
 #include "sr_test.h"
+#include "sr_crc.h"
 
 #ifndef EXPECT_CAPACITY
 #define EXPECT_CAPACITY 16384

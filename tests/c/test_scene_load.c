@@ -13,6 +13,7 @@
 #include "sr_scene.h"
 #include "sr_render.h"
 #include "sr_test.h"
+#include "sr_crc.h"
 
 extern const uint8_t sr_demo_blob[];
 extern const uint32_t sr_demo_blob_len;
