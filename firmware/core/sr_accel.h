@@ -88,6 +88,6 @@ static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t
  * fewer (most where boxes and cylinders are), on Cortex-M3, whose sphere
  * and bound tests take a few long multiplies, 9-50 more (the loop's
  * registers). tests/test_split_products.py compares the two builds. */
-#define CAMERA_CONES SR_MUL_SPLIT
+#define CAMERA_CONES SR_CAMERA_CONES
 
 #endif /* SR_ACCEL_H */

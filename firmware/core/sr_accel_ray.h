@@ -179,15 +179,7 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
 #define SIDE_NEAR ((sr_fx_t)1 << 11)
 static inline const int32_t *side_halves(const ray_t *ray, int32_t *a)
 {
-    const uint32_t lim = (uint32_t)1 << 23; /* -2^23 <= o_i < 2^23 */
-    if (!SR_MUL_SPLIT || (uint32_t)ray->o.x + lim >= 2u * lim ||
-        (uint32_t)ray->o.y + lim >= 2u * lim || (uint32_t)ray->o.z + lim >= 2u * lim) {
-        return NULL;
-    }
-    a[0] = ray->o.x >> 8;
-    a[1] = ray->o.y >> 8;
-    a[2] = ray->o.z >> 8;
-    return a;
+    return sr_halves_of_point(&ray->o, a);
 }
 
 /* Triangle sides. The loader marks, for each of the first 8 lights, the
@@ -217,7 +209,7 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
     if ((b & 2u) && !(t->flags & SR_TRI_DOUBLE_SIDED)) {
         return 1;
     }
-    if (SR_MUL_SPLIT && a != NULL) {
+    if (a != NULL) {
         /* num's sign from 16-bit halves (side_halves) where it is clear */
         num = t->k - ((int32_t)sr_dot_halves(a[0], a[1], a[2], &t->n) >> 7);
         if (num > SIDE_NEAR || num < -SIDE_NEAR) {

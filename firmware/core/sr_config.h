@@ -73,16 +73,42 @@
 #define SR_CULLING 1
 #endif
 
-/* 1: form 32 x 32 -> 64-bit products from 16 x 16 ones inline (for cores
- * without a long multiply: Cortex-M0/M0+, where GCC would call a full
- * 64 x 64 helper); 0: plain 64-bit products. Same results either way. */
+/* The CPU. Capabilities say what the target has, detected from the
+ * compiler's target macros (overridable); every CPU difference in the
+ * core is a policy below derived from them, read by sr_fx.[ch] and the
+ * acceleration seam only. AVR (a portability target, not tuned) keeps a
+ * 32-bit core's defaults. */
 #if defined(__ARM_ARCH_6M__)
-#define SR_MUL_SPLIT_DEFAULT 1
+#define SR_CPU_FAST_DEFAULT 0 /* ARMv6-M: no 32 x 32 -> 64 multiply, no CLZ */
 #else
-#define SR_MUL_SPLIT_DEFAULT 0
+#define SR_CPU_FAST_DEFAULT 1
 #endif
+
+/* 1: the CPU forms a 32 x 32 -> 64-bit product in an instruction or two
+ * (Cortex-M3/M4 UMULL/SMULL, x86-64); 0: the compiler calls a 64 x 64
+ * library multiply. */
+#ifndef SR_HAS_LONG_MUL
+#define SR_HAS_LONG_MUL SR_CPU_FAST_DEFAULT
+#endif
+
+/* 1: the CPU counts leading zeros in an instruction; 0: sr_fx.c normalises
+ * by steps of 16, 8, 4, 2 instead of a library call. */
+#ifndef SR_HAS_CLZ
+#define SR_HAS_CLZ SR_CPU_FAST_DEFAULT
+#endif
+
+/* Policy: 1 forms 64-bit products from 16 x 16 ones inline, with the
+ * cheaper 16-bit forms where a factor is short (sr_fx.h); 0: plain 64-bit
+ * products. Same results either way. */
 #ifndef SR_MUL_SPLIT
-#define SR_MUL_SPLIT SR_MUL_SPLIT_DEFAULT
+#define SR_MUL_SPLIT (!SR_HAS_LONG_MUL)
+#endif
+
+/* Policy: 1 gives primary rays a cone row for the camera when the cone
+ * table has one to spare (sr_accel.h); it pays where products are formed
+ * in software. Same image either way. */
+#ifndef SR_CAMERA_CONES
+#define SR_CAMERA_CONES SR_MUL_SPLIT
 #endif
 
 /* 1: SR_ASSERT checks its condition and calls sr_assert_fail() (which the
@@ -121,6 +147,15 @@
 #endif
 #if SR_MUL_SPLIT != 0 && SR_MUL_SPLIT != 1
 #error "SR_MUL_SPLIT must be 0 or 1"
+#endif
+#if SR_HAS_LONG_MUL != 0 && SR_HAS_LONG_MUL != 1
+#error "SR_HAS_LONG_MUL must be 0 or 1"
+#endif
+#if SR_HAS_CLZ != 0 && SR_HAS_CLZ != 1
+#error "SR_HAS_CLZ must be 0 or 1"
+#endif
+#if SR_CAMERA_CONES != 0 && SR_CAMERA_CONES != 1
+#error "SR_CAMERA_CONES must be 0 or 1"
 #endif
 #if SR_ASSERTS != 0 && SR_ASSERTS != 1
 #error "SR_ASSERTS must be 0 or 1"

@@ -178,12 +178,12 @@ static uint32_t rsqrt_mantissa(uint32_t m)
 /* Normalise x (> 0) by an even left shift e into [2^62, 2^64); returns the
  * top 32 bits, sets *half = e / 2. (Without CLZ inlined in each caller,
  * as the clz and shift are where the chip has the instruction.) */
-#if defined(__GNUC__) && SR_MUL_SPLIT
+#if defined(__GNUC__) && !SR_HAS_CLZ
 __attribute__((always_inline))
 #endif
 static inline uint32_t rsqrt_normalise(uint64_t x, int32_t *half)
 {
-#if SR_MUL_SPLIT
+#if !SR_HAS_CLZ
     /* No CLZ instruction (Cortex-M0): shift by 32, 16, 8, 4 and 2 while
      * the top bits are clear, which finds e (clz rounded down to even) and
      * the shifted top word together; the library's clz and a variable
@@ -227,7 +227,7 @@ static inline uint32_t rsqrt_normalise(uint64_t x, int32_t *half)
  * instruction (as rsqrt_normalise). */
 static uint32_t norm32(uint32_t a, int32_t *c)
 {
-#if SR_MUL_SPLIT
+#if !SR_HAS_CLZ
     int32_t n = 0;
     if (a <= 0xFFFFu) {
         a <<= 16;

@@ -20,6 +20,7 @@
 #ifndef SR_FX_H
 #define SR_FX_H
 
+#include <stddef.h>
 #include <stdint.h>
 #include "sr_config.h"
 
@@ -247,6 +248,123 @@ static inline sr_fx_t sr_mul_diff(sr_fx_t k, sr_unit_t u)
     return k < 0 ? sr_mul_small(-k, -u) : sr_mul_small(k, u);
 #else
     return sr_mul_unit(k, u);
+#endif
+}
+
+
+/* floor(p inv / 2^32) for Q16.16 p and inv > 0 (a checker's position over
+ * its cell size). With products in software and inv <= 1 (a cell of size
+ * 1 or more: inv has 16 bits), p inv = hi 2^16 + lo with hi = (p >> 16)
+ * inv and lo = (p & 0xFFFF) inv >= 0, both within 32 bits, and the floors
+ * nest: the same number from two short products. */
+static inline int64_t sr_mul_floor32(sr_fx_t p, sr_fx_t inv)
+{
+#if SR_MUL_SPLIT
+    if ((uint32_t)inv <= 65536u) {
+        int32_t hi = (p >> 16) * inv;
+        uint32_t lo = ((uint32_t)p & 0xFFFFu) * (uint32_t)inv;
+        return (int64_t)((hi + (int32_t)(lo >> 16)) >> 16);
+    }
+#endif
+    return sr_mul64(p, inv) >> 32;
+}
+
+/* An axis code of a Q2.30 unit vector n: 0 for a general one; 1, 2, 3 when
+ * n is exactly +x, +y, +z (that component 2^30, the others 0), plus
+ * SR_AXIS_NEG for -x, -y, -z. */
+#define SR_AXIS_NEG 4u
+
+/* v.n, the same number as sr_dot_unit(v, n), for n with axis code axis:
+ * with products in software an axis gives v_i 2^30 >> 30 = v_i (or -v_i,
+ * modulo 2^32 as sr_dot_unit's conversion) without the three products;
+ * with a long multiply the dot product is cheaper than the branch. */
+static inline int32_t sr_dot_unit_axis(const sr_vec3_t *v, const sr_vec3_t *n, uint8_t axis)
+{
+#if SR_MUL_SPLIT
+    uint32_t c;
+    switch (axis & 3u) {
+    case 1u: c = (uint32_t)v->x; break;
+    case 2u: c = (uint32_t)v->y; break;
+    case 3u: c = (uint32_t)v->z; break;
+    default: return sr_dot_unit(v, n);
+    }
+    return (int32_t)((axis & SR_AXIS_NEG) ? 0u - c : c);
+#else
+    (void)axis;
+    return sr_dot_unit(v, n);
+#endif
+}
+
+/* A Q2.30 vector's 16-bit halves n_i >> 15 for repeated sr_dot_halves()
+ * with it: with products in software they are formed once
+ * (sr_halves_prepare); elsewhere they are shifts at each use, which keeps
+ * them out of registers and off the stack. */
+typedef struct {
+    int32_t a[3];
+} sr_halves_t;
+
+static inline void sr_halves_prepare(sr_halves_t *h, const sr_vec3_t *n)
+{
+#if SR_MUL_SPLIT
+    h->a[0] = n->x >> 15;
+    h->a[1] = n->y >> 15;
+    h->a[2] = n->z >> 15;
+#else
+    (void)h;
+    (void)n;
+#endif
+}
+
+/* sr_dot_halves(n_x >> 15, n_y >> 15, n_z >> 15, l), h prepared from n. */
+static inline uint32_t sr_dot_halves_prepared(const sr_halves_t *h, const sr_vec3_t *n,
+                                              const sr_vec3_t *l)
+{
+#if SR_MUL_SPLIT
+    (void)n;
+    return sr_dot_halves(h->a[0], h->a[1], h->a[2], l);
+#else
+    (void)h;
+    return sr_dot_halves(n->x >> 15, n->y >> 15, n->z >> 15, l);
+#endif
+}
+
+/* With products in software, a point o's halves a_i = o_i >> 8 for a
+ * 16-bit estimate of o.n (sr_dot_halves(a, n) >> 7; the bound is in
+ * docs/numerics.md, "Side tests from halves"), written to a and returned,
+ * for |o_i| < 2^23; NULL otherwise, and always where a long multiply makes
+ * the exact product cheaper than the estimate. */
+static inline const int32_t *sr_halves_of_point(const sr_vec3_t *o, int32_t *a)
+{
+#if SR_MUL_SPLIT
+    const uint32_t lim = (uint32_t)1 << 23; /* -2^23 <= o_i < 2^23 */
+    if ((uint32_t)o->x + lim >= 2u * lim || (uint32_t)o->y + lim >= 2u * lim ||
+        (uint32_t)o->z + lim >= 2u * lim) {
+        return NULL;
+    }
+    a[0] = o->x >> 8;
+    a[1] = o->y >> 8;
+    a[2] = o->z >> 8;
+    return a;
+#else
+    (void)o;
+    (void)a;
+    return NULL;
+#endif
+}
+
+/* 1 when a.b < lim (Q18.46 for a Q2.30 a and a Q16.16 b) is known cheaply:
+ * with a long multiply the exact 64-bit dot product decides; with products
+ * in software it costs more than what it can save, and this says 0 (the
+ * caller then takes its exact path). */
+static inline int sr_dot_fx64_cheaply_below(const sr_vec3_t *a, const sr_vec3_t *b, int64_t lim)
+{
+#if SR_MUL_SPLIT
+    (void)a;
+    (void)b;
+    (void)lim;
+    return 0;
+#else
+    return sr_dot_fx64(a, b) < lim;
 #endif
 }
 

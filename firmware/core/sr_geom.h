@@ -254,18 +254,7 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
  * Cortex-M3 than the branch. */
 static inline int32_t sr_geom_plane_dot(const sr_plane_t *p, const sr_vec3_t *v)
 {
-#if SR_MUL_SPLIT
-    uint32_t c;
-    switch (p->axis & 3u) {
-    case 1u: c = (uint32_t)v->x; break;
-    case 2u: c = (uint32_t)v->y; break;
-    case 3u: c = (uint32_t)v->z; break;
-    default: return sr_dot_unit(v, &p->n);
-    }
-    return (int32_t)((p->axis & SR_AXIS_NEG) ? 0u - c : c);
-#else
-    return sr_dot_unit(v, &p->n);
-#endif
+    return sr_dot_unit_axis(v, &p->n, p->axis);
 }
 
 /* t = num / dn (num = k - o.n, dn = d.n, so the plane n.p = k) if 0 < t <

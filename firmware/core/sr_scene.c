@@ -415,9 +415,7 @@ static int load_sphere(sr_sphere_t *o, const uint8_t *p, const sr_scene_t *sc)
 
 static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
 {
-#if SR_MUL_SPLIT
     int32_t c;
-#endif
     rdvec(&o->n, p);
     o->k = rdi32(p + 12);
     if (read_material_flags(p + 16, &o->material, &o->flags)) {
@@ -433,15 +431,13 @@ static int load_plane(sr_plane_t *o, const uint8_t *p, const sr_scene_t *sc)
         return SR_EBLOB_INDEX;
     }
     o->axis = 0;
-#if SR_MUL_SPLIT
-    /* an axis (only sr_geom_plane_dot's software-product path reads it):
-     * one component nonzero (then it is the components' or), +-1 */
+    /* an axis (sr_dot_unit_axis): one component nonzero (then it is the
+     * components' or), +-1 */
     c = o->n.x | o->n.y | o->n.z;
     if ((o->n.x != 0) + (o->n.y != 0) + (o->n.z != 0) == 1 &&
         (c == SR_UNIT_ONE || c == -SR_UNIT_ONE)) {
         o->axis = (uint8_t)((o->n.x ? 1u : o->n.y ? 2u : 3u) + (c < 0 ? SR_AXIS_NEG : 0u));
     }
-#endif
     return 0;
 }
 

@@ -110,13 +110,9 @@ typedef struct {
     sr_fx_t k;               /* Q16.16: the plane is n.p = k */
     uint16_t material;
     uint8_t flags;           /* SR_OBJ_* */
-    uint8_t axis;            /* SR_AXIS_*: n is exactly an axis, or not */
+    uint8_t axis;            /* n as an axis code (sr_fx.h, SR_AXIS_NEG) */
 } sr_plane_t;
 
-/* sr_plane_t.axis: 0 for a general normal; 1, 2, 3 when n is exactly +x,
- * +y, +z (that component 2^30, the others 0); SR_AXIS_NEG (4) added for
- * -x, -y, -z. */
-#define SR_AXIS_NEG 4u
 
 #define SR_TRI_DOUBLE_SIDED 0x10u /* (the blob's flag bit 0, moved off SR_OBJ_OPERAND) */
 typedef struct {

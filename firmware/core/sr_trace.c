@@ -88,21 +88,6 @@ static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const s
 
 /* ---- shading ---------------------------------------------------------- */
 
-static int64_t floor_scaled(sr_fx_t p, sr_fx_t inv)
-{
-#if SR_MUL_SPLIT
-    /* a checker of size 1 or more: inv has 16 bits, p inv = hi 2^16 + lo
-     * (hi = (p >> 16) inv, lo = (p & 0xFFFF) inv >= 0), and the floors
-     * nest; both fit 32 bits */
-    if ((uint32_t)inv <= 65536u) {
-        int32_t hi = (p >> 16) * inv;
-        uint32_t lo = ((uint32_t)p & 0xFFFFu) * (uint32_t)inv;
-        return (int64_t)((hi + (int32_t)(lo >> 16)) >> 16);
-    }
-#endif
-    return sr_mul64(p, inv) >> 32;
-}
-
 /* Base colour of material m at p whose geometric normal is gn. */
 static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, const sr_vec3_t *gn)
 {
@@ -124,7 +109,7 @@ static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, c
         pi = p->x;
         pj = p->y;
     }
-    return ((floor_scaled(pi, m->checker_inv) + floor_scaled(pj, m->checker_inv)) & 1) ? &m->color[1]
+    return ((sr_mul_floor32(pi, m->checker_inv) + sr_mul_floor32(pj, m->checker_inv)) & 1) ? &m->color[1]
                                                                                       : &m->color[0];
 }
 
@@ -192,14 +177,9 @@ static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
  * stack beyond the 2 KiB budget).
  * tests/c/test_fx.c checks the bound. */
 #define NDL_NEAR ((int32_t)1 << 18)
-static inline sr_unit_t ndl_of(const int32_t *a, const sr_vec3_t *n, const sr_vec3_t *l)
+static inline sr_unit_t ndl_of(const sr_halves_t *a, const sr_vec3_t *n, const sr_vec3_t *l)
 {
-#if SR_MUL_SPLIT
-    uint32_t g = sr_dot_halves(a[0], a[1], a[2], l);
-#else
-    uint32_t g = sr_dot_halves(n->x >> 15, n->y >> 15, n->z >> 15, l);
-    (void)a;
-#endif
+    uint32_t g = sr_dot_halves_prepared(a, n, l);
     if ((int32_t)g > NDL_NEAR || (int32_t)g < -NDL_NEAR) {
         return (int32_t)g;
     }
@@ -214,12 +194,8 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     ray_t sh;
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
-    int32_t a[3]; /* n >> 15, for ndl_of */
-#if SR_MUL_SPLIT
-    a[0] = n->x >> 15;
-    a[1] = n->y >> 15;
-    a[2] = n->z >> 15;
-#endif
+    sr_halves_t a; /* n's halves, for ndl_of */
+    sr_halves_prepare(&a, n);
     L->x = sr_mul_frac(s->ambient, c->x);
     L->y = sr_mul_frac(s->ambient, c->y);
     L->z = sr_mul_frac(s->ambient, c->z);
@@ -236,11 +212,11 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
         lv.x = lt->position.x - p->x;
         lv.y = lt->position.y - p->y;
         lv.z = lt->position.z - p->z;
-        if (!SR_MUL_SPLIT && sr_dot_fx64(n, &lv) < BEHIND) {
+        if (sr_dot_fx64_cheaply_below(n, &lv, BEHIND)) {
             continue; /* ndl <= 0 below, without the normalisation */
         }
         dist = sr_unit_normalize(&sh.d, &lv);
-        ndl = ndl_of(a, n, &sh.d);
+        ndl = ndl_of(&a, n, &sh.d);
         if (ndl <= 0) {
             continue;
         }
