@@ -2,8 +2,8 @@
 
 Issue 2, "What must hold", and issue 7, Part 5: every scene in scenes/
 (glob: new scenes join by existing) rendered at 240×240 by the simulator
-agrees with tests/reference (an independent numpy implementation of the
-DESIGN.md Render spec) to PSNR ≥ 40 dB on RGB888 with ≥ 99% of pixels within
+agrees with tests/reference (an independent numpy implementation of
+docs/render-spec.md) to PSNR ≥ 40 dB on RGB888 with ≥ 99% of pixels within
 8/255 on every channel; culling on and off give identical images; a scene in
 millimetres and the same scene in metres give the same picture up to
 precision. Dithered RGB565 (`scanray render --format rgb565` of a scene with

@@ -48,8 +48,8 @@ BENCH_TARGETS += bench-link
 .PHONY: bench-link
 
 # The app's knobs: rebuild tests/c/test_link_app.c with other SR_APP_* values
-# and check that HELLO reports exactly those (each knob's spelling is the one
-# the code reads, STYLE.md 7).
+# and check that HELLO reports exactly those (so each knob's spelling is the
+# one the code reads).
 APP_KNOBS_BIN := $(BUILD)/tests/test_link_app_knobs
 APP_KNOBS := -DSR_APP_SCENE_CAPACITY=2000 -DEXPECT_CAPACITY=2000 \
              -DSR_APP_MAX_WIDTH=48 -DEXPECT_MAX_WIDTH=48 \

@@ -1,4 +1,4 @@
-"""Independent double-precision reference renderer for scanray's Render spec.
+"""Independent double-precision reference renderer for docs/render-spec.md.
 
 `render(path_or_dict, width=None, height=None)` returns a uint8 (H, W, 3) image;
 `render_rgb565(...)` the RGB565 output as (r5, g6, b5) (dithered when the scene

@@ -1,4 +1,4 @@
-"""Double-precision reference implementation of the DESIGN.md Render spec.
+"""Double-precision reference implementation of docs/render-spec.md.
 
 Written from the spec text only; it shares no code with the C core or the host
 package. Everything is vectorised with numpy: a "ray batch" is an (N, 3) array
@@ -12,7 +12,8 @@ a batch is (N, K, 2) arrays of interval ends (t, outward normal, surface),
 combined by sorting the ends and sweeping inside-counts.
 
 Readings of the spec where the text leaves a choice (each also noted at the
-place it is implemented):
+place it is implemented; docs/render-spec.md, "Readings this implementation
+chose", restates them):
   R1  "t > 0" is strict for every kind of ray, and a plane or triangle is missed
       only when d·n is exactly 0 (in double).
   R2  Shadow rays start at p + bias·n (n the facing normal) and go along

@@ -1,4 +1,4 @@
-"""Scene loading for the reference renderer, written from DESIGN.md "Scene format".
+"""Scene loading for the reference renderer, written from docs/scene-format.md.
 
 This module deliberately shares nothing with the host package (host/scanray):
 it parses TOML/JSON itself, applies the documented defaults itself and decodes
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-# Documented defaults (DESIGN.md, "Scene format").
+# Documented defaults (docs/scene-format.md, "Sections").
 RENDER_DEFAULTS = {
     "width": 240,
     "height": 240,
