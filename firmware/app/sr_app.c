@@ -22,10 +22,11 @@
  * interrupted upload leaves the old scene rendering.
  *
  * CAMERA carries the pose in the scene's own (user) units as IEEE-754
- * binary32 bit patterns; f32_to_fx() turns them into Q16.16 scene space
- * (x 2^scale_log2) with integer shifts only, rounding to nearest and
- * refusing NaN, infinities and anything past SR_COORD_MAX, so a kilometre
- * scene and a millimetre scene both land where the compiler put them.
+ * binary32 bit patterns; vec_from_f32() (by f32_to_fixed()) turns them
+ * into Q16.16 scene space (x 2^scale_log2) with integer shifts only,
+ * rounding to nearest and refusing NaN, infinities and anything past
+ * SR_COORD_MAX, so a kilometre scene and a millimetre scene both land
+ * where the compiler put them.
  *
  * CAPTURE streams each row as soon as it is rendered: the streaming encoder
  * takes the pixels straight from the line buffer, so no frame (and no

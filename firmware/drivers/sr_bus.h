@@ -5,7 +5,8 @@
  * calls: a command byte with DC low, parameter bytes with DC high, pixel
  * words with DC high (possibly asynchronous, e.g. DMA), a wait for the bus to
  * go idle, a pin (reset, backlight) and a delay. A board, the simulator or a
- * test fills one sr_bus_t; the driver (sr_mipi.h) calls nothing else.
+ * test fills one sr_bus_t; the driver (sr_panel.h, sr_mipi.c) calls nothing
+ * else.
  *
  * Every call returns 0 or a negative SR_EBUS_* code; the driver propagates
  * the code unchanged.

@@ -77,7 +77,7 @@ class Section:
 
 
 #: The one table of sections, in tag order; firmware/core/sr_kinds.h holds
-#: the same in C (tests/test_blob_format.py checks that the two agree).
+#: the same in C (tests/test_kinds_table.py checks that the two agree).
 #: Object kinds are compiled and tested in this order.
 SECTIONS: tuple[Section, ...] = (
     Section("render", 1, 16),
