@@ -18,6 +18,11 @@ the code itself (C and Python with their comments and strings left out,
 Makefiles, shell and JavaScript). NOT_CODE lists the few such names that
 are deliberately not ours.
 
+A section is a Markdown file name followed by a quoted heading
+(`docs/numerics.md, "Shadow cones"`, `SCENE_BLOB.md "Header (16 bytes)"`); it is found
+when that file has a heading of exactly that text. A link to `#anchor`
+inside a page of docs/ must match one of the page's headings.
+
 Every missing name is reported as FILE:LINE: NAME. The core's files
 (firmware/core/, tests/c/) are checked by tests of their own.
 """
@@ -299,6 +304,55 @@ def test_functions_named_in_the_core_exist() -> None:
     assert not bad, "named functions that do not exist:\n" + "\n".join(bad)
 
 
+SECTION = re.compile(r"([\w./-]*[\w-]+\.md)[,:]?\s+(?:section\s+)?"
+                     r"[\"\u201c]([^\"\u201d\n]+)[\"\u201d]")
+
+
+def headings(path: Path) -> set[str]:
+    """The text of every heading of a Markdown file."""
+    out = set()
+    fence = False
+    for raw in (ROOT / path).read_text(encoding="utf-8").splitlines():
+        if raw.startswith("```"):
+            fence = not fence
+        elif not fence and re.match(r"#{1,6} ", raw):
+            out.add(raw.lstrip("#").strip())
+    return out
+
+
+def anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces as -."""
+    return re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
+
+
+def missing_sections() -> list[str]:
+    """FILE:LINE: DOC "HEADING" for each section pointer that no heading answers."""
+    files = tree()
+    docs = {p.name: p for p in files if p.suffix == ".md"}
+    out = []
+    for path in sorted(files):
+        if reader(path) is None:
+            continue
+        for start, chunk in comments(path):
+            for m in SECTION.finditer(chunk):
+                doc = docs.get(Path(m.group(1)).name)
+                if doc is not None and m.group(2).strip() not in headings(doc):
+                    line = start + chunk.count("\n", 0, m.start())
+                    out.append(f"{path.as_posix()}:{line}: {m.group(1)} \"{m.group(2)}\"")
+        if path.suffix == ".md" and path.parts[0] == "docs":
+            known = {anchor(h) for h in headings(path)}
+            for no, raw in enumerate((ROOT / path).read_text(encoding="utf-8").splitlines(), 1):
+                for a in re.findall(r"\]\(#([\w-]+)\)", raw):
+                    if a not in known:
+                        out.append(f"{path.as_posix()}:{no}: #{a}")
+    return out
+
+
+def test_sections_named_exist() -> None:
+    bad = missing_sections()
+    assert not bad, "named sections that do not exist:\n" + "\n".join(bad)
+
+
 def test_the_checker_finds_a_missing_name(tmp_path: Path) -> None:
     """The reader sees names in every comment form, and the index refuses a missing one."""
     c = "int x; /* see sr_fx.h and no_such_file.c */ // tools/nope.py\nchar *s = \"a.c\";\n"
@@ -316,6 +370,11 @@ def test_the_checker_finds_a_missing_name(tmp_path: Path) -> None:
     assert "sr_scene_load" in ids and "alignment" not in ids  # (a word of its comments)
     assert [m.group(1) for m in FUNC.finditer("calls sr_scene_load() then cli.main()")] == \
         ["sr_scene_load", "main"]
+    assert anchor("Planned (version 3)") == "planned-version-3"
+    assert anchor("Slabs, caps and saturating quotients") == "slabs-caps-and-saturating-quotients"
+    assert "Shadow cones" in headings(Path("docs/numerics.md"))
+    m = SECTION.search('the argument: docs/numerics.md, "Shadow cones".')
+    assert m is not None and m.groups() == ("docs/numerics.md", "Shadow cones")
     py = '"""Module doc naming host/README.md."""\n# a comment naming blob.py\nx = "nope.py"\n'
     assert sorted(n for _, n in py_comments(py)) == ["# a comment naming blob.py",
                                                     "Module doc naming host/README.md."]
