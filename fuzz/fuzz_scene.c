@@ -11,6 +11,7 @@
 #include <string.h>
 #include "sr_render.h"
 #include "sr_scene.h"
+#include "sr_crc.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 

@@ -28,6 +28,9 @@ CASES = {
     "SR_MAX_CSG_NODES": ("7", "7"),  # >= 7: the leaves probe needs 7 nodes
     "SR_MAX_CSG_LEAVES": ("5", "5"),
     "SR_MUL_SPLIT": ("1", "1"),
+    "SR_HAS_LONG_MUL": ("0", None),  # seen through the policies it sets
+    "SR_HAS_CLZ": ("0", "0"),
+    "SR_CAMERA_CONES": ("1", "1"),
     "SR_CULLING": ("0", "0"),
     "SR_SHADOW_PAIRS": ("5", "5"),
     "SR_ASSERTS": ("1", "1"),
@@ -36,7 +39,10 @@ DEFAULTS = {"SR_MAX_LIGHTS": "8", "SR_MAX_MATERIALS": "64", "SR_MAX_SPHERES": "6
             "SR_MAX_PLANES": "16", "SR_MAX_TRIANGLES": "128", "SR_MAX_SIZE": "4096",
             "SR_CULLING": "1", "SR_ASSERTS": "0", "SR_MAX_BOXES": "16", "SR_MAX_CYLINDERS": "16",
             "SR_MAX_CSG_NODES": "16", "SR_MAX_CSG_LEAVES": "8", "SR_MUL_SPLIT": "0",
-            "SR_SHADOW_PAIRS": "32"}
+            "SR_SHADOW_PAIRS": "32", "SR_HAS_CLZ": "1", "SR_CAMERA_CONES": "0"}
+# Knobs whose defaults derive from another's: setting the one changes these.
+DERIVED = {"SR_HAS_LONG_MUL": {"SR_MUL_SPLIT": "1", "SR_CAMERA_CONES": "1"},
+           "SR_MUL_SPLIT": {"SR_CAMERA_CONES": "1"}}
 
 
 def knobs() -> list[str]:
@@ -67,9 +73,12 @@ def test_defaults(tmp_path: Path) -> None:
 def test_knob(tmp_path: Path, knob: str) -> None:
     value, want = CASES[knob]
     got = probe(tmp_path, f"-D{knob}={value}")
-    assert got[knob] == want
+    if want is not None:
+        assert got[knob] == want
+    expect = {**DEFAULTS, **DERIVED.get(knob, {})}
     others = {k: v for k, v in got.items() if k != knob}
-    assert others == {k: v for k, v in DEFAULTS.items() if k != knob}
+    assert others == {k: v for k, v in expect.items() if k != knob}
+    assert DERIVED.get(knob) or want is not None, f"{knob}: no behaviour checked"
 
 
 def test_config_header_hook(tmp_path: Path) -> None:

@@ -9,15 +9,10 @@
 /* ---- intersection ---------------------------------------------------- */
 
 /* Each loop below is generated from the kind table (sr_kinds.h) and calls
- * the kind's functions of sr_geom.h, in table order. A loop stops at
- * kind K when no later kind has a drawn object (rc->last_kind < K): the
- * test is made before the triangles and before the boxes only, where
- * scenes of spheres and planes, or of those and triangles, end (each test
- * costs a compare and a branch on every ray; at every kind it measured
- * 30-90 instructions a pixel slower on Cortex-M3 in csg scenes). */
-#define KIND_STOP(NAME)                                                    \
-    ((SR_KIND_##NAME == SR_KIND_TRIANGLE || SR_KIND_##NAME == SR_KIND_BOX) && \
-     SR_KIND_##NAME > rc->last_kind)
+ * the kind's functions of sr_geom.h, in table order. A loop stops before a
+ * kind whose stop column is 1 when no object of it or a later kind is
+ * drawn (rc->last_kind < K). */
+#define KIND_STOP(NAME, stop) ((stop) && SR_KIND_##NAME > rc->last_kind)
 
 #define CONSIDER(NAME, name, obj, i)                                        \
     do {                                                                    \
@@ -47,8 +42,8 @@ static void nearest_all(sr_render_t *rc, const ray_t *ray, hit_t *best)
 {
     const sr_scene_t *s = rc->scene;
     uint16_t i, c;
-#define SR_X_ALL(NAME, name, plural, ...)                                        \
-    if (KIND_STOP(NAME)) {                                                       \
+#define SR_X_ALL(NAME, name, plural, tag, size, max, solid, leaf, stop) \
+    if (KIND_STOP(NAME, stop)) {                                                 \
         return;                                                                  \
     }                                                                            \
     if (SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)) {                    \
@@ -91,8 +86,8 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
      * across the loops when the row is absent) */
 #define CAM_MISS(j) (cam != NULL && !cone_crossed(cam + 4 * (uint32_t)(j), ray->d.x >> 16, \
                                                    ray->d.y >> 16, ray->d.z >> 16))
-#define SR_X_ACTIVE(NAME, name, plural, ...)                     \
-    if (KIND_STOP(NAME)) {                                       \
+#define SR_X_ACTIVE(NAME, name, plural, tag, size, max, solid, leaf, stop) \
+    if (KIND_STOP(NAME, stop)) {                                                 \
         goto done;                                               \
     }                                                            \
     for (end = (uint16_t)(a + rc->n_active[SR_KIND_##NAME - 1]); a < end; a++) { \

@@ -117,12 +117,6 @@
 #define SR_ASSERTS 0
 #endif
 
-#if (SR_MAX_SPHERES + SR_MAX_PLANES + SR_MAX_TRIANGLES + SR_MAX_BOXES + SR_MAX_CYLINDERS + SR_MAX_CSG_NODES) > 65535
-#error "the sum of SR_MAX_SPHERES, _PLANES, _TRIANGLES, _BOXES, _CYLINDERS and _CSG_NODES must be <= 65535 (cull list indices are 16-bit at most); lower one of them"
-#endif
-#if SR_MAX_SPHERES > 65535 || SR_MAX_PLANES > 65535 || SR_MAX_TRIANGLES > 65535 || SR_MAX_BOXES > 65535 || SR_MAX_CYLINDERS > 65535
-#error "SR_MAX_SPHERES, _PLANES, _TRIANGLES, _BOXES and _CYLINDERS must each be <= 65535 (u16 counts in the blob)"
-#endif
 #if SR_MAX_CSG_NODES < 0 || SR_MAX_CSG_NODES > 4096
 #error "SR_MAX_CSG_NODES must be 0..4096"
 #endif

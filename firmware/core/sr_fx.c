@@ -53,6 +53,11 @@ int sr_fx_mul_split(void)
     return SR_MUL_SPLIT;
 }
 
+int sr_fx_has_clz(void)
+{
+    return SR_HAS_CLZ;
+}
+
 #if SR_MUL_SPLIT
 #if defined(__GNUC__) && defined(__thumb__) && !defined(__thumb2__)
 /* Thumb-1 (Cortex-M0/M0+): the same products in 17 instructions, where

@@ -120,6 +120,9 @@ int64_t sr_mul64su_m0(int32_t a, uint32_t b);
 /* 1 when this build forms 64-bit products from 16-bit ones (SR_MUL_SPLIT). */
 int sr_fx_mul_split(void);
 
+/* 1 when this build counts leading zeros with the CPU (SR_HAS_CLZ). */
+int sr_fx_has_clz(void);
+
 /* A 3-vector. Which format (Q16.16 or Q2.30) it holds is named where used. */
 typedef struct {
     int32_t x, y, z;
@@ -330,7 +333,7 @@ static inline uint32_t sr_dot_halves_prepared(const sr_halves_t *h, const sr_vec
 
 /* With products in software, a point o's halves a_i = o_i >> 8 for a
  * 16-bit estimate of o.n (sr_dot_halves(a, n) >> 7; the bound is in
- * docs/numerics.md, "Side tests from halves"), written to a and returned,
+ * docs/numerics.md, "Side sign from 16-bit halves"), written to a and returned,
  * for |o_i| < 2^23; NULL otherwise, and always where a long multiply makes
  * the exact product cheaper than the estimate. */
 static inline const int32_t *sr_halves_of_point(const sr_vec3_t *o, int32_t *a)

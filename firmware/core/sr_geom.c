@@ -153,21 +153,22 @@ static int leaf_span(const sr_scene_t *sc, uint8_t kind, uint16_t i, const sr_ra
                      sr_span_t *sp)
 {
     switch (kind) {
-    case SR_KIND_SPHERE: return sr_geom_span_sphere(&sc->spheres[i], ray, sp);
-    case SR_KIND_PLANE: return sr_geom_span_plane(&sc->planes[i], ray, sp);
-    case SR_KIND_BOX: return sr_geom_span_box(&sc->boxes[i], ray, sp);
-    case SR_KIND_CYLINDER: return sr_geom_span_cylinder(&sc->cylinders[i], ray, sp);
+#define SR_X_LEAF(NAME, name, plural, tag, size, max, solid, leaf, ...) \
+    SR_IF_LEAF_##leaf(case SR_KIND_##NAME: return sr_geom_span_##name(&sc->plural[i], ray, sp);)
+    SR_OBJECT_KINDS(SR_X_LEAF)
+#undef SR_X_LEAF
     default: return 0;
     }
 }
 
+/* The flags byte (SR_OBJ_*) of csg leaf i of kind. */
 static uint8_t leaf_flags(const sr_scene_t *sc, uint8_t kind, uint16_t i)
 {
     switch (kind) {
-    case SR_KIND_SPHERE: return sc->spheres[i].flags;
-    case SR_KIND_PLANE: return sc->planes[i].flags;
-    case SR_KIND_BOX: return sc->boxes[i].flags;
-    case SR_KIND_CYLINDER: return sc->cylinders[i].flags;
+#define SR_X_LEAF(NAME, name, plural, tag, size, max, solid, leaf, ...) \
+    SR_IF_LEAF_##leaf(case SR_KIND_##NAME: return sc->plural[i].flags;)
+    SR_OBJECT_KINDS(SR_X_LEAF)
+#undef SR_X_LEAF
     default: return 0;
     }
 }
@@ -175,10 +176,10 @@ static uint8_t leaf_flags(const sr_scene_t *sc, uint8_t kind, uint16_t i)
 static uint16_t leaf_material(const sr_scene_t *sc, uint8_t kind, uint16_t i)
 {
     switch (kind) {
-    case SR_KIND_SPHERE: return sc->spheres[i].material;
-    case SR_KIND_PLANE: return sc->planes[i].material;
-    case SR_KIND_BOX: return sc->boxes[i].material;
-    case SR_KIND_CYLINDER: return sc->cylinders[i].material;
+#define SR_X_LEAF(NAME, name, plural, tag, size, max, solid, leaf, ...) \
+    SR_IF_LEAF_##leaf(case SR_KIND_##NAME: return sc->plural[i].material;)
+    SR_OBJECT_KINDS(SR_X_LEAF)
+#undef SR_X_LEAF
     default: return 0;
     }
 }
@@ -290,10 +291,10 @@ uint16_t sr_geom_csg_normal(const sr_scene_t *sc, const sr_surf_t *sf, const sr_
 {
     uint16_t i = sf->index;
     switch (sf->kind) {
-    case SR_KIND_SPHERE: sr_geom_normal_sphere(&sc->spheres[i], p, sf->part, gn); break;
-    case SR_KIND_PLANE: sr_geom_normal_plane(&sc->planes[i], p, sf->part, gn); break;
-    case SR_KIND_BOX: sr_geom_normal_box(&sc->boxes[i], p, sf->part, gn); break;
-    case SR_KIND_CYLINDER: sr_geom_normal_cylinder(&sc->cylinders[i], p, sf->part, gn); break;
+#define SR_X_LEAF(NAME, name, plural, tag, size, max, solid, leaf, ...) \
+    SR_IF_LEAF_##leaf(case SR_KIND_##NAME: sr_geom_normal_##name(&sc->plural[i], p, sf->part, gn); break;)
+    SR_OBJECT_KINDS(SR_X_LEAF)
+#undef SR_X_LEAF
     default: gn->x = gn->y = 0; gn->z = SR_UNIT_ONE; break;
     }
     if (leaf_flags(sc, sf->kind, i) & SR_OBJ_FLIP) {

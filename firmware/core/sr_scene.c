@@ -570,14 +570,14 @@ typedef struct {
 
 /* The flags byte of object (kind, index) that may be a csg leaf, or NULL
  * when there is no such object or its kind cannot be an operand. */
-static uint8_t *leaf_flags(objects_t *w, const sr_scene_t *sc, uint8_t kind, uint16_t index)
+static uint8_t *operand_flags(objects_t *w, const sr_scene_t *sc, uint8_t kind, uint16_t index)
 {
     switch (kind) {
-    case SR_KIND_SPHERE: return index < sc->n_spheres ? &w->spheres[index].flags : NULL;
-    case SR_KIND_PLANE: return index < sc->n_planes ? &w->planes[index].flags : NULL;
-    case SR_KIND_BOX: return index < sc->n_boxes ? &w->boxes[index].flags : NULL;
-    case SR_KIND_CYLINDER: return index < sc->n_cylinders ? &w->cylinders[index].flags : NULL;
-    default: return NULL; /* triangles have no inside; csg nodes are not leaves */
+#define SR_X_LEAF(NAME, name, plural, tag, size, max, solid, leaf, ...) \
+    SR_IF_LEAF_##leaf(case SR_KIND_##NAME: return index < sc->n_##plural ? &w->plural[index].flags : NULL;)
+    SR_OBJECT_KINDS(SR_X_LEAF)
+#undef SR_X_LEAF
+    default: return NULL; /* (the leaf column of sr_kinds.h) */
     }
 }
 
@@ -601,7 +601,7 @@ static int link_operand(objects_t *w, const sr_scene_t *sc, sr_csg_t *node, uint
         node->leaves = (uint8_t)(node->leaves + c->leaves);
         return 0;
     }
-    f = leaf_flags(w, sc, kind, index);
+    f = operand_flags(w, sc, kind, index);
     if (f == NULL || !(*f & SR_OBJ_OPERAND) || (*f & SR_OBJ_USED)) {
         return SR_EBLOB_CSG;
     }
@@ -613,7 +613,7 @@ static int link_operand(objects_t *w, const sr_scene_t *sc, sr_csg_t *node, uint
 /* Set FLIP on a csg operand (leaf or node) to parity. */
 static void set_flip(objects_t *w, const sr_scene_t *sc, uint8_t kind, uint16_t index, int parity)
 {
-    uint8_t *f = kind == SR_KIND_CSG ? &w->csgs[index].flags : leaf_flags(w, sc, kind, index);
+    uint8_t *f = kind == SR_KIND_CSG ? &w->csgs[index].flags : operand_flags(w, sc, kind, index);
     if (f != NULL) {
         *f = (uint8_t)(parity ? (*f | SR_OBJ_FLIP) : (*f & ~SR_OBJ_FLIP));
     }

@@ -8,6 +8,7 @@
 
 #include <stdint.h>
 #include "sr_scene.h"
+#include "sr_crc.h"
 
 typedef struct {
     uint8_t b[65536 + 16];

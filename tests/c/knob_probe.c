@@ -167,6 +167,7 @@ int main(void)
         printf("SR_MAX_CSG_LEAVES %u\n", k);
     }
     printf("SR_MUL_SPLIT %d\n", sr_fx_mul_split());
+    printf("SR_HAS_CLZ %d\n", sr_fx_has_clz());
     loads_with(6, 1);
     sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
     while (lo < hi) { /* largest accepted width */
@@ -180,6 +181,8 @@ int main(void)
     printf("SR_MAX_SIZE %u\n", lo);
     sr_render_begin(&rc, &s, 8, 8);
     printf("SR_CULLING %u\n", (unsigned)rc.culling);
+    /* one sphere, no light: the cone table has a row to spare */
+    printf("SR_CAMERA_CONES %u\n", (unsigned)rc.cone_camera);
     printf("SR_SHADOW_PAIRS %u\n", (unsigned)(sizeof rc.cone / sizeof rc.cone[0]));
     SR_ASSERT(0);
     printf("SR_ASSERTS %d\n", assert_fired);
