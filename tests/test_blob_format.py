@@ -613,13 +613,13 @@ def test_limits_match_sr_config() -> None:
 
     board = (ROOT / "firmware" / "core" / "sr_config.h").read_text()
     sim = (ROOT / "sim" / "sim_config.h").read_text()
-    for name in ("LIGHTS", "MATERIALS", "SPHERES", "PLANES", "TRIANGLES"):
-        m = re.search(rf"#define SR_MAX_{name} (\d+)", sim)
-        assert m, name
-        assert int(m.group(1)) == getattr(scene, f"MAX_{name}"), name
-        m = re.search(rf"#define SR_MAX_{name} (\d+)", board)
-        assert m, name
-        assert int(m.group(1)) == scene.BOARD_MAX[name.lower()], name
+    for key, knob in scene.KNOB.items():
+        m = re.search(rf"#define {knob} (\d+)", sim)
+        assert m, knob
+        assert int(m.group(1)) == scene.SIM_MAX[key], knob
+        m = re.search(rf"#define {knob} (\d+)", board)
+        assert m, knob
+        assert int(m.group(1)) == scene.BOARD_MAX[key], knob
     m = re.search(r"#define SR_MAX_SIZE (\d+)", board)
     assert m and int(m.group(1)) == scene.MAX_SIZE
 

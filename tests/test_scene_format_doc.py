@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from scanray import scene
+from scanray.kinds import KIND
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "scene-format.md"
@@ -91,10 +92,9 @@ def test_examples_are_valid_scenes() -> None:
         if "camera" not in data:
             block = "[camera]\nposition = [0, 1, -6]\nlook_at = [0, 1, 0]\n" + block
         s = scene.load_text(block, "example")
-        kinds |= {k for k in scene.ARRAY_SECTIONS if getattr(s, k + "s", None) or (
-            k == "box" and s.boxes) or (k == "csg" and s.csgs)}
+        kinds |= {k for k, objs in s.objects.items() if objs}
     # one example at least for each kind of object
-    assert {"sphere", "plane", "triangle", "box", "cylinder", "csg"} <= kinds
+    assert set(KIND) <= kinds
 
 
 def test_json_example_is_valid() -> None:
@@ -110,10 +110,9 @@ def test_limits_table_matches_scene_tables() -> None:
         assert row, knob
         assert f"| {scene.BOARD_MAX[kind]} |" in row, row
     assert f"| {scene.BOARD_SCENE_CAPACITY} bytes |" in text
-    for name, value in (("SR_MAX_SPHERES", scene.MAX_SPHERES), ("SR_MAX_CSG_LEAVES",
-                                                                  scene.MAX_CSG_LEAVES)):
-        row = next(r for r in text.splitlines() if f"| {name} |" in r)
-        assert f"| {value} |" in row
+    for kind, knob in scene.KNOB.items():
+        row = next(r for r in text.splitlines() if f"| {knob} |" in r)
+        assert f"| {scene.SIM_MAX[kind]} |" in row, row
 
 
 def test_scanray_format_prints_it() -> None:

@@ -167,6 +167,6 @@ def test_most_random_scenes_have_a_light_and_a_bounded_object() -> None:
     for seed in [*PLAIN_SEEDS, *SOLID_SEEDS]:
         text = _shadowed(random_scene(seed) if seed < 60000 else random_solid_scene(seed))
         c = compile_scene(load_text(text, "s"))
-        n += c.shadows and c.n_lights > 0 and (c.n_spheres + c.n_triangles + c.n_boxes
-                                               + c.n_cylinders + c.n_csgs) > 0
+        bounded = sum(n for kind, n in c.counts.items() if kind != "plane")
+        n += c.shadows and c.n_lights > 0 and bounded > 0
     assert n >= 400, n

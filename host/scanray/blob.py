@@ -41,9 +41,12 @@ import math
 import re
 import struct
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import SceneError
+from .kinds import KINDS, Kind
 from .scene import (
     MAX_MATERIALS,
     PARALLEL_EPS,
@@ -67,33 +70,27 @@ HEADER_SIZE = 16
 
 @dataclass(frozen=True)
 class Section:
-    """One section kind of the blob: its tag and record size, and for an
-    object kind the Scene attribute that lists its objects (`plural`)."""
+    """A section of the blob that holds no drawable objects: its tag and
+    record size (an object kind's are in its row of kinds.KINDS)."""
 
     name: str
     tag: int
     size: int
-    plural: str | None = None  # set for drawable object kinds
+    plural: None = None  # an object kind's Scene attribute; none here
 
 
-#: The one table of sections, in tag order; firmware/core/sr_kinds.h holds
-#: the same in C (tests/test_blob_format.py checks that the two agree).
-#: Object kinds are compiled and tested in this order.
-SECTIONS: tuple[Section, ...] = (
+#: The sections, in tag order: the ones below, then the object kinds of
+#: kinds.KINDS; firmware/core/sr_kinds.h holds the same in C
+#: (tests/test_kinds_table.py checks that the two agree).
+SECTIONS: tuple[Section | Kind, ...] = (
     Section("render", 1, 16),
     Section("camera", 2, 76),
     Section("background", 3, 24),
     Section("light", 4, 24),
     Section("material", 5, 52),
-    Section("sphere", 6, 20, "spheres"),
-    Section("plane", 7, 20, "planes"),
-    Section("triangle", 8, 108, "triangles"),
-    Section("box", 9, 68, "boxes"),
-    Section("cylinder", 10, 52, "cylinders"),
-    Section("csg", 11, 24, "csgs"),
+    *KINDS,
 )
 SECTION = {s.name: s for s in SECTIONS}
-OBJECT_KINDS = tuple(s for s in SECTIONS if s.plural)
 
 FX_ONE = 1 << 16
 UNIT_ONE = 1 << 30
@@ -200,16 +197,12 @@ class Compiled:
     scale_log2: int
     n_lights: int
     n_materials: int
-    n_spheres: int
-    n_planes: int
-    n_triangles: int
+    #: objects of each kind (by kind name, csg operands included)
+    counts: dict[str, int]
     width: int
     height: int
     max_bounces: int
     shadows: bool
-    n_boxes: int = 0
-    n_cylinders: int = 0
-    n_csgs: int = 0
     #: what the compiler changed from the scene (e.g. a default bias raised)
     notes: tuple[str, ...] = ()
 
@@ -223,30 +216,78 @@ def plane_k(normal: Vec3, offset: float | None, point: Vec3 | None) -> float:
     return (offset / m) / math.hypot(*(c / m for c in normal))
 
 
-def coordinates(scene: Scene) -> list[tuple[float, str]]:
+Coords = list[tuple[float, str]]  # coordinates with the key path each comes from
+
+
+# ---- per kind: the coordinates the scale must fit, and a csg leaf's bound
+
+
+def _coords_sphere(s: Sphere) -> Coords:
+    return [(abs(c) + s.radius, f"{s.path}.center" if abs(c) >= s.radius
+             else f"{s.path}.radius") for c in s.center]
+
+
+def _coords_plane(p: Plane) -> Coords:
+    where = f"{p.path}.point" if p.point is not None else f"{p.path}.offset"
+    return [(plane_k(p.normal, p.offset, p.point), where)]
+
+
+def _coords_triangle(t: Triangle) -> Coords:
+    return [(c, f"{t.path}.vertices[{i}]") for i, v in enumerate(t.vertices) for c in v]
+
+
+def _coords_box(b: Box) -> Coords:
+    half = _norm(b.size) / 2
+    return [(abs(c) + half, f"{b.path}.center" if abs(c) >= half else f"{b.path}.size")
+            for c in b.center]
+
+
+def _coords_cylinder(cy: Cylinder) -> Coords:
+    return [(abs(c) + cy.radius, f"{cy.path}.{key}")
+            for key, end in (("from", cy.a), ("to", cy.b)) for c in end]
+
+
+def _coords_csg(node: Csg) -> Coords:
+    return []  # a node has no geometry of its own
+
+
+def _bound_sphere(s: Sphere, k: float) -> Bound:
+    return (_scale(s.center, k), s.radius * k)
+
+
+def _bound_plane(p: Plane, k: float) -> Bound:
+    return None  # a half-space
+
+
+def _bound_box(b: Box, k: float) -> Bound:
+    return (_scale(b.center, k), _norm(b.size) * k / 2)
+
+
+def _bound_cylinder(c: Cylinder, k: float) -> Bound:
+    mid = _scale((c.a[0] + c.b[0], c.a[1] + c.b[1], c.a[2] + c.b[2]), k / 2)
+    return (mid, (_norm(_sub(c.b, c.a)) / 2 + c.radius) * k)
+
+
+def _per_kind(prefix: str, kinds: tuple[Kind, ...]) -> dict[str, Callable[..., Any]]:
+    """The function `prefix + name` of this module for each kind."""
+    return {k.name: globals()[prefix + k.name] for k in kinds}
+
+
+_COORDS = _per_kind("_coords_", KINDS)
+_BOUND = _per_kind("_bound_", tuple(k for k in KINDS if k.leaf))
+
+
+def coordinates(scene: Scene) -> Coords:
     """Every finite coordinate the scale must fit, with the key path it comes from."""
-    out: list[tuple[float, str]] = []
+    out: Coords = []
     cam = scene.camera
     out += [(c, "camera.position") for c in cam.position]
     out += [(c, "camera.look_at") for c in cam.look_at]
     for light in scene.lights:
         out += [(c, f"{light.path}.position") for c in light.position]
-    for s in scene.spheres:
-        out += [(abs(c) + s.radius, f"{s.path}.center" if abs(c) >= s.radius
-                 else f"{s.path}.radius") for c in s.center]
-    for p in scene.planes:
-        where = f"{p.path}.point" if p.point is not None else f"{p.path}.offset"
-        out.append((plane_k(p.normal, p.offset, p.point), where))
-    for t in scene.triangles:
-        for i, v in enumerate(t.vertices):
-            out += [(c, f"{t.path}.vertices[{i}]") for c in v]
-    for b in scene.boxes:
-        half = _norm(b.size) / 2
-        out += [(abs(c) + half, f"{b.path}.center" if abs(c) >= half else f"{b.path}.size")
-                for c in b.center]
-    for cy in scene.cylinders:
-        for key, end in (("from", cy.a), ("to", cy.b)):
-            out += [(abs(c) + cy.radius, f"{cy.path}.{key}") for c in end]
+    for kind in KINDS:
+        for o in scene.objects[kind.name]:
+            out += _COORDS[kind.name](o)
     return out
 
 
@@ -452,8 +493,8 @@ class _Writer:
         material (the outermost node on the way down that sets one)."""
         sc = self.scene
         by_name: dict[str, tuple[str, object]] = {}
-        for kind in OBJECT_KINDS:
-            for o in getattr(sc, kind.plural or ""):
+        for kind in KINDS:
+            for o in sc.objects[kind.name]:
                 name = getattr(o, "name", None)
                 if name is not None:
                     by_name[name] = (kind.name, o)
@@ -479,8 +520,8 @@ class _Writer:
         self.by_name = by_name
         self.ordered: dict[str, list[object]] = {}
         self.index: dict[int, int] = {}
-        for kind in OBJECT_KINDS:
-            objs = list(getattr(sc, kind.plural or ""))
+        for kind in KINDS:
+            objs = list(sc.objects[kind.name])
             if kind.name == "csg":
                 objs = list(self.csg_order)
             else:
@@ -493,21 +534,13 @@ class _Writer:
     def flags(self, obj: object) -> int:
         return OBJ_OPERAND if id(obj) in self.operand_ids else 0
 
-    def leaf_material(self, obj: Sphere | Plane | Box | Cylinder) -> Material:
+    def leaf_material(self, obj: Any) -> Material:
         return self.leaf_mat.get(id(obj), obj.material)
 
     def bound(self, kind: str, obj: object) -> Bound:
         """A bounding sphere (scene space) of a csg operand, None if unbounded."""
-        k = self.k
-        if isinstance(obj, Sphere):
-            return (_scale(obj.center, k), obj.radius * k)
-        if isinstance(obj, Box):
-            return (_scale(obj.center, k), _norm(obj.size) * k / 2)
-        if isinstance(obj, Cylinder):
-            mid = _scale((obj.a[0] + obj.b[0], obj.a[1] + obj.b[1], obj.a[2] + obj.b[2]), k / 2)
-            return (mid, (_norm(_sub(obj.b, obj.a)) / 2 + obj.radius) * k)
-        if isinstance(obj, Plane):
-            return None
+        if kind != "csg":
+            return _BOUND[kind](obj, self.k)
         assert isinstance(obj, Csg)
         a = self.bound(*self.by_name[obj.a])
         b = self.bound(*self.by_name[obj.b])
@@ -546,9 +579,9 @@ class _Writer:
             "light": [self.light(i) for i in range(len(sc.lights))],
         }
         # Objects first: they fill self.materials; MATERIAL still goes in tag order.
-        for kind in OBJECT_KINDS:
-            write = getattr(self, kind.name)
-            recs[kind.name] = [write(o) for o in self.ordered[kind.name]]
+        for kind in KINDS:
+            write = _RECORD[kind.name]
+            recs[kind.name] = [write(self, o) for o in self.ordered[kind.name]]
         recs["material"] = self.materials
         body = bytearray()
         for sec in SECTIONS:
@@ -564,15 +597,18 @@ class _Writer:
         return bytes(header + body)
 
 
+#: Each kind's record writer: the _Writer method named after it.
+_RECORD = {k.name: getattr(_Writer, k.name) for k in KINDS}
+
+
 def compile_scene(scene: Scene) -> Compiled:
     """Compile a validated scene; raises SceneError for what cannot be represented."""
     w = _Writer(scene)
     blob = w.build()
     r = scene.render
-    return Compiled(blob, w.s, len(scene.lights), len(w.materials), len(scene.spheres),
-                    len(scene.planes), len(scene.triangles), r.width, r.height,
-                    r.max_bounces, r.shadows, len(scene.boxes), len(scene.cylinders),
-                    len(scene.csgs), tuple(w.notes))
+    counts = {k.name: len(scene.objects[k.name]) for k in KINDS}
+    return Compiled(blob, w.s, len(scene.lights), len(w.materials), counts, r.width, r.height,
+                    r.max_bounces, r.shadows, tuple(w.notes))
 
 
 _C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -28,6 +28,7 @@ from . import __version__, commands
 from .blob import VERSION as BLOB_VERSION
 from .blob import Compiled
 from .errors import ScanrayError
+from .kinds import KINDS
 from .scene import BOARD_MAX, BOARD_SCENE_CAPACITY, KNOB, MAX_SIZE, SAMPLES, Scene
 
 PROG = "scanray"
@@ -51,21 +52,17 @@ Exit status: 0 ok, 2 bad scene or arguments (no output file is written),
 """
 
 
-def _plural(n: int, word: str, words: str | None = None) -> str:
-    return f"{n} {word if n == 1 else (words or word + 's')}"
+def _plural(n: int, word: str, words: str) -> str:
+    return f"{n} {word if n == 1 else words}"
 
 
 def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
     """The `check` report for a compiled scene."""
     shadows = "on" if c.shadows else "off"
     scale = 2.0 ** c.scale_log2
-    objects = (f"{_plural(c.n_spheres, 'sphere')}, {_plural(c.n_planes, 'plane')}, "
-               f"{_plural(c.n_triangles, 'triangle')}")
+    objects = ", ".join(_plural(c.counts[k.name], k.noun, k.nouns) for k in KINDS)
     image = f"{c.width} x {c.height}, max_bounces {c.max_bounces}, shadows {shadows}"
     if scene is not None:
-        objects += (f", {_plural(len(scene.boxes), 'box', 'boxes')}, "
-                    f"{_plural(len(scene.cylinders), 'cylinder')}, "
-                    f"{_plural(len(scene.csgs), 'csg node')}")
         r = scene.render
         image += f", samples {r.samples}, dither {'on' if r.dither else 'off'}"
     return "\n".join([
@@ -89,11 +86,8 @@ def _notes(c: Compiled, scene: Scene | None) -> list[str]:
 def board_notes(c: Compiled, scene: Scene | None = None) -> list[str]:
     """Where a scene is over a default board's limits (the simulator renders
     it; such a board refuses the upload)."""
-    counts = {"lights": c.n_lights, "materials": c.n_materials, "spheres": c.n_spheres,
-              "planes": c.n_planes, "triangles": c.n_triangles}
-    if scene is not None:
-        counts |= {"boxes": len(scene.boxes), "cylinders": len(scene.cylinders),
-                   "csg_nodes": len(scene.csgs)}
+    counts = {"lights": c.n_lights, "materials": c.n_materials,
+              **{k.limit_key: c.counts[k.name] for k in KINDS}}
     out = [f"{n} {kind.replace('_', ' ')}: more than a board built with the defaults takes "
            f"({BOARD_MAX[kind]}, {KNOB[kind]} in firmware/core/sr_config.h); the simulator "
            f"renders it" for kind, n in counts.items() if n > BOARD_MAX[kind]]

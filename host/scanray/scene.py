@@ -28,30 +28,26 @@ from pathlib import Path
 from typing import Any
 
 from .errors import SceneError
+from .kinds import BY_PLURAL, KIND, KINDS, article, is_operand, operand_text
 
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]  # sRGB-encoded, each 0..1
 
-# Object limits: what the simulator's core accepts (sim/sim_config.h), the
-# most a scene may hold; and what a board built with the defaults of
-# firmware/core/sr_config.h accepts (`check` notes a scene over those). A
-# test checks both sets against the headers.
+# Limits: what the simulator's core accepts (sim/sim_config.h), the most a
+# scene may hold; and what a board built with the defaults of
+# firmware/core/sr_config.h accepts (`check` notes a scene over those). Each
+# object kind's pair is in its row of KINDS. A test checks both sets
+# against the headers.
 MAX_LIGHTS = 32
 MAX_MATERIALS = 1024
-MAX_SPHERES = 1024
-MAX_PLANES = 64
-MAX_TRIANGLES = 4096
-MAX_BOXES = 1024
-MAX_CYLINDERS = 1024
-MAX_CSG_NODES = 256
 MAX_CSG_LEAVES = 16  # solids and planes in one csg tree
-BOARD_MAX = {"lights": 8, "materials": 64, "spheres": 64, "planes": 16, "triangles": 128,
-             "boxes": 16, "cylinders": 16, "csg_nodes": 16, "csg_leaves": 8}
+SIM_MAX = {"lights": MAX_LIGHTS, "materials": MAX_MATERIALS,
+           **{k.limit_key: k.limit for k in KINDS}, "csg_leaves": MAX_CSG_LEAVES}
+BOARD_MAX = {"lights": 8, "materials": 64, **{k.limit_key: k.board for k in KINDS},
+             "csg_leaves": 8}
 #: the sr_config.h knob behind each BOARD_MAX entry (and sim_config.h's)
-KNOB = {"lights": "SR_MAX_LIGHTS", "materials": "SR_MAX_MATERIALS", "spheres": "SR_MAX_SPHERES",
-        "planes": "SR_MAX_PLANES", "triangles": "SR_MAX_TRIANGLES", "boxes": "SR_MAX_BOXES",
-        "cylinders": "SR_MAX_CYLINDERS", "csg_nodes": "SR_MAX_CSG_NODES",
-        "csg_leaves": "SR_MAX_CSG_LEAVES"}
+KNOB = {"lights": "SR_MAX_LIGHTS", "materials": "SR_MAX_MATERIALS",
+        **{k.limit_key: k.knob for k in KINDS}, "csg_leaves": "SR_MAX_CSG_LEAVES"}
 #: scene bytes a board built with the defaults holds (SR_APP_SCENE_CAPACITY in
 #: firmware/app/sr_app.h); `check` notes a blob over it
 BOARD_SCENE_CAPACITY = 16384
@@ -208,26 +204,33 @@ class Csg:
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene. Each object kind's objects, in file order, are
+    `objects[kind name]`, also read as the kind's plural (`scene.spheres`)."""
+
     source: str  # the file name, as given, for messages
     render: Render
     camera: Camera
     background: Background
     lights: tuple[Light, ...]
     materials: dict[str, Material]  # the named [[material]] tables
-    spheres: tuple[Sphere, ...]
-    planes: tuple[Plane, ...]
-    triangles: tuple[Triangle, ...]
-    boxes: tuple[Box, ...] = ()
-    cylinders: tuple[Cylinder, ...] = ()
-    csgs: tuple[Csg, ...] = ()
+    objects: dict[str, tuple[Any, ...]]  # by kind name, every kind of KINDS
     #: remarks for `check` that do not stop the scene (e.g. a key with no effect)
     notes: tuple[str, ...] = ()
 
-    def objects_by_name(self) -> dict[str, Sphere | Plane | Triangle | Box | Cylinder | Csg]:
+    def __getattr__(self, attr: str) -> tuple[Any, ...]:
+        kind = BY_PLURAL.get(attr)
+        if kind is None:
+            raise AttributeError(f"'Scene' object has no attribute '{attr}'")
+        return self.objects[kind.name]
+
+    @property
+    def csgs(self) -> tuple[Csg, ...]:
+        return self.objects["csg"]
+
+    def objects_by_name(self) -> dict[str, Any]:
         """Every named object and csg node by its name (one namespace)."""
-        out: dict[str, Sphere | Plane | Triangle | Box | Cylinder | Csg] = {}
-        for group in (self.spheres, self.planes, self.triangles, self.boxes, self.cylinders,
-                      self.csgs):
+        out: dict[str, Any] = {}
+        for group in self.objects.values():
             for o in group:
                 if o.name is not None:
                     out[o.name] = o
@@ -416,33 +419,20 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "background": ("color", "horizon", "zenith"),
     "light": ("position", "color", "intensity"),
     "material": ("name", *MATERIAL_KEYS),
-    "sphere": ("center", "radius", *_OBJ),
-    "plane": ("normal", "offset", "point", *_OBJ),
-    "triangle": ("vertices", "double_sided", *_OBJ),
-    "box": ("center", "size", "rotate", *_OBJ),
-    "cylinder": ("from", "to", "radius", *_OBJ),
-    "csg": ("op", "a", "b", *_OBJ),
+    **{k.name: (*k.keys, *_OBJ) for k in KINDS},
 }
 #: The required keys of each section (the scene itself requires [camera]).
 REQUIRED_KEYS: dict[str, tuple[str, ...]] = {
     "camera": ("position", "look_at"),
     "light": ("position",),
     "material": ("name",),
-    "sphere": ("center", "radius"),
-    "plane": ("normal",),
-    "triangle": ("vertices",),
-    "box": ("center", "size"),
-    "cylinder": ("from", "to", "radius"),
-    "csg": ("op", "a", "b"),
+    **{k.name: k.required for k in KINDS},
 }
 #: Sections that are arrays of tables ([[light]]); the others are single tables.
-ARRAY_SECTIONS = ("light", "material", "sphere", "plane", "triangle", "box", "cylinder", "csg")
+ARRAY_SECTIONS = ("light", "material", *KIND)
 _TOP_KEYS = tuple(SECTION_KEYS)
 #: The most of each array section a scene may hold (the simulator's limits).
-SECTION_LIMIT = {"light": ("lights", MAX_LIGHTS), "sphere": ("spheres", MAX_SPHERES),
-                 "plane": ("planes", MAX_PLANES), "triangle": ("triangles", MAX_TRIANGLES),
-                 "box": ("boxes", MAX_BOXES), "cylinder": ("cylinders", MAX_CYLINDERS),
-                 "csg": ("csg_nodes", MAX_CSG_NODES)}
+SECTION_LIMIT = {"light": ("lights", MAX_LIGHTS), **{k.name: (k.limit_key, k.limit) for k in KINDS}}
 
 
 def limit_text(kind: str, limit: int) -> str:
@@ -824,10 +814,9 @@ class _Validator:
                     more = f" (did you mean '{hint[0]}'?)" if hint else \
                         " (give the object a `name = ...` to use it here)"
                     raise self.err(p, f"unknown object name '{n}'{more}")
-                if kinds[n] == "triangle":
-                    raise self.err(p, f"'{n}' is a triangle ({self.names[n]}); a csg operand "
-                                   f"must be a solid (sphere, box, cylinder), a plane or a csg "
-                                   f"node")
+                if not is_operand(KIND[kinds[n]]):
+                    raise self.err(p, f"'{n}' is {article(kinds[n])} ({self.names[n]}); a csg "
+                                   f"operand must be {operand_text()}")
                 if n == c.name:
                     raise self.err(p, f"cycle: csg node '{n}' uses itself")
                 if n in user:
@@ -902,23 +891,22 @@ class _Validator:
             return items
 
         lights = tuple(self.light(x, f"light[{i}]") for i, x in enumerate(objects("light")))
-        spheres = tuple(self.sphere(x, f"sphere[{i}]", named)
-                        for i, x in enumerate(objects("sphere")))
-        planes = tuple(self.plane(x, f"plane[{i}]", named)
-                       for i, x in enumerate(objects("plane")))
-        triangles = tuple(self.triangle(x, f"triangle[{i}]", named)
-                          for i, x in enumerate(objects("triangle")))
-        boxes = tuple(self.box(x, f"box[{i}]", named) for i, x in enumerate(objects("box")))
-        cylinders = tuple(self.cylinder(x, f"cylinder[{i}]", named)
-                          for i, x in enumerate(objects("cylinder")))
-        csgs = tuple(self.csg(x, f"csg[{i}]", named) for i, x in enumerate(objects("csg")))
+        objs: dict[str, tuple[Any, ...]] = {}
+        for kind in KINDS:
+            read = _READ[kind.name]
+            objs[kind.name] = tuple(read(self, x, f"{kind.name}[{i}]", named)
+                                    for i, x in enumerate(objects(kind.name)))
         kinds = {n: p.split("[", 1)[0] for n, p in self.names.items()}
-        self.check_csg(csgs, kinds)
+        self.check_csg(objs["csg"], kinds)
         if not lights:
             self.note("light", "the scene has no lights: only ambient light and the "
                       "background show")
-        return Scene(self.source, render, camera, background, lights, named, spheres, planes,
-                     triangles, boxes, cylinders, csgs, tuple(self.notes))
+        return Scene(self.source, render, camera, background, lights, named, objs,
+                     tuple(self.notes))
+
+
+#: Each kind's reader: the _Validator method named after it.
+_READ = {k.name: getattr(_Validator, k.name) for k in KINDS}
 
 
 def validate(raw: dict[str, Any], source: str) -> Scene:
