@@ -3,13 +3,12 @@
 Steps, all in double precision until the last one:
 
 1. Scale. Collect every finite coordinate (camera position and look_at,
-   lights, sphere centres and centre +- radius, triangle vertices, plane
-   offsets k after normalising the normal, box centres +- half their
-   diagonal, cylinder ends +- radius) and pick the integer scale_log2
-   that is the largest with max|coordinate| * 2^scale_log2 <= 16 (0 when all
-   are 0). Multiplying by a power of two is exact, so a scene in millimetres
-   and the same scene in metres x 1024 give the same blob except for
-   scale_log2. Every length (bias, radius, checker_size) scales the same way.
+   lights, and each object's extent: its kind's `_coords_<name>`) and pick
+   the integer scale_log2 that is the largest with max|coordinate| *
+   2^scale_log2 <= 16 (0 when all are 0). Multiplying by a power of two is
+   exact, so a scene in millimetres and the same scene in metres x 1024
+   give the same blob except for scale_log2. Every length (bias, radius,
+   checker_size) scales the same way.
 2. Decode colours: sRGB-encoded c becomes c^2 (gamma 2.0); a light stores
    decoded colour x intensity.
 3. Resolve materials: each object's resolved material becomes one MATERIAL
@@ -19,13 +18,9 @@ Steps, all in double precision until the last one:
    it that sets one, else its own. Unused named materials are not emitted.
 4. Lay out csg trees: nodes in post-order, tree by tree (roots in file
    order), each operand flagged and placed after its kind's drawn objects.
-   Precompute: unit plane normals and k, triangle normal, k and edge normals
-   (from the quantised vertices, so the blob is self-consistent), triangle
-   bounding spheres (centroid, max distance to a quantised vertex, rounded
-   up by 2 LSB), box axes (the columns of Rz Ry Rx) and half sizes,
-   cylinder axes and lengths, bounding spheres of boxes, cylinders and csg
-   trees (radius 0: unbounded, a half-space in a union), the camera basis f,
-   r, u (Q2.30, in double from the user's values) and tan(fov/2) (Q4.28).
+   Precompute what each kind's record holds (its `_Writer.<name>` says
+   what), the camera basis f, r, u (Q2.30, in double from the user's
+   values) and tan(fov/2) (Q4.28).
 5. Quantise: Q16.16 (`fx`) and Q2.30 (`unit`) by rounding to nearest, ties
    away from zero (so mirror-symmetric scenes stay symmetric). Values that
    cannot be represented within the ranges of SCENE_BLOB.md are refused with
@@ -223,26 +218,31 @@ Coords = list[tuple[float, str]]  # coordinates with the key path each comes fro
 
 
 def _coords_sphere(s: Sphere) -> Coords:
+    """Centre +- radius."""
     return [(abs(c) + s.radius, f"{s.path}.center" if abs(c) >= s.radius
              else f"{s.path}.radius") for c in s.center]
 
 
 def _coords_plane(p: Plane) -> Coords:
+    """The offset k after normalising the normal."""
     where = f"{p.path}.point" if p.point is not None else f"{p.path}.offset"
     return [(plane_k(p.normal, p.offset, p.point), where)]
 
 
 def _coords_triangle(t: Triangle) -> Coords:
+    """The vertices."""
     return [(c, f"{t.path}.vertices[{i}]") for i, v in enumerate(t.vertices) for c in v]
 
 
 def _coords_box(b: Box) -> Coords:
+    """Centre +- half the diagonal."""
     half = _norm(b.size) / 2
     return [(abs(c) + half, f"{b.path}.center" if abs(c) >= half else f"{b.path}.size")
             for c in b.center]
 
 
 def _coords_cylinder(cy: Cylinder) -> Coords:
+    """Both ends +- radius."""
     return [(abs(c) + cy.radius, f"{cy.path}.{key}")
             for key, end in (("from", cy.a), ("to", cy.b)) for c in end]
 
@@ -421,12 +421,14 @@ class _Writer:
         return struct.pack("<3iiHH", *self.pos(sp.center), r, m, self.flags(sp))
 
     def plane(self, p: Plane) -> bytes:
+        """The unit normal and k."""
         n = _normalize(p.normal)
         k = plane_k(p.normal, p.offset, p.point) * self.k
         m = self.material(self.leaf_material(p), p.path)
         return struct.pack("<3iiHH", *(unit(x) for x in n), fx(k), m, self.flags(p))
 
     def box(self, b: Box) -> bytes:
+        """The axes (the columns of Rz Ry Rx), half sizes and a bounding sphere."""
         h = [fx(c * self.k / 2) for c in b.size]
         if min(h) < 1:
             raise self.err(f"{b.path}.size", f"out of range: size {list(b.size)} is below one "
@@ -439,6 +441,7 @@ class _Writer:
                            *(unit(x) for e in axes for x in e), *h, brad, m, self.flags(b))
 
     def cylinder(self, c: Cylinder) -> bytes:
+        """The unit axis, length and a bounding sphere."""
         a = self.pos(c.a)
         axis = _sub(c.b, c.a)
         w = _normalize(axis)
@@ -458,6 +461,9 @@ class _Writer:
         return struct.pack("<3i3iii3iiHH", *a, *wq, h, r, *bc, brad, m, self.flags(c))
 
     def triangle(self, t: object) -> bytes:
+        """Normal, k and edge normals from the quantised vertices (so the blob
+        is self-consistent), and a bounding sphere: the centroid and the
+        largest distance to a quantised vertex, rounded up by 2 LSB."""
         assert isinstance(t, Triangle)
         raw = [self.pos(v) for v in t.vertices]
         v = [tuple(c / FX_ONE for c in r) for r in raw]
@@ -553,6 +559,8 @@ class _Writer:
         return a
 
     def csg(self, node: object) -> bytes:
+        """The operands' tags and indices and the tree's bounding sphere
+        (radius 0: unbounded, a half-space in a union)."""
         assert isinstance(node, Csg)
         ops = []
         for operand in (node.a, node.b):
