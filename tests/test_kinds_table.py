@@ -10,7 +10,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 from scanray import blob, kinds, scene
+from scanray.errors import SceneError
 
 ROOT = Path(__file__).resolve().parent.parent
 HEADER = ROOT / "firmware" / "core" / "sr_kinds.h"
@@ -91,3 +94,17 @@ def test_object_kinds_are_scene_attributes() -> None:
     for k in kinds.KINDS:
         assert getattr(s, k.plural) is s.objects[k.name], k
     assert len(s.spheres) == 1 and s.csgs == ()
+
+
+def test_csg_operand_rule_follows_the_leaf_column() -> None:
+    assert [k.name for k in kinds.KINDS if kinds.is_operand(k)] == \
+        [k.name for k in kinds.KINDS if k.leaf or k.name == "csg"]
+    text = ("[camera]\nposition = [0, 1, -5]\nlook_at = [0, 1, 0]\n"
+            "[[sphere]]\ncenter = [0, 1, 0]\nradius = 1\nname = \"ball\"\n"
+            "[[triangle]]\nvertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]\nname = \"tri\"\n"
+            "[[csg]]\nop = \"union\"\na = \"ball\"\nb = \"tri\"\n")
+    with pytest.raises(SceneError) as e:
+        scene.load_text(text, "s.toml")
+    assert str(e.value) == ("s.toml: csg[0].b: 'tri' is a triangle (triangle[0]); a csg "
+                            "operand must be a solid (sphere, box, cylinder), a plane or a "
+                            "csg node")
