@@ -284,9 +284,6 @@ def test_pointers_outside_the_core_exist() -> None:
     assert not bad, "named files that do not exist:\n" + "\n".join(bad)
 
 
-@pytest.mark.xfail(strict=True, reason="the core's comments still name missing files "
-                   "(tests/c/test_config.c, test_blob_format.py, DESIGN.md, ...); "
-                   "remove this mark when they are fixed")
 def test_pointers_in_the_core_exist() -> None:
     bad = missing("core")
     assert not bad, "named files that do not exist:\n" + "\n".join(bad)
@@ -297,8 +294,6 @@ def test_functions_named_outside_the_core_exist() -> None:
     assert not bad, "named functions that do not exist:\n" + "\n".join(bad)
 
 
-@pytest.mark.xfail(strict=True, reason="sr_render.h names sr_render_line(); remove this "
-                   "mark when it is fixed")
 def test_functions_named_in_the_core_exist() -> None:
     bad = missing_functions("core")
     assert not bad, "named functions that do not exist:\n" + "\n".join(bad)

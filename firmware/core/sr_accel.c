@@ -1,37 +1,20 @@
 /*
- * sr_accel.c - per-frame and per-line acceleration data (move-only commit).
+ * sr_accel.c - the acceleration seam's per-frame and per-row data: the
+ * shadow and camera cone table, the plane sides of the lights, and each
+ * row's cull list of the objects a primary ray of that row can hit. Each
+ * test here only rules out what cannot change a result; the arguments are
+ * in docs/numerics.md ("Shadow cones", "Camera cones", "Plane sides",
+ * "Scanline culling"), and the culling tests compare every image with
+ * culling off.
  */
 #include "sr_accel.h"
 
-/* Shadow cones. A shadow ray from hit point p towards light L starts at
- * p' = p + bias n (n a facing normal: each component of a Q2.30 vector is
- * below 2, so |n| < 4) and runs along l ~ (L - p)/|L - p| for |L - p|:
- * it is the segment p..L moved by less than 4 bias. The occlusion tests of
- * an object whose bound is the ball (c, rho) report a hit only for a ray
- * that comes within SR_CULL_MARGIN of that ball (the margin's argument
- * above holds for any ray of the scene's range, and covers the few LSB by
- * which the fixed-point ray leaves the exact segment), so only when the
- * segment p..L meets the ball (c, R), R = rho + 4 bias + SR_CULL_MARGIN.
- * With D = |L - c| > R and u = (L - c)/D, a point of p..L within R of c
- * means the ray from L towards p passes within R of c on its forward side,
- * so the angle between l and u has cosine l.u >= cos theta = sqrt(1 -
- * R^2/D^2). Contrapositive: l.u < cos theta proves that the object cannot
- * shadow p, for any p, and its tests are skipped.
- * In Q2.14: u is the Q2.30 unit vector (within 3 LSB of exact) rounded
- * (1/2 LSB); l is the ray's Q2.30 direction >> 16 (floor: within 1 LSB,
- * and within 3 2^-30 of exact); their dot g (Q4.28, |g| < 2^29 by
- * Cauchy-Schwarz, as |l|, |u| < 1 + 2^-12) is then within 2.6 x 2^-14 of
- * l.u. cos theta = floor(sqrt(D^2 - R^2)) / D, with D > R >= 1/4 and the
- * length D within 1 LSB + 2^-28 relative, is within 3 x 2^-14 of exact.
- * The table keeps cos - 8 LSB, so g < cos 2^14 implies l.u < cos theta.
- * Planes have no entry (unbounded); an unbounded csg root has INT16_MIN
- * (always tested: g > -2^29), a csg operand INT16_MAX (never: g < 2^29).
- * tests/test_shadow_cones.py renders 670 random scenes (and 48 with
- * lights at bounds and planes) with culling on and off and compares every
- * pixel. */
+/* Shadow cones: for each light and bounded object, a Q2.14 axis and
+ * cosine such that a shadow ray whose direction fails the test cannot meet
+ * the object (docs/numerics.md, "Shadow cones"). An unbounded csg root is
+ * always tested (CONE_ALWAYS); a csg operand, never drawn by itself, never
+ * (CONE_NEVER). */
 #define CONE_ALWAYS INT16_MIN
-/* A csg node that is not a root (bound -1) is no object of its own: its
- * hit test returns -1 and it transmits 1, so its entry is never passed. */
 #define CONE_NEVER INT16_MAX
 
 /* The cone entry of an object with bound (c, rho) for light position lp. */
@@ -126,20 +109,9 @@ SR_COLD static void setup_cones(sr_render_t *rc)
     }
 }
 
-/* Plane sides. The occlusion test of a plane (sr_geom_occludes_plane)
- * reports a hit exactly when num = k - o.n (o the shadow ray's origin) is
- * not 0 and F = num 2^30 - dist dn (dn = d.n; Q18.46, exact integers) has
- * the other sign: F < 0 < num means dist dn > num 2^30 > 0, i.e. dn has
- * num's sign and t = num/dn < dist; num < 0 < F likewise; num and F of one
- * sign mean dn has the other sign or t >= dist. F does not depend on the
- * point much: F/2^46 = k - L.n - (o - p).n + err, where L is the light, p
- * the shaded point, |o - p| < 4 bias + 2^-15 (see the cones above), and
- * err gathers num's floor (< 2^-16), dn's floor and d's 3 LSB per
- * component over |L - p| < 2^14 (shadows start only at near points,
- * within +-8192: < 2^-13), and dist's 1 LSB + 2^-28 relative (< 2^-13.5):
- * |err| < 2^-11.5. So when s = k - L.n (floor, < 2^-16 off) exceeds 4 bias
- * + 2^-8 in size, F has the sign of s for every shaded point, and the
- * test is: num < 0 when s > 0, num > 0 when s < 0 - one dot product. */
+/* Plane sides: a light clearly off a plane (beyond SR_SIDE_MARGIN) decides
+ * a shadow ray's crossing by the sign of k - o.n alone (docs/numerics.md,
+ * "Plane sides"). */
 SR_COLD static void setup_sides(sr_render_t *rc)
 {
     const sr_scene_t *s = rc->scene;
@@ -165,11 +137,9 @@ SR_COLD static void setup_sides(sr_render_t *rc)
 
 /* ---- scanlines -------------------------------------------------------- */
 
-/* Which objects can a primary ray of row y hit? The row's rays lie in the
- * plane through the eye with normal N = H u - b t f (b = H - 2y - 1); an
- * object whose bounding sphere (c, rho) is farther than rho from it cannot
- * be hit: keep it when ((c-o).u - sigma (c-o).f)^2 <= rho'^2 (1 + sigma^2),
- * sigma = b t / H, rho' = rho + SR_CULL_MARGIN. Planes are always kept. */
+/* Which objects can a primary ray of row y hit? Those whose bounding
+ * sphere, grown by SR_CULL_MARGIN, meets the plane of the row's rays
+ * (docs/numerics.md, "Scanline culling"). Planes are always kept. */
 static int cull_keep(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho, sr_fx_t sigma,
                      int64_t one_sigma2)
 {
@@ -195,12 +165,8 @@ static sr_fx_t row_sigma(const sr_render_t *rc, int32_t yy)
     return (sr_fx_t)((b * rc->scene->camera.tan_half_fov / hh) >> 12);
 }
 
-/* With n x n samples a pixel row's rays lie between the planes of its
- * first and last sub-row (sigma_lo >= sigma_hi). A bounding sphere that
- * meets a ray of the band is within rho of one of those planes or has its
- * centre between them (e changes sign): the distance to a wedge of planes
- * through the eye is at least the distance to its nearer face. One sub-row
- * (n = 1) is exactly the single-plane test. */
+/* cull_keep() for the band of a pixel row's n sub-rows (sigma of the first
+ * s0 >= last s1): kept when near either face or between them. */
 static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho,
                           sr_fx_t s0, int64_t q0, sr_fx_t s1, int64_t q1)
 {
@@ -222,11 +188,9 @@ static int cull_keep_band(const sr_render_t *rc, const sr_vec3_t *c, sr_fx_t rho
     return (e0 <= 0) != (e1 <= 0);
 }
 
-/* 1 when one-sided triangle t turns its back to the camera (k - c.n >= 0
- * for the camera position c): a primary ray meets it only travelling
- * against its normal (dn < 0), and then the plane's t > 0 needs num = k -
- * o.n < 0 of the same sign; o = c is the same for every primary ray and
- * num is computed as here, so no primary ray can meet it. */
+/* 1 when one-sided triangle t turns its back to the camera, so that no
+ * primary ray can meet it (the plane test's numerator has the wrong sign
+ * for every ray from the camera). */
 static int back_to_camera(const sr_scene_t *s, const sr_triangle_t *t)
 {
     return !(t->flags & SR_TRI_DOUBLE_SIDED) &&
@@ -277,9 +241,7 @@ static uint16_t cull_triangles(sr_render_t *rc, uint16_t n, sr_fx_t s0, int64_t 
 
 /* Fills the cull list for row y. Out of line: its frame is not on the
  * stack while trace runs. */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
+SR_NOINLINE
 void sr_accel_begin_line(sr_render_t *rc, uint16_t y)
 {
     const sr_scene_t *s = rc->scene;

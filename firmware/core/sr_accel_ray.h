@@ -1,5 +1,12 @@
 /*
- * sr_accel_ray.h - the per-ray loops (move-only commit).
+ * sr_accel_ray.h - the per-ray loops of the acceleration seam: a ray's
+ * nearest hit (primary rays over the row's cull list, secondary rays over
+ * every object) and a shadow ray's occlusion or transmittance, skipping
+ * what the cones, sides and clusters rule out.
+ *
+ * Included by sr_trace.c alone: the loops are static functions of the
+ * trace's translation unit, so the compiler inlines them into it as when
+ * they were one file (the hot path is one call deep).
  */
 #ifndef SR_ACCEL_RAY_H
 #define SR_ACCEL_RAY_H
@@ -27,8 +34,6 @@
             best->index = (i);                                              \
         }                                                                   \
     } while (0)
-
-
 
 /* Secondary rays skip a sphere behind their origin along an axis
  * (sr_geom_behind_sphere) before its test. */
@@ -140,11 +145,8 @@ static inline int cone_next_miss(const int16_t **e, int32_t lx, int32_t ly, int3
 
 /* The first entry from e on (before end) whose cone the ray (direction
  * l >> 16) may cross, or end: occluded() scans a light's whole row in this
- * tight loop, which keeps l in registers (tested object by object inside
- * the kinds' loops, an entry cost 20 instructions on Cortex-M3; here 11). */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
+ * tight loop, which keeps l in registers. */
+SR_NOINLINE
 static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx, int32_t ly,
                                 int32_t lz)
 {
@@ -158,41 +160,20 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * (for triangles, per cluster). */
 #define CONE_SKIP(NAME) (CONE_KIND(NAME) && cone != NULL && cone_next_miss(&cone, lx, ly, lz))
 
-/* Where products are formed in software (Cortex-M0), side_skip takes the
- * sign of num = k - o.n from 16-bit halves when it is clear: with a_i =
- * o_i >> 8 for |o_i| <= 2^23 (o_i = a_i 2^8 + r_i, 0 <= r_i < 2^8) and
- * n_i = b_i 2^15 + q_i (0 <= q_i < 2^15), o_i n_i - a_i b_i 2^23 = a_i
- * 2^8 q_i + r_i n_i, whose sum is below 2^15 (3 2^23 + 3 2^8) + 2^8 sqrt
- * 3 (1 + 2^-20) 2^30 < 2^40.3 (Q18.46): so g = sum a_i b_i
- * (sr_dot_halves; within int32, as |o.n| < 2^23.8 2^30) gives g >> 7
- * within 2^10.3 + 1 of o.n's floor in Q16.16, and k - (g >> 7) beyond
- * +-2^11 has num's sign. Otherwise (and for an origin beyond +-128) the
- * exact dot product decides: the same answer either way (tests/c/test_fx.c
- * checks the bound and the sign near the edge; tests/test_split_products.py
- * compares the builds). a: the origin's a_i for the ray (side_halves), or
- * NULL. */
+/* side_skip() may take num = k - o.n's sign from the origin's 16-bit
+ * halves (sr_halves_of_point) where it is clearly away from 0
+ * (docs/numerics.md, "Side sign from 16-bit halves"). */
 #define SIDE_NEAR ((sr_fx_t)1 << 11)
 static inline const int32_t *side_halves(const ray_t *ray, int32_t *a)
 {
     return sr_halves_of_point(&ray->o, a);
 }
 
-/* Triangle sides. The loader marks, for each of the first 8 lights, the
- * triangles whose plane the light lies clearly off (by more than
- * SR_SIDE_MARGIN, the margin of the plane sides below) and on which side. The plane
- * part of a triangle's hit test (sr_geom_hit_triangle: num = k - o.n and
- * dn = d.n nonzero, of one sign, and t < dist by the same multiply-compare
- * as a plane's occlusion test) passes exactly when the plane sides' F has
- * the other sign from num, and F has the sign of s = k - L.n (the argument
- * at setup_sides); so a shadow ray towards such a light can meet the
- * triangle only when num < 0 for s > 0, num > 0 for s < 0. A one-sided
- * triangle is met only with dn < 0, so with num < 0: never when the light
- * is on its front (s < 0). 1 when the ray cannot meet t; sh: 2 l for
- * light l < 8 with culling on, else 16 (no bits). The clustered
- * triangles' loop (triangles_block) and visibility() use it; occluded()
- * does not for unclustered triangles (a scene of a few): there it
- * measured 10-170 instructions a pixel slower on M3 in scenes without
- * triangles. */
+/* Triangle sides: 1 when the shadow ray cannot meet t because of the side
+ * of t's plane its light lies on (docs/numerics.md, "Triangle sides").
+ * sh: 2 l for light l < 8 with culling on, else 16 (no bits); a: the
+ * origin's halves or NULL. occluded() leaves unclustered triangles to
+ * their own test (a scene of a few: cheaper without). */
 static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t sh,
                             const int32_t *a)
 {
@@ -227,12 +208,8 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
  * at 0 < t < dist) and of visibility() (*vis times the kt of each crossed,
  * 1 once *vis is 0), cluster by cluster: a cone miss (cone: the light's
  * entries for the clusters, or NULL) or a ball miss skips a cluster.
- * Out of line (and cone passed by value), so that the common loops keep
- * their registers (inlined, a triangle loop measured 40-190 instructions a
- * pixel more on Cortex-M3 in scenes without triangles). */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
+ * Out of line, so that the common loops keep their registers. */
+SR_NOINLINE
 static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist,
                            const int16_t *cone, int32_t lx, int32_t ly, int32_t lz, uint32_t sh,
                            sr_fx_t *vis)
@@ -295,8 +272,7 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
         }
     }
     /* The triangles first (which object blocks does not matter here), so
-     * that l is not live across the other loops (measured: 10-170
-     * instructions a pixel on Cortex-M3 in scenes without triangles). */
+     * that l is not live across the other loops. */
     if (CLUSTERED(s)) {
 #define SR_X_BEFORE(NAME, name, plural, ...)                                   \
         if (CONE_KIND(NAME) && SR_KIND_##NAME < SR_KIND_TRIANGLE) {            \

@@ -92,7 +92,7 @@ static int64_t best_split(const sr_triangle_t *t, const sr_cluster_t *c, int64_t
 /* The ball of run c: one triangle's own bound, or centred at the middle
  * of the box around the member bounds, with the radius that reaches the
  * far side of every member's bound (each distance within 1 LSB + 2^-28
- * relative: 2 LSB are added) plus SR_CLUSTER_MARGIN, which sr_render.c's
+ * relative: 2 LSB are added) plus SR_CLUSTER_MARGIN, which sr_accel.h's
  * argument needs (it covers the bound tests' rounding). */
 static void cluster_ball(const sr_triangle_t *t, sr_cluster_t *c)
 {

@@ -3,8 +3,9 @@
  *
  * Define SR_CONFIG to the name of a header (e.g. -DSR_CONFIG='"my_sr.h"') to
  * override any default below before it is read; every default is wrapped in
- * #ifndef so -D on the command line works too. tests/c/test_config.c proves
- * that each knob's spelling here is the one the code reads.
+ * #ifndef so -D on the command line works too. tests/test_config_knobs.py
+ * (with tests/c/knob_probe.c) proves that each knob's spelling here is the
+ * one the code reads.
  */
 #ifndef SR_CONFIG_H
 #define SR_CONFIG_H
@@ -57,7 +58,7 @@
  * renderer's context. Each light with a row of entries (one per bounded
  * object; triangles have one per cluster, at most 16, see sr_scene.h)
  * lets its shadow rays skip, by one dot product, every object whose bound
- * cannot lie between the point and the light (sr_render.c; the image is
+ * cannot lie between the point and the light (sr_accel.c; the image is
  * bit-identical either way, and with culling off). 32 entries: 4 lights
  * of a scene with 8 bounded objects, 2 lights of 16. */
 #ifndef SR_SHADOW_PAIRS
@@ -162,16 +163,16 @@ void sr_assert_fail(const char *file, int line);
 #define SR_ASSERT(c) do { } while (0)
 #endif
 
-/* Once-a-frame set-up (sr_render_begin and what it calls) is built for
- * size (GCC's cold attribute): it keeps the firmware within its flash
- * target and costs nothing a pixel. (Not the once-a-line cull list: GCC
- * takes a path that calls a cold function for a cold path, and render_row
- * calls build_active on every line; so marked, every scene measured
- * 5-14% slower.) */
+/* Compiler hints. SR_COLD: once-a-frame set-up, built for size (not the
+ * once-a-line cull list: a hot caller of a cold function is slowed).
+ * SR_NOINLINE: a function kept out of line so that its caller keeps its
+ * registers or its frame stays off the render path's stack. */
 #if defined(__GNUC__)
 #define SR_COLD __attribute__((cold))
+#define SR_NOINLINE __attribute__((noinline))
 #else
 #define SR_COLD
+#define SR_NOINLINE
 #endif
 
 #endif /* SR_CONFIG_H */

@@ -151,7 +151,7 @@ static inline int32_t sr_dot_unit(const sr_vec3_t *v, const sr_vec3_t *u)
 
 /* sum a_i (l_i >> 15) modulo 2^32, for a_i = n_i >> 15 of a Q2.30 vector
  * n and a unit l: n.l in Q2.30 within 2^17.4 LSB for |n| < 2 (the bound
- * and its use: ndl_of, sr_render.c). Three 32-bit multiplies where a
+ * and its use: ndl_of, sr_trace.c). Three 32-bit multiplies where a
  * 64-bit product is several (Cortex-M0). */
 static inline uint32_t sr_dot_halves(int32_t a0, int32_t a1, int32_t a2, const sr_vec3_t *l)
 {
@@ -199,11 +199,10 @@ void sr_unit_cross(sr_vec3_t *out, const sr_vec3_t *a, const sr_vec3_t *b);
 int32_t sr_clz32(uint32_t x);
 int32_t sr_clz64(uint64_t x);
 
-/* sr_fx_mul(a, b) for a >= 0 and 0 <= b <= 1 (Q16.16: b <= 2^16): the
- * colours, weights and transmittances of the shading. b = 1 gives a
- * (a 2^16 >> 16); below 1, b has 16 bits and, where products are formed
- * in software (SR_MUL_SPLIT), sr_mul16_shr takes two 16 x 16 products
- * for a full product's four and a call. The same number either way. */
+/* Shading products with a short factor: the same numbers as sr_fx_mul()
+ * and sr_mul_unit(), from two 16 x 16 products where those are formed in
+ * software (docs/numerics.md, "Split-multiply shading forms").
+ * sr_mul_frac(a, b): a >= 0, 0 <= b <= 1 (colours, weights, kt). */
 static inline sr_fx_t sr_mul_frac(sr_fx_t a, sr_fx_t b)
 {
 #if SR_MUL_SPLIT
@@ -213,9 +212,7 @@ static inline sr_fx_t sr_mul_frac(sr_fx_t a, sr_fx_t b)
 #endif
 }
 
-/* sr_fx_mul(a, b) for a >= 0 and a light's colour channel b >= 0 (times
- * its intensity: above 1 only for a light brighter than 1): mul_frac's
- * shorter products where b <= 1. */
+/* sr_mul_light(a, b): a >= 0 and a light's colour times intensity b >= 0. */
 static inline sr_fx_t sr_mul_light(sr_fx_t a, sr_fx_t b)
 {
 #if SR_MUL_SPLIT
@@ -226,10 +223,7 @@ static inline sr_fx_t sr_mul_light(sr_fx_t a, sr_fx_t b)
     return sr_fx_mul(a, b);
 }
 
-/* k u for a Q16.16 k >= 0 (the bias, kd, ks) and a Q2.30 u:
- * sr_mul_unit(k, u). A k below 1 (2^16) has 16 bits, and where products
- * are formed in software (SR_MUL_SPLIT) sr_mul16_unit takes two 16 x 16
- * products for it. */
+/* sr_mul_small(k, u): k u for a Q16.16 k >= 0 (bias, kd, ks), Q2.30 u. */
 static inline sr_fx_t sr_mul_small(sr_fx_t k, sr_unit_t u)
 {
 #if SR_MUL_SPLIT
@@ -243,8 +237,7 @@ static inline sr_fx_t sr_mul_small(sr_fx_t k, sr_unit_t u)
     return sr_mul_unit(k, u);
 }
 
-/* sr_mul_unit(k, u) for a Q16.16 k in [-1, 1] (a difference of colours)
- * and u >= 0: k u = |k| (-u) for k < 0, so mul_small's forms serve. */
+/* sr_mul_diff(k, u): k u for a Q16.16 k in [-1, 1] and u >= 0. */
 static inline sr_fx_t sr_mul_diff(sr_fx_t k, sr_unit_t u)
 {
 #if SR_MUL_SPLIT

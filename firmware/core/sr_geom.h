@@ -1,11 +1,11 @@
 /*
  * sr_geom.h - ray-object geometry: one set of functions per object kind of
- * sr_kinds.h, apart from the ray-tree walker (sr_render.c), so that each can
+ * sr_kinds.h, apart from the ray-tree walker (sr_trace.c), so that each can
  * be tested against double on its own (tests/c/test_geom.c).
  *
  * They are static inline: the renderer's intersection loops (generated from
- * the kind table) inline them as they did when the code lived in
- * sr_render.c, and a test includes this header to call them directly.
+ * the kind table, sr_accel_ray.h) inline them, and a test includes this
+ * header to call them directly.
  *
  * For every kind `name` (sr_<name>_t in sr_scene.h):
  *   sr_fx_t sr_geom_hit_<name>(s, o, ray, tmax, sf)
@@ -26,7 +26,7 @@
  * Solids and half-spaces (csg leaves) also have sr_geom_span_<name>(o, ray,
  * span): the interval along the whole line.
  *
- * Formats and ranges are those of sr_render.c's header: ray origins Q16.16
+ * Formats and ranges are those of docs/numerics.md, "Formats and ranges": ray origins Q16.16
  * within +-8192 (raw < 2^29), directions Q2.30 unit, t Q16.16; scene
  * objects within +-64 (SR_COORD_MAX). Each function says why nothing
  * overflows inside those ranges.
@@ -117,7 +117,7 @@ static inline void sr_geom_at(sr_vec3_t *p, const sr_ray_t *ray, sr_fx_t t)
  * the exact line within r + 1/4 of c then has t < -1/4 (or, for d.x = 0,
  * there is none), and the test below reports a hit only near such a
  * point: its d^2 is within 2^-10 units^2 of exact for |q| <= r (the cull
- * margin's argument, sr_render.c), so within r + 2^-5 of c, and its
+ * margin's argument, sr_accel.h), so within r + 2^-5 of c, and its
  * t = tca +- thc within a few 2^-14 of that point's. So the test would
  * miss: 1 then. */
 static inline int sr_geom_behind_sphere(const sr_sphere_t *s, const sr_ray_t *ray)
@@ -245,13 +245,8 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
 
 /* ---- plane ------------------------------------------------------------- */
 
-/* v.n for plane p's normal n, the same number as sr_dot_unit(v, &p->n):
- * when n is an axis (p->axis), the dot product is v_i 2^30 >> 30 = v_i, or
- * -v_i (modulo 2^32, as sr_dot_unit's conversion), so it is that
- * component, without the three products. Only where products are formed
- * in software (SR_MUL_SPLIT: Cortex-M0 saves about 70 instructions a dot
- * product); with a long multiply the dot product measured cheaper on
- * Cortex-M3 than the branch. */
+/* v.n for plane p's normal n, the same number as sr_dot_unit(v, &p->n)
+ * (docs/numerics.md, "Axis planes"). */
 static inline int32_t sr_geom_plane_dot(const sr_plane_t *p, const sr_vec3_t *v)
 {
     return sr_dot_unit_axis(v, &p->n, p->axis);

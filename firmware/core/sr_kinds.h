@@ -5,8 +5,9 @@
  * two X-macro tables below (the loader's record sizes and limits, the
  * scene's arrays, the renderer's intersection loops and cull list, the
  * arena size); nothing else spells them out again. The host compiler keeps
- * the same table in Python (host/scanray/blob.py, SECTIONS), and
- * tests/test_blob_format.py parses this file and holds the two equal.
+ * the same table in Python (host/scanray/kinds.py, KINDS, and blob.py,
+ * SECTIONS), and tests/test_kinds_table.py parses this file and holds the
+ * two equal.
  *
  * SR_SECTIONS(X): the sections that are not drawable objects,
  *   X(NAME, tag, record bytes, largest count)

@@ -1,5 +1,10 @@
 /*
- * sr_render.c - frame set-up and the row loop (move-only commit).
+ * sr_render.c - a frame and its rows: sr_render_begin() sets up the
+ * per-frame primary-ray constants and the acceleration seam's tables;
+ * each row then builds its cull list, steps a primary ray (or n x n
+ * samples) across the pixels by adding per-pixel constants, traces each
+ * (sr_trace.c) and encodes the row (sr_encode.h). Primary rays are built
+ * without division: docs/numerics.md, "Primary-ray construction".
  */
 #include <stddef.h>
 #include "sr_render.h"
@@ -19,12 +24,9 @@ static int32_t bit_length64(uint64_t v)
     return 64 - sr_clz64(v);
 }
 
-/* The per-frame primary-ray constants for n x n samples: the ray grid is
- * (n W) x (n H) and the direction of grid point (xx, yy), scaled by n H,
- * is  n H f + (2 xx + 1 - n W) t r + (n H - 2 yy - 1) t u  (the camera
- * formula at (x + (i + 1/2)/n, y + (j + 1/2)/n), times n H). Q18.46 for
- * n = 1; for n > 1 every constant is divided by 4 (exactly, for hf), which
- * keeps each component below ((W t + H t + H) n) 2^44 < 2^63. */
+/* The per-frame primary-ray constants tr, tu, hf (Q18.46, scaled) and the
+ * shift that brings a ray's 64-bit sum into int32, for n x n samples
+ * (docs/numerics.md, "Primary-ray construction"). */
 SR_COLD static void setup_primary(sr_render_t *rc)
 {
     const sr_scene_t *scene = rc->scene;
@@ -122,17 +124,14 @@ static sr_fx_t clamp01(sr_fx_t v)
 
 /* A primary ray's int32 direction component from its 64-bit sum v: v >>
  * shift, the high word when shift is 32 (the usual case, see
- * setup_primary; a variable 64-bit shift costs ~10 instructions on M3). */
+ * setup_primary: no variable 64-bit shift). */
 static inline int32_t dir_word(int64_t v, int32_t shift)
 {
     return shift == 32 ? (int32_t)(v >> 32) : (int32_t)(v >> shift);
 }
 
-/* sum / (k k) rounded, for k = 2, 3, 4 and 0 <= sum <= 16 2^16 (k k
- * clamped samples): x = sum + k k / 2 < 2^21, shifted for 4 and 16
- * samples; for 9, x times M = ceil(2^35 / 9) (9 M - 2^35 = 4 <=
- * 2^(35-21), so floor(x M / 2^35) = floor(x / 9) for every x < 2^21:
- * Granlund and Montgomery's bound). No divide: Cortex-M0 has none. */
+/* sum / (k k) rounded, for k = 2, 3, 4 and 0 <= sum <= 16 2^16, without a
+ * divide (docs/numerics.md, "Output arithmetic"). */
 static int32_t mean_of(int32_t sum, uint8_t k)
 {
     uint32_t x = (uint32_t)sum + (uint32_t)(k * k / 2);
@@ -148,9 +147,7 @@ static int32_t mean_of(int32_t sum, uint8_t k)
  * direction v + 2 i tr - 2 j tu (see setup_primary), stepped by adding.
  * Out of line, so that render_row's frame (on the stack with trace's on
  * every path) holds none of this. */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
+SR_NOINLINE
 static void pixel_aa(sr_render_t *rc, const int64_t *v, sr_vec3_t *col)
 {
     int32_t sum[3] = {0, 0, 0};
@@ -217,9 +214,9 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         v[0] += step[0];
         v[1] += step[1];
         v[2] += step[2];
-        r8 = encode8(col.x);
-        g8 = encode8(col.y);
-        b8 = encode8(col.z);
+        r8 = sr_enc8(col.x);
+        g8 = sr_enc8(col.y);
+        b8 = sr_enc8(col.z);
         if (rgb) {
             rgb[0] = r8;
             rgb[1] = g8;
@@ -228,7 +225,7 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
         } else if (rc->dither) {
             *px565++ = sr_rgb565_dither(r8, g8, b8, x, y);
         } else {
-            *px565++ = rgb565(r8, g8, b8);
+            *px565++ = sr_enc565(r8, g8, b8);
         }
     }
     return 0;

@@ -2,11 +2,12 @@
  * sr_render.h - the scanline renderer.
  *
  * sr_render_begin() prepares a frame (camera basis, per-frame constants);
- * sr_render_line() then renders any row y, in any order, into a caller's
- * buffer. There is no frame buffer; the context below is all the RAM the
- * renderer uses besides the scene and the line buffer (and its stack).
- * The image follows the Render spec of DESIGN.md; see sr_render.c for the
- * readings of the spec this implementation chose.
+ * sr_render_line_rgb888() or sr_render_line_rgb565() then renders any row
+ * y, in any order, into a caller's buffer. There is no frame buffer; the
+ * context below is all the RAM the renderer uses besides the scene and the
+ * line buffer (and its stack). The image follows docs/render-spec.md; its
+ * section "Readings this implementation chose" lists where the text left
+ * a choice.
  */
 #ifndef SR_RENDER_H
 #define SR_RENDER_H
@@ -46,7 +47,7 @@ typedef struct {
     uint8_t n;                /* samples per pixel along each axis: 1..4 */
     uint8_t last_kind;        /* the last kind (sr_kinds.h order) with a drawn
                                  object; a ray's loops stop after it */
-    int64_t tr[3];            /* t * r, Q18.46: primary-ray step, see sr_render.c */
+    int64_t tr[3];            /* t * r, Q18.46: primary-ray step (sr_render.c) */
     int64_t tu[3];            /* t * u, Q18.46 */
     int64_t hf[3];            /* H * f, Q18.46 */
     int32_t dir_shift;        /* right shift that brings a primary ray into int32 */
@@ -54,18 +55,18 @@ typedef struct {
      * triangles' run with a code and a count before each cluster's) */
     sr_obj_index_t active[SR_MAX_OBJECTS + 2 * SR_MAX_CLUSTERS];
     uint16_t n_active[SR_KIND_END - 1];
-    /* Shadow cones (see sr_render.c): for light l < cone_lights, entry
+    /* Shadow cones (sr_accel.c): for light l < cone_lights, entry
      * l * cone_stride + j is the j-th drawn bounded object in kind order
      * (for triangles: the j-th cluster): the unit vector from its ball to
      * the light and a cosine below which a shadow ray cannot meet it,
-     * Q2.14 (INT16_MIN: test). With SR_MUL_SPLIT, a row to spare after the
+     * Q2.14 (INT16_MIN: test). With SR_CAMERA_CONES, a row to spare after the
      * lights' holds the camera's (cone_camera). */
     int16_t cone[SR_SHADOW_PAIRS][4];
     uint16_t cone_stride;
     uint8_t cone_lights;
     uint8_t cone_camera;      /* 1: row cone_lights is the camera's (its cones
                                  hold the primary rays that can meet an object) */
-    /* Plane sides (see sr_render.c): bit i of plane_known[l] is set when
+    /* Plane sides (sr_accel.c): bit i of plane_known[l] is set when
      * light l (of the first 8) lies clearly off plane i (of the first 16),
      * on the side n.p < k when bit i of plane_below[l] is set too. */
     uint16_t plane_known[8], plane_below[8];

@@ -6,7 +6,7 @@
  * headers checking each against the bytes left before it touches a record,
  * checks counts against the SR_MAX_* limits and the arena size, and checks
  * every field of every record against the range the renderer's overflow
- * analysis relies on (sr_render.c). Records are decoded byte by byte
+ * analysis relies on (docs/numerics.md, "Formats and ranges"). Records are decoded byte by byte
  * (little-endian), so neither the blob's alignment nor the host's byte
  * order matters. All sizes are computed in uint32_t from 16-bit counts and
  * record sizes below 128 bytes, so no sum can wrap. The scene is built in a

@@ -126,18 +126,18 @@ typedef struct {
     uint8_t flags;
     uint16_t sides;          /* loader: for light l < 8, bit 2l: the light lies
                                 off the plane by more than SR_SIDE_MARGIN, bit
-                                2l + 1: on its front (n.L > k); see sr_render.c */
+                                2l + 1: on its front (n.L > k); see sr_accel_ray.h */
 } sr_triangle_t;
 
 /* How far off a plane a light must be for the renderer to decide a shadow
  * ray's crossing by the side the ray starts on (the argument is at
- * setup_sides in sr_render.c): 4 bias + 2^-8, Q16.16. */
+ * setup_sides in sr_accel.c): 4 bias + 2^-8, Q16.16. */
 #define SR_SIDE_MARGIN(bias) (4 * (bias) + SR_FX_ONE / 256)
 
 /* Triangle clusters: the loader splits the drawn triangles into at most
  * SR_MAX_CLUSTERS runs of consecutive ones (sr_scene.c says how), each
  * with a ball that holds the bounds of its triangles with a margin, so
- * that a ray that misses the ball skips the run (sr_render.c). */
+ * that a ray that misses the ball skips the run (sr_accel_ray.h). */
 #define SR_MAX_CLUSTERS 16
 #define SR_CLUSTER_MARGIN (SR_FX_ONE / 4) /* beyond every member's bound */
 typedef struct {

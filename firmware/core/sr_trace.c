@@ -1,56 +1,15 @@
 /*
- * sr_render.c - the scanline renderer: primary rays, hits, shading,
- * shadows, checker, background and bounces, per the Render spec in
- * DESIGN.md.
+ * sr_trace.c - the Render spec for one primary ray: nearest hit, surface,
+ * checker, local shading with shadows, background, and the ray tree of
+ * reflected and transmitted rays (docs/render-spec.md). Nothing here only
+ * makes it faster: culling and the loops over objects are behind the
+ * acceleration seam (sr_accel.h, sr_accel_ray.h).
  *
- * Formats. Points and t are Q16.16 in scene space, directions and normals
- * Q2.30, colours Q16.16 linear. Products go through 64 bits.
- *
- * Ranges (why nothing overflows). The loader keeps every scene coordinate
- * within +-64 (SR_COORD_MAX). A hit point is "near" when t < SR_T_NEAR
- * (4096) and every coordinate is within +-SR_FAR (8192); only near points
- * start shadow and reflection rays, so ray origins stay within +-8192 (raw
- * < 2^29), differences of an origin and a scene point within +-8256 (raw <
- * 2^30), and the three-term 64-bit dot products of such vectors below
- * 3 * 2^60. Spheres and triangles lie within +-64, so their hits are always
- * near. A plane can be hit far away (towards its horizon): such a hit is
- * placed at t = min(t, SR_T_CLAMP), within +-32256 of the origin (fits
- * Q16.16), and shaded without shadow rays, its reflection taking the
- * background in the mirror direction (see the readings below). Shading sums
- * are bounded by ambient (<= 16) + 8 lights x 64 x (kd + ks <= 32) < 2^15.
- *
- * Primary rays are built without division: the direction of pixel (x, y)
- * scaled by H is  H f + (2x + 1 - W) t r + (H - 2y - 1) t u,  an exact
- * integer combination of per-frame constants in Q18.46 (see
- * sr_render_begin), normalised once per pixel with the table-and-Newton
- * reciprocal square root. Each component is below (W t + H t + H) 2^46,
- * under 2^63 for W, H <= 4096 and t < 8.
- *
- * Divides and square roots are kept off the common path: a sphere takes its
- * square root only when the ray passes the closest-approach test and could
- * beat the nearest hit so far; a plane or triangle divides only after a
- * sign test and a multiply-compare show that its t is positive and nearer.
- * Shadow rays against planes need no division at all.
- *
- * Readings of the spec this implementation chose (also in the closing
- * notes of issue 2):
- *  - "miss if d.n = 0" is taken in fixed point: d.n rounding to 0 misses.
- *  - Far plane hits (t >= 4096 scene units, 256x the compiled scene's
- *    size, or beyond +-8192): Q16.16 cannot carry rays from there, and the
- *    checker phase there is below the format's precision anyway. Such a
- *    point is shaded unshadowed (its shadow ray would cross 4096+ units at
- *    a grazing angle), its reflection is the background in the mirror
- *    direction (what a ray leaving the scene's far outskirts sees), and
- *    beyond t = 24000 the hit is placed at t = 24000 along the ray. The
- *    pixels this touches are the rows next to a plane's horizon.
- *  - The sphere's d^2 = |c-o|^2 - tca^2 is computed as |(c-o) - tca d|^2,
- *    the same number for a unit d, but stable in fixed point.
- *  - max(0, m.l)^0 is 1 (as pow(0, 0) is), so shininess 0 adds ks to every
- *    lit point.
- *  - The sphere normal is (p - c) / rho as the spec says, computed as
- *    (p - c) * (1/rho) with 1/rho to 30 bits, not renormalised.
- *  - Signed right shifts are arithmetic (floor), as on gcc and clang for
- *    every target we build.
+ * Points and t are Q16.16 in scene space, directions and normals Q2.30,
+ * colours linear Q16.16; products go through 64 bits. Why nothing
+ * overflows: docs/numerics.md, "Formats and ranges" and "Far hits and the
+ * t clamp". The readings of the spec chosen here are listed in
+ * docs/render-spec.md, "Fixed-point renderer".
  */
 #include <stddef.h>
 #include "sr_trace.h"
@@ -121,13 +80,8 @@ static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
     out->z = s->horizon.z + sr_mul_diff(s->zenith.z - s->horizon.z, dy);
 }
 
-/* Shading sums. A light's term is at most 64 (colour x intensity) x (16
- * kd + 16 ks) = 2^11 and ambient x colour at most 16, so with up to 15
- * lights L < 16 + 15 x 2^11 < 2^15 fits Q16.16, and a pixel's colour (the
- * ray tree's weights, each rounded down, sum to at most 1) stays below L's
- * bound. With more lights (the simulator takes 32) the sum saturates and L
- * is capped at SR_L_MAX = 2^14, which differs from the exact colour only
- * where L's weight is below 2^-14. */
+/* Shading sums fit Q16.16 with up to 15 lights; with more they saturate
+ * and L is capped (docs/numerics.md, "Shading sums"). */
 #define SR_SHADE_SATURATE (SR_MAX_LIGHTS > 15)
 #if SR_SHADE_SATURATE
 static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
@@ -139,43 +93,13 @@ static sr_fx_t add_sat(sr_fx_t a, sr_fx_t b)
 #define SHADE_ADD(a, b) ((a) += (b))
 #endif
 
-/* A light clearly behind the surface. The light's term needs ndl =
- * floor(n.l 2^30) > 0 (Q2.30; n.l the exact sum of the products), l the
- * normalised lv = L - p, each component within 3 LSB of lv/|lv|, so n.l
- * = n.lv/|lv| + e with |e| <= 3 (|n_x| + |n_y| + |n_z|) 2^-30 < 18 2^-30
- * (components of n below 2). |lv| < 2^16 (shaded points lie within
- * +-32768, lights within +-64), so n.lv < -18 2^-14 makes n.l < 0 and ndl
- * <= -1: the light is skipped before its normalisation. n.lv in Q18.46
- * (|n_i lv_i| < 2^61, the sum of three within int64): below -2^37 =
- * -32 2^-14 is enough. Where a product is one instruction: measured on
- * Cortex-M3 at 120x120, -14 to -44 instructions a pixel in the scenes with
- * two or more lights (demo, glass, lights, mirrors, raycast), +1 to +11 in
- * some with one; on Cortex-M0 the three products cost more than the
- * normalisations they save (+35 to +300). */
+/* n.lv below this (Q18.46) proves n.l < 0 before l is normalised
+ * (docs/numerics.md, "Lights behind the surface"). */
 #define BEHIND (-((int64_t)1 << 37))
 
-/* The diffuse cosine from 16-bit halves (sr_dot_halves): g = sum a_i b_i
- * with a_i = n_i >> 15, b_i = l_i >> 15 is n.l in Q2.30 but for E = sum
- * (a_i 2^15 q_i + r_i l_i) 2^-30 (n_i = a_i 2^15 + r_i, l_i = b_i 2^15 +
- * q_i, 0 <= r_i, q_i < 2^15), |E| < 2^-15 (|n_x| + |n_y| + |n_z| + |l_x| +
- * |l_y| + |l_z| + 3 2^-15) < 2^-15 (2 sqrt 3 + sqrt 3 + 2^-13) < 2^(17.4
- * - 30) for |n| < 2 (which ndl's Q2.30 needs anyway) and |l| <= 1 +
- * 2^-20: g is within 2^17.4 LSB of n.l 2^30. So g > 2^18 makes n.l > 0
- * (ndl >= 1) and g < -2^18 makes n.l < 0 (ndl <= -1), and then g is the
- * cosine, within 2^-12.6 of the exact dot product's (accuracy at 240x240
- * against the double reference: lights 67.56 -> 67.32 dB, no other scene
- * more than 0.07 dB lower). In between the exact ndl decides and is the
- * cosine, so a light's on/off (the spec's n.l > 0) is always the exact
- * dot product's, and BEHIND above (n.l 2^30 <= -18, so g < 2^18) skips
- * only lights this skips too. g is within int32 (|n.l| < 2). Where
- * products are formed in software (Cortex-M0) this is three multiplies
- * for three 64-bit products: at 120x120, -27 to -376 instructions a pixel
- * there (lights -231, mirrors -376), +11 to +72 on Cortex-M3 (the shifts
- * and the range test, a few instructions a light). a: n's a_i, formed by
- * the caller once a hit where that is cheaper (Cortex-M0; on Cortex-M3
- * they are shifts at the use: formed once a hit they cost 16 bytes of
- * stack beyond the 2 KiB budget).
- * tests/c/test_fx.c checks the bound. */
+/* The diffuse cosine n.l (Q2.30) from 16-bit halves where that is clearly
+ * away from 0, else the exact dot product, so a light's on/off is always
+ * exact (docs/numerics.md, "Diffuse cosine from 16-bit halves"). */
 #define NDL_NEAR ((int32_t)1 << 18)
 static inline sr_unit_t ndl_of(const sr_halves_t *a, const sr_vec3_t *n, const sr_vec3_t *l)
 {
@@ -284,9 +208,7 @@ static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, s
  * T = e d + (e c - sqrt k) n (|T| = 1 in exact arithmetic; renormalised). */
 static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t e, sr_vec3_t *t)
 {
-    /* every factor below fits 32 bits (c <= 2^30, e < 2^18, e^2 < 2^20),
-     * so each product is one 32 x 32 one, not a 64 x 64 (Cortex-M0 has
-     * neither; this is where the glass scene called the library's) */
+    /* every factor fits 32 bits (docs/numerics.md, "Refraction products") */
     int32_t c = -dn;                                                /* Q2.30 */
     int64_t one_c2 = SR_UNIT_ONE - (sr_mul64(c, c) >> 30);         /* Q2.30, 0..1 */
     int32_t e2 = (int32_t)(sr_mul64(e, e) >> 16);                  /* Q16.16, <= 9 */
