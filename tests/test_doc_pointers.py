@@ -37,8 +37,6 @@ import tokenize
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 from conftest import ROOT
 
 #: Folders never scanned nor searched (build outputs, tools' caches).
