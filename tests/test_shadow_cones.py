@@ -1,12 +1,12 @@
 """Shadow cones (issue 8): with culling on, a shadow ray skips every object
 whose bound a one-dot-product cone test proves cannot lie between the point
-and the light (the argument is next to the code, in sr_render.c). The
+and the light (the argument is in docs/numerics.md, "Shadow cones"). The
 argument claims the image never changes; here 520 seeded random scenes
 (those of test_accuracy_random.py, with shadows forced on: spheres, planes,
 triangles, boxes, cylinders, csg trees, glass, 0-4 bounces, scales from
 centimetres to kilometres) and 150 triangle meshes (in the loader's
 clusters of consecutive triangles, which every kind of ray skips when it
-misses a cluster's ball; the argument is in sr_render.c too) are rendered
+misses a cluster's ball; the argument is in docs/numerics.md, "Triangle clusters") are rendered
 with culling on and off, and every pixel must agree. A second check builds
 scenes whose lights sit next to, inside and far from an object's bound and
 next to or on a wall plane, where the cone is widest or absent and a

@@ -126,10 +126,12 @@ def qemu_stats(elf: Path, scenes: list[Path], size: int) -> dict[str, tuple[floa
     with serving([sys.executable, str(RUNNER), "--port", str(port), "--timeout", "1200",
                   str(elf)], "QEMU"), tempfile.TemporaryDirectory() as tmp:
         for scene in scenes:
-            cli("upload", str(scene), "--port", url, "--no-progress")
+            # Waits are generous: QEMU's wall-clock speed varies with the
+            # machine's load, and the counts do not depend on it.
+            cli("upload", str(scene), "--port", url, "--no-progress", "--timeout", "10")
             cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
-                "--height", str(size), "--no-progress")
-            st = cli("stats", "--port", url)
+                "--height", str(size), "--no-progress", "--timeout", "60")
+            st = cli("stats", "--port", url, "--timeout", "10")
             ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
             rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
             out[scene.stem] = (ipp, rpp)
