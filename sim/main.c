@@ -1,16 +1,14 @@
 /*
- * sim/main.c - scanray-sim, the native simulator: the portable core built
- * for this machine, rendering a scene blob line by line into a PNG (libpng).
+ * sim/main.c - scanray-sim's command line: the portable core built for this
+ * machine, rendering a scene blob line by line into a PNG (sim_png.c),
+ * through a virtual panel (vpanel.c) or serving as a device (serve.c).
  *
  * The built-in scene (--demo) is scenes/demo.toml, compiled into the
  * program at build time (build/sim/demo_blob.c). With --format rgb565 each
  * pixel goes through the RGB565 a 16-bit panel receives and is expanded
- * back to 8 bits for the PNG by r8 = (r5 * 255 + 15) / 31 and
- * g8 = (g6 * 255 + 31) / 63 (round to nearest); host/scanray uses the same
- * expansion for frames captured from a device.
+ * back to 8 bits for the PNG (sim_rgb565_to_rgb888).
  */
 #include <errno.h>
-#include <png.h>
 #include <sys/stat.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -20,7 +18,7 @@
 
 #include "sr_render.h"
 #include "sr_scene.h"
-#include "sim.h"
+#include "sim_png.h"
 #include "vpanel.h"
 #include "serve.h"
 #include "sr_link.h"
@@ -28,6 +26,17 @@
 #define SIM_MAX_BLOB (1024u * 1024u)
 /* The release (the host tool's and the firmware's are the same). */
 #define SIM_VERSION "0.1.0"
+
+typedef struct {
+    const char *scene;   /* blob path, NULL with --demo */
+    const char *output;  /* PNG path */
+    uint16_t width, height; /* 0: the scene's */
+    int demo, rgb565, no_cull, stats;
+} sim_options_t;
+
+/* The built-in scene, generated from scenes/demo.toml at build time. */
+extern const uint8_t sr_demo_blob[];
+extern const uint32_t sr_demo_blob_len;
 
 static uint8_t arena[SR_SCENE_ARENA_MAX];
 
@@ -120,7 +129,10 @@ static uint8_t *read_file(const char *path, uint32_t *len)
     return buf;
 }
 
-int sim_load_scene(sr_scene_t *scene, const char *path, int demo)
+/* Load a blob file (or the built-in scene when demo != 0) into *scene,
+ * with its arrays in the static arena. Prints the reason and returns -1 on
+ * failure. */
+static int load_scene(sr_scene_t *scene, const char *path, int demo)
 {
     uint8_t *blob;
     uint32_t len;
@@ -142,79 +154,6 @@ int sim_load_scene(sr_scene_t *scene, const char *path, int demo)
     if (err) {
         fprintf(stderr, "scanray-sim: %s: not a valid scene blob: %s (error %d)\n", path,
                 sr_scene_strerror(err), err);
-        return -1;
-    }
-    return 0;
-}
-
-void sim_rgb565_to_rgb888(uint16_t px, uint8_t *out)
-{
-    uint32_t r5 = (uint32_t)(px >> 11) & 31u, g6 = (uint32_t)(px >> 5) & 63u, b5 = px & 31u;
-    out[0] = (uint8_t)((r5 * 255u + 15u) / 31u);
-    out[1] = (uint8_t)((g6 * 255u + 31u) / 63u);
-    out[2] = (uint8_t)((b5 * 255u + 15u) / 31u);
-}
-
-int sim_write_png(const char *path, uint16_t w, uint16_t h, sim_row_fn row, void *ctx)
-{
-    /* Write to PATH.tmp and rename, so a failed render leaves no half file
-     * and never clobbers a good one. */
-    char tmp[4096];
-    FILE *f;
-    png_structp png;
-    png_infop info;
-    uint8_t *line;
-    uint16_t y;
-    volatile int ok = 0;
-    /* progress on a terminal only, and only for frames that take a while */
-    int progress = isatty(2) && (uint32_t)w * h >= 1024u * 1024u;
-    if (strlen(path) + 5 > sizeof tmp) {
-        fprintf(stderr, "scanray-sim: %s: path too long\n", path);
-        return -1;
-    }
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    line = malloc((size_t)w * 3u);
-    f = fopen(tmp, "wb");
-    if (f == NULL || line == NULL) {
-        fprintf(stderr, "scanray-sim: %s: %s\n", path, f == NULL ? strerror(errno) : "out of memory");
-        if (f) {
-            fclose(f);
-        }
-        free(line);
-        return -1;
-    }
-    png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-    info = png ? png_create_info_struct(png) : NULL;
-    if (png && info && setjmp(png_jmpbuf(png)) == 0) {
-        png_init_io(png, f);
-        png_set_IHDR(png, info, w, h, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-                     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-        png_write_info(png, info);
-        for (y = 0; y < h; y++) {
-            if (row(ctx, y, line) != 0) {
-                break;
-            }
-            png_write_row(png, line);
-            if (progress && (y % 16u == 15u || y + 1u == h)) {
-                fprintf(stderr, "\rscanray-sim: %s: line %u of %u", path, y + 1u, h);
-            }
-        }
-        if (progress) {
-            fputc('\n', stderr);
-        }
-        if (y == h) {
-            png_write_end(png, NULL);
-            ok = 1;
-        }
-    }
-    png_destroy_write_struct(&png, &info);
-    free(line);
-    if (fclose(f) != 0) {
-        ok = 0;
-    }
-    if (!ok || rename(tmp, path) != 0) {
-        fprintf(stderr, "scanray-sim: %s: could not write the PNG\n", path);
-        remove(tmp);
         return -1;
     }
     return 0;
@@ -361,7 +300,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "scanray-sim: no output: give -o OUT.png (see --help)\n");
         return 2;
     }
-    if (sim_load_scene(&scene, opt.scene, opt.demo)) {
+    if (load_scene(&scene, opt.scene, opt.demo)) {
         return 2;
     }
     /* the options override the scene's render settings for every path */
@@ -394,7 +333,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "scanray-sim: out of memory\n");
         return 1;
     }
-    err = sim_write_png(opt.output, w, h, direct_row, &ctx);
+    err = sim_png_write(opt.output, w, h, direct_row, &ctx);
     free(ctx.line565);
     if (!err && opt.stats) {
         fprintf(stderr, "pixels: %lu\nrays: %lu\ntests: %lu\n", (unsigned long)w * h,

@@ -1,5 +1,6 @@
 # sim: the native host port - core, drivers and app built for this machine,
-# with the PNG writer, the virtual panel and the virtual serial port.
+# with the PNG writer (sim_png.c), the virtual panel and the virtual serial
+# port; main.c is the command line only.
 SIM        := $(BUILD)/sim/scanray-sim
 SIM_SRC    := $(sort $(wildcard sim/*.c)) $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC)
 SIM_INC    := $(CORE_INC) $(APP_INC) $(DRIVERS_INC) -Isim -I$(BUILD)/sim

@@ -26,7 +26,7 @@
 #include "sr_panel.h"
 #include "sr_render.h"
 #include "sr_vpanel.h"
-#include "sim.h"
+#include "sim_png.h"
 #include "vpanel.h"
 
 #define VP_GRAM_WORDS (240u * 320u)
@@ -348,7 +348,7 @@ int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotatio
     }
     /* the glass as the viewer sees it: the rotated panel's size */
     gctx.width = vp_dev.width;
-    return sim_write_png(png, vp_dev.width, vp_dev.height, glass_row, &gctx);
+    return sim_png_write(png, vp_dev.width, vp_dev.height, glass_row, &gctx);
 }
 
 static int seam_glass_line(void *ctx, uint16_t y, uint16_t *px, uint16_t w)
