@@ -41,7 +41,7 @@ include $(sort $(wildcard firmware/*/module.mk firmware/boards/*/board.mk sim/mo
 
 .PHONY: all demo test bench venv clean help pytest
 
-all: $(ALL_TARGETS) ## build the simulator and everything else that builds on this machine
+all: $(ALL_TARGETS) venv ## build the simulator, the venv and everything else that builds on this machine
 
 $(VENV)/.stamp: host/pyproject.toml
 	$(PYTHON) -m venv $(VENV)

@@ -4,7 +4,7 @@
  * through a virtual panel (vpanel.c) or serving as a device (serve.c).
  *
  * The built-in scene (--demo) is scenes/demo.toml, compiled into the
- * program at build time (build/sim/demo_blob.c). With --format rgb565 each
+ * program (firmware/app/sr_demo_blob.c, the boot scene). With --format rgb565 each
  * pixel goes through the RGB565 a 16-bit panel receives and is expanded
  * back to 8 bits for the PNG (sim_rgb565_to_rgb888).
  */

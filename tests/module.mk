@@ -12,10 +12,11 @@ $(BUILD)/tests/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 $(TEST_INC) -MMD -MP -c $< -o $@
 
-# The C tests may use the built-in demo blob (sr_demo_blob) as a known-good scene.
-$(BUILD)/tests/%: tests/c/%.c $(TEST_LIB_OBJ) $(BUILD)/sim/obj/demo_blob.o
+# The C tests may use the built-in demo blob (sr_demo_blob, part of the app)
+# as a known-good scene.
+$(BUILD)/tests/%: tests/c/%.c $(TEST_LIB_OBJ)
 	@mkdir -p $(dir $@)
-	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 -D_DEFAULT_SOURCE $(TEST_INC) -o $@ $< $(TEST_LIB_OBJ) $(BUILD)/sim/obj/demo_blob.o -lm
+	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) $(TEST_SAN) -DSR_ASSERTS=1 -D_DEFAULT_SOURCE $(TEST_INC) -o $@ $< $(TEST_LIB_OBJ) -lm
 
 test-c: $(TEST_C_BIN) ## run the C unit tests (under ASan and UBSan)
 	@set -e; for t in $(TEST_C_BIN); do echo "== $$t"; $$t; done
@@ -95,7 +96,7 @@ $(BUILD)/san/obj/%.o: %.c sim/sim_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(TEST_SAN) -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(SIM_INC) $(SIM_CFLAGS) -MMD -MP -c $< -o $@
 
-$(SIM_SAN): $(SIM_SAN_OBJ) $(BUILD)/sim/obj/demo_blob.o
+$(SIM_SAN): $(SIM_SAN_OBJ)
 	$(CC) $(CFLAGS) $(TEST_SAN) -o $@ $^ $(SIM_LIBS) -lm
 
 sim-san: $(SIM_SAN) ## build the simulator under ASan and UBSan (build/san/scanray-sim)
@@ -103,7 +104,7 @@ ALL_TARGETS += $(SIM_SAN)
 -include $(SIM_SAN_OBJ:.o=.d)
 
 FUZZ_SIMCFG_FLAGS = -DSR_CONFIG='"sim_config.h"' -Isim
-fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits, replay fuzz/regress_scene, run each for 20000 seeded inputs (skips without clang unless SCANRAY_REQUIRE_ALL=1)
+fuzz-simcfg: ## build both fuzzers with the simulator's limits, replay fuzz/regress_scene, run each for 20000 seeded inputs (skips without clang unless SCANRAY_REQUIRE_ALL=1)
 	@if ! command -v $(CLANG) >/dev/null; then \
 	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-simcfg: FAIL: $(CLANG) not found"; exit 1; fi; \
 	  echo "fuzz-simcfg: SKIP: $(CLANG) not found"; exit 0; fi; \
@@ -111,7 +112,7 @@ fuzz-simcfg: $(DEMO_BLOB_C) ## build both fuzzers with the simulator's limits, r
 	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_SIMCFG_FLAGS) -o $(BUILD)/fuzz/fuzz_scene_simcfg fuzz/fuzz_scene.c $(CORE_SRC) && \
 	$(CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(FUZZ_SIMCFG_FLAGS) \
 	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $(BUILD)/fuzz/fuzz_link_simcfg fuzz/fuzz_link.c \
-	  $(CORE_SRC) $(APP_SRC) $(DEMO_BLOB_C) && \
+	  $(CORE_SRC) $(APP_SRC) && \
 	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
 	$(BUILD)/fuzz/fuzz_scene_simcfg fuzz/regress_scene/* > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
 	$(BUILD)/fuzz/fuzz_scene_simcfg -seed=1 -runs=20000 -max_len=8192 -artifact_prefix=$(BUILD)/fuzz/ \

@@ -200,10 +200,7 @@ def test_stm32_spi_hz_option_reaches_the_image(tmp_path: Path) -> None:
         return r.stdout
 
     assert "SPI_HZ=12500000" in dry("fw-stm32f411-blackpill", "SPI_HZ=12500000")
-    # an empty build directory (but for the built-in scene): a dry run then
-    # shows every compile with its flags
-    (tmp_path / "sim").mkdir()
-    shutil.copy(BUILD / "sim" / "demo_blob.c", tmp_path / "sim" / "demo_blob.c")
+    # an empty build directory: a dry run then shows every compile with its flags
     image = ["-f", "firmware/boards/fw.mk", "FW_BOARD=stm32f411-blackpill", f"BUILD={tmp_path}"]
     assert "-DSR_BOARD_SPI_HZ=12500000u" in dry(*image, "SPI_HZ=12500000")
     assert "-DSR_BOARD_SPI_HZ=0u" in dry(*image)

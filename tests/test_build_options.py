@@ -3,20 +3,18 @@
 unless it is given again; a FLASH_TOOL that is not known is refused with
 the list before anything is built.
 
-Each test builds into its own temporary BUILD directory (the demo blob is
-copied from the main build, so only the firmware compiles), and checks the
+Each test builds into its own temporary BUILD directory, and checks the
 flags the image was really compiled with (defs.txt) and that the dry run
 of `make flash` / `make qemu` compiles nothing.
 """
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from conftest import BUILD, ROOT, require_file, require_tool
+from conftest import ROOT, require_file, require_tool
 
 
 def _make(build: Path, *args: str, dry: bool = False) -> subprocess.CompletedProcess[str]:
@@ -35,9 +33,6 @@ def _ok(r: subprocess.CompletedProcess[str]) -> str:
 @pytest.fixture()
 def build(tmp_path: Path) -> Path:
     require_tool("arm-none-eabi-gcc")
-    blob = require_file(BUILD / "sim" / "demo_blob.c", "run `make` first")
-    (tmp_path / "sim").mkdir()
-    shutil.copy2(blob, tmp_path / "sim" / "demo_blob.c")
     return tmp_path
 
 

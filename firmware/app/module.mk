@@ -4,6 +4,15 @@
 APP_SRC := $(sort $(wildcard firmware/app/*.c))
 APP_INC := -Ifirmware/app
 
+# The boot scene, sr_demo_blob.c, is scenes/demo.toml compiled by the host
+# tool and checked in, so that no image needs Python to build; this target
+# regenerates it after a change to the scene or the blob format, and
+# tests/test_demo_blob.py fails while the checked-in copy is not current.
+DEMO_SCENE := scenes/demo.toml
+demo-blob: venv ## regenerate firmware/app/sr_demo_blob.c (the boot scene) from scenes/demo.toml
+	$(SCANRAY) compile $(DEMO_SCENE) --c-array sr_demo_blob -o firmware/app/sr_demo_blob.c
+.PHONY: demo-blob
+
 # libFuzzer target on the link decoder and the command loop (fuzz/fuzz_link.c),
 # ASan + UBSan, with small knobs so every CAPTURE is cheap. `make test` runs
 # it for FUZZ_LINK_SECONDS over fuzz/corpus_link (new finds go under build/),
@@ -18,7 +27,7 @@ FUZZ_LINK_NEW := $(BUILD)/fuzz/corpus_link_new
 # (This file is read before firmware/core/module.mk and sim/module.mk, so
 # the prerequisites name their files directly.)
 FUZZ_LINK_DEPS := fuzz/fuzz_link.c $(wildcard firmware/core/*.c firmware/core/*.h) \
-                  $(APP_SRC) firmware/app/sr_app.h $(BUILD)/sim/demo_blob.c
+                  $(APP_SRC) firmware/app/sr_app.h
 $(FUZZ_LINK): $(FUZZ_LINK_DEPS)
 	@mkdir -p $(dir $@)
 	$(CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
@@ -55,12 +64,11 @@ APP_KNOBS := -DSR_APP_SCENE_CAPACITY=2000 -DEXPECT_CAPACITY=2000 \
              -DSR_APP_MAX_WIDTH=48 -DEXPECT_MAX_WIDTH=48 \
              -DSR_APP_MAX_PAYLOAD=128 -DEXPECT_MAX_PAYLOAD=128 \
              -DSR_APP_MAX_HEIGHT=100 -DEXPECT_MAX_HEIGHT=100 -DSR_APP_READ_CHUNK=5
-$(APP_KNOBS_BIN): tests/c/test_link_app.c $(APP_SRC) firmware/app/sr_app.h $(wildcard firmware/core/*.c firmware/core/*.h) $(BUILD)/sim/demo_blob.c
+$(APP_KNOBS_BIN): tests/c/test_link_app.c $(APP_SRC) firmware/app/sr_app.h $(wildcard firmware/core/*.c firmware/core/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(WARN) $(WERROR) -Wno-missing-prototypes $(CFLAGS) -fsanitize=address,undefined \
 	  -fno-sanitize-recover=all $(APP_KNOBS) -Ifirmware/core $(APP_INC) -Itests/c -o $@ \
-	  tests/c/test_link_app.c $(APP_SRC) $(wildcard firmware/core/*.c) tests/c/sr_test_support.c \
-	  $(BUILD)/sim/demo_blob.c -lm
+	  tests/c/test_link_app.c $(APP_SRC) $(wildcard firmware/core/*.c) tests/c/sr_test_support.c -lm
 
 test-app-knobs: $(APP_KNOBS_BIN) ## the app's SR_APP_* knobs reach the code (HELLO reports them)
 	$(APP_KNOBS_BIN)

@@ -61,6 +61,6 @@ BENCH_TARGETS += size bench-boards
 # options (PANEL=, ROTATION=, ... reach it from the command line or the
 # environment, and fw.mk remembers them per board).
 fw_make = $(MAKE) --no-print-directory -f firmware/boards/fw.mk FW_BOARD=$(1) \
-          BUILD=$(BUILD) VENV=$(VENV) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY)
+          BUILD=$(BUILD) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY)
 
 endif

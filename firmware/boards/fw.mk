@@ -17,7 +17,6 @@ BUILD ?= build
 # and make matches targets by spelling, so a tree once built as /abs/build
 # and then as build would miss every header change.
 override BUILD := $(patsubst $(CURDIR)/%,%,$(abspath $(BUILD)))
-VENV  ?= .venv
 ARM_CC ?= arm-none-eabi-gcc
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
 WARN = -std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion \
@@ -27,7 +26,6 @@ WARN = -std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion \
 include firmware/core/module.mk firmware/app/module.mk firmware/drivers/module.mk
 
 OUT := $(BUILD)/fw/$(FW_BOARD)
-DEMO_BLOB := $(BUILD)/sim/demo_blob.c
 # Every option any board takes; a board lists its own, NAME=default, in
 # FW_OPTIONS (image.mk).
 FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE
@@ -51,7 +49,7 @@ $(info $(FW_BOARD): $(FW_KEPT) as last built (remembered in $(OUT)/options.mk; g
 endif
 SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) firmware/boards/common/startup.c \
        firmware/boards/common/systick.c $(FW_SRC)
-OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC)) $(OUT)/obj/demo_blob.o
+OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC))
 # Every firmware source obeys the project's warning set with -Werror; no
 # float anywhere (soft-float ABI, and `make size` fails an image that links
 # a soft-float helper).
@@ -90,10 +88,6 @@ $(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(CFLAGS) $(FW_FILE_OPT) -MMD -MP -c $< -o $@
-
-$(OUT)/obj/demo_blob.o: $(DEMO_BLOB) $(OUT)/defs.txt
-	@mkdir -p $(dir $@)
-	$(ARM_CC) $(CFLAGS) -c $< -o $@
 
 $(OUT)/firmware.elf: $(OBJ) $(FW_LDSCRIPT) firmware/boards/common/cortexm.ld
 	$(ARM_CC) $(LDFLAGS) -T$(FW_LDSCRIPT) -Wl,-Map=$(OUT)/firmware.map -o $@ $(OBJ)

@@ -20,11 +20,11 @@ HAVE_GPIOD := $(shell pkg-config --exists libgpiod 2>/dev/null && echo 1)
 # once the top Makefile has read firmware/core and drivers, i.e. at recipe
 # time); the prerequisites are the files themselves.
 $(LX_BIN): $(LX_SRC) $(wildcard $(LX_DIR)/*.h firmware/core/*.[ch] firmware/app/*.[ch] \
-           firmware/drivers/*.[ch]) $(BUILD)/sim/demo_blob.c
+           firmware/drivers/*.[ch])
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) -D_DEFAULT_SOURCE -D_XOPEN_SOURCE=600 $(CORE_INC) $(APP_INC) \
 	  $(DRIVERS_INC) -I$(LX_DIR) $(GPIOD_CFLAGS) -o $@ $(LX_SRC) $(CORE_SRC) $(APP_SRC) \
-	  $(DRIVERS_SRC) $(BUILD)/sim/demo_blob.c $(GPIOD_LIBS)
+	  $(DRIVERS_SRC) $(GPIOD_LIBS)
 
 fw-linux-spidev: $(LX_BIN)
 flash-linux-spidev:

@@ -8,7 +8,7 @@ BOARD_KIND.lm3s6965evb := bare-metal
 BOARD_CPU.lm3s6965evb := cortex-m3
 BOARD_CI.lm3s6965evb := run-qemu
 
-fw-lm3s6965evb: $(BUILD)/sim/demo_blob.c
+fw-lm3s6965evb:
 	+@$(call fw_make,lm3s6965evb)
 
 qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU, link on socket://127.0.0.1:PORT, client after client (ONCE=1: one)

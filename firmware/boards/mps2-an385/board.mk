@@ -8,7 +8,7 @@ BOARD_CI.mps2-an385 := run-qemu
 
 MPS2_ELF := $(FW)/mps2-an385/firmware.elf
 
-fw-mps2-an385: $(BUILD)/sim/demo_blob.c
+fw-mps2-an385:
 	+@$(call fw_make,mps2-an385)
 .PHONY: fw-mps2-an385
 ifneq ($(HAVE_ARM_CC),)

@@ -22,8 +22,8 @@ RP_NODE_STAMP := $(RP_NODE)/node_modules/.scanray-stamp
 RP_DECODE := $(RP_OUT)/spi_decode
 HAVE_NODE := $(shell command -v $(NODE) >/dev/null 2>&1 && command -v $(NPM) >/dev/null 2>&1 && echo 1)
 
-fw-rp2040-pico: $(BUILD)/sim/demo_blob.c
-	@$(call fw_make,rp2040-pico) LINK_BAUD=$(LINK_BAUD)
+fw-rp2040-pico:
+	+@$(call fw_make,rp2040-pico) LINK_BAUD=$(LINK_BAUD)
 	@$(PYTHON) $(RP_DIR)/uf2.py $(RP_OUT)/firmware.bin -o $(RP_UF2)
 
 # The emulator's stand-in for the mask ROM (never flashed).

@@ -15,7 +15,7 @@ F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
 DFU_UTIL ?= dfu-util
 
-fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
+fw-stm32f411-blackpill:
 	+@$(call fw_make,stm32f411-blackpill)
 
 # dfu-util: hold BOOT0, tap NRST, release BOOT0 (the ROM bootloader's DFU
