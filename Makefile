@@ -37,7 +37,7 @@ BENCH_TARGETS :=
 
 .DEFAULT_GOAL := all
 
-include $(sort $(wildcard firmware/*/module.mk firmware/boards/*/board.mk sim/module.mk tests/module.mk))
+include $(sort $(wildcard firmware/*/module.mk firmware/boards/*/board.mk fuzz/module.mk sim/module.mk tests/module.mk))
 
 .PHONY: all demo test bench venv clean help pytest
 

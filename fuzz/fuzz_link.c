@@ -17,7 +17,7 @@
  * frame it sends must be a valid packet (the loop never emits garbage), and
  * the loop must end when the transport reports closed.
  *
- * Built with small knobs (see firmware/app/module.mk) so a CAPTURE costs
+ * Built with small knobs (see fuzz/module.mk) so a CAPTURE costs
  * at most 32x32 pixels.
  */
 #include <stdint.h>

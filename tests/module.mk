@@ -36,32 +36,6 @@ cross: ## cross-build the core for cortex-m0/m3 and avr (skips a missing compile
 TEST_TARGETS += test-c cross
 .PHONY: test-c cross
 
-# libFuzzer target on the scene loader (and the renderer on what it
-# accepts), ASan + UBSan; `make test` runs it for FUZZ_SECONDS over a corpus
-# seeded with every compiled scene in scenes/.
-CLANG ?= clang
-FUZZ_SECONDS ?= 30
-FUZZ_FLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(CORE_INC)
-FUZZ_SCENE := $(BUILD)/fuzz/fuzz_scene
-FUZZ_SCENE_CORPUS := $(BUILD)/fuzz/corpus_scene
-
-$(FUZZ_SCENE): fuzz/fuzz_scene.c $(CORE_SRC)
-	@mkdir -p $(dir $@)
-	$(CLANG) $(FUZZ_FLAGS) -o $@ $^
-
-fuzz-scene: ## fuzz the scene loader for FUZZ_SECONDS (skips without clang unless SCANRAY_REQUIRE_ALL=1)
-	@if ! command -v $(CLANG) >/dev/null; then \
-	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-scene: FAIL: $(CLANG) not found"; exit 1; fi; \
-	  echo "fuzz-scene: SKIP: $(CLANG) not found"; exit 0; fi; \
-	$(MAKE) --no-print-directory $(FUZZ_SCENE) && mkdir -p $(FUZZ_SCENE_CORPUS) && \
-	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
-	$(FUZZ_SCENE) -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -print_final_stats=1 $(FUZZ_SCENE_CORPUS) 2>&1 | \
-	  grep -E "^(stat::number_of_executed_units|stat::new_units_added|==.*ERROR|SUMMARY)|runtime error|Done" ; \
-	  test $${PIPESTATUS[0]} -eq 0
-
-TEST_TARGETS += fuzz-scene
-.PHONY: fuzz-scene
-
 bench-core: ## host instructions/pixel per scene (culling on/off), core size, render-path stack and RAM
 	$(VPY) tools/bench_core.py
 	@echo "## Accuracy against the double-precision reference at 240x240"
@@ -84,11 +58,7 @@ TEST_TARGETS += lint
 .PHONY: lint
 
 # The simulator built under ASan + UBSan (the shading-overflow regression
-# test renders through it) and both fuzz targets built once with the
-# simulator's configuration (its larger limits change array sizes and the
-# saturating shading path): `fuzz-simcfg` builds them, replays the saved
-# reproducers (fuzz/regress_scene/) and runs each for 20000 inputs from a
-# fixed seed (the same inputs on every machine).
+# test renders through it).
 SIM_SAN := $(BUILD)/san/scanray-sim
 SIM_SAN_OBJ := $(patsubst %.c,$(BUILD)/san/obj/%.o,$(SIM_SRC))
 
@@ -102,26 +72,4 @@ $(SIM_SAN): $(SIM_SAN_OBJ)
 sim-san: $(SIM_SAN) ## build the simulator under ASan and UBSan (build/san/scanray-sim)
 ALL_TARGETS += $(SIM_SAN)
 -include $(SIM_SAN_OBJ:.o=.d)
-
-FUZZ_SIMCFG_FLAGS = -DSR_CONFIG='"sim_config.h"' -Isim
-fuzz-simcfg: ## build both fuzzers with the simulator's limits, replay fuzz/regress_scene, run each for 20000 seeded inputs (skips without clang unless SCANRAY_REQUIRE_ALL=1)
-	@if ! command -v $(CLANG) >/dev/null; then \
-	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-simcfg: FAIL: $(CLANG) not found"; exit 1; fi; \
-	  echo "fuzz-simcfg: SKIP: $(CLANG) not found"; exit 0; fi; \
-	mkdir -p $(BUILD)/fuzz $(FUZZ_SCENE_CORPUS) && \
-	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_SIMCFG_FLAGS) -o $(BUILD)/fuzz/fuzz_scene_simcfg fuzz/fuzz_scene.c $(CORE_SRC) && \
-	$(CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(FUZZ_SIMCFG_FLAGS) \
-	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $(BUILD)/fuzz/fuzz_link_simcfg fuzz/fuzz_link.c \
-	  $(CORE_SRC) $(APP_SRC) && \
-	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
-	$(BUILD)/fuzz/fuzz_scene_simcfg fuzz/regress_scene/* > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
-	$(BUILD)/fuzz/fuzz_scene_simcfg -seed=1 -runs=20000 -max_len=8192 -artifact_prefix=$(BUILD)/fuzz/ \
-	  $(FUZZ_SCENE_CORPUS) >> $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
-	mkdir -p $(BUILD)/fuzz/corpus_link_simcfg && \
-	$(BUILD)/fuzz/fuzz_link_simcfg -seed=1 -runs=20000 -max_len=4096 -timeout=10 -artifact_prefix=$(BUILD)/fuzz/ \
-	  $(BUILD)/fuzz/corpus_link_simcfg \
-	  fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link_simcfg.log 2>&1 \
-	  && echo "fuzz-simcfg: ok" || { echo "fuzz-simcfg: FAIL (see $(BUILD)/fuzz/fuzz_*_simcfg.log)"; tail -30 $(BUILD)/fuzz/fuzz_*_simcfg.log; exit 1; }
-
-TEST_TARGETS += fuzz-simcfg
-.PHONY: sim-san fuzz-simcfg
+.PHONY: sim-san

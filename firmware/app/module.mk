@@ -13,43 +13,6 @@ demo-blob: venv ## regenerate firmware/app/sr_demo_blob.c (the boot scene) from 
 	$(SCANRAY) compile $(DEMO_SCENE) --c-array sr_demo_blob -o firmware/app/sr_demo_blob.c
 .PHONY: demo-blob
 
-# libFuzzer target on the link decoder and the command loop (fuzz/fuzz_link.c),
-# ASan + UBSan, with small knobs so every CAPTURE is cheap. `make test` runs
-# it for FUZZ_LINK_SECONDS over fuzz/corpus_link (new finds go under build/),
-# after replaying every reproducer of a fixed (or still open) bug in
-# fuzz/regress_link/.
-CLANG ?= clang
-FUZZ_LINK_SECONDS ?= 20
-FUZZ_LINK := $(BUILD)/fuzz/fuzz_link
-FUZZ_LINK_KNOBS := -DSR_APP_SCENE_CAPACITY=4096 -DSR_APP_MAX_WIDTH=32 -DSR_APP_MAX_HEIGHT=32
-FUZZ_LINK_NEW := $(BUILD)/fuzz/corpus_link_new
-
-# (This file is read before firmware/core/module.mk and sim/module.mk, so
-# the prerequisites name their files directly.)
-FUZZ_LINK_DEPS := fuzz/fuzz_link.c $(wildcard firmware/core/*.c firmware/core/*.h) \
-                  $(APP_SRC) firmware/app/sr_app.h
-$(FUZZ_LINK): $(FUZZ_LINK_DEPS)
-	@mkdir -p $(dir $@)
-	$(CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $@ $(filter %.c,$^)
-
-fuzz-link: ## fuzz the link decoder and device command loop for FUZZ_LINK_SECONDS (skips without clang unless SCANRAY_REQUIRE_ALL=1)
-	@if ! command -v $(CLANG) >/dev/null; then \
-	  if [ -n "$$SCANRAY_REQUIRE_ALL" ] && [ "$$SCANRAY_REQUIRE_ALL" != 0 ]; then echo "fuzz-link: FAIL: $(CLANG) not found"; exit 1; fi; \
-	  echo "fuzz-link: SKIP: $(CLANG) not found"; exit 0; fi; \
-	$(MAKE) --no-print-directory $(FUZZ_LINK) && mkdir -p $(FUZZ_LINK_NEW) && \
-	if ! $(FUZZ_LINK) fuzz/regress_link/* > $(BUILD)/fuzz/fuzz_link_regress.log 2>&1; then \
-	  echo "fuzz-link: FAIL: a saved reproducer in fuzz/regress_link/ still fails:"; \
-	  grep -E "runtime error|ERROR|SUMMARY|Running" $(BUILD)/fuzz/fuzz_link_regress.log | head -20; exit 1; fi; \
-	$(FUZZ_LINK) -artifact_prefix=$(BUILD)/fuzz/ -max_total_time=$(FUZZ_LINK_SECONDS) -max_len=4096 -timeout=10 \
-	  -print_final_stats=1 $(FUZZ_LINK_NEW) fuzz/corpus_link > $(BUILD)/fuzz/fuzz_link.log 2>&1; \
-	  st=$$?; grep -E "^(stat::number_of_executed_units|stat::new_units_added)|ERROR|SUMMARY|runtime error" $(BUILD)/fuzz/fuzz_link.log; \
-	  if [ $$st -ne 0 ]; then echo "fuzz-link: FAIL (see $(BUILD)/fuzz/fuzz_link.log)"; tail -40 $(BUILD)/fuzz/fuzz_link.log; exit 1; fi; \
-	  echo "fuzz-link: ok"
-
-TEST_TARGETS += fuzz-link
-.PHONY: fuzz-link
-
 bench-link: $(SIM) ## link efficiency (payload/wire), fps and per-row overhead of 240x240 captures over a pty and TCP
 	$(VPY) tests/bench_link.py
 
