@@ -267,9 +267,8 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "render", help="render a scene to PNG with the native simulator",
         description="Compile a scene (or take a compiled .srb blob) and render it with the "
-                    "native simulator (build/sim/scanray-sim; $SCANRAY_SIM overrides, else "
-                    "scanray-sim on PATH). Run `make` first to build the simulator. On a "
-                    "terminal a progress bar shows the lines done.",
+                    f"native simulator, found as: {commands.SIM_RULE}. Run `make` first to "
+                    "build the simulator. On a terminal a progress bar shows the lines done.",
         epilog="examples:\n"
                "  scanray render scenes/classic.toml -o classic.png\n"
                "  scanray render scenes/classic.toml -o panel.png --width 320 --height 240 "

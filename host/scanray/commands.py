@@ -30,8 +30,16 @@ from .scene import BLOB_MAGIC, MAX_SIZE, SAMPLES, Scene, load_scene, read_limite
 FORMATS = ("rgb888", "rgb565")
 SIM_ENV = "SCANRAY_SIM"
 SIM_NAME = "scanray-sim"
-#: <repo root>/build/sim/scanray-sim, found relative to this package (host/scanray/).
-REPO_SIM = Path(__file__).resolve().parents[2] / "build" / "sim" / SIM_NAME
+_PKG = Path(__file__).resolve().parent
+#: The checkout's simulator, <repo>/build/sim/scanray-sim, when this package
+#: runs from a checkout (host/scanray/, an editable install); None when it is
+#: installed (site-packages/scanray/), which has no build directory.
+REPO_SIM: Path | None = (_PKG.parents[1] / "build" / "sim" / SIM_NAME
+                         if _PKG.parent.name == "host" else None)
+#: How find_simulator looks, for --help and its error (host/README.md says
+#: the same).
+SIM_RULE = (f"${SIM_ENV} if set, else the checkout's build/sim/{SIM_NAME} (when the "
+            f"host tool runs from a checkout), else {SIM_NAME} on PATH")
 
 
 @dataclass(frozen=True)
@@ -146,18 +154,21 @@ def compile_(scene: Path, output: Path, c_name: str | None = None) -> CompileRes
     return CompileResult(output, len(data), compiled)
 
 
-#: The scene format reference, in the repository (host/scanray/ -> docs/).
-FORMAT_DOC = Path(__file__).resolve().parents[2] / "docs" / "scene-format.md"
+#: The scene format reference, package data: a copy of docs/scene-format.md
+#: (the one to edit; tests/test_host_package.py holds the two equal), so an
+#: installed package prints it without a checkout.
+FORMAT_DOC = _PKG / "scene-format.md"
 
 
 def format_reference() -> str:
-    """The text of docs/scene-format.md."""
+    """The text of docs/scene-format.md, as shipped in the package."""
     try:
         return FORMAT_DOC.read_text(encoding="utf-8")
     except OSError as e:
         raise ScanrayError(f"the scene format reference is not here ({FORMAT_DOC}: "
-                           f"{e.strerror or e}); it is docs/scene-format.md in the scanray "
-                           f"repository", EXIT_FAILURE) from None
+                           f"{e.strerror or e}); the package is incomplete (reinstall it), "
+                           f"or read docs/scene-format.md in the scanray repository",
+                           EXIT_FAILURE) from None
 
 
 def read_blob(path: Path) -> bytes | None:
@@ -173,7 +184,9 @@ def read_blob(path: Path) -> bytes | None:
 
 
 def find_simulator() -> Path:
-    """The simulator: $SCANRAY_SIM, else <repo>/build/sim/scanray-sim, else on PATH."""
+    """The simulator, by SIM_RULE: $SCANRAY_SIM, else the checkout's
+    build/sim/scanray-sim, else scanray-sim on PATH. A set $SCANRAY_SIM that
+    is not an executable file is an error, not a reason to look further."""
     env = os.environ.get(SIM_ENV)
     if env:
         p = Path(env)
@@ -181,14 +194,16 @@ def find_simulator() -> Path:
             raise ScanrayError(f"simulator not found: {SIM_ENV}={env} is not an executable "
                                "file", EXIT_FAILURE)
         return p
-    if REPO_SIM.is_file() and os.access(REPO_SIM, os.X_OK):
+    if REPO_SIM is not None and REPO_SIM.is_file() and os.access(REPO_SIM, os.X_OK):
         return REPO_SIM
     found = shutil.which(SIM_NAME)
     if found:
         return Path(found)
-    raise ScanrayError(f"simulator not found: no {REPO_SIM} and no {SIM_NAME} on PATH; "
-                       f"run `make` in the repository root to build it (or set {SIM_ENV})",
-                       EXIT_FAILURE)
+    looked = (f"{SIM_ENV} is not set, there is no {REPO_SIM} and no {SIM_NAME} on PATH"
+              if REPO_SIM is not None else
+              f"{SIM_ENV} is not set and there is no {SIM_NAME} on PATH")
+    raise ScanrayError(f"simulator not found: {looked} (the rule: {SIM_RULE}); run `make` "
+                       f"in the repository root to build it, or set {SIM_ENV}", EXIT_FAILURE)
 
 
 def _check_png_output(output: Path) -> None:
