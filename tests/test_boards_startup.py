@@ -1,4 +1,4 @@
-"""The bare-metal startup (firmware/boards/common/startup.c) takes over the
+"""The bare-metal startup (firmware/boards/cortex-m/startup.c) takes over the
 vector table even when a bootloader jumps to the image without a reset, as
 the STM32 DFU ROM does after `dfu-util ... :leave`.
 
@@ -95,11 +95,12 @@ def _build(tmp_path: Path) -> tuple[Path, Path]:
     (tmp_path / "probe.c").write_text(PROBE_C)
     elf = tmp_path / "probe.elf"
     subprocess.run([cc, "-mcpu=cortex-m3", "-mthumb", "-O2", "-std=c99", "-Wall", "-Wextra",
-                    "-Werror", f"-I{B / 'common'}", "-nostartfiles", "--specs=nano.specs",
-                    f"-L{B / 'common'}", f"-T{B / 'mps2-an385' / 'mps2.ld'}",
+                    "-Werror", f"-I{B / 'cortex-m'}", f"-I{B / 'shared'}", "-nostartfiles",
+                    "--specs=nano.specs", f"-L{B / 'cortex-m'}",
+                    f"-T{B / 'mps2-an385' / 'mps2.ld'}",
                     "-Wl,--no-warn-rwx-segments", str(tmp_path / "probe.c"),
-                    str(B / "common" / "startup.c"), str(B / "common" / "systick.c"),
-                    str(B / "common" / "semihost.c"), "-o", str(elf)], check=True)
+                    str(B / "cortex-m" / "startup.c"), str(B / "cortex-m" / "systick.c"),
+                    str(B / "cortex-m" / "semihost.c"), "-o", str(elf)], check=True)
     syms = syms_of(elf, nm)
     (tmp_path / "rom.S").write_text(ROM_S)
     rom_elf = tmp_path / "rom.elf"

@@ -21,10 +21,11 @@ def test_systick_ticks_are_40_instructions(tmp_path: Path) -> None:
     qemu = require_tool("qemu-system-arm")
     elf = tmp_path / "calibrate.elf"
     subprocess.run([cc, "-mcpu=cortex-m3", "-mthumb", "-O2", "-std=c99", "-Wall", "-Wextra",
-                    "-Werror", f"-I{B / 'common'}", "-nostartfiles", "--specs=nano.specs",
-                    f"-L{B / 'common'}", f"-T{B / 'mps2-an385' / 'mps2.ld'}",
+                    "-Werror", f"-I{B / 'cortex-m'}", f"-I{B / 'shared'}", "-nostartfiles",
+                    "--specs=nano.specs", f"-L{B / 'cortex-m'}",
+                    f"-T{B / 'mps2-an385' / 'mps2.ld'}",
                     "-Wl,--no-warn-rwx-segments", str(B / "mps2-an385" / "calibrate.c"),
-                    str(B / "common" / "startup.c"), str(B / "common" / "systick.c"),
+                    str(B / "cortex-m" / "startup.c"), str(B / "cortex-m" / "systick.c"),
                     "-o", str(elf)], check=True)
     r = subprocess.run([qemu, "-M", "mps2-an385", "-icount", "shift=0", "-display", "none",
                         "-monitor", "none", "-serial", "null", "-semihosting-config",

@@ -1,28 +1,30 @@
 # firmware/boards/boards.mk - what every board shares: the user-facing
 # targets `firmware`, `size`, `qemu` and `flash` (each dispatching on
-# BOARD), the Cortex-M toolchain and the rule that builds one bare-metal
-# image. Included by each board.mk (once, whichever comes first).
+# BOARD) and the call that builds one bare-metal image. Included by each
+# board.mk (once, whichever comes first). A CPU family's toolchain and
+# flags are its family.mk (firmware/boards/cortex-m/family.mk), which its
+# boards include.
 ifndef SR_BOARDS_MK
 SR_BOARDS_MK := 1
 
 BOARD   ?= mps2-an385
 PORT    ?= 4444
-ARM_CC  ?= arm-none-eabi-gcc
-ARM_OBJCOPY ?= arm-none-eabi-objcopy
-ARM_SIZE ?= arm-none-eabi-size
 QEMU_ARM ?= qemu-system-arm
 FW      := $(BUILD)/fw
 # Every folder with a board.mk is a board. Each board.mk declares its facts
-#   BOARD_KIND.NAME := bare-metal | native
-#   BOARD_CPU.NAME  := the -mcpu of a bare-metal board
-#   BOARD_CI.NAME   := what CI does with it: run-qemu | run-emulator | build
+#   BOARD_KIND.NAME   := bare-metal | native
+#   BOARD_FAMILY.NAME := a bare-metal board's CPU family, a folder of
+#                        firmware/boards with a family.mk (cortex-m)
+#   BOARD_CPU.NAME    := the CPU of a bare-metal board (its -mcpu)
+#   BOARD_CI.NAME     := what CI does with it: run-qemu | run-emulator | build
 # and the lists below are derived from them (at recipe time, once every
 # board.mk has been read). A bare-metal board's memory is its linker script.
 BOARDS_ALL := $(sort $(patsubst firmware/boards/%/board.mk,%,$(wildcard firmware/boards/*/board.mk)))
 # A board whose bench column needs more than the mps2-an385 image adds the
 # targets to BENCH_BOARD_PREREQS (made by bench-boards' recipe).
 BOARDS_BARE = $(foreach b,$(BOARDS_ALL),$(if $(filter bare-metal,$(BOARD_KIND.$(b))),$(b)))
-HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
+# The bare-metal boards whose family's compiler this machine has.
+BOARDS_BUILDABLE = $(foreach b,$(BOARDS_BARE),$(if $(FAMILY_HAVE_CC.$(BOARD_FAMILY.$(b))),$(b)))
 
 
 ifneq ($(filter $(BOARD),$(BOARDS_ALL)),$(BOARD))
@@ -32,8 +34,8 @@ endif
 firmware: fw-$(BOARD) ## build the firmware for BOARD=NAME, a folder of firmware/boards (default mps2-an385)
 
 size: ## print flash and RAM (static and worst-case stack) of each bare-metal board image
-	@$(if $(HAVE_ARM_CC),$(MAKE) --no-print-directory $(addprefix fw-,$(BOARDS_BARE)))
-	@$(PYTHON) firmware/boards/size.py --build $(FW) $(if $(HAVE_ARM_CC),$(BOARDS_BARE),--no-arm)
+	@$(if $(BOARDS_BUILDABLE),$(MAKE) --no-print-directory $(addprefix fw-,$(BOARDS_BUILDABLE)))
+	@$(PYTHON) firmware/boards/size.py --build $(FW) $(or $(BOARDS_BUILDABLE),--no-arm)
 
 board-facts: ## one line per board: name, kind, CPU, what CI does with it
 	@$(foreach b,$(BOARDS_ALL),echo "$(b) $(or $(BOARD_KIND.$(b)),?) $(or $(BOARD_CPU.$(b)),-) $(or $(BOARD_CI.$(b)),build)";)
@@ -60,7 +62,6 @@ BENCH_TARGETS += size bench-boards
 # $(call fw_make,BOARD) runs it; the board's image.mk holds its flags and
 # options (PANEL=, ROTATION=, ... reach it from the command line or the
 # environment, and fw.mk remembers them per board).
-fw_make = $(MAKE) --no-print-directory -f firmware/boards/fw.mk FW_BOARD=$(1) \
-          BUILD=$(BUILD) ARM_CC=$(ARM_CC) ARM_OBJCOPY=$(ARM_OBJCOPY)
+fw_make = $(MAKE) --no-print-directory -f firmware/boards/fw.mk FW_BOARD=$(1) BUILD=$(BUILD)
 
 endif

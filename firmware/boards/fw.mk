@@ -1,9 +1,10 @@
 # firmware/boards/fw.mk - builds one bare-metal image; run by boards.mk as
 #   $(MAKE) -f firmware/boards/fw.mk FW_BOARD=NAME BUILD=... 
-# It reads the portable modules' source lists and the board's image.mk
-# (FW_ARCH, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS, FW_OPT: -O2 unless
-# the board says otherwise), and writes
-# $(BUILD)/fw/NAME/firmware.elf, .bin and .map.
+# It reads the portable modules' source lists, the board's image.mk
+# (FW_FAMILY, FW_CPU, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS, FW_OPT: -O2
+# unless the board says otherwise) and its family's family.mk (toolchain,
+# CPU flags, startup sources: firmware/boards/FAMILY/), and writes
+# $(BUILD)/fw/NAME/firmware.elf, .bin and .map. Nothing here knows a CPU.
 #
 # Build options stick: the board's FW_OPTIONS (PANEL, ROTATION, ...) as
 # built are recorded in $(BUILD)/fw/NAME/options.mk, and a later build of
@@ -17,8 +18,6 @@ BUILD ?= build
 # and make matches targets by spelling, so a tree once built as /abs/build
 # and then as build would miss every header change.
 override BUILD := $(patsubst $(CURDIR)/%,%,$(abspath $(BUILD)))
-ARM_CC ?= arm-none-eabi-gcc
-ARM_OBJCOPY ?= arm-none-eabi-objcopy
 WARN = -std=c99 -Wall -Wextra -pedantic -Wshadow -Wconversion \
        -Wdouble-promotion -Wundef -Wstrict-prototypes -Wmissing-prototypes
 
@@ -33,6 +32,13 @@ FW_GIVEN := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter command line environment
 -include $(OUT)/options.mk
 FW_SAVED := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter file,$(origin $(v))),$(v)))
 include firmware/boards/$(FW_BOARD)/image.mk
+ifeq ($(wildcard firmware/boards/$(FW_FAMILY)/family.mk),)
+$(error $(FW_BOARD): image.mk's FW_FAMILY=$(FW_FAMILY) is not a folder of firmware/boards with a family.mk)
+endif
+include firmware/boards/$(FW_FAMILY)/family.mk
+FW_CC      := $(FAMILY_CC.$(FW_FAMILY))
+FW_OBJCOPY := $(FAMILY_OBJCOPY.$(FW_FAMILY))
+FW_ARCH     = $(call FAMILY_ARCH.$(FW_FAMILY),$(FW_CPU))
 fw_opt_name = $(firstword $(subst =, ,$(1)))
 fw_opt_default = $(patsubst $(call fw_opt_name,$(1))=%,%,$(1))
 FW_OPTION_NAMES := $(foreach o,$(FW_OPTIONS),$(call fw_opt_name,$(o)))
@@ -47,17 +53,14 @@ FW_KEPT := $(strip $(foreach o,$(FW_OPTIONS),$(if $(filter $(call fw_opt_name,$(
 ifneq ($(FW_KEPT),)
 $(info $(FW_BOARD): $(FW_KEPT) as last built (remembered in $(OUT)/options.mk; give $(call fw_opt_name,$(firstword $(FW_KEPT)))=... to change it))
 endif
-SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) firmware/boards/common/startup.c \
-       firmware/boards/common/systick.c $(FW_SRC)
+SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) $(FAMILY_SRC.$(FW_FAMILY)) $(FW_SRC)
 OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC))
 # Every firmware source obeys the project's warning set with -Werror; no
-# float anywhere (soft-float ABI, and `make size` fails an image that links
-# a soft-float helper).
+# float anywhere (the family's ABI flags say how).
 CFLAGS := $(FW_ARCH) $(WARN) -Werror $(or $(FW_OPT),-O2) -g -ffunction-sections -fdata-sections \
           -fno-common -fstack-usage -fcallgraph-info=su $(FW_DEFS) $(CORE_INC) $(APP_INC) $(DRIVERS_INC) \
-          -Ifirmware/boards/common
-LDFLAGS := $(FW_ARCH) -nostartfiles -Wl,--gc-sections --specs=nano.specs \
-           -Lfirmware/boards/common -Wl,--no-warn-rwx-segments
+          $(FAMILY_INC.$(FW_FAMILY)) -Ifirmware/boards/shared
+LDFLAGS := $(FW_ARCH) -Wl,--gc-sections $(FAMILY_LDFLAGS.$(FW_FAMILY))
 
 all: $(OUT)/firmware.elf
 
@@ -87,11 +90,11 @@ $(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
 
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(CFLAGS) $(FW_FILE_OPT) -MMD -MP -c $< -o $@
+	$(FW_CC) $(CFLAGS) $(FW_FILE_OPT) -MMD -MP -c $< -o $@
 
-$(OUT)/firmware.elf: $(OBJ) $(FW_LDSCRIPT) firmware/boards/common/cortexm.ld
-	$(ARM_CC) $(LDFLAGS) -T$(FW_LDSCRIPT) -Wl,-Map=$(OUT)/firmware.map -o $@ $(OBJ)
-	$(ARM_OBJCOPY) -O binary $@ $(OUT)/firmware.bin
+$(OUT)/firmware.elf: $(OBJ) $(FW_LDSCRIPT) $(FAMILY_LDDEPS.$(FW_FAMILY))
+	$(FW_CC) $(LDFLAGS) -T$(FW_LDSCRIPT) -Wl,-Map=$(OUT)/firmware.map -o $@ $(OBJ)
+	$(FW_OBJCOPY) -O binary $@ $(OUT)/firmware.bin
 
 .PHONY: all FORCE
 -include $(OBJ:.o=.d)

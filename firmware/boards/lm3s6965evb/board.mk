@@ -3,8 +3,9 @@
 # through the same driver, checked headless with QMP screendump.
 #   make firmware BOARD=lm3s6965evb
 #   make qemu-oled PORT=4444
-include firmware/boards/boards.mk
+include firmware/boards/boards.mk firmware/boards/cortex-m/family.mk
 BOARD_KIND.lm3s6965evb := bare-metal
+BOARD_FAMILY.lm3s6965evb := cortex-m
 BOARD_CPU.lm3s6965evb := cortex-m3
 BOARD_CI.lm3s6965evb := run-qemu
 
@@ -18,6 +19,6 @@ qemu-oled: fw-lm3s6965evb ## run the lm3s6965evb firmware (SSD0323 OLED) in QEMU
 flash-lm3s6965evb:
 	@echo "flash: lm3s6965evb runs in QEMU, there is nothing to flash: make qemu-oled PORT=4444"
 .PHONY: fw-lm3s6965evb qemu-oled flash-lm3s6965evb
-ifneq ($(HAVE_ARM_CC),)
+ifneq ($(FAMILY_HAVE_CC.cortex-m),)
 ALL_TARGETS += fw-lm3s6965evb
 endif

@@ -4,7 +4,8 @@
 # divide, no CLZ); QEMU's Cortex-M3 runs it, so STATS then counts the
 # instructions a Cortex-M0 would execute (make bench-boards compares them).
 FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 CPU=cortex-m3
-FW_ARCH      = -mcpu=$(CPU) -mthumb -mfloat-abi=soft
-FW_SRC      := firmware/boards/mps2-an385/board.c firmware/boards/common/semihost.c
+FW_FAMILY   := cortex-m
+FW_CPU       = $(CPU)
+FW_SRC      := firmware/boards/mps2-an385/board.c firmware/boards/cortex-m/semihost.c
 FW_DEFS      = -DSR_BOARD_PANEL='"$(PANEL)"' -DSR_BOARD_ROTATION=$(ROTATION)
 FW_LDSCRIPT := firmware/boards/mps2-an385/mps2.ld

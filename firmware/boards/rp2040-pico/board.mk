@@ -6,8 +6,9 @@
 #   make flash BOARD=rp2040-pico [RP2040_DRIVE=/media/$USER/RPI-RP2]
 #   make emulate BOARD=rp2040-pico PORT=4444   (the image under rp2040js)
 # Built and run under the emulator in CI; not run on a real Pico.
-include firmware/boards/boards.mk
+include firmware/boards/boards.mk firmware/boards/cortex-m/family.mk
 BOARD_KIND.rp2040-pico := bare-metal
+BOARD_FAMILY.rp2040-pico := cortex-m
 BOARD_CPU.rp2040-pico := cortex-m0plus
 BOARD_CI.rp2040-pico := run-emulator
 
@@ -74,7 +75,7 @@ flash-rp2040-pico:
 	fi
 
 .PHONY: fw-rp2040-pico emulate flash-rp2040-pico
-ifneq ($(HAVE_ARM_CC),)
+ifneq ($(FAMILY_HAVE_CC.cortex-m),)
 ALL_TARGETS += fw-rp2040-pico
 ifneq ($(HAVE_NODE),)
 BENCH_BOARD_PREREQS += fw-rp2040-pico rp2040-emulator

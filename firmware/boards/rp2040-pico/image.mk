@@ -27,7 +27,8 @@ PIN_DC   ?= $(word 4,$(RP_PINS))
 PIN_RST  ?= $(word 5,$(RP_PINS))
 PIN_BL   ?= $(word 6,$(RP_PINS))
 LINK_BAUD ?= 115200
-FW_ARCH     := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
+FW_FAMILY   := cortex-m
+FW_CPU      := cortex-m0plus
 # -Os: Thumb-1 code of the renderer at -O2 takes the image past the 48 KiB
 # flash target (49 KiB), and all code runs through the 16 KiB XIP cache.
 FW_OPT      := -Os

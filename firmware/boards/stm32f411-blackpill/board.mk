@@ -6,8 +6,9 @@
 # long jumper wires: the fastest of 100 MHz / 2, 4, ... 256 not above it)
 #   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash|openocd]
 # Built (and size-checked) in CI; flashing and running need the board.
-include firmware/boards/boards.mk
+include firmware/boards/boards.mk firmware/boards/cortex-m/family.mk
 BOARD_KIND.stm32f411-blackpill := bare-metal
+BOARD_FAMILY.stm32f411-blackpill := cortex-m
 BOARD_CPU.stm32f411-blackpill := cortex-m4
 BOARD_CI.stm32f411-blackpill := build
 
@@ -45,6 +46,6 @@ else
 endif
 
 .PHONY: fw-stm32f411-blackpill flash-stm32f411-blackpill
-ifneq ($(HAVE_ARM_CC),)
+ifneq ($(FAMILY_HAVE_CC.cortex-m),)
 ALL_TARGETS += fw-stm32f411-blackpill
 endif

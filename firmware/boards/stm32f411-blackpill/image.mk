@@ -1,7 +1,8 @@
 # stm32f411-blackpill image flags (read by firmware/boards/fw.mk).
 # Options (NAME=default), set with make firmware BOARD=stm32f411-blackpill NAME=value:
 FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 LINK_BAUD=115200 SPI_HZ=0
-FW_ARCH     := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft
+FW_FAMILY   := cortex-m
+FW_CPU      := cortex-m4
 FW_SRC      := firmware/boards/stm32f411-blackpill/board.c
 FW_DEFS      = -DSR_BOARD_PANEL='"$(PANEL)"' \
                -DSR_BOARD_ROTATION=$(ROTATION) -DSR_BOARD_BAUD=$(LINK_BAUD)u \

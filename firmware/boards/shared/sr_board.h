@@ -1,9 +1,11 @@
 /*
- * sr_board.h - what every bare-metal board and the shared startup code
- * (startup.c) agree on. A board's board.c defines the two handlers and
- * main(); startup.c defines the vector table, Reset_Handler and
- * sr_stack_high_water(). A board's facts for the build (its kind, CPU and
- * how CI runs it) live in its board.mk; its memory in its linker script.
+ * sr_board.h - what every bare-metal board and its CPU family's startup
+ * code (firmware/boards/cortex-m/startup.c) agree on, whatever the CPU. A
+ * board's board.c defines the two handlers and main(); the family's
+ * startup defines the vector table, the reset handler and
+ * sr_stack_high_water(). A board's facts for the build (its kind, family,
+ * CPU and how CI runs it) live in its board.mk; its memory in its linker
+ * script.
  */
 #ifndef SR_BOARD_H
 #define SR_BOARD_H
