@@ -7,7 +7,7 @@
  * clk_sys; clk_peri (UART, SPI) runs from clk_sys. Peripherals leave reset
  * (RESETS) only after their clocks run.
  * Link: UART0 (PL011) on GP0 (TX) / GP1 (RX), 8N1 at SR_BOARD_BAUD,
- * received by interrupt into a ring buffer.
+ * received by interrupt into the shared ring buffer (sr_ring.h).
  * Panel: SPI0 or SPI1 (PL022; which one follows from the SCK pin) in mode 3
  * with CS, DC, RESET and backlight as plain SIO outputs. Commands go out in
  * 8-bit frames; a line of pixels goes out by DMA channel 0 in 16-bit frames
@@ -31,6 +31,7 @@
 
 #include "cortexm.h"
 #include "sr_board.h"
+#include "sr_ring.h"
 #include "sr_app.h"
 #include "sr_panel.h"
 
@@ -305,19 +306,13 @@ void sr_assert_fail(const char *file, int line)
 
 /* ---- link: UART0, interrupt-driven receive ---- */
 
-#define RX_SIZE 1024u /* power of two */
-static volatile uint8_t rx_ring[RX_SIZE];
-static volatile uint32_t rx_head, rx_tail;
+static sr_ring_t rx; /* filled by sr_board_irq, emptied by the link's read */
 
 void sr_board_irq(uint32_t irq)
 {
     if (irq == UART0_IRQ) {
         while (!(UART_FR & UART_FR_RXFE)) {
-            uint8_t b = (uint8_t)UART_DR;
-            if (((rx_head + 1u) & (RX_SIZE - 1u)) != rx_tail) {
-                rx_ring[rx_head] = b;
-                rx_head = (rx_head + 1u) & (RX_SIZE - 1u);
-            }
+            sr_ring_put(&rx, (uint8_t)UART_DR);
         }
         return;
     }
@@ -340,18 +335,14 @@ static void uart_init(void)
 
 static int32_t uart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
 {
-    uint32_t t0 = sr_systick_now(), got = 0;
+    uint32_t t0 = sr_systick_now();
     (void)ctx;
-    while (rx_head == rx_tail) {
+    while (sr_ring_empty(&rx)) {
         if (sr_systick_now() - t0 >= timeout_ms * TICKS_PER_MS) {
             return 0;
         }
     }
-    while (got < n && rx_head != rx_tail) {
-        buf[got++] = rx_ring[rx_tail];
-        rx_tail = (rx_tail + 1u) & (RX_SIZE - 1u);
-    }
-    return (int32_t)got;
+    return (int32_t)sr_ring_get(&rx, buf, n);
 }
 
 static int32_t uart_write(void *ctx, const uint8_t *buf, uint32_t n)

@@ -26,15 +26,17 @@
  * pulled up to its idle level (CPOL 1), so a panel without CS (the common
  * 240x240 ST7789 modules) sees no stray clock edge.
  * Link: USART1 (PA9 TX, PA10 RX, AF7), received by interrupt into a ring
- * buffer so nothing is lost while the app is busy. STATS: SysTick at the
- * core clock, reported in microseconds. The LED on PC13 (active low) is on
- * once the panel is initialised and blinks fast on a fault.
+ * buffer (sr_ring.h) so nothing is lost while the app is busy. STATS:
+ * SysTick at the core clock, reported in microseconds. The LED on PC13
+ * (active low) is on once the panel is initialised and blinks fast on a
+ * fault.
  */
 #include <stddef.h>
 #include <stdint.h>
 
 #include "cortexm.h"
 #include "sr_board.h"
+#include "sr_ring.h"
 #include "sr_app.h"
 #include "sr_panel.h"
 
@@ -263,20 +265,14 @@ void sr_assert_fail(const char *file, int line)
 
 /* ---- link: USART1, interrupt-driven receive ---- */
 
-#define RX_SIZE 1024u /* power of two */
-static volatile uint8_t rx_ring[RX_SIZE];
-static volatile uint32_t rx_head, rx_tail;
+static sr_ring_t rx; /* filled by sr_board_irq, emptied by the link's read */
 
 void sr_board_irq(uint32_t irq)
 {
     if (irq == USART1_IRQ) {
         uint32_t sr = USART1_SR;
         if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-            uint8_t b = (uint8_t)USART1_DR; /* also clears ORE */
-            if (((rx_head + 1u) & (RX_SIZE - 1u)) != rx_tail) {
-                rx_ring[rx_head] = b;
-                rx_head = (rx_head + 1u) & (RX_SIZE - 1u);
-            }
+            sr_ring_put(&rx, (uint8_t)USART1_DR); /* the read also clears ORE */
         }
         return;
     }
@@ -295,18 +291,14 @@ static void usart_init(void)
 
 static int32_t usart_read(void *ctx, uint8_t *buf, uint32_t n, uint32_t timeout_ms)
 {
-    uint32_t t0 = sr_systick_now(), got = 0;
+    uint32_t t0 = sr_systick_now();
     (void)ctx;
-    while (rx_head == rx_tail) {
+    while (sr_ring_empty(&rx)) {
         if (sr_systick_now() - t0 >= timeout_ms * TICKS_PER_MS) {
             return 0;
         }
     }
-    while (got < n && rx_head != rx_tail) {
-        buf[got++] = rx_ring[rx_tail];
-        rx_tail = (rx_tail + 1u) & (RX_SIZE - 1u);
-    }
-    return (int32_t)got;
+    return (int32_t)sr_ring_get(&rx, buf, n);
 }
 
 static int32_t usart_write(void *ctx, const uint8_t *buf, uint32_t n)
