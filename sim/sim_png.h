@@ -1,6 +1,6 @@
 /*
  * sim/sim_png.h - the simulator's PNG writer and the RGB565 expansion.
- * (Not png.h: that name is libpng's, and -Isim would hide it.)
+ * (The sim_ prefix keeps -Isim from hiding libpng's own header.)
  */
 #ifndef SIM_PNG_H
 #define SIM_PNG_H
