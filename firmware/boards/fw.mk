@@ -4,7 +4,8 @@
 # (FW_FAMILY, FW_CPU, FW_SRC, FW_DEFS, FW_LDSCRIPT, FW_OPTIONS, FW_OPT: -O2
 # unless the board says otherwise) and its family's family.mk (toolchain,
 # CPU flags, startup sources: firmware/boards/FAMILY/), and writes
-# $(BUILD)/fw/NAME/firmware.elf, .bin and .map. Nothing here knows a CPU.
+# $(BUILD)/fw/NAME/firmware.elf, .bin and .map, and binutils.txt (the prefix
+# of the family's binutils, for size.py). Nothing here knows a CPU.
 #
 # Build options stick: the board's FW_OPTIONS (PANEL, ROTATION, ...) as
 # built are recorded in $(BUILD)/fw/NAME/options.mk, and a later build of
@@ -95,6 +96,7 @@ $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 $(OUT)/firmware.elf: $(OBJ) $(FW_LDSCRIPT) $(FAMILY_LDDEPS.$(FW_FAMILY))
 	$(FW_CC) $(LDFLAGS) -T$(FW_LDSCRIPT) -Wl,-Map=$(OUT)/firmware.map -o $@ $(OBJ)
 	$(FW_OBJCOPY) -O binary $@ $(OUT)/firmware.bin
+	@echo '$(FAMILY_BINUTILS.$(FW_FAMILY))' > $(OUT)/binutils.txt
 
 .PHONY: all FORCE
 -include $(OBJ:.o=.d)

@@ -47,8 +47,16 @@ def chip(elf: Path) -> tuple[int, int]:
     return int(found["FLASH"], 16), int(found["RAM"], 16)
 
 
+def tool(elf: Path, name: str) -> str:
+    """Binutils program `name` for this image: the prefix its build recorded
+    (binutils.txt, from the board family's family.mk), else arm-none-eabi-."""
+    rec = elf.with_name("binutils.txt")
+    prefix = rec.read_text().strip() if rec.exists() else "arm-none-eabi-"
+    return prefix + name
+
+
 def sections(elf: Path) -> dict[str, int]:
-    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
+    out = subprocess.run([tool(elf, "size"), "-A", str(elf)], capture_output=True, text=True,
                          check=True).stdout
     return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", out, re.M)}
 
@@ -56,7 +64,7 @@ def sections(elf: Path) -> dict[str, int]:
 def facts(elf: Path) -> tuple[int, int, int]:
     with tempfile.TemporaryDirectory() as tmp:
         dump = Path(tmp) / "info"
-        subprocess.run(["arm-none-eabi-objcopy", f"--dump-section=.sr_info={dump}", str(elf),
+        subprocess.run([tool(elf, "objcopy"), f"--dump-section=.sr_info={dump}", str(elf),
                         str(Path(tmp) / "x.elf")], capture_output=True, check=True)
         magic, arena, staging, gram = struct.unpack("<4I", dump.read_bytes()[:16])
     if magic != 0x53524946:
@@ -65,7 +73,7 @@ def facts(elf: Path) -> tuple[int, int, int]:
 
 
 def linked(elf: Path) -> set[str]:
-    out = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True,
+    out = subprocess.run([tool(elf, "nm"), str(elf)], capture_output=True, text=True,
                          check=True).stdout
     return {p[2] for p in (ln.split() for ln in out.splitlines()) if len(p) == 3 and
             p[1] in "tTwW"}
@@ -189,13 +197,14 @@ def report(build: Path, board: str, verbose: bool) -> bool:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build", type=Path, default=Path("build/fw"))
-    ap.add_argument("--no-arm", action="store_true", help="arm-none-eabi-gcc is missing")
+    ap.add_argument("--no-arm", action="store_true",
+                    help="no board family's compiler is present: nothing to measure")
     ap.add_argument("-v", "--verbose", action="store_true", help="print the deepest call path")
     ap.add_argument("boards", nargs="*",
                     help="bare-metal boards (default: every image under --build)")
     args = ap.parse_args()
     if args.no_arm:
-        print("size: arm-none-eabi-gcc not found, no bare-metal image to measure")
+        print("size: no bare-metal board's compiler found, no image to measure")
         return 0
     boards = args.boards or sorted(p.parent.name for p in args.build.glob("*/firmware.elf"))
     ok = all([report(args.build, b, args.verbose) for b in boards])

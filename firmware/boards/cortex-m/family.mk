@@ -14,6 +14,8 @@ HAVE_ARM_CC := $(shell command -v $(ARM_CC) 2>/dev/null)
 
 FAMILY_CC.cortex-m      = $(ARM_CC)
 FAMILY_OBJCOPY.cortex-m = $(ARM_OBJCOPY)
+# The binutils `make size` reads an image with (size, nm, objcopy).
+FAMILY_BINUTILS.cortex-m = arm-none-eabi-
 # Non-empty when the family's compiler is on this machine.
 FAMILY_HAVE_CC.cortex-m = $(HAVE_ARM_CC)
 # $(call FAMILY_ARCH.cortex-m,CPU): Thumb, soft-float ABI (no float in
