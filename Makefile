@@ -37,11 +37,11 @@ BENCH_TARGETS :=
 
 .DEFAULT_GOAL := all
 
-include $(sort $(wildcard firmware/*/module.mk firmware/boards/*/board.mk sim/module.mk tests/module.mk))
+include $(sort $(wildcard firmware/*/module.mk firmware/boards/*/board.mk fuzz/module.mk sim/module.mk tests/module.mk))
 
 .PHONY: all demo test bench venv clean help pytest
 
-all: $(ALL_TARGETS) ## build the simulator and everything else that builds on this machine
+all: $(ALL_TARGETS) venv ## build the simulator, the venv and everything else that builds on this machine
 
 $(VENV)/.stamp: host/pyproject.toml
 	$(PYTHON) -m venv $(VENV)

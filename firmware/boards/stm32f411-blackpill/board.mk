@@ -6,8 +6,9 @@
 # long jumper wires: the fastest of 100 MHz / 2, 4, ... 256 not above it)
 #   make flash BOARD=stm32f411-blackpill [FLASH_TOOL=dfu-util|st-flash|openocd]
 # Built (and size-checked) in CI; flashing and running need the board.
-include firmware/boards/boards.mk
+include firmware/boards/boards.mk firmware/boards/cortex-m/family.mk
 BOARD_KIND.stm32f411-blackpill := bare-metal
+BOARD_FAMILY.stm32f411-blackpill := cortex-m
 BOARD_CPU.stm32f411-blackpill := cortex-m4
 BOARD_CI.stm32f411-blackpill := build
 
@@ -15,7 +16,7 @@ F411_BIN := $(FW)/stm32f411-blackpill/firmware.bin
 FLASH_TOOL ?= dfu-util
 DFU_UTIL ?= dfu-util
 
-fw-stm32f411-blackpill: $(BUILD)/sim/demo_blob.c
+fw-stm32f411-blackpill:
 	+@$(call fw_make,stm32f411-blackpill)
 
 # dfu-util: hold BOOT0, tap NRST, release BOOT0 (the ROM bootloader's DFU
@@ -45,6 +46,6 @@ else
 endif
 
 .PHONY: fw-stm32f411-blackpill flash-stm32f411-blackpill
-ifneq ($(HAVE_ARM_CC),)
+ifneq ($(FAMILY_HAVE_CC.cortex-m),)
 ALL_TARGETS += fw-stm32f411-blackpill
 endif
