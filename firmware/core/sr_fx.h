@@ -270,21 +270,23 @@ static inline int64_t sr_mul_floor32(sr_fx_t p, sr_fx_t inv)
  * SR_AXIS_NEG for -x, -y, -z. */
 #define SR_AXIS_NEG 4u
 
-/* v.n, the same number as sr_dot_unit(v, n), for n with axis code axis:
- * with products in software an axis gives v_i 2^30 >> 30 = v_i (or -v_i,
- * modulo 2^32 as sr_dot_unit's conversion) without the three products;
- * with a long multiply the dot product is cheaper than the branch. */
-static inline int32_t sr_dot_unit_axis(const sr_vec3_t *v, const sr_vec3_t *n, uint8_t axis)
+/* v.n, the same number as sr_dot_unit(v, n), for n whose axis code is
+ * *axis: with products in software an axis gives v_i 2^30 >> 30 = v_i (or
+ * -v_i, modulo 2^32 as sr_dot_unit's conversion) without the three
+ * products; with a long multiply the dot product is cheaper than the
+ * branch. (The code is read through a pointer, as the callers hold it in
+ * the object: GCC then keeps their loops' registers as before.) */
+static inline int32_t sr_dot_unit_axis(const sr_vec3_t *v, const sr_vec3_t *n, const uint8_t *axis)
 {
 #if SR_MUL_SPLIT
     uint32_t c;
-    switch (axis & 3u) {
+    switch (*axis & 3u) {
     case 1u: c = (uint32_t)v->x; break;
     case 2u: c = (uint32_t)v->y; break;
     case 3u: c = (uint32_t)v->z; break;
     default: return sr_dot_unit(v, n);
     }
-    return (int32_t)((axis & SR_AXIS_NEG) ? 0u - c : c);
+    return (int32_t)((*axis & SR_AXIS_NEG) ? 0u - c : c);
 #else
     (void)axis;
     return sr_dot_unit(v, n);

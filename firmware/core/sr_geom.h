@@ -249,7 +249,7 @@ static inline sr_fx_t sr_geom_transmit_sphere(const sr_scene_t *sc, const sr_sph
  * (docs/numerics.md, "Axis planes"). */
 static inline int32_t sr_geom_plane_dot(const sr_plane_t *p, const sr_vec3_t *v)
 {
-    return sr_dot_unit_axis(v, &p->n, p->axis);
+    return sr_dot_unit_axis(v, &p->n, &p->axis);
 }
 
 /* t = num / dn (num = k - o.n, dn = d.n, so the plane n.p = k) if 0 < t <
