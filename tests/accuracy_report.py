@@ -27,16 +27,13 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import numpy as np  # noqa: E402
+import numpy as np
 
-from reference import load_scene, render, rgb565, rgb565_dither  # noqa: E402
-from reference.explain import classify, describe  # noqa: E402
-from reference.harness import (  # noqa: E402
+from helpers import SCANRAY, SCENES_DIR, SIM, read_png
+from reference import load_scene, render, rgb565, rgb565_dither
+from reference.explain import classify, describe
+from reference.harness import (
     PSNR_MIN_DB,
-    SCANRAY,
-    SCENES_DIR,
-    SIM,
     TOL_8BIT,
     WITHIN_MIN,
     ToolError,
@@ -44,7 +41,6 @@ from reference.harness import (  # noqa: E402
     compare565,
     compile_scene,
     diff_image,
-    load_png,
     run_sim,
     worst_pixels,
 )
@@ -53,7 +49,7 @@ from reference.harness import (  # noqa: E402
 def compare_png(scene: Path, png: Path, worst: int, as565: bool, dither: bool | None,
                 diff_dir: Path | None) -> int:
     """Report one simulator PNG against the reference; 0 when the bar is met, 1 if not."""
-    got = load_png(png)
+    got = read_png(png)
     h, w = got.shape[:2]
     sc = load_scene(scene)
     t0 = time.perf_counter()

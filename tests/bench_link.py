@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from device_helpers import ROOT, SIM, SimDevice
+from device_helpers import SimDevice
+from helpers import ROOT, SIM
 from scanray.blob import compile_scene
 from scanray.client import Client
 from scanray.scene import load_scene

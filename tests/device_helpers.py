@@ -1,5 +1,7 @@
-"""Helpers for the device tests (test_device_*.py, test_fault_*.py, test_link_*.py):
-the real simulator as a device on a pty or TCP, and the real CLI as a subprocess.
+"""Helpers for the device tests (test_device_*.py, test_fault_*.py, test_link_*.py,
+test_cli_newcomer.py, test_blob_version_host.py): the real simulator as a
+device on a pty or TCP, a scripted fake device, and the check of a clean
+user error from the CLI.
 
 Every process started here is killed and reaped by its context manager or
 fixture, also when a test fails.
@@ -7,22 +9,18 @@ fixture, also when a test fails.
 
 from __future__ import annotations
 
-import os
 import re
 import select
+import socket
+import struct
 import subprocess
-import sys
+import threading
 import time
-from pathlib import Path
+from collections.abc import Callable
 from typing import Self
 
-import numpy as np
-from PIL import Image
-
-ROOT = Path(__file__).resolve().parent.parent
-BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
-SIM = BUILD / "sim" / "scanray-sim"
-SCENES = sorted((ROOT / "scenes").glob("*.toml"))
+from helpers import SIM
+from scanray import link
 
 
 class SimDevice:
@@ -83,20 +81,6 @@ class SimDevice:
         self.stop()
 
 
-def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    """The real `scanray` command line, as a subprocess of this Python."""
-    env = dict(os.environ, SCANRAY_SIM=str(SIM))
-    env.pop("SCANRAY_PORT", None)
-    return subprocess.run([sys.executable, "-m", "scanray", *args], capture_output=True,
-                          text=True, env=env, timeout=timeout, check=False,
-                          stdin=subprocess.DEVNULL)
-
-
-def pixels(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.int16)
-
-
 def assert_user_error(proc: subprocess.CompletedProcess[str], *needles: str) -> None:
     """A clean `scanray: error: ...` with no traceback, containing every needle."""
     out = proc.stdout + proc.stderr
@@ -105,3 +89,55 @@ def assert_user_error(proc: subprocess.CompletedProcess[str], *needles: str) -> 
     assert "scanray: error:" in proc.stderr, out
     for n in needles:
         assert n.lower() in proc.stderr.lower(), f"{n!r} not in: {proc.stderr}"
+
+
+def hello_payload(version: int = 1, capacity: int = 16384, features: int = 0x1B,
+                  board: str = "fake-m3") -> bytes:
+    """A HELLO response's payload, as a board named `board` would send it."""
+    head = struct.pack("<HHIIHHBBHHHIHbB", version, 512, capacity, features, 240, 240, 1, 0,
+                       320, 240, 240, 0, 4096, 0, 0)
+    fw = b"9.9.9"
+    return head + bytes([len(board)]) + board.encode() + bytes([len(fw)]) + fw
+
+
+class FakeDevice:
+    """Answers each request with handler(type, seq, payload) -> list of (type, payload)."""
+
+    def __init__(self, handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> None:
+        self.handler = handler
+        self.srv = socket.socket()
+        self.srv.bind(("127.0.0.1", 0))
+        self.srv.listen(4)
+        self.srv.settimeout(0.2)
+        self.url = f"socket://127.0.0.1:{self.srv.getsockname()[1]}"
+        self.stop_flag = False
+        self.t = threading.Thread(target=self._run, daemon=True)
+        self.t.start()
+
+    def _run(self) -> None:
+        while not self.stop_flag:
+            try:
+                c, _ = self.srv.accept()
+            except OSError:
+                continue
+            c.settimeout(0.2)
+            dec = link.Decoder()
+            with c:
+                while not self.stop_flag:
+                    try:
+                        data = c.recv(4096)
+                    except TimeoutError:
+                        continue
+                    except OSError:
+                        break
+                    if not data:
+                        break
+                    for p in dec.feed(data):
+                        if isinstance(p, link.Packet):
+                            for t, pl in self.handler(p.type, p.seq, p.payload):
+                                c.sendall(link.encode(t, p.seq, pl))
+
+    def close(self) -> None:
+        self.stop_flag = True
+        self.t.join(timeout=2)
+        self.srv.close()

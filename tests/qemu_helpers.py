@@ -1,7 +1,6 @@
-"""Shared pieces of the QEMU tests (test_qemu_*.py): a free loopback port,
-the host CLI, a PNG as an array, a QMP client, and the firmware runner
-(firmware/boards/mps2-an385/qemu_run.py) started and stopped around a block,
-pass or fail."""
+"""Shared pieces of the QEMU tests (test_qemu_*.py): a QMP client and the
+firmware runner (firmware/boards/mps2-an385/qemu_run.py) started and
+stopped around a block, pass or fail."""
 from __future__ import annotations
 
 import json
@@ -13,32 +12,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
-from PIL import Image
+from helpers import ROOT, free_port
 
-from conftest import ROOT
-
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 RUNNER = ROOT / "firmware" / "boards" / "mps2-an385" / "qemu_run.py"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def cli(*args: str, timeout: float = 180) -> str:
-    """Run the host CLI; its stdout, asserting it succeeded."""
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=timeout,
-                       check=False)
-    assert r.returncode == 0, f"scanray {' '.join(args)} failed:\n{r.stdout}\n{r.stderr}"
-    return r.stdout
-
-
-def rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
 
 
 @contextmanager

@@ -9,9 +9,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from qemu_helpers import free_port
-
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, free_port, require_tool
 
 OUT = BUILD / "fw" / "rp2040-pico"
 IMAGE = OUT / "firmware.bin"

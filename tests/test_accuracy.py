@@ -16,28 +16,22 @@ side-by-side diff image is saved under build/accuracy/.
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import require_file  # noqa: E402
-from reference import load_scene, render  # noqa: E402
-from reference.explain import classify, describe  # noqa: E402
-from reference.harness import (  # noqa: E402
-    BUILD,
+from helpers import BUILD, SCANRAY, SCENES_DIR, read_png, require_file
+from reference import load_scene, render
+from reference.explain import classify, describe
+from reference.harness import (
     PSNR_MIN_DB,
-    SCANRAY,
-    SCENES_DIR,
     TOL_8BIT,
     WITHIN_MIN,
     compare,
     compare565,
     compile_scene,
     diff_image,
-    load_png,
     run_sim,
     scanray_render,
 )
@@ -311,6 +305,6 @@ def test_builtin_scene_is_demo_toml(sim: Path, scanray: Path, blobs: Path,
     r = subprocess.run([str(sim), "--demo", "-o", str(out), "--width", str(SIZE),
                         "--height", str(SIZE)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
-    builtin = load_png(out)
+    builtin = read_png(out)
     from_file = simulator_image(SCENES_DIR / "demo.toml", sim, scanray, blobs)
     assert np.array_equal(builtin, from_file), "--demo differs from scenes/demo.toml: rebuild?"

@@ -7,17 +7,13 @@ from __future__ import annotations
 
 import random
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import ROOT  # noqa: E402
-from reference import render as reference_render  # noqa: E402
+from helpers import read_png, run_cli
+from reference import render as reference_render
 
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 SIZE = 96
 
 
@@ -46,19 +42,17 @@ def big_scene() -> str:
 def test_big_scene(tmp_path: Path, sim: Path) -> None:
     scene = tmp_path / "big.toml"
     scene.write_text(big_scene())
-    check = subprocess.run([str(SCANRAY), "check", str(scene)], capture_output=True, text=True)
-    assert check.returncode == 0, check.stderr
+    check = run_cli("check", str(scene), check=True)
     for n, kind in ((300, "spheres"), (400, "triangles"), (12, "lights")):
         assert f"note       {n} {kind}: more than a board" in check.stdout, check.stdout
     blob = tmp_path / "big.srb"
-    subprocess.run([str(SCANRAY), "compile", str(scene), "-o", str(blob)], check=True,
-                   capture_output=True)
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     imgs = []
     for extra in ([], ["--no-cull"]):
         png = tmp_path / f"big{len(extra)}.png"
         subprocess.run([str(sim), str(blob), "-o", str(png), "--width", str(SIZE), "--height",
                         str(SIZE), *extra], check=True)
-        imgs.append(np.asarray(Image.open(png).convert("RGB")))
+        imgs.append(read_png(png))
     assert np.array_equal(imgs[0], imgs[1]), "culling changed the image"
     want = reference_render(scene, SIZE, SIZE).astype(np.float64)
     d = np.abs(imgs[0].astype(np.float64) - want)

@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from test_device_cli import FakeDevice, hello_payload
 
-from conftest import require_file
-from device_helpers import SIM, SimDevice, assert_user_error, cli
+from device_helpers import FakeDevice, SimDevice, assert_user_error, hello_payload
+from helpers import SIM, require_file, run_cli
 from scanray import link
 from scanray.blob import VERSION, compile_scene
 from scanray.client import Client
@@ -77,7 +76,7 @@ def test_simulator_refuses_other_majors_with_the_sentence(tmp_path: Path) -> Non
         ):
             f = tmp_path / f"v{major}.srb"
             f.write_bytes(blob_of_major(major))
-            p = cli("upload", str(f), "--port", d.url, "--no-progress")
+            p = run_cli("upload", str(f), "--port", d.url, "--no-progress")
             assert_user_error(p)
             assert error_line(p.stderr) == want
         # the refused uploads left the device's scene alone; this version loads
@@ -85,7 +84,7 @@ def test_simulator_refuses_other_majors_with_the_sentence(tmp_path: Path) -> Non
             assert c.hello().scene_crc == before
         f = tmp_path / "v2.srb"
         f.write_bytes(blob_of_major(VERSION))
-        p = cli("upload", str(f), "--port", d.url, "--no-progress")
+        p = run_cli("upload", str(f), "--port", d.url, "--no-progress")
         assert p.returncode == 0, p.stderr
         with Client(d.url) as c:
             assert c.hello().scene_crc == link.crc32(blob_of_major(VERSION))
@@ -108,20 +107,6 @@ def refusing_board(board: str, detail: int, text: str) -> Callable[[int, int, by
     return h
 
 
-@pytest.fixture
-def fake() -> Iterator[Callable[..., FakeDevice]]:
-    made: list[FakeDevice] = []
-
-    def make(board: str, detail: int, text: str) -> FakeDevice:
-        d = FakeDevice(refusing_board(board, detail, text))
-        made.append(d)
-        return d
-
-    yield make
-    for d in made:
-        d.close()
-
-
 BOARD = "stm32f411-blackpill"
 OLDER = ("upload: this board's firmware is older than the scene format (version {v}): rebuild "
          "and flash it (make firmware BOARD={b} && make flash BOARD={b})")
@@ -142,19 +127,19 @@ NEWER = ("upload: this board's firmware is newer than this scanray (it reads sce
 ], ids=["old-firmware", "blob-newer", "reads-1", "reads-3", "blob-older", "no-name", "odd-name"])
 def test_board_sentences(fake: Callable[..., FakeDevice], tmp_path: Path, board: str, text: str,
                          major: int, want: str) -> None:
-    d = fake(board, -4, text)
+    d = fake(refusing_board(board, -4, text))
     f = tmp_path / "s.srb"
     f.write_bytes(blob_of_major(major))
-    p = cli("upload", str(f), "--port", d.url, "--timeout", "0.5", "--no-progress")
+    p = run_cli("upload", str(f), "--port", d.url, "--timeout", "0.5", "--no-progress")
     assert_user_error(p)
     assert error_line(p.stderr) == want
 
 
 def test_other_scene_errors_keep_the_devices_words(fake: Callable[..., FakeDevice],
                                                   tmp_path: Path) -> None:
-    d = fake(BOARD, -7, "CRC-32 mismatch (corrupted blob)")
+    d = fake(refusing_board(BOARD, -7, "CRC-32 mismatch (corrupted blob)"))
     f = tmp_path / "s.srb"
     f.write_bytes(blob_of_major(VERSION))
-    p = cli("upload", str(f), "--port", d.url, "--timeout", "0.5", "--no-progress")
+    p = run_cli("upload", str(f), "--port", d.url, "--timeout", "0.5", "--no-progress")
     assert_user_error(p, "the device refused the scene", "device said: CRC-32 mismatch")
     assert "firmware is" not in p.stderr

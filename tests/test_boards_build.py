@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BUILD, ROOT, require_all, require_tool
+from helpers import BUILD, ROOT, require_all, require_tool
 
 FW = BUILD / "fw"
 MAKE = ["make", "--no-print-directory", "-s", "-C", str(ROOT)]

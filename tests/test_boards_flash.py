@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BUILD, ROOT
+from helpers import BUILD, ROOT
 
 SCRIPT = ROOT / "firmware" / "boards" / "stm32f411-blackpill" / "dfu_flash.py"
 

@@ -13,11 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import BUILD, ROOT, require_all
+from helpers import BUILD, ROOT, free_port, read_png, require_all, run_cli
 
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
 EXE = BUILD / "fw" / "linux-spidev-v1" / "scanray-spidev"
 
 
@@ -33,26 +31,9 @@ def exe() -> Path:
     return EXE
 
 
-def _cli(*args: str) -> None:
-    r = subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=120,
-                       check=False)
-    assert r.returncode == 0, f"scanray {' '.join(args)}: {r.stderr}"
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.parametrize("link", ["tcp", "pty"])
 def test_virtual_board_over_the_link(exe: Path, sim: Path, tmp_path: Path, link: str) -> None:
-    spec = f"tcp:{_free_port()}" if link == "tcp" else "pty"
+    spec = f"tcp:{free_port()}" if link == "tcp" else "pty"
     proc = subprocess.Popen([str(exe), "--virtual", "--panel", "st7789-135x240", "--rotation",
                              "3", "--link", spec], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -71,17 +52,17 @@ def test_virtual_board_over_the_link(exe: Path, sim: Path, tmp_path: Path, link:
                     assert time.monotonic() < deadline
                     time.sleep(0.05)
         scene = ROOT / "scenes" / "sky.toml"
-        _cli("upload", str(scene), "--port", url, "--no-progress")
+        run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
         frame = tmp_path / "glass.png"
-        _cli("capture", "--port", url, "-o", str(frame), "--no-progress")
+        run_cli("capture", "--port", url, "-o", str(frame), "--no-progress", check=True)
     finally:
         proc.terminate()
         proc.wait(timeout=10)
     blob = tmp_path / "s.srb"
-    _cli("compile", str(scene), "-o", str(blob))
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", "240", "--height",
                     "135", "-o", str(ref)], check=True)
-    g, d = _rgb(frame), _rgb(ref)
+    g, d = read_png(frame), read_png(ref)
     assert g.shape == d.shape == (135, 240, 3)
     assert np.array_equal(g, d), f"{int((g != d).any(axis=2).sum())} pixels differ"

@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, require_tool
 
 
 def _bare_metal_boards() -> list[str]:

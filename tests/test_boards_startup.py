@@ -19,7 +19,7 @@ import struct
 import subprocess
 from pathlib import Path
 
-from conftest import ROOT, require_tool
+from helpers import ROOT, require_tool
 
 B = ROOT / "firmware" / "boards"
 ROM_AT = 0x00300000  # in the mps2-an385's 4 MiB of code SSRAM, above the probe

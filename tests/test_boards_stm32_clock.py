@@ -16,9 +16,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from helpers import BUILD, ROOT, require_tool
 from qemu_helpers import Qmp
-
-from conftest import BUILD, ROOT, require_tool
 
 ELF = BUILD / "fw" / "stm32f411-blackpill" / "firmware.elf"
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BUILD, ROOT, require_file, require_tool
+from helpers import BUILD, ROOT, require_file, require_tool
 
 
 def _make(build: Path, *args: str, dry: bool = False) -> subprocess.CompletedProcess[str]:

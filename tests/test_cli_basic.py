@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import scanray
-from conftest import require_tool
+from helpers import require_tool, run_cli
 
 SCENE = """
 [render]
@@ -29,11 +29,6 @@ radius = 1
 """
 
 
-def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "scanray", *args], capture_output=True,
-                          text=True, timeout=60, env=env, check=False)
-
-
 @pytest.fixture
 def scene(tmp_path: Path) -> Path:
     p = tmp_path / "scene.toml"
@@ -42,28 +37,28 @@ def scene(tmp_path: Path) -> Path:
 
 
 def test_version() -> None:
-    proc = run("--version")
+    proc = run_cli("--version")
     assert proc.returncode == 0
     assert proc.stdout.strip().startswith(f"scanray {scanray.__version__}")
 
 
 @pytest.mark.parametrize("sub", [[], ["check"], ["compile"], ["render"]])
 def test_help_teaches_with_examples(sub: list[str]) -> None:
-    proc = run(*sub, "--help")
+    proc = run_cli(*sub, "--help")
     assert proc.returncode == 0
     assert "example" in proc.stdout
     assert "scanray " in proc.stdout.split("example", 1)[1]
 
 
 def test_no_command_is_usage_error() -> None:
-    proc = run()
+    proc = run_cli()
     assert proc.returncode == 2
     assert "usage:" in proc.stderr
 
 
 def test_missing_file(tmp_path: Path) -> None:
     missing = tmp_path / "nope.toml"
-    proc = run("check", str(missing))
+    proc = run_cli("check", str(missing))
     assert proc.returncode == 2
     assert proc.stderr == f"scanray: error: {missing}: cannot read: No such file or directory\n"
 
@@ -71,7 +66,7 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_not_utf8(tmp_path: Path) -> None:
     p = tmp_path / "bin.toml"
     p.write_bytes(b"\xff\xfe[camera]\n")
-    proc = run("check", str(p))
+    proc = run_cli("check", str(p))
     assert proc.returncode == 2
     assert f"scanray: error: {p}: not UTF-8" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -80,13 +75,13 @@ def test_not_utf8(tmp_path: Path) -> None:
 def test_json_top_level_array(tmp_path: Path) -> None:
     p = tmp_path / "s.json"
     p.write_text("[1, 2]")
-    proc = run("check", str(p))
+    proc = run_cli("check", str(p))
     assert proc.returncode == 2 and "top level must be an object" in proc.stderr
 
 
 def test_compile_writes_blob(scene: Path, tmp_path: Path) -> None:
     out = tmp_path / "s.srb"
-    proc = run("compile", str(scene), "-o", str(out))
+    proc = run_cli("compile", str(scene), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     data = out.read_bytes()
     assert data[:4] == b"SRAY"
@@ -97,13 +92,13 @@ def test_compile_writes_blob(scene: Path, tmp_path: Path) -> None:
 
 
 def test_compile_needs_output(scene: Path) -> None:
-    proc = run("compile", str(scene))
+    proc = run_cli("compile", str(scene))
     assert proc.returncode == 2 and "-o" in proc.stderr
 
 
 def test_compile_to_missing_directory(scene: Path, tmp_path: Path) -> None:
     out = tmp_path / "no" / "such" / "dir.srb"
-    proc = run("compile", str(scene), "-o", str(out))
+    proc = run_cli("compile", str(scene), "-o", str(out))
     assert proc.returncode == 2
     assert proc.stderr.startswith(f"scanray: error: {out}: cannot write")
     assert "Traceback" not in proc.stderr
@@ -111,14 +106,14 @@ def test_compile_to_missing_directory(scene: Path, tmp_path: Path) -> None:
 
 def test_compile_refuses_to_overwrite_input(scene: Path) -> None:
     before = scene.read_text()
-    proc = run("compile", str(scene), "-o", str(scene))
+    proc = run_cli("compile", str(scene), "-o", str(scene))
     assert proc.returncode == 2 and "overwrite the input" in proc.stderr
     assert scene.read_text() == before
 
 
 def test_c_array_bad_name(scene: Path, tmp_path: Path) -> None:
     out = tmp_path / "x.c"
-    proc = run("compile", str(scene), "--c-array", "1bad-name", "-o", str(out))
+    proc = run_cli("compile", str(scene), "--c-array", "1bad-name", "-o", str(out))
     assert proc.returncode == 2 and "not a C identifier" in proc.stderr
     assert not out.exists()
 
@@ -126,7 +121,7 @@ def test_c_array_bad_name(scene: Path, tmp_path: Path) -> None:
 def test_c_array_compiles(scene: Path, tmp_path: Path) -> None:
     cc = require_tool("cc")
     out = tmp_path / "blob.c"
-    assert run("compile", str(scene), "--c-array", "sr_test_blob", "-o", str(out)).returncode == 0
+    run_cli("compile", str(scene), "--c-array", "sr_test_blob", "-o", str(out), check=True)
     warn = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Wconversion", "-Werror"]
     proc = subprocess.run([cc, *warn, "-c", str(out), "-o", str(tmp_path / "blob.o")],
                           capture_output=True, text=True, check=False)
@@ -136,7 +131,7 @@ def test_c_array_compiles(scene: Path, tmp_path: Path) -> None:
 def test_render_without_simulator(scene: Path, tmp_path: Path) -> None:
     out = tmp_path / "x.png"
     env = dict(os.environ, SCANRAY_SIM=str(tmp_path / "missing-sim"))
-    proc = run("render", str(scene), "-o", str(out), env=env)
+    proc = run_cli("render", str(scene), "-o", str(out), env=env)
     assert proc.returncode == 1
     assert proc.stderr.startswith("scanray: error: simulator not found")
     assert not out.exists()
@@ -185,8 +180,8 @@ def test_render_passes_options(scene: Path, tmp_path: Path) -> None:
     sim, log = fake_sim(tmp_path, 'printf "PNGDATA" > "$out"')
     out = tmp_path / "img.png"
     env = dict(os.environ, SCANRAY_SIM=str(sim))
-    proc = run("render", str(scene), "-o", str(out), "--width", "64", "--format", "rgb565",
-               "--no-cull", env=env)
+    proc = run_cli("render", str(scene), "-o", str(out), "--width", "64", "--format", "rgb565",
+                   "--no-cull", env=env)
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes() == b"PNGDATA"
     args = log.read_text().split()
@@ -194,7 +189,7 @@ def test_render_passes_options(scene: Path, tmp_path: Path) -> None:
     assert args[1] == "-o" and args[2] != str(out)  # a temp file, renamed on success
     assert args[3:] == ["--width", "64", "--height", "30", "--format", "rgb565", "--no-cull"]
     # defaults: the scene's size, rgb888, culling on
-    proc = run("render", str(scene), "-o", str(out), env=env)
+    proc = run_cli("render", str(scene), "-o", str(out), env=env)
     assert proc.returncode == 0, proc.stderr
     assert log.read_text().split()[3:] == ["--width", "40", "--height", "30", "--format",
                                            "rgb888"]
@@ -204,7 +199,7 @@ def test_render_simulator_failure_leaves_nothing(scene: Path, tmp_path: Path) ->
     sim, _ = fake_sim(tmp_path, 'printf "half" > "$out"; echo "boom: bad blob" >&2; exit 3')
     out = tmp_path / "img.png"
     env = dict(os.environ, SCANRAY_SIM=str(sim))
-    proc = run("render", str(scene), "-o", str(out), env=env)
+    proc = run_cli("render", str(scene), "-o", str(out), env=env)
     assert proc.returncode == 1
     assert "simulator failed" in proc.stderr and "boom: bad blob" in proc.stderr
     assert not out.exists()
@@ -218,7 +213,7 @@ def test_render_simulator_failure_leaves_nothing(scene: Path, tmp_path: Path) ->
     (["--format", "rgb444"], "--format"),
 ])
 def test_render_bad_options(scene: Path, tmp_path: Path, args: list[str], word: str) -> None:
-    proc = run("render", str(scene), "-o", str(tmp_path / "x.png"), *args)
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "x.png"), *args)
     assert proc.returncode == 2 and word in proc.stderr
     assert "Traceback" not in proc.stderr
 
@@ -226,7 +221,7 @@ def test_render_bad_options(scene: Path, tmp_path: Path, args: list[str], word: 
 def test_render_bad_scene_before_simulator(tmp_path: Path) -> None:
     p = tmp_path / "bad.toml"
     p.write_text("[camera]\nposition = [0, 0, 0]\n")
-    proc = run("render", str(p), "-o", str(tmp_path / "x.png"),
-               env=dict(os.environ, SCANRAY_SIM=str(tmp_path / "none")))
+    proc = run_cli("render", str(p), "-o", str(tmp_path / "x.png"),
+                   env=dict(os.environ, SCANRAY_SIM=str(tmp_path / "none")))
     assert proc.returncode == 2
     assert f"{p}: camera.look_at: missing" in proc.stderr

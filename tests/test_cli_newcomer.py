@@ -14,14 +14,13 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from test_device_cli import FakeDevice, hello_payload
 
-from conftest import require_file, require_tool
-from device_helpers import SIM, SimDevice, assert_user_error, cli
+from device_helpers import FakeDevice, SimDevice, assert_user_error, hello_payload
+from helpers import ROOT, SIM, require_file, require_tool, run_cli
 from scanray import link
 from scanray.client import FEAT_OPTIONS, render_options
 from scanray.link import T
@@ -51,12 +50,6 @@ while [ $# -gt 0 ]; do
 done
 {action}
 """
-
-
-def run(*args: str, env: dict[str, str] | None = None,
-        **kw: object) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "scanray", *args], capture_output=True,
-                          text=True, timeout=60, env=env, check=False, **kw)  # type: ignore
 
 
 @pytest.fixture
@@ -97,7 +90,7 @@ def test_render_forwards_samples_and_dither(scene: Path, tmp_path: Path) -> None
                         (["--samples", "16", "--no-dither"], ["--samples", "16", "--no-dither"]),
                         (["--samples", "1"], ["--samples", "1"]),
                         ([], [])):
-        proc = run("render", str(scene), "-o", str(out), *flags, env=env)
+        proc = run_cli("render", str(scene), "-o", str(out), *flags, env=env)
         assert proc.returncode == 0, proc.stderr
         args = log.read_text().split()
         assert args[3:] == ["--width", "40", "--height", "30", "--format", "rgb888", *want]
@@ -107,16 +100,16 @@ def test_render_forwards_samples_and_dither(scene: Path, tmp_path: Path) -> None
                                         (["--samples", "x"], "1, 4, 9, 16"),
                                         (["--dither", "--no-dither"], "not allowed")])
 def test_render_bad_samples(scene: Path, tmp_path: Path, flags: list[str], word: str) -> None:
-    proc = run("render", str(scene), "-o", str(tmp_path / "x.png"), *flags)
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "x.png"), *flags)
     assert proc.returncode == 2 and word in proc.stderr, proc.stderr
 
 
 def test_render_output_names(scene: Path, tmp_path: Path) -> None:
     env, _, _ = fake_sim(tmp_path, 'printf "PNGDATA" > "$out"')
-    proc = run("render", str(scene), "-o", str(tmp_path / "x.jpg"), env=env)
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "x.jpg"), env=env)
     assert proc.returncode == 2 and ".png" in proc.stderr
     assert not (tmp_path / "x.jpg").exists()
-    proc = run("render", str(scene), "-o", "", env=env)
+    proc = run_cli("render", str(scene), "-o", "", env=env)
     assert proc.returncode == 2 and "empty" in proc.stderr and "busy" not in proc.stderr
     # -o -: the PNG on standard output, nothing named '-'
     proc = subprocess.run([sys.executable, "-m", "scanray", "render", str(scene), "-o", "-"],
@@ -129,15 +122,15 @@ def test_render_output_names(scene: Path, tmp_path: Path) -> None:
 
 def test_render_and_upload_take_a_blob(scene: Path, tmp_path: Path) -> None:
     blob = tmp_path / "s.srb"
-    assert run("compile", str(scene), "-o", str(blob)).returncode == 0
+    assert run_cli("compile", str(scene), "-o", str(blob)).returncode == 0
     env, log, _ = fake_sim(tmp_path, 'cp "$1" /dev/null; printf "PNGDATA" > "$out"')
-    proc = run("render", str(blob), "-o", str(tmp_path / "x.png"), "--samples", "9", env=env)
+    proc = run_cli("render", str(blob), "-o", str(tmp_path / "x.png"), "--samples", "9", env=env)
     assert proc.returncode == 0, proc.stderr
     args = log.read_text().split()
     assert Path(args[0]).name == "scene.srb" and "--samples" in args
     assert (tmp_path / "x.png").read_bytes() == b"PNGDATA"
     # check and compile say what it is
-    proc = run("check", str(blob))
+    proc = run_cli("check", str(blob))
     assert proc.returncode == 2 and "compiled scene blob" in proc.stderr
     assert "UTF-8" not in proc.stderr
 
@@ -145,9 +138,9 @@ def test_render_and_upload_take_a_blob(scene: Path, tmp_path: Path) -> None:
 def test_render_blob_through_the_simulator(scene: Path, tmp_path: Path) -> None:
     require_file(SIM, "run `make` first")
     blob = tmp_path / "s.srb"
-    assert run("compile", str(scene), "-o", str(blob)).returncode == 0
+    assert run_cli("compile", str(scene), "-o", str(blob)).returncode == 0
     out = tmp_path / "x.png"
-    proc = run("render", str(blob), "-o", str(out), env=dict(os.environ, SCANRAY_SIM=str(SIM)))
+    proc = run_cli("render", str(blob), "-o", str(out), env=dict(os.environ, SCANRAY_SIM=str(SIM)))
     assert proc.returncode == 0, proc.stderr
     assert "40 x 30" in proc.stdout
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -240,26 +233,26 @@ def test_killed_scanray_takes_the_simulator_along(scene: Path, tmp_path: Path) -
 
 
 def test_dev_zero_and_huge_files(tmp_path: Path) -> None:
-    proc = run("check", "/dev/zero")
+    proc = run_cli("check", "/dev/zero")
     assert proc.returncode == 2 and "too large" in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and "MemoryError" not in proc.stderr
     big = tmp_path / "big.toml"
     with open(big, "wb") as f:
         f.truncate(17 * 1024 * 1024)  # sparse: no disk used
-    proc = run("check", str(big))
+    proc = run_cli("check", str(big))
     assert proc.returncode == 2 and f"{big}: too large" in proc.stderr, proc.stderr
 
 
 def test_c_array_keywords_refused_and_names_compile(scene: Path, tmp_path: Path) -> None:
     for bad in ("int", "uint8_t", "while", "__x", "_Foo"):
         out = tmp_path / "x.c"
-        proc = run("compile", str(scene), "--c-array", bad, "-o", str(out))
+        proc = run_cli("compile", str(scene), "--c-array", bad, "-o", str(out))
         assert proc.returncode == 2 and "choose another name" in proc.stderr, (bad, proc.stderr)
         assert not out.exists()
     cc = require_tool("cc")
     for good in ("blob", "integer", "_x", "scene_2"):
         out = tmp_path / f"{good}.c"
-        assert run("compile", str(scene), "--c-array", good, "-o", str(out)).returncode == 0
+        assert run_cli("compile", str(scene), "--c-array", good, "-o", str(out)).returncode == 0
         proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-c",
                                str(out), "-o", str(tmp_path / "x.o")], capture_output=True,
                               text=True, check=False)
@@ -269,7 +262,7 @@ def test_c_array_keywords_refused_and_names_compile(scene: Path, tmp_path: Path)
 def _check_out(tmp_path: Path, text: str) -> str:
     p = tmp_path / "s.toml"
     p.write_text(text)
-    proc = run("check", str(p))
+    proc = run_cli("check", str(p))
     assert proc.returncode == 0, proc.stderr
     return proc.stdout
 
@@ -314,7 +307,7 @@ def test_check_says_when_the_blob_is_over_a_boards_capacity(tmp_path: Path) -> N
 @pytest.mark.parametrize("sub", ["ports", "info", "upload", "capture", "camera", "stats",
                                  "orbit", "check", "compile", "render", "format"])
 def test_every_help_page_has_a_description(sub: str) -> None:
-    proc = run(sub, "--help")
+    proc = run_cli(sub, "--help")
     assert proc.returncode == 0
     head = proc.stdout.split("options:")[0]
     # usage lines, then a paragraph of description
@@ -325,7 +318,7 @@ def test_every_help_page_has_a_description(sub: str) -> None:
 
 def test_orbit_frame_ms_must_be_positive() -> None:
     for v in ("0", "-5"):
-        proc = run("orbit", "--port", "loop://", "-o", "x.gif", "--frame-ms", v)
+        proc = run_cli("orbit", "--port", "loop://", "-o", "x.gif", "--frame-ms", v)
         assert proc.returncode == 2 and "--frame-ms" in proc.stderr and "1..65535" in proc.stderr
 
 
@@ -336,7 +329,7 @@ def test_port_errors_say_no_internals() -> None:
     for port, word in (("socket://127.0.0.1", "host and a port"),
                        ("socket://127.0.0.1:99999", "1..65535"),
                        ("/dev/null", "not a serial port")):
-        p = cli("info", "--port", port, "--timeout", "0.2")
+        p = run_cli("info", "--port", port, "--timeout", "0.2")
         assert_user_error(p, word)
         for leak in ("NoneType", "debug|info", "(25,", "ioctl"):
             assert leak not in p.stderr, p.stderr
@@ -345,7 +338,7 @@ def test_port_errors_say_no_internals() -> None:
 def test_waiting_is_said_and_default_gives_up_sooner() -> None:
     master, slave = os.openpty()
     try:
-        p = cli("info", "--port", os.ttyname(slave))
+        p = run_cli("info", "--port", os.ttyname(slave))
         assert_user_error(p, "nothing answers", "3 tries")
         lines = p.stderr.splitlines()
         assert lines[0].startswith("scanray: handshake: waiting for"), p.stderr
@@ -358,11 +351,11 @@ def test_waiting_is_said_and_default_gives_up_sooner() -> None:
 def test_camera_errors_give_the_range() -> None:
     require_file(SIM, "run `make` first")
     with SimDevice("tcp") as d:
-        p = cli("camera", "--port", d.url, "--position", "0", "0.2", "1e6")
+        p = run_cli("camera", "--port", d.url, "--position", "0", "0.2", "1e6")
         assert_user_error(p, "--position 0 0.2 1e+06", "outside the scene's range")
         m = re.search(r"within \+-(\S+) in the scene's units", p.stderr)
         assert m and 1 < float(m.group(1)) < 1e6, p.stderr
-        p = cli("camera", "--port", d.url, "--fov", "170")
+        p = run_cli("camera", "--port", d.url, "--fov", "170")
         assert_user_error(p, "(0, 165]")
 
 
@@ -371,19 +364,6 @@ def test_render_options_bits() -> None:
     assert render_options(4) == 4 and render_options(16) == 16
     assert render_options(dither=False) == 1 << 5 and render_options(dither=True) == 2 << 5
     assert render_options(9, True) == 9 | 2 << 5
-
-
-@pytest.fixture
-def fake() -> Iterator[Callable[..., FakeDevice]]:
-    made: list[FakeDevice] = []
-
-    def make(handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> FakeDevice:
-        made.append(FakeDevice(handler))
-        return made[-1]
-
-    yield make
-    for d in made:
-        d.close()
 
 
 def capture_device(features: int, seen: list[bytes]) -> Callable[[int, int, bytes],
@@ -406,8 +386,8 @@ def test_capture_sends_render_options(fake: Callable[..., FakeDevice], tmp_path:
     out = tmp_path / "f.png"
     for flags, want in (([], 0), (["--samples", "4", "--dither"], 4 | 2 << 5),
                         (["--no-dither"], 1 << 5), (["--samples", "16"], 16)):
-        p = cli("capture", "--port", d.url, "-o", str(out), "--width", "4", "--height", "2",
-                "--no-progress", *flags)
+        p = run_cli("capture", "--port", d.url, "-o", str(out), "--width", "4", "--height", "2",
+                    "--no-progress", *flags)
         assert p.returncode == 0, p.stderr
         (opts,) = struct.unpack_from("<H", seen[-1], 10)
         assert opts == want, flags
@@ -419,12 +399,12 @@ def test_capture_options_need_new_firmware(fake: Callable[..., FakeDevice],
     seen: list[bytes] = []
     d = fake(capture_device(0x01, seen))
     out = tmp_path / "f.png"
-    p = cli("capture", "--port", d.url, "-o", str(out), "--samples", "4", "--width", "4",
-            "--height", "2")
+    p = run_cli("capture", "--port", d.url, "-o", str(out), "--samples", "4", "--width", "4",
+                "--height", "2")
     assert_user_error(p, "--samples", "does not support", "rebuild")
     assert seen == [] and not out.exists()
     # without options the old firmware captures as before, with the field 0
-    p = cli("capture", "--port", d.url, "-o", str(out), "--width", "4", "--height", "2")
+    p = run_cli("capture", "--port", d.url, "-o", str(out), "--width", "4", "--height", "2")
     assert p.returncode == 0, p.stderr
     assert struct.unpack_from("<H", seen[-1], 10) == (0,)
 
@@ -432,18 +412,18 @@ def test_capture_options_need_new_firmware(fake: Callable[..., FakeDevice],
 def test_upload_takes_a_blob(scene: Path, tmp_path: Path) -> None:
     require_file(SIM, "run `make` first")
     blob = tmp_path / "s.srb"
-    assert run("compile", str(scene), "-o", str(blob)).returncode == 0
+    assert run_cli("compile", str(scene), "-o", str(blob)).returncode == 0
     import zlib
 
     with SimDevice("tcp") as d:
-        p = cli("upload", "--port", d.url, str(blob), "--no-progress")
+        p = run_cli("upload", "--port", d.url, str(blob), "--no-progress")
         assert p.returncode == 0, p.stderr
         assert f"crc32 {zlib.crc32(blob.read_bytes()):08x}" in p.stdout
 
 
 def test_argparse_lives_in_cli_only() -> None:
     """Every argparse definition is in cli.py (issue 10, "Also"); `_size` once."""
-    pkg = Path(__file__).resolve().parent.parent / "host" / "scanray"
+    pkg = ROOT / "host" / "scanray"
     for f in sorted(pkg.glob("*.py")):
         text = f.read_text()
         if f.name == "cli.py":
@@ -456,7 +436,7 @@ def test_argparse_lives_in_cli_only() -> None:
 def test_board_capacity_matches_the_app() -> None:
     from scanray.scene import BOARD_SCENE_CAPACITY
 
-    h = (Path(__file__).resolve().parent.parent / "firmware" / "app" / "sr_app.h").read_text()
+    h = (ROOT / "firmware" / "app" / "sr_app.h").read_text()
     m = re.search(r"#define SR_APP_SCENE_CAPACITY (\d+)", h)
     assert m and int(m.group(1)) == BOARD_SCENE_CAPACITY
 

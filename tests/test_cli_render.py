@@ -7,26 +7,20 @@ value at the edge of its range.
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from test_scene_valid import EDGE_SCENES
-
-ROOT = Path(__file__).resolve().parent.parent
-SCENES = sorted((ROOT / "scenes").glob("*.toml"))
+from helpers import SCENES, read_png, run_cli
+from scene_texts import EDGE_SCENES
 
 
 def render(scene: Path, out: Path, sim: Path, *opts: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, SCANRAY_SIM=str(sim))
-    return subprocess.run([sys.executable, "-m", "scanray", "render", str(scene), "-o", str(out),
-                           *opts], capture_output=True, text=True, env=env, timeout=120,
-                          check=False)
+    """`scanray render SCENE -o OUT OPTS...` with the simulator `sim`."""
+    return run_cli("render", str(scene), "-o", str(out), *opts, timeout=120)
 
 
 @pytest.mark.parametrize("name", sorted(EDGE_SCENES))
@@ -49,10 +43,8 @@ def test_size_and_format_pass_through(sim: Path, tmp_path: Path) -> None:
     proc = render(scene, b, sim, "--width", "48", "--height", "32", "--format", "rgb565",
                   "--no-cull")
     assert proc.returncode == 0, proc.stderr
-    with Image.open(a) as ia, Image.open(b) as ib:
-        assert ia.size == ib.size == (48, 32)
-        pa = np.asarray(ia.convert("RGB"), dtype=np.int32)
-        pb = np.asarray(ib.convert("RGB"), dtype=np.int32)
+    pa, pb = read_png(a, np.int32), read_png(b, np.int32)
+    assert pa.shape == pb.shape == (32, 48, 3)
     # rgb565 pixels are 5/6/5-bit values expanded back to 8 bits: few distinct levels
     assert len(np.unique(pb[..., 0])) <= 32 and len(np.unique(pb[..., 1])) <= 64
     # and close to the rgb888 picture

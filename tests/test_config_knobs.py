@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, require_tool
+from helpers import ROOT, require_tool
 
 CONFIG = ROOT / "firmware" / "core" / "sr_config.h"
 CORE = sorted((ROOT / "firmware" / "core").glob("*.c"))

@@ -15,90 +15,23 @@ import socket
 import struct
 import subprocess
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import serial
 
-from conftest import require_file, require_tool
-from device_helpers import ROOT, SIM, SimDevice, assert_user_error, cli
-from scanray import link
+from device_helpers import FakeDevice, SimDevice, assert_user_error, hello_payload
+from helpers import ROOT, SIM, require_file, require_tool, run_cli
 from scanray.client import _open_error
 from scanray.link import T
 
 CLASSIC = ROOT / "scenes" / "classic.toml"
 
 
-def hello_payload(version: int = 1, capacity: int = 16384, features: int = 0x1B,
-                  board: str = "fake-m3") -> bytes:
-    head = struct.pack("<HHIIHHBBHHHIHbB", version, 512, capacity, features, 240, 240, 1, 0,
-                       320, 240, 240, 0, 4096, 0, 0)
-    fw = b"9.9.9"
-    return head + bytes([len(board)]) + board.encode() + bytes([len(fw)]) + fw
-
-
-class FakeDevice:
-    """Answers each request with handler(type, seq, payload) -> list of (type, payload)."""
-
-    def __init__(self, handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> None:
-        self.handler = handler
-        self.srv = socket.socket()
-        self.srv.bind(("127.0.0.1", 0))
-        self.srv.listen(4)
-        self.srv.settimeout(0.2)
-        self.url = f"socket://127.0.0.1:{self.srv.getsockname()[1]}"
-        self.stop_flag = False
-        self.t = threading.Thread(target=self._run, daemon=True)
-        self.t.start()
-
-    def _run(self) -> None:
-        while not self.stop_flag:
-            try:
-                c, _ = self.srv.accept()
-            except OSError:
-                continue
-            c.settimeout(0.2)
-            dec = link.Decoder()
-            with c:
-                while not self.stop_flag:
-                    try:
-                        data = c.recv(4096)
-                    except TimeoutError:
-                        continue
-                    except OSError:
-                        break
-                    if not data:
-                        break
-                    for p in dec.feed(data):
-                        if isinstance(p, link.Packet):
-                            for t, pl in self.handler(p.type, p.seq, p.payload):
-                                c.sendall(link.encode(t, p.seq, pl))
-
-    def close(self) -> None:
-        self.stop_flag = True
-        self.t.join(timeout=2)
-        self.srv.close()
-
-
-@pytest.fixture
-def fake() -> Iterator[Callable[..., FakeDevice]]:
-    made: list[FakeDevice] = []
-
-    def make(handler: Callable[[int, int, bytes], list[tuple[int, bytes]]]) -> FakeDevice:
-        d = FakeDevice(handler)
-        made.append(d)
-        return d
-
-    yield make
-    for d in made:
-        d.close()
-
-
 def test_port_missing() -> None:
-    p = cli("info", "--port", "/dev/ttyscanray-nonexistent", "--timeout", "0.2")
+    p = run_cli("info", "--port", "/dev/ttyscanray-nonexistent", "--timeout", "0.2")
     assert_user_error(p, "does not exist", "scanray ports")
 
 
@@ -107,7 +40,7 @@ def test_nothing_listening() -> None:
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    p = cli("info", "--port", f"socket://127.0.0.1:{port}")
+    p = run_cli("info", "--port", f"socket://127.0.0.1:{port}")
     assert_user_error(p, "nothing is listening")
 
 
@@ -115,7 +48,7 @@ def test_nothing_answers_on_a_silent_pty() -> None:
     master, slave = os.openpty()
     try:
         t0 = time.monotonic()
-        p = cli("info", "--port", os.ttyname(slave), "--timeout", "0.1", "--retries", "2")
+        p = run_cli("info", "--port", os.ttyname(slave), "--timeout", "0.1", "--retries", "2")
         took = time.monotonic() - t0
         assert_user_error(p, "nothing answers", "powered", "3 tries")
         assert took < 10
@@ -129,11 +62,11 @@ def test_port_busy() -> None:
     with SimDevice("pty") as d:
         holder = serial.Serial(d.url, exclusive=True)
         try:
-            p = cli("info", "--port", d.url)
+            p = run_cli("info", "--port", d.url)
             assert_user_error(p, "busy")
         finally:
             holder.close()
-        assert cli("info", "--port", d.url).returncode == 0
+        assert run_cli("info", "--port", d.url).returncode == 0
 
 
 def test_permission_message() -> None:
@@ -153,7 +86,7 @@ def test_permission_message() -> None:
                                capture_output=True, text=True, timeout=60, env=env,
                                check=False, stdin=subprocess.DEVNULL)
         else:
-            p = cli("info", "--port", path)
+            p = run_cli("info", "--port", path)
         assert_user_error(p, "no permission", "dialout")
     finally:
         os.close(master)
@@ -162,13 +95,13 @@ def test_permission_message() -> None:
 
 def test_protocol_mismatch(fake: Callable[..., FakeDevice]) -> None:
     d = fake(lambda t, s, p: [(t | 0x80, hello_payload(version=2))] if t == T.HELLO else [])
-    p = cli("info", "--port", d.url, "--timeout", "0.3")
+    p = run_cli("info", "--port", d.url, "--timeout", "0.3")
     assert_user_error(p, "version 2", "version 1", "mismatch")
 
 
 def test_scene_larger_than_capacity(fake: Callable[..., FakeDevice]) -> None:
     d = fake(lambda t, s, p: [(t | 0x80, hello_payload(capacity=100))] if t == T.HELLO else [])
-    p = cli("upload", str(CLASSIC), "--port", d.url, "--timeout", "0.3")
+    p = run_cli("upload", str(CLASSIC), "--port", d.url, "--timeout", "0.3")
     assert_user_error(p, "larger than the 100 bytes", "fake-m3")
     size = int(p.stderr.split("scene is ")[1].split()[0])
     assert size > 100
@@ -181,21 +114,21 @@ def test_device_error_is_reported(fake: Callable[..., FakeDevice]) -> None:
         return [(T.ERROR, struct.pack("<Hh", 14, 0) + b"panel bus fault")]
 
     d = fake(h)
-    p = cli("capture", "--port", d.url, "-o", "/tmp/never-written.png", "--timeout", "0.3")
+    p = run_cli("capture", "--port", d.url, "-o", "/tmp/never-written.png", "--timeout", "0.3")
     assert_user_error(p, "panel is missing or failed", "device said: panel bus fault")
 
 
 def test_sim_device_error_through_cli() -> None:
     require_file(SIM, "run `make` first")
     with SimDevice("tcp") as d:
-        p = cli("camera", "--port", d.url, "--position", "1e9", "0", "0", "--look-at", "0", "0",
-                "0")
+        p = run_cli("camera", "--port", d.url, "--position", "1e9", "0", "0", "--look-at", "0", "0",
+                    "0")
         assert_user_error(p, "outside the scene's range", "device said")
-        p = cli("capture", "--port", d.url, "-o", "x.jpg")
+        p = run_cli("capture", "--port", d.url, "-o", "x.jpg")
         assert_user_error(p, ".png")
-        p = cli("capture", "--port", d.url, "-o", "/nonexistent-dir/x.png")
+        p = run_cli("capture", "--port", d.url, "-o", "/nonexistent-dir/x.png")
         assert_user_error(p, "does not exist")
-        p = cli("capture", "--port", d.url, "-o", "/tmp/x.png", "--width", "4000")
+        p = run_cli("capture", "--port", d.url, "-o", "/tmp/x.png", "--width", "4000")
         assert_user_error(p, "at most 320")
 
 
@@ -211,7 +144,7 @@ def test_stats_counts_instructions(fake: Callable[..., FakeDevice]) -> None:
         return []
 
     d = fake(h)
-    p = cli("stats", "--port", d.url, "--timeout", "0.3")
+    p = run_cli("stats", "--port", d.url, "--timeout", "0.3")
     assert p.returncode == 0, p.stderr
     lines = dict(line.split(": ", 1) for line in p.stdout.splitlines())
     assert lines["instructions"] == str(120_000_000)
@@ -224,16 +157,16 @@ def test_garbage_only_device(fake: Callable[..., FakeDevice]) -> None:
     """A port where something else talks (wrong baud rate): a clear error, soon."""
     d = fake(lambda t, s, p: [(t, b"")])  # echoes requests: never a response type
     t0 = time.monotonic()
-    p = cli("info", "--port", d.url, "--timeout", "0.1", "--retries", "1")
+    p = run_cli("info", "--port", d.url, "--timeout", "0.1", "--retries", "1")
     assert_user_error(p, "nothing answers")
     assert time.monotonic() - t0 < 10
 
 
 def test_bad_url_and_ports() -> None:
-    assert_user_error(cli("info", "--port", "nosuch://x"), "cannot open")
-    p = cli("ports")
+    assert_user_error(run_cli("info", "--port", "nosuch://x"), "cannot open")
+    p = run_cli("ports")
     assert p.returncode == 0 and "Traceback" not in p.stderr
-    p = cli("capture", "--port", "socket://127.0.0.1:1", "-o", "x.png", "--retries", "-1")
+    p = run_cli("capture", "--port", "socket://127.0.0.1:1", "-o", "x.png", "--retries", "-1")
     assert_user_error(p, "--retries")
 
 
@@ -242,7 +175,7 @@ def test_auto_without_boards(tmp_path: Path) -> None:
 
     if any(p.likely for p in list_ports()):
         pytest.skip("this machine has a USB serial port; auto would probe it")
-    assert_user_error(cli("info", "--port", "auto"), "no serial port looks like a board")
+    assert_user_error(run_cli("info", "--port", "auto"), "no serial port looks like a board")
 
 
 def test_second_host_is_told_busy() -> None:
@@ -252,7 +185,7 @@ def test_second_host_is_told_busy() -> None:
 
     with SimDevice("tcp") as d, Client(d.url) as first:
         t0 = time.monotonic()
-        p = cli("info", "--port", d.url)
+        p = run_cli("info", "--port", d.url)
         assert_user_error(p, "busy", "another host")
         assert time.monotonic() - t0 < 10
         assert first.ping(b"still mine") == b"still mine"

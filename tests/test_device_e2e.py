@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import require_file
-from device_helpers import SCENES, SimDevice, cli, pixels
+from device_helpers import SimDevice
+from helpers import SCENES, SIM, read_png, require_file, run_cli
 
 
 def _scene_size(scene: Path) -> tuple[int, int]:
@@ -27,7 +27,6 @@ def _scene_size(scene: Path) -> tuple[int, int]:
 
 @pytest.fixture(scope="module", params=["pty", "tcp"])
 def device(request: pytest.FixtureRequest) -> Iterator[SimDevice]:
-    from device_helpers import SIM
 
     require_file(SIM, "run `make` first")
     with SimDevice(request.param) as d:
@@ -44,8 +43,8 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path, int, 
         key = (scene.name, w, h)
         if key not in cache:
             out = base / f"{scene.stem}_{w}x{h}.png"
-            p = cli("render", str(scene), "-o", str(out), "--width", str(w), "--height", str(h),
-                    "--format", "rgb565")
+            p = run_cli("render", str(scene), "-o", str(out), "--width", str(w), "--height", str(h),
+                        "--format", "rgb565")
             assert p.returncode == 0, p.stderr
             cache[key] = out
         return cache[key]
@@ -58,16 +57,16 @@ def test_upload_capture_equals_render(device: SimDevice,
                                       reference: Callable[[Path, int, int], Path],
                                       scene: Path,
                                       tmp_path: Path) -> None:
-    up = cli("upload", str(scene), "--port", device.url, "--no-progress")
+    up = run_cli("upload", str(scene), "--port", device.url, "--no-progress")
     assert up.returncode == 0, up.stderr
     assert "committed" in up.stdout
     out = tmp_path / "cap.png"
-    cap = cli("capture", "--port", device.url, "-o", str(out), "--no-progress")  # scene's size
+    cap = run_cli("capture", "--port", device.url, "-o", str(out), "--no-progress")  # scene's size
     assert cap.returncode == 0, cap.stderr
-    got = pixels(out)
+    got = read_png(out)
     h, w = got.shape[:2]
     assert (w, h) == _scene_size(scene), "the capture is not at the scene's own size"
-    want = pixels(reference(scene, w, h))
+    want = read_png(reference(scene, w, h))
     assert got.shape == want.shape
     diff = np.argwhere(got != want)
     assert diff.size == 0, f"{len(diff)} channel values differ, first at {diff[:3].tolist()}"
@@ -76,13 +75,13 @@ def test_upload_capture_equals_render(device: SimDevice,
 def test_full_size_frame(device: SimDevice, reference: Callable[[Path, int, int], Path],
                          tmp_path: Path) -> None:
     scene = next(s for s in SCENES if s.name == "classic.toml")
-    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    assert run_cli("upload", str(scene), "--port", device.url).returncode == 0
     out = tmp_path / "full.png"
-    cap = cli("capture", "--port", device.url, "-o", str(out), "--width", "240",
-              "--height", "240")
+    cap = run_cli("capture", "--port", device.url, "-o", str(out), "--width", "240",
+                  "--height", "240")
     assert cap.returncode == 0, cap.stderr
-    assert np.array_equal(pixels(out), pixels(reference(scene, 240, 240)))
-    st = cli("stats", "--port", device.url)
+    assert np.array_equal(read_png(out), read_png(reference(scene, 240, 240)))
+    st = run_cli("stats", "--port", device.url)
     assert st.returncode == 0, st.stderr
     lines = dict(line.split(": ", 1) for line in st.stdout.splitlines())
     assert lines["board"] == "sim"
@@ -94,18 +93,18 @@ def test_full_size_frame(device: SimDevice, reference: Callable[[Path, int, int]
 
 def test_raw_and_rle_rows_agree(device: SimDevice, tmp_path: Path) -> None:
     scene = next(s for s in SCENES if s.name == "lights.toml")
-    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    assert run_cli("upload", str(scene), "--port", device.url).returncode == 0
     a, b = tmp_path / "rle.png", tmp_path / "raw.png"
-    assert cli("capture", "--port", device.url, "-o", str(a), "--width", "64",
-               "--height", "48").returncode == 0
-    p = cli("capture", "--port", device.url, "-o", str(b), "--width", "64", "--height", "48",
-            "--raw")
+    assert run_cli("capture", "--port", device.url, "-o", str(a), "--width", "64",
+                   "--height", "48").returncode == 0
+    p = run_cli("capture", "--port", device.url, "-o", str(b), "--width", "64", "--height", "48",
+                "--raw")
     assert p.returncode == 0, p.stderr
-    assert np.array_equal(pixels(a), pixels(b))
+    assert np.array_equal(read_png(a), read_png(b))
 
 
 def test_info(device: SimDevice) -> None:
-    p = cli("info", "--port", device.url)
+    p = run_cli("info", "--port", device.url)
     assert p.returncode == 0, p.stderr
     lines = dict(line.split(": ", 1) for line in p.stdout.splitlines())
     assert lines["board"] == "sim"
@@ -117,35 +116,35 @@ def test_info(device: SimDevice) -> None:
 
 def test_scene_survives_reconnect(device: SimDevice, tmp_path: Path) -> None:
     scene = next(s for s in SCENES if s.name == "mirrors.toml")
-    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    assert run_cli("upload", str(scene), "--port", device.url).returncode == 0
     a, b = tmp_path / "a.png", tmp_path / "b.png"
-    assert cli("capture", "--port", device.url, "-o", str(a), "--width", "32",
-               "--height", "24").returncode == 0
-    assert cli("capture", "--port", device.url, "-o", str(b), "--width", "32",
-               "--height", "24").returncode == 0
-    assert np.array_equal(pixels(a), pixels(b))
+    assert run_cli("capture", "--port", device.url, "-o", str(a), "--width", "32",
+                   "--height", "24").returncode == 0
+    assert run_cli("capture", "--port", device.url, "-o", str(b), "--width", "32",
+                   "--height", "24").returncode == 0
+    assert np.array_equal(read_png(a), read_png(b))
 
 
 def test_camera_and_orbit(device: SimDevice, tmp_path: Path) -> None:
     scene = next(s for s in SCENES if s.name == "classic.toml")
-    assert cli("upload", str(scene), "--port", device.url).returncode == 0
+    assert run_cli("upload", str(scene), "--port", device.url).returncode == 0
     before = tmp_path / "before.png"
-    assert cli("capture", "--port", device.url, "-o", str(before), "--width", "48",
-               "--height", "36").returncode == 0
-    cam = cli("camera", "--port", device.url, "--position", "0", "2", "-6", "--look-at",
-              "0", "1", "0")
+    assert run_cli("capture", "--port", device.url, "-o", str(before), "--width", "48",
+                   "--height", "36").returncode == 0
+    cam = run_cli("camera", "--port", device.url, "--position", "0", "2", "-6", "--look-at",
+                  "0", "1", "0")
     assert cam.returncode == 0, cam.stderr
     lines = dict(line.split(": ", 1) for line in cam.stdout.splitlines())
     pos = [float(x) for x in lines["position"].split()]
     assert np.allclose(pos, [0, 2, -6], atol=1e-3)
     assert np.allclose([float(x) for x in lines["look at"].split()], [0, 1, 0], atol=1e-3)
     after = tmp_path / "after.png"
-    assert cli("capture", "--port", device.url, "-o", str(after), "--width", "48",
-               "--height", "36").returncode == 0
-    assert not np.array_equal(pixels(before), pixels(after)), "the camera did not move"
+    assert run_cli("capture", "--port", device.url, "-o", str(after), "--width", "48",
+                   "--height", "36").returncode == 0
+    assert not np.array_equal(read_png(before), read_png(after)), "the camera did not move"
     gif = tmp_path / "orbit.gif"
-    orb = cli("orbit", "--port", device.url, "--frames", "4", "-o", str(gif), "--width", "24",
-              "--height", "18", "--no-progress")
+    orb = run_cli("orbit", "--port", device.url, "--frames", "4", "-o", str(gif), "--width", "24",
+                  "--height", "18", "--no-progress")
     assert orb.returncode == 0, orb.stderr
     with Image.open(gif) as im:
         assert im.n_frames == 4 and im.size == (24, 18)
@@ -156,26 +155,26 @@ def test_camera_and_orbit(device: SimDevice, tmp_path: Path) -> None:
     assert not np.array_equal(frames[0], frames[2]), "orbit frames do not move"
     # the orbit puts the camera back
     again = tmp_path / "again.png"
-    assert cli("capture", "--port", device.url, "-o", str(again), "--width", "48",
-               "--height", "36").returncode == 0
-    assert np.array_equal(pixels(after), pixels(again))
+    assert run_cli("capture", "--port", device.url, "-o", str(again), "--width", "48",
+                   "--height", "36").returncode == 0
+    assert np.array_equal(read_png(after), read_png(again))
 
 
 def test_glass_capture_through_the_virtual_panel(reference: Callable[[Path, int, int], Path],
                                                  tmp_path: Path) -> None:
     """--panel NAME: the panel driver draws into the virtual panel and CAPTURE
     streams its glass back - at rotation 0 exactly the render."""
-    from device_helpers import SIM
 
     require_file(SIM, "run `make` first")
     scene = next(s for s in SCENES if s.name == "classic.toml")
     with SimDevice("tcp", panel="st7789-240x240") as d:
-        info = cli("info", "--port", d.url)
+        info = run_cli("info", "--port", d.url)
         assert info.returncode == 0 and "glass" in info.stdout, info.stdout + info.stderr
-        assert cli("upload", str(scene), "--port", d.url).returncode == 0
+        assert run_cli("upload", str(scene), "--port", d.url).returncode == 0
         out = tmp_path / "glass.png"
-        cap = cli("capture", "--port", d.url, "-o", str(out))  # default: the panel's size
+        cap = run_cli("capture", "--port", d.url, "-o", str(out))  # default: the panel's size
         assert cap.returncode == 0, cap.stderr
-        assert np.array_equal(pixels(out), pixels(reference(scene, 240, 240)))
-        big = cli("capture", "--port", d.url, "-o", str(out), "--width", "241", "--height", "10")
+        assert np.array_equal(read_png(out), read_png(reference(scene, 240, 240)))
+        big = run_cli("capture", "--port", d.url, "-o", str(out), "--width", "241", "--height",
+                      "10")
         assert big.returncode != 0 and "at most 240 x 240" in big.stderr

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import serial
 
-from conftest import require_file
-from device_helpers import ROOT, SIM, SimDevice
+from device_helpers import SimDevice
+from helpers import ROOT, SIM, require_file
 from scanray import link
 from scanray.blob import compile_scene
 from scanray.client import Client, DeviceError

@@ -32,8 +32,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import require_file
-from device_helpers import ROOT, SIM, SimDevice, cli
+from device_helpers import SimDevice
+from helpers import ROOT, SIM, require_file, run_cli
 from scanray import link
 from scanray.blob import compile_scene
 from scanray.client import Client
@@ -275,8 +275,8 @@ def test_fault_injection(device: SimDevice, tmp_path: Path) -> None:
                             "camera": ["camera", "--position", "0", "2", "-6", "--look-at",
                                        "0", "1", "0"],
                             "ping": ["info"]}[command]
-                    p = cli(*args, "--port", proxy.url, "--timeout", "0.2", "--retries", "4",
-                            timeout=60)
+                    p = run_cli(*args, "--port", proxy.url, "--timeout", "0.2", "--retries", "4",
+                                timeout=60)
                     out = p.stdout + p.stderr
                     if "Traceback" in out or (p.returncode != 0 and
                                               "scanray: error:" not in p.stderr):

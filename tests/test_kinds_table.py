@@ -6,11 +6,10 @@ object kinds and their order)."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
+from helpers import ROOT
 from scanray import blob
 
-ROOT = Path(__file__).resolve().parent.parent
 HEADER = ROOT / "firmware" / "core" / "sr_kinds.h"
 
 

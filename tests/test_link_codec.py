@@ -12,8 +12,7 @@ import subprocess
 
 import pytest
 
-from conftest import require_file
-from device_helpers import BUILD, ROOT
+from helpers import BUILD, ROOT, require_file
 from scanray import link
 
 VECTORS = json.loads((ROOT / "tests" / "vectors" / "link_vectors.json").read_text())

@@ -9,15 +9,12 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
-
-sys.path.insert(0, str(ROOT / "host"))
-from scanray import link  # noqa: E402
+from helpers import ROOT
+from scanray import link
 
 
 def _python_values() -> dict[str, int]:

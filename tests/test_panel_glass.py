@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import ROOT
+from helpers import SCENES_DIR, read_png, run_cli
 
 PANELS = {  # name: glass size at rotation 0 (width, height)
     "st7789-240x240": (240, 240),
@@ -25,16 +24,10 @@ PANELS = {  # name: glass size at rotation 0 (width, height)
 }
 
 
-def _png(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
-
-
 @pytest.fixture(scope="module")
 def classic_blob(tmp_path_factory: pytest.TempPathFactory, sim: Path) -> Path:
     out = tmp_path_factory.mktemp("blob") / "classic.srb"
-    subprocess.run([str(ROOT / ".venv/bin/scanray"), "compile", str(ROOT / "scenes/classic.toml"),
-                    "-o", str(out)], check=True, capture_output=True)
+    run_cli("compile", str(SCENES_DIR / "classic.toml"), "-o", str(out), check=True)
     return out
 
 
@@ -49,7 +42,7 @@ def test_glass_is_the_render_turned(sim: Path, classic_blob: Path, tmp_path: Pat
                     "-o", str(glass)], check=True, capture_output=True)
     subprocess.run([str(sim), str(classic_blob), "--format", "rgb565", "--width", str(w),
                     "--height", str(h), "-o", str(direct)], check=True, capture_output=True)
-    g, d = _png(glass), _png(direct)
+    g, d = read_png(glass), read_png(direct)
     assert g.shape == (h, w, 3)  # upright: the rotated panel's size
     assert d.std() > 10, "the direct render is flat; the comparison would prove nothing"
     assert np.array_equal(g, d), (
@@ -62,8 +55,8 @@ def test_partial_frame_lands_top_left(sim: Path, tmp_path: Path) -> None:
                     "--width", "100", "--height", "60", "-o", str(glass)], check=True)
     subprocess.run([str(sim), "--demo", "--format", "rgb565", "--width", "100", "--height", "60",
                     "-o", str(direct)], check=True)
-    g = _png(glass)  # upright: the frame is at the viewer's top-left
-    assert np.array_equal(g[:60, :100], _png(direct))
+    g = read_png(glass)  # upright: the frame is at the viewer's top-left
+    assert np.array_equal(g[:60, :100], read_png(direct))
     assert not g[60:, :].any() and not g[:, 100:].any(), "pixels outside the frame were written"
 
 
@@ -97,7 +90,7 @@ def test_grey_oled_glass(sim: Path, classic_blob: Path, tmp_path: Path) -> None:
                    check=True, capture_output=True)
     subprocess.run([str(sim), str(classic_blob), "--format", "rgb565", "--width", "128",
                     "--height", "64", "-o", str(direct)], check=True, capture_output=True)
-    g, want = _png(glass), grey4(_png(direct))
+    g, want = read_png(glass), grey4(read_png(direct))
     assert g.shape == (64, 128, 3)
     assert want.std() > 0.5, "flat reference"
     assert (g[..., 0] == g[..., 1]).all() and (g[..., 0] == g[..., 2]).all()

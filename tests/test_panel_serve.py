@@ -12,22 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import ROOT
-
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
+from helpers import ROOT, free_port, read_png, run_cli
 
 
 @pytest.mark.parametrize("panel, rotation, size", [
@@ -36,7 +22,7 @@ def _rgb(path: Path) -> np.ndarray:
 ])
 def test_served_glass_is_the_render(sim: Path, tmp_path: Path, panel: str, rotation: int,
                                     size: tuple[int, int]) -> None:
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen([str(sim), "--serve", f"tcp:{port}", "--panel", panel, "--rotation",
                              str(rotation)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
@@ -52,18 +38,15 @@ def test_served_glass_is_the_render(sim: Path, tmp_path: Path, panel: str, rotat
         scene = ROOT / "scenes" / "classic.toml"
         for args in (["upload", str(scene), "--no-progress"],
                      ["capture", "-o", str(tmp_path / "glass.png"), "--no-progress"]):
-            r = subprocess.run([str(SCANRAY), *args, "--port", url], capture_output=True,
-                               text=True, timeout=120, check=False)
-            assert r.returncode == 0, r.stderr
+            run_cli(*args, "--port", url, timeout=120, check=True)
     finally:
         proc.terminate()
         proc.wait(timeout=10)
     blob = tmp_path / "s.srb"
-    subprocess.run([str(SCANRAY), "compile", str(scene), "-o", str(blob)], check=True,
-                   capture_output=True)
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(size[0]),
                     "--height", str(size[1]), "-o", str(tmp_path / "direct.png")], check=True)
-    g, d = _rgb(tmp_path / "glass.png"), _rgb(tmp_path / "direct.png")
+    g, d = read_png(tmp_path / "glass.png"), read_png(tmp_path / "direct.png")
     assert g.shape == d.shape == (size[1], size[0], 3)
     assert d.std() > 5
     assert np.array_equal(g, d), f"{int((g != d).any(axis=2).sum())} pixels differ"

@@ -20,9 +20,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from qemu_helpers import RUNNER, SCANRAY, cli, free_port, qemu_runner, rgb
 
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, free_port, read_png, require_tool, run_cli
+from qemu_helpers import RUNNER, qemu_runner
 
 ELF = {b: BUILD / "fw" / b / "firmware.elf" for b in ("mps2-an385", "lm3s6965evb")}
 
@@ -61,7 +61,7 @@ def test_runner_serves_client_after_client(firmware: dict[str, Path], tmp_path: 
     proc, url = _runner(firmware["mps2-an385"], tmp_path / "q.log", *opts)
     try:
         for _ in range(3):
-            assert "board: mps2-an385" in cli("info", "--port", url)
+            assert "board: mps2-an385" in run_cli("info", "--port", url, check=True).stdout
         assert proc.poll() is None, "the runner stopped after a client left"
     finally:
         _stop(proc)
@@ -71,7 +71,7 @@ def test_runner_once_stops_after_the_first_link(firmware: dict[str, Path],
                                                 tmp_path: Path) -> None:
     proc, url = _runner(firmware["mps2-an385"], tmp_path / "q.log", "--once")
     try:
-        assert "board: mps2-an385" in cli("info", "--port", url)
+        assert "board: mps2-an385" in run_cli("info", "--port", url, check=True).stdout
         assert proc.wait(timeout=60) == 0
         assert "stopped (client" in (tmp_path / "q.log").read_text()
     finally:
@@ -109,40 +109,34 @@ def boards(firmware: dict[str, Path],
         yield {"mps2-an385": mps2, "lm3s6965evb": lm3s}
 
 
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([str(SCANRAY), *args], capture_output=True, text=True, timeout=180,
-                          check=False)
-
-
 def test_lm3s_capture_default_is_the_oled(boards: dict[str, str], tmp_path: Path) -> None:
     url = boards["lm3s6965evb"]
-    info = cli("info", "--port", url)
+    info = run_cli("info", "--port", url, check=True).stdout
     assert "scene: 240 x 240" in info  # the boot scene is larger than the line buffers
     out = tmp_path / "oled.png"
-    cli("capture", "--port", url, "-o", str(out), "--no-progress")
-    assert rgb(out).shape == (64, 128, 3)
-    r = _run("capture", "--port", url, "-o", str(out), "--width", "200")
+    run_cli("capture", "--port", url, "-o", str(out), "--no-progress", check=True)
+    assert read_png(out).shape == (64, 128, 3)
+    r = run_cli("capture", "--port", url, "-o", str(out), "--width", "200")
     assert r.returncode != 0
     assert "at most 128 x 4096" in r.stderr and "--width 128" in r.stderr, r.stderr
 
 
 def test_mps2_limits_agree(boards: dict[str, str], tmp_path: Path) -> None:
     url = boards["mps2-an385"]
-    info = cli("info", "--port", url)
+    info = run_cli("info", "--port", url, check=True).stdout
     assert "largest frame: 240 x 240" in info, info
     out = tmp_path / "f.png"
-    r = _run("capture", "--port", url, "-o", str(out), "--width", "320", "--height", "240")
+    r = run_cli("capture", "--port", url, "-o", str(out), "--width", "320", "--height", "240")
     assert r.returncode == 2, r.stderr
     assert "missing or failed" not in r.stderr
     assert "at most 240 x 240" in r.stderr and "--width 240 --height 240" in r.stderr, r.stderr
-    cli("capture", "--port", url, "-o", str(out), "--width", "240", "--height", "120",
-        "--no-progress")
-    assert rgb(out).shape == (120, 240, 3)
+    run_cli("capture", "--port", url, "-o", str(out), "--width", "240", "--height", "120",
+            "--no-progress", check=True)
+    assert read_png(out).shape == (120, 240, 3)
 
 
 def test_device_size_error_names_the_limit(boards: dict[str, str]) -> None:
     """The device's own answer, past the host's check."""
-    sys.path.insert(0, str(ROOT / "host"))
     from scanray.client import Client, DeviceError
     from scanray.link import Code
 

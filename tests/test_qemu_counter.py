@@ -11,7 +11,7 @@ import re
 import subprocess
 from pathlib import Path
 
-from conftest import ROOT, require_tool
+from helpers import ROOT, require_tool
 
 B = ROOT / "firmware" / "boards"
 

@@ -15,11 +15,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from qemu_helpers import cli as _cli
-from qemu_helpers import qemu_runner
-from qemu_helpers import rgb as _rgb
 
-from conftest import BUILD, ROOT, SCENES, require_tool
+from helpers import BUILD, ROOT, SCENES, read_png, require_tool, run_cli
+from qemu_helpers import qemu_runner
 
 ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
 SIZE = 240
@@ -42,7 +40,7 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]
 
 def test_info_reports_the_board(board: tuple[str, Path]) -> None:
     url, _ = board
-    out = _cli("info", "--port", url)
+    out = run_cli("info", "--port", url, check=True).stdout
     assert "board: mps2-an385" in out
     assert "panel: 240 x 240" in out
     assert "glass" in out and "instruction-count" in out
@@ -53,20 +51,20 @@ def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path], sim:
                                                    tmp_path: Path, scene: Path) -> None:
     url, _ = board
     blob = tmp_path / "scene.srb"
-    _cli("compile", str(scene), "-o", str(blob))
-    _cli("upload", str(scene), "--port", url, "--no-progress")
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
     frame = tmp_path / "device.png"
-    _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
-         "--no-progress")
+    run_cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
+            "--no-progress", check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
-    d, s = _rgb(frame), _rgb(ref)
+    d, s = read_png(frame), read_png(ref)
     assert d.shape == s.shape == (SIZE, SIZE, 3)
     assert s.std() > 5, "the reference is flat; the comparison would prove nothing"
     bad = int((d != s).any(axis=2).sum())
     assert bad == 0, f"{scene.name}: {bad} of {SIZE * SIZE} pixels differ between QEMU and sim"
-    stats = _cli("stats", "--port", url)
+    stats = run_cli("stats", "--port", url, check=True).stdout
     m = re.search(r"^instructions per pixel: ([0-9.]+)$", stats, re.MULTILINE)
     assert m and float(m.group(1)) > 50, stats
     assert f"frame: {SIZE} x {SIZE}" in stats

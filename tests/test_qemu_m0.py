@@ -10,11 +10,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from qemu_helpers import cli as _cli
-from qemu_helpers import qemu_runner
-from qemu_helpers import rgb as _rgb
 
-from conftest import BUILD, ROOT, SCENES, require_tool
+from helpers import BUILD, ROOT, SCENES, read_png, require_tool, run_cli
+from qemu_helpers import qemu_runner
 
 M0_BUILD = BUILD / "m0"
 ELF = M0_BUILD / "fw" / "mps2-an385" / "firmware.elf"
@@ -44,15 +42,15 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def test_m0_capture_is_bit_identical_to_the_simulator(board: str, sim: Path, tmp_path: Path,
                                                       scene: Path) -> None:
     blob = tmp_path / "scene.srb"
-    _cli("compile", str(scene), "-o", str(blob))
-    _cli("upload", str(scene), "--port", board, "--no-progress")
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", board, "--no-progress", check=True)
     frame = tmp_path / "device.png"
-    _cli("capture", "--port", board, "-o", str(frame), "--width", str(SIZE), "--height",
-         str(SIZE), "--no-progress")
+    run_cli("capture", "--port", board, "-o", str(frame), "--width", str(SIZE), "--height",
+            str(SIZE), "--no-progress", check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
-    d, s = _rgb(frame), _rgb(ref)
+    d, s = read_png(frame), read_png(ref)
     assert d.shape == s.shape == (SIZE, SIZE, 3)
     assert s.std() > 5
     bad = int((d != s).any(axis=2).sum())

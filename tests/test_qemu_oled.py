@@ -16,11 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from qemu_helpers import Qmp, qemu_runner
-from qemu_helpers import cli as _cli
-from qemu_helpers import rgb as _rgb
 
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, read_png, require_tool, run_cli
+from qemu_helpers import Qmp, qemu_runner
 
 ELF = BUILD / "fw" / "lm3s6965evb" / "firmware.elf"
 SCENES = ["classic", "sky", "lights"]
@@ -35,7 +33,7 @@ def oled(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Qmp]]:
     tmp = tmp_path_factory.mktemp("oled")
     qmp_path, log = tmp / "qmp.sock", tmp / "qemu.log"
     with qemu_runner(ELF, log, "--machine", "lm3s6965evb", "--qmp", str(qmp_path)) as url:
-        _cli("info", "--port", url)  # the guest starts with the first client
+        run_cli("info", "--port", url, check=True)  # the guest starts with the first client
         qmp = Qmp(qmp_path)
         yield url, qmp
         qmp.close()
@@ -52,20 +50,20 @@ def test_oled_shows_the_scene_in_grey(oled: tuple[str, Qmp], sim: Path, tmp_path
                                       name: str) -> None:
     url, qmp = oled
     scene = ROOT / "scenes" / f"{name}.toml"
-    _cli("upload", str(scene), "--port", url, "--no-progress")
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
     frame = tmp_path / "frame.png"
-    _cli("capture", "--show", "--port", url, "--width", "128", "--height", "64", "-o", str(frame),
-         "--no-progress")
+    run_cli("capture", "--show", "--port", url, "--width", "128", "--height", "64", "-o",
+            str(frame), "--no-progress", check=True)
     shot = tmp_path / "oled.ppm"
     qmp.run("screendump", filename=str(shot))
     blob = tmp_path / "s.srb"
-    _cli("compile", str(scene), "-o", str(blob))
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", "128", "--height", "64",
                     "-o", str(ref)], check=True)
-    want = grey4(_rgb(ref))
-    assert np.array_equal(_rgb(frame), _rgb(ref)), "the captured frame differs from the sim"
-    screen = _rgb(shot)
+    want = grey4(read_png(ref))
+    assert np.array_equal(read_png(frame), read_png(ref)), "the captured frame differs from the sim"
+    screen = read_png(shot)
     assert screen.shape == (256, 512, 3), screen.shape
     block = screen.reshape(64, 4, 128, 4, 3)
     assert (block == block[:, :1, :, :1, :]).all(), "pixels are not 4x4 blocks"
@@ -77,4 +75,4 @@ def test_oled_shows_the_scene_in_grey(oled: tuple[str, Qmp], sim: Path, tmp_path
     simglass = tmp_path / "simglass.png"  # the simulator's OLED shows the same
     subprocess.run([str(sim), str(blob), "--panel", "ssd0323-128x64", "-o", str(simglass)],
                    check=True)
-    assert np.array_equal(_rgb(simglass), block[:, 0, :, 0, :])
+    assert np.array_equal(read_png(simglass), block[:, 0, :, 0, :])

@@ -14,11 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from qemu_helpers import Qmp, qemu_runner
-from qemu_helpers import cli as _cli
-from qemu_helpers import rgb as _rgb
 
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, read_png, require_tool, run_cli
+from qemu_helpers import Qmp, qemu_runner
 
 PAINT = 0xC0FFEE11
 
@@ -39,12 +37,12 @@ def test_target_driver_glass(sim: Path, tmp_path: Path, panel: str, rotation: in
     elf = build / "fw" / "mps2-an385" / "firmware.elf"
     qmp, log = tmp_path / "qmp.sock", tmp_path / "qemu.log"
     with qemu_runner(elf, log, "--qmp", str(qmp)) as url:
-        info = _cli("info", "--port", url)
+        info = run_cli("info", "--port", url, check=True).stdout
         assert f"panel: {size[0]} x {size[1]}" in info, info
         scene = ROOT / "scenes" / "classic.toml"
-        _cli("upload", str(scene), "--port", url, "--no-progress")
+        run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
         frame = tmp_path / "glass.png"
-        _cli("capture", "--port", url, "-o", str(frame), "--no-progress")
+        run_cli("capture", "--port", url, "-o", str(frame), "--no-progress", check=True)
         # the stack: how much of the paint the frames wore off
         syms = {p[2]: int(p[0], 16) for p in (ln.split() for ln in subprocess.run(
             ["arm-none-eabi-nm", str(elf)], capture_output=True, text=True,
@@ -59,18 +57,18 @@ def test_target_driver_glass(sim: Path, tmp_path: Path, panel: str, rotation: in
         used = (hi - lo) - 4 * untouched
     assert "virtual panel:" not in log.read_text() and "fault" not in log.read_text()
     blob = tmp_path / "s.srb"
-    _cli("compile", str(scene), "-o", str(blob))
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(size[0]),
                     "--height", str(size[1]), "-o", str(ref)], check=True)
-    g, d = _rgb(frame), _rgb(ref)
+    g, d = read_png(frame), read_png(ref)
     assert g.shape == d.shape == (size[1], size[0], 3)
     assert np.array_equal(g, d), f"{int((g != d).any(axis=2).sum())} glass pixels differ"
     # "the glass" means the same to the simulator: upright, the rotated size
     simglass = tmp_path / "simglass.png"
     subprocess.run([str(sim), str(blob), "--panel", panel, "--rotation", str(rotation),
                     "-o", str(simglass)], check=True)
-    assert np.array_equal(_rgb(simglass), g), "scanray-sim --panel and the QEMU capture differ"
+    assert np.array_equal(read_png(simglass), g), "scanray-sim --panel and the QEMU capture differ"
     report = subprocess.run([sys.executable, str(ROOT / "firmware/boards/size.py"), "--build",
                              str(build / "fw"), "mps2-an385"], capture_output=True, text=True,
                             check=False).stdout

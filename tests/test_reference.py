@@ -9,15 +9,13 @@ from __future__ import annotations
 
 import math
 import re
-import sys
 from fractions import Fraction
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from reference import (  # noqa: E402
+from helpers import SCENES
+from reference import (
     SceneError,
     decode_color,
     load_scene,
@@ -27,8 +25,8 @@ from reference import (  # noqa: E402
     rgb565,
     rgb565_dither,
 )
-from reference.render import _Objects, base_color, transmit  # noqa: E402
-from reference.scene import rotation  # noqa: E402
+from reference.render import _Objects, base_color, transmit
+from reference.scene import rotation
 
 
 def enc(v: float) -> int:
@@ -366,9 +364,8 @@ def test_reference_rejects_bad_scenes(doc: dict) -> None:
 
 
 def test_all_example_scenes_parse_and_render() -> None:
-    scenes = sorted((Path(__file__).resolve().parent.parent / "scenes").glob("*.toml"))
-    assert scenes, "no scenes in scenes/"
-    for path in scenes:
+    assert SCENES, "no scenes in scenes/"
+    for path in SCENES:
         img = render(path, 96, 96)
         assert img.shape == (96, 96, 3)
         # Every scene shows something: not a single flat colour.

@@ -12,11 +12,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from qemu_helpers import cli as _cli
-from qemu_helpers import rgb as _rgb
-from rp2040_helpers import IMAGE, build, emulator
 
-from conftest import ROOT, SCENES
+from helpers import ROOT, SCENES, read_png, run_cli
+from rp2040_helpers import IMAGE, build, emulator
 
 SIZE = 64
 SLOW = ("--timeout", "10")
@@ -42,7 +40,7 @@ def inline_board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 
 
 def _stats(url: str) -> tuple[int, int]:
-    st = _cli("stats", "--port", url)
+    st = run_cli("stats", "--port", url, check=True).stdout
     rays = int(re.search(r"^rays: (\d+)$", st, re.M).group(1))
     tests = int(re.search(r"^ray-object tests: (\d+)$", st, re.M).group(1))
     return rays, tests
@@ -54,17 +52,17 @@ def _stats(url: str) -> tuple[int, int]:
 def test_split_lines_are_bit_identical(inline_board: str, sim: Path, tmp_path: Path,
                                        scene: Path) -> None:
     url = inline_board
-    assert "board: rp2040-pico/2 cores" in _cli("info", "--port", url)
+    assert "board: rp2040-pico/2 cores" in run_cli("info", "--port", url, check=True).stdout
     blob = tmp_path / "scene.srb"
-    _cli("compile", str(scene), "-o", str(blob))
-    _cli("upload", str(scene), "--port", url, "--no-progress")
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
     frame = tmp_path / "device.png"
-    _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height",
-         str(SIZE), "--no-progress", *SLOW)
+    run_cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height",
+            str(SIZE), "--no-progress", *SLOW, check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
-    d, s = _rgb(frame), _rgb(ref)
+    d, s = read_png(frame), read_png(ref)
     assert s.std() > 5
     bad = int((d != s).any(axis=2).sum())
     assert bad == 0, f"{scene.name}: {bad} pixels differ with the lines split"
@@ -72,11 +70,11 @@ def test_split_lines_are_bit_identical(inline_board: str, sim: Path, tmp_path: P
     split = _stats(url)
     log = tmp_path / "one.log"
     with emulator(log, image=IMAGE) as (one_url, _proc):
-        _cli("upload", str(scene), "--port", one_url, "--no-progress")
-        _cli("capture", "--port", one_url, "-o", str(tmp_path / "one.png"), "--width",
-             str(SIZE), "--height", str(SIZE), "--no-progress", *SLOW)
+        run_cli("upload", str(scene), "--port", one_url, "--no-progress", check=True)
+        run_cli("capture", "--port", one_url, "-o", str(tmp_path / "one.png"), "--width",
+                str(SIZE), "--height", str(SIZE), "--no-progress", *SLOW, check=True)
         assert _stats(one_url) == split
-    assert (_rgb(tmp_path / "one.png") == d).all()
+    assert (read_png(tmp_path / "one.png") == d).all()
 
 
 def test_the_two_core_image_builds_with_its_core1_launch(tmp_path: Path) -> None:

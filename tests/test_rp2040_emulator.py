@@ -17,11 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from qemu_helpers import cli as _cli
-from qemu_helpers import rgb as _rgb
-from rp2040_helpers import DECODE, build, emulator
 
-from conftest import SCENES
+from helpers import SCENES, read_png, run_cli
+from rp2040_helpers import DECODE, build, emulator
 
 SIZE = 96
 # A row of a heavy scene is a few million emulated cycles: on a loaded
@@ -43,7 +41,7 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path,
 
 def test_info_and_clocks(board: tuple[str, Path, Path]) -> None:
     url, log, _ = board
-    out = _cli("info", "--port", url)
+    out = run_cli("info", "--port", url, check=True).stdout
     assert "board: rp2040-pico" in out
     assert "panel: 240 x 240" in out
     assert "instruction-count" not in out  # it counts cycles, not instructions
@@ -60,20 +58,20 @@ def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path, Path]
                                                    tmp_path: Path, scene: Path) -> None:
     url, _, _ = board
     blob = tmp_path / "scene.srb"
-    _cli("compile", str(scene), "-o", str(blob))
-    _cli("upload", str(scene), "--port", url, "--no-progress")
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
     frame = tmp_path / "device.png"
-    _cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
-         "--no-progress", *SLOW)
+    run_cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
+            "--no-progress", *SLOW, check=True)
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
-    d, s = _rgb(frame), _rgb(ref)
+    d, s = read_png(frame), read_png(ref)
     assert d.shape == s.shape == (SIZE, SIZE, 3)
     assert s.std() > 5, "the reference is flat; the comparison would prove nothing"
     bad = int((d != s).any(axis=2).sum())
     assert bad == 0, f"{scene.name}: {bad} of {SIZE * SIZE} pixels differ between RP2040 and sim"
-    stats = _cli("stats", "--port", url)
+    stats = run_cli("stats", "--port", url, check=True).stdout
     m = re.search(r"^cycles per pixel: ([0-9.]+)$", stats, re.MULTILINE)
     assert m and float(m.group(1)) > 50, stats
     assert f"frame: {SIZE} x {SIZE}" in stats
@@ -85,10 +83,10 @@ def test_glass_from_the_spi_stream_is_the_render(board: tuple[str, Path, Path], 
     url, _, spi = board
     scene = next(s for s in SCENES if s.stem == "classic")
     blob = tmp_path / "scene.srb"
-    _cli("compile", str(scene), "-o", str(blob))
-    _cli("upload", str(scene), "--port", url, "--no-progress")
-    _cli("capture", "--port", url, "-o", str(tmp_path / "device.png"), "--width", str(SIZE),
-         "--height", str(SIZE), "--show", "--no-progress", *SLOW)
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
+    run_cli("capture", "--port", url, "-o", str(tmp_path / "device.png"), "--width", str(SIZE),
+            "--height", str(SIZE), "--show", "--no-progress", *SLOW, check=True)
     # The runner writes the log when a client leaves: it now holds the boot
     # (reset, init sequence) and every frame shown since.
     glass = tmp_path / "glass.raw"
@@ -101,7 +99,7 @@ def test_glass_from_the_spi_stream_is_the_render(board: tuple[str, Path, Path], 
     ref = tmp_path / "sim.png"
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE), "--height",
                     str(SIZE), "-o", str(ref)], check=True)
-    s = _rgb(ref)
+    s = read_png(ref)
     assert s.std() > 5
     bad = int((np.asarray(g) != s).any(axis=2).sum())
     assert bad == 0, f"{bad} of {SIZE * SIZE} glass pixels differ from the render"

@@ -14,10 +14,9 @@ import time
 from pathlib import Path
 
 import pytest
-from qemu_helpers import free_port
-from rp2040_helpers import IMAGE, UF2, build, runner_command
 
-from conftest import ROOT, require_tool
+from helpers import ROOT, free_port, require_tool
+from rp2040_helpers import IMAGE, UF2, build, runner_command
 
 UF2_TOOL = ROOT / "firmware" / "boards" / "rp2040-pico" / "uf2.py"
 

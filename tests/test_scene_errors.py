@@ -10,25 +10,21 @@ output file and show no Python traceback.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from helpers import SCANRAY, missing
 
 
 def scanray_cmd() -> list[str]:
     """The installed console script of the venv running the tests."""
-    for cand in (Path(sys.executable).parent / "scanray", ROOT / ".venv" / "bin" / "scanray"):
+    for cand in (Path(sys.executable).parent / "scanray", SCANRAY):
         if cand.exists():
             return [str(cand)]
-    msg = "the scanray console script is not installed (run `make venv`)"
-    if os.environ.get("SCANRAY_REQUIRE_ALL", "") not in ("", "0"):
-        pytest.fail(msg)
-    pytest.skip(msg)
+    missing("the scanray console script is not installed (run `make venv`)")
 
 
 CAM = """

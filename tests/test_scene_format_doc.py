@@ -10,16 +10,14 @@ added where the example is a fragment). `scanray format` prints the page.
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
+from helpers import ROOT, run_cli
 from scanray import scene
 
-ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "scene-format.md"
 MATERIAL_ROW = "*material keys*"
 
@@ -117,15 +115,13 @@ def test_limits_table_matches_scene_tables() -> None:
 
 
 def test_scanray_format_prints_it() -> None:
-    proc = subprocess.run([sys.executable, "-m", "scanray", "format"], capture_output=True,
-                          text=True, timeout=60, check=False)
+    proc = run_cli("format", timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == DOC.read_text()
 
 
 def test_help_and_readme_point_at_the_doc() -> None:
-    proc = subprocess.run([sys.executable, "-m", "scanray", "--help"], capture_output=True,
-                          text=True, timeout=60, check=False)
+    proc = run_cli("--help", timeout=60)
     assert "docs/scene-format.md" in proc.stdout and "scanray format" in proc.stdout
     readme = (ROOT / "README.md").read_text()
     assert "docs/scene-format.md" in readme

@@ -15,16 +15,14 @@ import random
 import struct
 import tomllib
 import zlib
-from pathlib import Path
 from typing import Any
 
 import pytest
 
+from helpers import SCENES
 from scanray.blob import compile_scene
 from scanray.errors import SceneError
 from scanray.scene import validate
-
-ROOT = Path(__file__).resolve().parent.parent
 
 BUILTIN = """
 [render]
@@ -70,7 +68,7 @@ ODD_VALUES: list[Any] = [
 
 def seeds() -> list[tuple[str, dict[str, Any]]]:
     out = [("builtin", tomllib.loads(BUILTIN))]
-    for p in sorted((ROOT / "scenes").glob("*.toml")):
+    for p in SCENES:
         out.append((p.name, tomllib.loads(p.read_text())))
     return out
 

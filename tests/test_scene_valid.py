@@ -3,70 +3,18 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-REPO_SCENES = sorted((ROOT / "scenes").glob("*.toml")) + sorted((ROOT / "scenes").glob("*.json"))
+from helpers import SCENES_DIR, run_cli
+from scene_texts import EDGE_SCENES
 
-EDGE_SCENES = {
-    # ambient only: a scene without lights is valid
-    "no_lights.toml": """
-[camera]
-position = [0, 0, -5]
-look_at = [0, 0, 0]
-[[sphere]]
-center = [0, 0, 0]
-radius = 1
-""",
-    # every range at its inclusive bound
-    "bounds.toml": """
-[render]
-width = 4096
-height = 1
-max_bounces = 8
-ambient = 16
-bias = 4
-[camera]
-position = [0, 0, -1]
-look_at = [0, 0, 0]
-fov = 165
-up = [0, 0.002, 1]
-[[light]]
-position = [0, 16, 0]
-color = "#FFFFFF"
-intensity = 64
-[[material]]
-name = "m"
-diffuse = 16
-specular = 16
-shininess = 1024
-reflect = 1
-checker = [[0, 0, 0], [1, 1, 1]]
-checker_size = 1e-4
-[[sphere]]
-center = [0, 0, 0]
-radius = 0.001
-material = "m"
-shininess = 0
-""",
-    # kilometres far from the origin, the same picture as any unit
-    "km.json": """
-{"render": {"bias": 0.01},
- "camera": {"position": [1200.5, 0.002, -3000.0], "look_at": [1200.5, 0.0, -2999.99]},
- "plane": [{"normal": [0, 5, 0], "point": [0, 0, 0], "checker": ["#ffffff", "#000000"],
-            "checker_size": 0.05}],
- "triangle": [{"vertices": [[1200.5, 0, -2999], [1200.6, 0, -2999], [1200.5, 0.1, -2999]],
-               "double_sided": false}]}
-""",
-}
+REPO_SCENES = sorted(SCENES_DIR.glob("*.toml")) + sorted(SCENES_DIR.glob("*.json"))
 
 
 def run_check(path: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "scanray", "check", str(path)],
-                          capture_output=True, text=True, timeout=60, check=False)
+    return run_cli("check", str(path), timeout=60)
 
 
 @pytest.mark.parametrize("path", REPO_SCENES, ids=[p.name for p in REPO_SCENES])
@@ -80,7 +28,7 @@ def test_repo_scene_checks(path: Path) -> None:
 def test_repo_has_scenes() -> None:
     if not REPO_SCENES:
         pytest.skip("scenes/ has no scenes yet")
-    assert (ROOT / "scenes" / "demo.toml") in REPO_SCENES
+    assert (SCENES_DIR / "demo.toml") in REPO_SCENES
 
 
 @pytest.mark.parametrize("name", sorted(EDGE_SCENES))

@@ -9,9 +9,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from PIL import Image
-
-from conftest import BUILD, require_file
+from helpers import BUILD, read_png, require_file
 from scanray.blob import compile_scene
 from scanray.scene import load_text
 
@@ -54,5 +52,4 @@ def test_many_bright_lights_render_clean_under_ubsan(tmp_path: Path) -> None:
                            timeout=120)
         assert r.returncode == 0, r.stderr
         assert "runtime error" not in r.stderr, r.stderr
-        img = Image.open(out).convert("RGB")
-        assert img.getpixel((16, 16)) == (255, 255, 255)
+        assert read_png(out)[16, 16].tolist() == [255, 255, 255]

@@ -8,14 +8,11 @@ import re
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT
 from device_helpers import SimDevice
-
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
+from helpers import ROOT, read_png, run_cli
 
 
 def _sim(sim: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -72,11 +69,8 @@ def test_served_grey_oled(sim: Path, tmp_path: Path) -> None:
     """--serve with the OLED: CAPTURE streams its glass (grey levels)."""
     with SimDevice("tcp", panel="ssd0323-128x64") as d:
         out = tmp_path / "oled.png"
-        r = subprocess.run([str(SCANRAY), "capture", "--port", d.url, "-o", str(out),
-                            "--no-progress"], capture_output=True, text=True, timeout=60,
-                           check=False)
-        assert r.returncode == 0, r.stderr
-    with Image.open(out) as im:
-        a = np.asarray(im.convert("RGB")).astype(int)
+        run_cli("capture", "--port", d.url, "-o", str(out), "--no-progress", timeout=60,
+                check=True)
+    a = read_png(out, int)
     assert a.shape == (64, 128, 3)
     assert a.std() > 5 and (abs(a[..., 0] - a[..., 2]) <= 8).all()  # grey, not flat

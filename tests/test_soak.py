@@ -33,10 +33,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import BUILD, ROOT, SCENES, require_file, require_tool
-from device_helpers import SIM, SimDevice
+from device_helpers import SimDevice
+from helpers import BUILD, ROOT, SCENES, SIM, read_png, require_file, require_tool
 from scanray import link
 from scanray.blob import compile_scene
 from scanray.device_commands import rgb565_to_rgb888
@@ -72,8 +71,7 @@ def refs(tmp_path_factory: pytest.TempPathFactory) -> list[Ref]:
             subprocess.run([str(SIM), str(blob_path), "--format", "rgb565", "--width", str(w),
                             "--height", str(h), "-o", str(png)], check=True,
                            capture_output=True)
-            with Image.open(png) as im:
-                frames[(w, h)] = np.asarray(im.convert("RGB"))
+            frames[(w, h)] = read_png(png)
         s = load_scene(path)
         out.append(Ref(c.blob, link.crc32(c.blob), s.render.width, s.render.height, frames))
     return out

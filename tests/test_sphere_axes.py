@@ -7,17 +7,13 @@ kilometres) and on mirror-heavy ones, where most rays are secondary."""
 from __future__ import annotations
 
 import random
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
-from test_shadow_cones import compare_renders  # noqa: E402
-
-from conftest import sim_variant  # noqa: E402
+from helpers import compare_renders, sim_variant
+from scene_texts import random_scene, random_solid_scene
 
 SIZE = 24
 

@@ -12,17 +12,13 @@ from __future__ import annotations
 import os
 import re
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_accuracy_random import random_scene, random_solid_scene  # noqa: E402
-from test_shadow_cones import _mesh_scene, _near_light_scene, compare_renders  # noqa: E402
-
-from conftest import BUILD, ROOT, require_tool, sim_variant  # noqa: E402
+from helpers import BUILD, ROOT, compare_renders, require_tool, sim_variant
+from scene_texts import mesh_scene, near_light_scene, random_scene, random_solid_scene
 
 SPLIT_BUILD = BUILD / "split"
 SIZE = 24
@@ -66,8 +62,8 @@ def test_random_scenes_identical_with_split_products(tmp_path: Path, sim: Path,
                                                      split_sim: Path) -> None:
     scenes = {f"plain{s}": random_scene(s) for s in range(80000, 80260)}
     scenes.update({f"solid{s}": random_solid_scene(s) for s in range(81000, 81260)})
-    scenes.update({f"mesh{s}": _mesh_scene(s) for s in range(82000, 82040)})
-    scenes.update({f"near{i}": _near_light_scene(i) for i in range(48)})
+    scenes.update({f"mesh{s}": mesh_scene(s) for s in range(82000, 82040)})
+    scenes.update({f"near{i}": near_light_scene(i) for i in range(48)})
     with ThreadPoolExecutor(max_workers=4) as ex:
         found = [f for f in ex.map(
             lambda kv: compare_renders(tmp_path, *kv, [(sim, []), (split_sim, [])], SIZE),

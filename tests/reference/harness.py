@@ -17,11 +17,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("BUILD", ROOT / "build"))
-SIM = BUILD / "sim" / "scanray-sim"
-SCANRAY = Path(os.environ.get("SCANRAY", ROOT / ".venv" / "bin" / "scanray"))
-SCENES_DIR = ROOT / "scenes"
+from helpers import SCANRAY, SIM, read_png
 
 # Acceptance (issue 2, "What must hold": Accuracy).
 PSNR_MIN_DB = 40.0
@@ -49,7 +45,7 @@ def run_sim(blob: Path, out: Path, width: int, height: int, *extra: str,
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if r.returncode != 0:
         raise ToolError(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
-    return load_png(out)
+    return read_png(out)
 
 
 def scanray_render(scene: Path, out: Path, width: int, height: int, *extra: str,
@@ -62,12 +58,7 @@ def scanray_render(scene: Path, out: Path, width: int, height: int, *extra: str,
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     if r.returncode != 0:
         raise ToolError(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
-    return load_png(out)
-
-
-def load_png(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+    return read_png(out)
 
 
 def sim_image(scene: Path, width: int = 240, height: int = 240, *extra: str,
