@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from blob_parse import parse
 from helpers import BUILD, SCANRAY, SCENES_DIR, read_png, require_file
 from reference import load_scene, render
 from reference.explain import classify, describe
@@ -35,6 +36,7 @@ from reference.harness import (
     run_sim,
     scanray_render,
 )
+from reference.render import primary_rays
 
 SIZE = 240
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
@@ -169,27 +171,12 @@ def test_culling_does_not_change_the_image(scene: Path, sim: Path, scanray: Path
                     f"(x={xs[0]}, y={ys[0]}); culled | no-cull | diff: {path}")
 
 
-HORIZON_LIMIT = pytest.mark.xfail(
-    strict=False,
-    reason="known precision limit: at 128x160 classic's first floor row below the horizon "
-    "has d_y = -9.6e-5, so the floor hit is ~29,000 scene units away, beyond the core's "
-    "range (t < 4096): the simulator shows sky there, the spec an (aliased) checker. One "
-    "row costs ~15 dB of PSNR.",
-)
-
-
-@pytest.mark.parametrize("width,height", [
-    (320, 200), (160, 128), (240, 320),
-    pytest.param(128, 160, marks=HORIZON_LIMIT),
-])
+@pytest.mark.parametrize("width,height", [(320, 200), (160, 128), (240, 320)])
 def test_non_square_frames_match_too(width: int, height: int, sim: Path, scanray: Path,
                                      blobs: Path) -> None:
     """The camera's aspect term (W/H) and pixel centres, off the square default."""
     scene = SCENES_DIR / "classic.toml"
-    blob = blobs / "classic_aspect.srb"
-    if not blob.exists():
-        compile_scene(scene, blob, scanray)
-    got = run_sim(blob, blobs / f"classic_{width}x{height}.png", width, height, sim=sim)
+    got = _classic_at(width, height, sim, scanray, blobs)
     want = render(scene, width, height)
     assert got.shape == want.shape == (height, width, 3)
     c = compare(got, want)
@@ -197,6 +184,43 @@ def test_non_square_frames_match_too(width: int, height: int, sim: Path, scanray
     if not c.ok:
         path = save_diff(f"classic_{width}x{height}", got, want)
         pytest.fail(f"classic at {width}x{height}: {c.line()}; sim | reference | diff: {path}")
+
+
+def _classic_at(width: int, height: int, sim: Path, scanray: Path, blobs: Path) -> np.ndarray:
+    blob = blobs / "classic_aspect.srb"
+    if not blob.exists():
+        compile_scene(SCENES_DIR / "classic.toml", blob, scanray)
+    return run_sim(blob, blobs / f"classic_{width}x{height}.png", width, height, sim=sim)
+
+
+def test_128x160_misses_only_the_row_past_the_cores_range(sim: Path, scanray: Path,
+                                                          blobs: Path) -> None:
+    """A known precision limit, held to exactly what it is: at 128x160
+    classic's first floor row below the horizon looks down by only ~1e-4, so
+    its floor hit lies far past the core's range (t >= 4096 scene units; the
+    core places such a hit at t = 24000, see the readings in sr_render.c)
+    and its checker phase is not the spec's (aliased at that distance
+    anyway). That row alone misses the bar (it costs ~15 dB of PSNR); the
+    rest of the frame meets it. Should the core's range grow, the last
+    assert fails: then add 128x160 to the frames above."""
+    width, height = 128, 160
+    scene = SCENES_DIR / "classic.toml"
+    got = _classic_at(width, height, sim, scanray, blobs)
+    want = render(scene, width, height)
+    sc = load_scene(scene)
+    _, d = primary_rays(sc, width, height)
+    dy = d[:, 1].reshape(height, width)[:, width // 2]
+    row = int(np.argmax(np.where(dy < 0, dy, -np.inf)))  # the first row below the horizon
+    scale = 2.0 ** parse((blobs / "classic_aspect.srb").read_bytes()).sections["render"][0][
+        "scale_log2"]
+    assert sc.cam_pos[1] / -dy[row] * scale > 4096, "the row's floor hit is within range"
+    bad = np.abs(got.astype(int) - want.astype(int)).max(axis=2) > TOL_8BIT
+    wide = [int(y) for y in np.nonzero(bad.sum(axis=1) > width // 10)[0]]
+    assert wide == [row], f"rows with many bad pixels: {wide}, want only row {row}"
+    rest = compare(np.delete(got, row, axis=0), np.delete(want, row, axis=0))
+    print(f"\naccuracy classic {width}x{height} without row {row}: {rest.line()}")
+    assert rest.ok, f"classic at {width}x{height} without row {row}: {rest.line()}"
+    assert not compare(got, want).ok, "the whole frame meets the bar now: fold 128x160 back in"
 
 
 def test_units_do_not_change_the_picture(sim: Path, scanray: Path, blobs: Path) -> None:
