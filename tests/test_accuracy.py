@@ -38,6 +38,8 @@ from reference.harness import (
 )
 from reference.render import primary_rays
 
+pytestmark = [pytest.mark.slow, pytest.mark.accuracy]
+
 SIZE = 240
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
 IDS = [p.stem for p in SCENE_FILES]

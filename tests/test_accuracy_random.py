@@ -23,6 +23,8 @@ from helpers import read_png, run_cli
 from reference import render as reference_render
 from scene_texts import random_scene, random_solid_scene
 
+pytestmark = [pytest.mark.slow, pytest.mark.accuracy]
+
 SIZE = 96
 SEEDS = range(1000, 1024)
 SOLID_SEEDS = range(2000, 2024)

@@ -10,9 +10,12 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from helpers import read_png, run_cli
 from reference import render as reference_render
+
+pytestmark = [pytest.mark.slow, pytest.mark.accuracy]
 
 SIZE = 96
 

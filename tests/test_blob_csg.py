@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import pytest
+
 from blob_parse import (
     CSG_OP,
     CSG_TAG,
@@ -285,6 +287,7 @@ def _inside(kind: str, t: dict[str, Any], p: list[float]) -> bool:
     return 0 <= s <= h and math.sqrt(sum(x * x for x in perp)) <= t["radius"]
 
 
+@pytest.mark.slow
 def test_csg_bounds_cover_the_solid() -> None:
     """Every grid point inside a bounded tree's solid (evaluated here from the
     scene text) lies in the node's bounding sphere."""

@@ -25,6 +25,8 @@ import pytest
 
 from helpers import BUILD, ROOT, require_all, require_tool
 
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
+
 FW = BUILD / "fw"
 MAKE = ["make", "--no-print-directory", "-s", "-C", str(ROOT)]
 

@@ -16,6 +16,8 @@ import pytest
 
 from helpers import BUILD, ROOT, free_port, read_png, require_all, run_cli
 
+pytestmark = [pytest.mark.slow, pytest.mark.build]
+
 EXE = BUILD / "fw" / "linux-spidev-v1" / "scanray-spidev"
 
 

@@ -12,6 +12,8 @@ import pytest
 
 from helpers import BUILD, ROOT, require_tool
 
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
+
 
 def _bare_metal_boards() -> list[str]:
     """The bare-metal boards, from their board.mk facts (`make board-facts`)."""

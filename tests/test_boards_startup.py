@@ -19,7 +19,11 @@ import struct
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from helpers import ROOT, require_tool
+
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
 
 B = ROOT / "firmware" / "boards"
 ROM_AT = 0x00300000  # in the mps2-an385's 4 MiB of code SSRAM, above the probe

@@ -16,8 +16,12 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
+
 from helpers import BUILD, ROOT, require_tool
 from qemu_helpers import Qmp
+
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
 
 ELF = BUILD / "fw" / "stm32f411-blackpill" / "firmware.elf"
 

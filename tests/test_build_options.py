@@ -18,6 +18,8 @@ import pytest
 
 from helpers import BUILD, ROOT, require_file, require_tool
 
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
+
 
 def _make(build: Path, *args: str, dry: bool = False) -> subprocess.CompletedProcess[str]:
     cmd = ["make", "--no-print-directory", "-C", str(ROOT), f"BUILD={build}"]

@@ -243,6 +243,7 @@ def test_dev_zero_and_huge_files(tmp_path: Path) -> None:
     assert proc.returncode == 2 and f"{big}: too large" in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow
 def test_c_array_keywords_refused_and_names_compile(scene: Path, tmp_path: Path) -> None:
     for bad in ("int", "uint8_t", "while", "__x", "_Foo"):
         out = tmp_path / "x.c"
@@ -335,6 +336,7 @@ def test_port_errors_say_no_internals() -> None:
             assert leak not in p.stderr, p.stderr
 
 
+@pytest.mark.slow
 def test_waiting_is_said_and_default_gives_up_sooner() -> None:
     master, slave = os.openpty()
     try:
@@ -380,6 +382,7 @@ def capture_device(features: int, seen: list[bytes]) -> Callable[[int, int, byte
     return handler
 
 
+@pytest.mark.slow
 def test_capture_sends_render_options(fake: Callable[..., FakeDevice], tmp_path: Path) -> None:
     seen: list[bytes] = []
     d = fake(capture_device(0x01 | FEAT_OPTIONS, seen))

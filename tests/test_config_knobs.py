@@ -13,6 +13,8 @@ import pytest
 
 from helpers import ROOT, require_tool
 
+pytestmark = [pytest.mark.slow, pytest.mark.build]
+
 CONFIG = ROOT / "firmware" / "core" / "sr_config.h"
 CORE = sorted((ROOT / "firmware" / "core").glob("*.c"))
 # knob -> (value to build with, what the probe must report for that knob)

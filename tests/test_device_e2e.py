@@ -17,6 +17,8 @@ from PIL import Image
 from device_helpers import SimDevice
 from helpers import SCENES, SIM, read_png, require_file, run_cli
 
+pytestmark = pytest.mark.slow
+
 
 def _scene_size(scene: Path) -> tuple[int, int]:
     import tomllib

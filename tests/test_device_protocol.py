@@ -324,6 +324,7 @@ def test_disconnect_mid_capture_then_answers(dev: SimDevice) -> None:
             assert c.ping(b"after") == b"after"
 
 
+@pytest.mark.slow
 def test_stalled_reader_on_pty_then_answers() -> None:
     """A host that stops reading mid-frame and goes away on a pty: the device's
     write stalls, gives up after its 5 s limit in the middle of a packet, and

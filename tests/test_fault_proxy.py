@@ -41,6 +41,8 @@ from scanray.errors import ScanrayError
 from scanray.link import T
 from scanray.scene import load_scene
 
+pytestmark = pytest.mark.slow
+
 RUNS = int(os.environ.get("SCANRAY_FAULT_RUNS", "500"))
 W, H = 32, 24
 POSE = ((0.5, 1.5, -4.0), (0.0, 0.8, 0.0), (0.0, 1.0, 0.0), 50.0)

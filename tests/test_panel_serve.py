@@ -16,6 +16,7 @@ import pytest
 from helpers import ROOT, free_port, read_png, run_cli
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("panel, rotation, size", [
     ("st7789-135x240", 1, (240, 135)),
     ("ili9341-240x320", 2, (240, 320)),

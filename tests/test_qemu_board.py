@@ -24,6 +24,8 @@ import pytest
 from helpers import BUILD, ROOT, free_port, read_png, require_tool, run_cli
 from qemu_helpers import RUNNER, qemu_runner
 
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
+
 ELF = {b: BUILD / "fw" / b / "firmware.elf" for b in ("mps2-an385", "lm3s6965evb")}
 
 

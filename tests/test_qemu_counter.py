@@ -11,7 +11,11 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from helpers import ROOT, require_tool
+
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
 
 B = ROOT / "firmware" / "boards"
 

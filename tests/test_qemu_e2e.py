@@ -19,6 +19,8 @@ import pytest
 from helpers import BUILD, ROOT, SCENES, read_png, require_tool, run_cli
 from qemu_helpers import qemu_runner
 
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
+
 ELF = BUILD / "fw" / "mps2-an385" / "firmware.elf"
 SIZE = 240
 

@@ -18,6 +18,8 @@ import pytest
 from helpers import BUILD, ROOT, read_png, require_tool, run_cli
 from qemu_helpers import Qmp, qemu_runner
 
+pytestmark = [pytest.mark.slow, pytest.mark.qemu, pytest.mark.cross]
+
 PAINT = 0xC0FFEE11
 
 

@@ -363,6 +363,7 @@ def test_reference_rejects_bad_scenes(doc: dict) -> None:
         load_scene(doc)
 
 
+@pytest.mark.slow
 def test_all_example_scenes_parse_and_render() -> None:
     assert SCENES, "no scenes in scenes/"
     for path in SCENES:

@@ -16,6 +16,8 @@ import pytest
 from helpers import ROOT, SCENES, read_png, run_cli
 from rp2040_helpers import IMAGE, build, emulator
 
+pytestmark = [pytest.mark.slow, pytest.mark.rp2040, pytest.mark.cross]
+
 SIZE = 64
 SLOW = ("--timeout", "10")
 

@@ -21,6 +21,8 @@ import pytest
 from helpers import SCENES, read_png, run_cli
 from rp2040_helpers import DECODE, build, emulator
 
+pytestmark = [pytest.mark.slow, pytest.mark.rp2040, pytest.mark.cross]
+
 SIZE = 96
 # A row of a heavy scene is a few million emulated cycles: on a loaded
 # machine that can pass the host's default 2 s silence limit.

@@ -18,6 +18,8 @@ import pytest
 from helpers import ROOT, free_port, require_tool
 from rp2040_helpers import IMAGE, UF2, build, runner_command
 
+pytestmark = [pytest.mark.slow, pytest.mark.rp2040, pytest.mark.cross]
+
 UF2_TOOL = ROOT / "firmware" / "boards" / "rp2040-pico" / "uf2.py"
 
 

@@ -4,7 +4,9 @@ Every case is a whole scene file written to tmp_path and run through both
 `scanray check` and `scanray compile -o OUT`; the message must name the file
 and the exact key path (delimited by ": " on both sides, so `camera.up`
 does not match `camera.up[1]`), contain a word of the reason, leave no
-output file and show no Python traceback.
+output file and show no Python traceback. test_bad_scene runs the console
+script (two processes a case: slow); test_bad_scene_in_process calls the
+same entry point in this process, for the quick subset.
 """
 
 from __future__ import annotations
@@ -369,8 +371,24 @@ CASES: list[tuple[str, str, str, str, str]] = [
 ]
 
 
-@pytest.mark.parametrize("name,text,keypath,reason", [c[1:] for c in CASES],
-                         ids=[c[0] for c in CASES])
+def assert_refused(scene: Path, args: list[str], status: int, stdout: str, err: str,
+                   keypath: str, reason: str) -> None:
+    """`scanray ARGS` refused `scene`: status 2 and one line `FILE: KEYPATH: REASON...`."""
+    prefix = f"scanray: error: {scene}: {keypath}: " if keypath else f"scanray: error: {scene}: "
+    assert status == 2, (args, status, err)
+    assert "Traceback" not in err, err
+    assert prefix in err, f"expected {prefix!r} in {err!r}"
+    assert reason in err.split(prefix, 1)[1], err
+    assert err.count("\n") == 1, err  # one line, nothing else
+    assert stdout == "", stdout
+
+
+CASE_PARAMS = pytest.mark.parametrize("name,text,keypath,reason", [c[1:] for c in CASES],
+                                      ids=[c[0] for c in CASES])
+
+
+@pytest.mark.slow
+@CASE_PARAMS
 def test_bad_scene(tmp_path: Path, name: str, text: str, keypath: str, reason: str) -> None:
     scene = tmp_path / name
     scene.write_text(text)
@@ -380,14 +398,26 @@ def test_bad_scene(tmp_path: Path, name: str, text: str, keypath: str, reason: s
     procs = [subprocess.Popen(scanray_cmd() + args, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for args in runs]
     results = [p.communicate(timeout=60) for p in procs]
-    prefix = f"scanray: error: {scene}: {keypath}: " if keypath else f"scanray: error: {scene}: "
     for args, proc, (stdout, err) in zip(runs, procs, results, strict=True):
-        assert proc.returncode == 2, (args, proc.returncode, err)
-        assert "Traceback" not in err, err
-        assert prefix in err, f"expected {prefix!r} in {err!r}"
-        assert reason in err.split(prefix, 1)[1], err
-        assert err.count("\n") == 1, err  # one line, nothing else
-        assert stdout == "", stdout
+        assert_refused(scene, args, proc.returncode, stdout, err, keypath, reason)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name], "stray output files"
+
+
+@CASE_PARAMS
+def test_bad_scene_in_process(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
+                              text: str, keypath: str, reason: str) -> None:
+    """The same cases through scanray.cli.main in this process: the same
+    sentences in milliseconds (test_bad_scene adds the real console script)."""
+    from scanray.cli import main
+
+    scene = tmp_path / name
+    scene.write_text(text)
+    out = tmp_path / "out.srb"
+    for args in (["check", str(scene)], ["compile", str(scene), "-o", str(out)]):
+        status = main(args)
+        stdout, err = capsys.readouterr()
+        assert_refused(scene, args, status, stdout, err, keypath, reason)
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == [name], "stray output files"
 

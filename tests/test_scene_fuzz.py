@@ -24,6 +24,8 @@ from scanray.blob import compile_scene
 from scanray.errors import SceneError
 from scanray.scene import validate
 
+pytestmark = pytest.mark.slow
+
 BUILTIN = """
 [render]
 width = 64

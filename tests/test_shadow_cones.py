@@ -16,10 +16,14 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import pytest
+
 from helpers import compare_renders
 from scanray.blob import compile_scene
 from scanray.scene import load_text
 from scene_texts import mesh_scene, near_light_scene, random_scene, random_solid_scene
+
+pytestmark = pytest.mark.slow
 
 SIZE = 20
 PLAIN_SEEDS = range(50000, 50260)

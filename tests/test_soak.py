@@ -42,6 +42,8 @@ from scanray.device_commands import rgb565_to_rgb888
 from scanray.link import Code, T
 from scanray.scene import load_scene
 
+pytestmark = pytest.mark.slow
+
 SIZES = [(32, 24), (48, 16), (8, 8)]
 HANG = 30.0          # seconds of silence that count as a hang
 OVERALL = 1800.0     # the whole soak, generously
@@ -428,6 +430,8 @@ def qemu_board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, 
     assert "fault" not in text and "virtual panel:" not in text, text
 
 
+@pytest.mark.qemu
+@pytest.mark.cross
 def test_soak_qemu_board(refs: list[Ref], qemu_board: tuple[str, int]) -> None:
     s = Soak(*qemu_board, refs, random.Random(11))
     try:

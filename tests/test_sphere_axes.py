@@ -15,6 +15,8 @@ import pytest
 from helpers import compare_renders, sim_variant
 from scene_texts import random_scene, random_solid_scene
 
+pytestmark = [pytest.mark.slow, pytest.mark.build]
+
 SIZE = 24
 
 

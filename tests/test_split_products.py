@@ -20,6 +20,8 @@ import pytest
 from helpers import BUILD, ROOT, compare_renders, require_tool, sim_variant
 from scene_texts import mesh_scene, near_light_scene, random_scene, random_solid_scene
 
+pytestmark = [pytest.mark.slow, pytest.mark.build]
+
 SPLIT_BUILD = BUILD / "split"
 SIZE = 24
 
