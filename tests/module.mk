@@ -35,6 +35,13 @@ cross: ## cross-build the core for cortex-m0/m3 and avr (skips a missing compile
 TEST_TARGETS += test-c cross
 .PHONY: test-c cross
 
+# The quick subset: the C unit tests and every Python test not marked slow
+# (tests/pytest.ini lists the markers); `make test` still runs them all.
+test-quick: all venv test-c ## the C unit tests and the fast Python tests (pytest -m "not slow")
+	$(VPY) -m pytest -q -m "not slow" tests
+
+.PHONY: test-quick
+
 # libFuzzer target on the scene loader (and the renderer on what it
 # accepts), ASan + UBSan; `make test` runs it for FUZZ_SECONDS over a corpus
 # seeded with every compiled scene in scenes/.
