@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
 from helpers import SCENES, read_png, run_cli
 from scene_texts import EDGE_SCENES
@@ -30,8 +29,7 @@ def test_edge_scenes_load_and_render(sim: Path, tmp_path: Path, name: str) -> No
     out = tmp_path / "out.png"
     proc = render(scene, out, sim, "--width", "32", "--height", "24")
     assert proc.returncode == 0, proc.stderr
-    with Image.open(out) as im:
-        assert im.size == (32, 24)
+    assert read_png(out).shape == (24, 32, 3)
 
 
 def test_size_and_format_pass_through(sim: Path, tmp_path: Path) -> None:

@@ -9,7 +9,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from PIL import Image
 
 from device_helpers import SimDevice
 from helpers import ROOT, read_png, run_cli
@@ -54,8 +53,7 @@ def test_every_readme_panel_is_known(sim: Path, tmp_path: Path) -> None:
         r = _sim(sim, "--demo", "--panel", name, "-o", str(out))
         assert r.returncode == 0, f"{name}: {r.stderr}"
         w, h = (int(v) for v in name.rsplit("-", 1)[1].split("x"))
-        with Image.open(out) as im:
-            assert im.size == (w, h)
+        assert read_png(out).shape == (h, w, 3)
 
 
 def test_directory_as_scene(sim: Path, tmp_path: Path) -> None:
