@@ -200,9 +200,9 @@ def test_128x160_misses_only_the_row_past_the_cores_range(sim: Path, scanray: Pa
     """A known precision limit, held to exactly what it is: at 128x160
     classic's first floor row below the horizon looks down by only ~1e-4, so
     its floor hit lies far past the core's range (t >= 4096 scene units; the
-    core places such a hit at t = 24000, see the readings in sr_render.c)
-    and its checker phase is not the spec's (aliased at that distance
-    anyway). That row alone misses the bar (it costs ~15 dB of PSNR); the
+    core places such a hit at t = 24000: docs/render-spec.md, "Far plane
+    hits") and its checker phase is not the spec's (aliased at that
+    distance anyway). That row alone misses the bar (it costs ~15 dB of PSNR); the
     rest of the frame meets it. Should the core's range grow, the last
     assert fails: then add 128x160 to the frames above."""
     width, height = 128, 160
