@@ -36,6 +36,13 @@ cross: ## cross-build the core for cortex-m0/m3 and avr (skips a missing compile
 TEST_TARGETS += test-c cross
 .PHONY: test-c cross
 
+# The quick subset: the C unit tests and every Python test not marked slow
+# (tests/pytest.ini lists the markers); `make test` still runs them all.
+test-quick: all venv test-c ## the C unit tests and the fast Python tests (pytest -m "not slow")
+	$(VPY) -m pytest -q -m "not slow" tests
+
+.PHONY: test-quick
+
 bench-core: ## host instructions/pixel per scene (culling on/off), core size, render-path stack and RAM
 	$(VPY) tools/bench_core.py
 	@echo "## Accuracy against the double-precision reference at 240x240"

@@ -23,7 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BUILD, ROOT, require_all, require_tool
+from helpers import BUILD, ROOT, require_all, require_tool
+
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
 
 FW = BUILD / "fw"
 MAKE = ["make", "--no-print-directory", "-s", "-C", str(ROOT)]

@@ -10,7 +10,9 @@ import subprocess
 
 import pytest
 
-from conftest import BUILD, ROOT, require_tool
+from helpers import BUILD, ROOT, require_tool
+
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
 
 
 def _bare_metal_boards() -> list[str]:

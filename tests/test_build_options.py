@@ -14,7 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, require_file, require_tool
+from helpers import ROOT, require_file, require_tool
+
+pytestmark = [pytest.mark.slow, pytest.mark.cross, pytest.mark.build]
 
 
 def _make(build: Path, *args: str, dry: bool = False) -> subprocess.CompletedProcess[str]:

@@ -12,7 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import ROOT
+from helpers import ROOT
 
 BLOB_C = ROOT / "firmware" / "app" / "sr_demo_blob.c"
 

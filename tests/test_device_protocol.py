@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import serial
 
-from conftest import require_file
-from device_helpers import ROOT, SIM, SimDevice
+from device_helpers import SimDevice
+from helpers import ROOT, SIM, require_file
 from scanray import link
 from scanray.blob import compile_scene
 from scanray.client import Client, DeviceError
@@ -324,6 +324,7 @@ def test_disconnect_mid_capture_then_answers(dev: SimDevice) -> None:
             assert c.ping(b"after") == b"after"
 
 
+@pytest.mark.slow
 def test_stalled_reader_on_pty_then_answers() -> None:
     """A host that stops reading mid-frame and goes away on a pty: the device's
     write stalls, gives up after its 5 s limit in the middle of a packet, and

@@ -37,7 +37,7 @@ import tokenize
 from collections.abc import Iterator
 from pathlib import Path
 
-from conftest import ROOT
+from helpers import ROOT
 
 #: Folders never scanned nor searched (build outputs, tools' caches).
 SKIP_DIRS = {".git", "build", ".venv", "node_modules", "__pycache__", ".pytest_cache",

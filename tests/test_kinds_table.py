@@ -8,14 +8,13 @@ checks that every host list of kinds follows KINDS."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 
+from helpers import ROOT
 from scanray import blob, kinds, scene
 from scanray.errors import SceneError
 
-ROOT = Path(__file__).resolve().parent.parent
 HEADER = ROOT / "firmware" / "core" / "sr_kinds.h"
 
 

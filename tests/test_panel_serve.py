@@ -12,31 +12,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import ROOT
-
-SCANRAY = ROOT / ".venv" / "bin" / "scanray"
+from helpers import ROOT, free_port, read_png, run_cli
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _rgb(path: Path) -> np.ndarray:
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
-
-
+@pytest.mark.slow
 @pytest.mark.parametrize("panel, rotation, size", [
     ("st7789-135x240", 1, (240, 135)),
     ("ili9341-240x320", 2, (240, 320)),
 ])
 def test_served_glass_is_the_render(sim: Path, tmp_path: Path, panel: str, rotation: int,
                                     size: tuple[int, int]) -> None:
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen([str(sim), "--serve", f"tcp:{port}", "--panel", panel, "--rotation",
                              str(rotation)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
@@ -52,18 +39,15 @@ def test_served_glass_is_the_render(sim: Path, tmp_path: Path, panel: str, rotat
         scene = ROOT / "scenes" / "classic.toml"
         for args in (["upload", str(scene), "--no-progress"],
                      ["capture", "-o", str(tmp_path / "glass.png"), "--no-progress"]):
-            r = subprocess.run([str(SCANRAY), *args, "--port", url], capture_output=True,
-                               text=True, timeout=120, check=False)
-            assert r.returncode == 0, r.stderr
+            run_cli(*args, "--port", url, timeout=120, check=True)
     finally:
         proc.terminate()
         proc.wait(timeout=10)
     blob = tmp_path / "s.srb"
-    subprocess.run([str(SCANRAY), "compile", str(scene), "-o", str(blob)], check=True,
-                   capture_output=True)
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
     subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(size[0]),
                     "--height", str(size[1]), "-o", str(tmp_path / "direct.png")], check=True)
-    g, d = _rgb(tmp_path / "glass.png"), _rgb(tmp_path / "direct.png")
+    g, d = read_png(tmp_path / "glass.png"), read_png(tmp_path / "direct.png")
     assert g.shape == d.shape == (size[1], size[0], 3)
     assert d.std() > 5
     assert np.array_equal(g, d), f"{int((g != d).any(axis=2).sum())} pixels differ"

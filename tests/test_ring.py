@@ -7,7 +7,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from conftest import ROOT, require_tool
+from helpers import ROOT, require_tool
 
 PROG = r"""
 #include <stdio.h>

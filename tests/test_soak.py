@@ -33,15 +33,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from conftest import BUILD, ROOT, SCENES, require_file, require_tool
-from device_helpers import SIM, SimDevice
+from device_helpers import SimDevice
+from helpers import BUILD, ROOT, SCENES, SIM, read_png, require_file, require_tool
 from scanray import link
 from scanray.blob import compile_scene
 from scanray.device_commands import rgb565_to_rgb888
 from scanray.link import Code, T
 from scanray.scene import load_scene
+
+pytestmark = pytest.mark.slow
 
 SIZES = [(32, 24), (48, 16), (8, 8)]
 HANG = 30.0          # seconds of silence that count as a hang
@@ -72,8 +73,7 @@ def refs(tmp_path_factory: pytest.TempPathFactory) -> list[Ref]:
             subprocess.run([str(SIM), str(blob_path), "--format", "rgb565", "--width", str(w),
                             "--height", str(h), "-o", str(png)], check=True,
                            capture_output=True)
-            with Image.open(png) as im:
-                frames[(w, h)] = np.asarray(im.convert("RGB"))
+            frames[(w, h)] = read_png(png)
         s = load_scene(path)
         out.append(Ref(c.blob, link.crc32(c.blob), s.render.width, s.render.height, frames))
     return out
@@ -430,6 +430,8 @@ def qemu_board(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, 
     assert "fault" not in text and "virtual panel:" not in text, text
 
 
+@pytest.mark.qemu
+@pytest.mark.cross
 def test_soak_qemu_board(refs: list[Ref], qemu_board: tuple[str, int]) -> None:
     s = Soak(*qemu_board, refs, random.Random(11))
     try:
