@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from helpers import BUILD, ROOT, free_port, require_tool
+from helpers import BUILD, ROOT, free_port, require_tool, run_cli
 
 OUT = BUILD / "fw" / "rp2040-pico"
 IMAGE = OUT / "firmware.bin"
@@ -39,8 +39,9 @@ def runner_command(image: Path, port: int, *options: str) -> list[str]:
 @contextmanager
 def emulator(log: Path, *options: str, image: Path = IMAGE,
              timeout: int = 900) -> Iterator[tuple[str, subprocess.Popen]]:
-    """The image under the emulator, serving client after client; yields its
-    socket:// URL and the process. Stopped and waited for when the block ends."""
+    """The image under the emulator, serving client after client, booted (its
+    first answer seen); yields its socket:// URL and the process. Stopped and
+    waited for when the block ends."""
     port = free_port()
     with open(log, "w") as f:
         proc = subprocess.Popen(runner_command(image, port, "--keep", "--timeout", str(timeout),
@@ -51,7 +52,13 @@ def emulator(log: Path, *options: str, image: Path = IMAGE,
             assert proc.poll() is None, log.read_text()
             assert time.monotonic() < deadline, "rp2040 runner did not come up: " + log.read_text()
             time.sleep(0.05)
-        yield f"socket://127.0.0.1:{port}", proc
+        url = f"socket://127.0.0.1:{port}"
+        # The emulated chip runs only while a client is connected, and it
+        # renders its boot scene before it serves the link: wait for its
+        # own first answer (seconds of emulation, longer on a loaded
+        # machine) once, so that no test's first command races the boot.
+        run_cli("info", "--port", url, "--timeout", "30", check=True, timeout=600)
+        yield url, proc
     finally:
         proc.terminate()
         try:

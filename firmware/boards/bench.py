@@ -141,9 +141,12 @@ def qemu_stats(elf: Path, scenes: list[Path], size: int) -> dict[str, tuple[floa
 def rp2040_cycles(url: str, scenes: list[Path], size: int) -> dict[str, float]:
     """Cycles per pixel of each scene on the emulated RP2040 (STATS)."""
     out = {}
+    # The chip renders its boot scene before it serves the link: wait for
+    # its first answer as long as the emulation takes.
+    cli("info", "--port", url, "--timeout", "30")
     with tempfile.TemporaryDirectory() as tmp:
         for scene in scenes:
-            cli("upload", str(scene), "--port", url, "--no-progress")
+            cli("upload", str(scene), "--port", url, "--no-progress", "--timeout", "10")
             # A row of a heavy scene takes seconds of emulation: wait long.
             cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
                 "--height", str(size), "--no-progress", "--timeout", "60")

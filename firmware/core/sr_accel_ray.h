@@ -36,7 +36,9 @@
     } while (0)
 
 /* Secondary rays skip a sphere behind their origin along an axis
- * (sr_geom_behind_sphere) before its test. */
+ * (sr_geom_behind_sphere) before its test (docs/numerics.md, "Spheres
+ * behind the origin"). A test hook, not a knob: tests/test_sphere_axes.py
+ * builds a simulator with 0 and compares the images. */
 #ifndef SR_SPHERE_AXES
 #define SR_SPHERE_AXES 1
 #endif
