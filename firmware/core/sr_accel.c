@@ -95,7 +95,9 @@ SR_COLD static void setup_cones(sr_render_t *rc)
         cone_row(s, &s->lights[l].position, &rc->cone[(uint32_t)l * n]);
         rc->cone_lights = (uint8_t)(l + 1);
     }
-    if (CAMERA_CONES && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS) {
+    /* camera cones: the argument with the camera as the light
+     * (docs/numerics.md, "Camera cones") */
+    if (SR_CAMERA_CONES && (uint32_t)(l + 1) * n <= SR_SHADOW_PAIRS) {
         /* A primary ray runs from the camera towards the object: its cone
          * axis is -u (rounded u negated: still within 1/2 LSB). */
         int16_t(*e)[4] = &rc->cone[(uint32_t)l * n];

@@ -68,8 +68,4 @@ static inline int cone_crossed(const int16_t *c, int32_t lx, int32_t ly, int32_t
     return lx * c[0] + ly * c[1] + lz * c[2] >= (int32_t)c[3] * 16384;
 }
 
-/* Camera cones: the shadow cones' argument with the camera as the light
- * (docs/numerics.md, "Camera cones"); a policy of sr_config.h. */
-#define CAMERA_CONES SR_CAMERA_CONES
-
 #endif /* SR_ACCEL_H */

@@ -87,7 +87,7 @@ static void nearest_active(sr_render_t *rc, const ray_t *ray, hit_t *best)
     const sr_scene_t *s = rc->scene;
     uint16_t a = 0, end;
     /* the camera's cone row (see setup_cones), stepped kind by kind */
-    const int16_t *cam = CAMERA_CONES && rc->culling && rc->cone_camera
+    const int16_t *cam = SR_CAMERA_CONES && rc->culling && rc->cone_camera
                              ? rc->cone[(uint32_t)rc->cone_lights * rc->cone_stride] : NULL;
     /* (the direction's words are read at each test: nothing more is live
      * across the loops when the row is absent) */
@@ -166,10 +166,6 @@ static const int16_t *cone_find(const int16_t *e, const int16_t *end, int32_t lx
  * halves (sr_halves_of_point) where it is clearly away from 0
  * (docs/numerics.md, "Side sign from 16-bit halves"). */
 #define SIDE_NEAR ((sr_fx_t)1 << 11)
-static inline const int32_t *side_halves(const ray_t *ray, int32_t *a)
-{
-    return sr_halves_of_point(&ray->o, a);
-}
 
 /* Triangle sides: 1 when the shadow ray cannot meet t because of the side
  * of t's plane its light lies on (docs/numerics.md, "Triangle sides").
@@ -188,7 +184,7 @@ static inline int side_skip(const sr_triangle_t *t, const ray_t *ray, uint32_t s
         return 1;
     }
     if (a != NULL) {
-        /* num's sign from 16-bit halves (side_halves) where it is clear */
+        /* num's sign from 16-bit halves where it is clear */
         num = t->k - ((int32_t)sr_dot_halves(a[0], a[1], a[2], &t->n) >> 7);
         if (num > SIDE_NEAR || num < -SIDE_NEAR) {
             return (b & 2u) ? num < 0 : num > 0;
@@ -219,7 +215,7 @@ static int triangles_block(const sr_render_t *rc, const ray_t *ray, sr_fx_t dist
     const sr_scene_t *s = rc->scene;
     uint16_t c, i;
     int32_t a_[3];
-    const int32_t *a = side_halves(ray, a_);
+    const int32_t *a = sr_halves_of_point(&ray->o, a_);
     for (c = 0; c < s->n_clusters; c++) {
         const sr_cluster_t *cl = &s->clusters[c];
         if ((cone != NULL && cone_next_miss(&cone, lx, ly, lz)) ||
