@@ -13,78 +13,11 @@
 #include "sr_geom.h"
 #include "sr_render.h"
 #include "sr_test.h"
+#include "geom_exact.h"
 
-#define FX(v) ((int32_t)lround((v) * 65536.0))
-#define UN(v) ((int32_t)lround((v) * 1073741824.0))
 #define T_TOL(t) (2e-3 * (1.0 + fabs(t)))
 #define N_TOL 2e-3
 #define MARGIN 2e-3
-
-static uint64_t rng = 0x243F6A8885A308D3u;
-static double urand(void)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return (double)(rng >> 11) / 9007199254740992.0;
-}
-static double range(double lo, double hi) { return lo + (hi - lo) * urand(); }
-
-typedef struct { double x, y, z; } v3;
-static v3 vadd(v3 a, v3 b) { v3 r = {a.x + b.x, a.y + b.y, a.z + b.z}; return r; }
-static v3 vsub(v3 a, v3 b) { v3 r = {a.x - b.x, a.y - b.y, a.z - b.z}; return r; }
-static v3 vmul(v3 a, double s) { v3 r = {a.x * s, a.y * s, a.z * s}; return r; }
-static double dot(v3 a, v3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static v3 unit(v3 a) { return vmul(a, 1.0 / sqrt(dot(a, a))); }
-static v3 fxv(const sr_vec3_t *v, double one) { v3 r = {v->x / one, v->y / one, v->z / one}; return r; }
-static void tofx(sr_vec3_t *o, v3 v) { o->x = FX(v.x); o->y = FX(v.y); o->z = FX(v.z); }
-static void toun(sr_vec3_t *o, v3 v) { o->x = UN(v.x); o->y = UN(v.y); o->z = UN(v.z); }
-static v3 rand_dir(void)
-{
-    v3 d;
-    do {
-        d.x = range(-1, 1); d.y = range(-1, 1); d.z = range(-1, 1);
-    } while (dot(d, d) < 0.01 || dot(d, d) > 1);
-    return unit(d);
-}
-
-/* A random ray towards a point near c (so most rays hit), quantised; the
- * double ray is the quantised one. */
-static void rand_ray(sr_ray_t *r, v3 c, double spread, v3 *o, v3 *d)
-{
-    v3 p = {c.x + range(-spread, spread), c.y + range(-spread, spread), c.z + range(-spread, spread)};
-    v3 from = vadd(c, vmul(rand_dir(), range(6, 20)));
-    tofx(&r->o, from);
-    *o = fxv(&r->o, 65536.0);
-    toun(&r->d, unit(vsub(p, *o)));
-    *d = unit(fxv(&r->d, 1073741824.0));
-}
-
-/* Exact interval of a slab set along o + t d; returns 0 on a miss, the
- * axis of each end in *k0, *k1 and the closeness to an edge in *edge. */
-static int exact_box(v3 c, const v3 e[3], const double h[3], v3 o, v3 d, double *t0, double *t1,
-                     int *k0, int *k1, double *edge)
-{
-    int i;
-    *t0 = -1e30;
-    *t1 = 1e30;
-    for (i = 0; i < 3; i++) {
-        double oi = dot(vsub(o, c), e[i]), di = dot(d, e[i]), a, b;
-        if (fabs(di) < 1e-12) {
-            if (fabs(oi) > h[i]) {
-                return 0;
-            }
-            continue;
-        }
-        a = (-h[i] - oi) / di;
-        b = (h[i] - oi) / di;
-        if (a > b) { double x = a; a = b; b = x; }
-        if (a > *t0) { *t0 = a; *k0 = i; }
-        if (b < *t1) { *t1 = b; *k1 = i; }
-    }
-    *edge = *t1 - *t0;
-    return *t0 <= *t1;
-}
 
 static void test_box(void)
 {
@@ -156,8 +89,8 @@ static void test_cylinder(void)
         sr_cylinder_t cy;
         sr_ray_t r;
         sr_surf_t sf;
-        v3 a = {range(-6, 6), range(-6, 6), range(-6, 6)}, w = rand_dir(), o, d, op, dp;
-        double len = range(0.2, 6), rad = range(0.1, 3), A, B, C, disc, s0, s1, c0, c1, t0, t1;
+        v3 a = {range(-6, 6), range(-6, 6), range(-6, 6)}, w = rand_dir(), o, d;
+        double len = range(0.2, 6), rad = range(0.1, 3), A, disc, s0, s1, c0, c1, t0, t1;
         double texp, close;
         int hit, part0, part1;
         sr_fx_t t;
@@ -176,33 +109,8 @@ static void test_cylinder(void)
         cy.bound_radius = FX(len / 2 + rad) + 64;
         rand_ray(&r, vadd(a, vmul(w, len / 2)), 4, &o, &d);
         /* exact: side quadratic, caps */
-        op = vsub(vsub(o, a), vmul(w, dot(vsub(o, a), w)));
-        dp = vsub(d, vmul(w, dot(d, w)));
-        A = dot(dp, dp);
-        B = 2 * dot(op, dp);
-        C = dot(op, op) - rad * rad;
-        disc = B * B - 4 * A * C;
-        if (A < 1e-12 || disc < 0) {
-            if (A < 1e-12 && C <= 0) {
-                s0 = -1e30;
-                s1 = 1e30;
-            } else {
-                continue; /* a miss of the side: covered by the hit test below */
-            }
-        } else {
-            s0 = (-B - sqrt(disc)) / (2 * A);
-            s1 = (-B + sqrt(disc)) / (2 * A);
-        }
-        {
-            double ow = dot(vsub(o, a), w), dw = dot(d, w);
-            if (fabs(dw) < 1e-12) {
-                c0 = -1e30;
-                c1 = 1e30;
-            } else {
-                double ta = -ow / dw, tb = (len - ow) / dw;
-                c0 = dw > 0 ? ta : tb;
-                c1 = dw > 0 ? tb : ta;
-            }
+        if (!exact_cylinder(a, w, len, rad, o, d, &s0, &s1, &c0, &c1, &A, &disc)) {
+            continue; /* a miss of the side: covered by the hit test below */
         }
         t0 = s0 >= c0 ? s0 : c0;
         part0 = s0 >= c0 ? 0 : 1;
