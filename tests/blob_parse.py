@@ -23,6 +23,7 @@ NAMES = {1: "render", 2: "camera", 3: "background", 4: "light", 5: "material", 6
          7: "plane", 8: "triangle", 9: "box", 10: "cylinder", 11: "csg"}
 MAJOR = 2
 OPTIONAL = 0x80  # tags 0x80..0xFF: optional sections a loader that does not know skips
+ORIGIN_TAG, CHECKER_TAG = 0x80, 0x81  # version 2.1's
 #: object sections whose records carry flag bit 0 = csg operand
 OPERAND_TAGS = (6, 7, 9, 10)
 CSG_TAG = 11
@@ -56,6 +57,10 @@ class Blob:
     sections: dict[str, list[dict[str, Any]]]
     order: list[int]
     skipped: list[int]  # optional tags (bit 7) skipped, as a loader that does not know them
+    #: ORIGIN (0x80): the translation taken off every position, raw Q16.16 scene space
+    origin: tuple[int, int, int] = (0, 0, 0)
+    #: CHECKER (0x81): each material's phase per axis, raw Q1.15 squares
+    phases: list[tuple[int, int, int]] | None = None
 
 
 def _vec(b: bytes, off: int) -> tuple[int, int, int]:
@@ -116,11 +121,23 @@ def parse(blob: bytes) -> Blob:
     sections: dict[str, list[dict[str, Any]]] = {}
     order = []
     skipped = []
+    origin = (0, 0, 0)
+    phases = None
     while off < length:
         assert length - off >= 8, "truncated section header"
         tag, res, count, size = struct.unpack_from("<BBHI", blob, off)
         assert res == 0
         assert off + 8 + size <= length
+        if tag == ORIGIN_TAG:
+            assert count == 1 and size == 24
+            origin = struct.unpack_from("<3q", blob, off + 8)
+            off += 8 + size
+            continue
+        if tag == CHECKER_TAG:
+            assert size == 6 * count
+            phases = [struct.unpack_from("<3H", blob, off + 8 + 6 * i) for i in range(count)]
+            off += 8 + size
+            continue
         if tag not in REC:
             assert tag & OPTIONAL, f"unknown required tag {tag}"
             skipped.append(tag)
@@ -140,7 +157,9 @@ def parse(blob: bytes) -> Blob:
         assert all(f & ~1 == 0 for f in flags), (NAMES[tag], "reserved flag bits")
         operand = [f & 1 for f in flags]
         assert operand == sorted(operand), (NAMES[tag], "a drawn object after an operand")
-    return Blob(version, minor, length, crc, sections, order, skipped)
+    if phases is not None:
+        assert len(phases) == len(sections.get("material", [])), "a phase per material"
+    return Blob(version, minor, length, crc, sections, order, skipped, origin, phases)
 
 
 def compile_text(text: str, fmt: str = "toml") -> bytes:

@@ -19,7 +19,7 @@ SPEC = ROOT / "firmware" / "core" / "SCENE_BLOB.md"
 def test_header_and_crc() -> None:
     blob = compile_text(MIN + "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n")
     b = parse(blob)
-    assert (b.version, b.minor) == (MAJOR, 0) and b.skipped == []
+    assert (b.version, b.minor) == (MAJOR, 1) and b.skipped == []
     assert b.crc == zlib.crc32(blob[16:])
     assert b.order == sorted(b.order), "sections in tag order"
     # any flipped body bit changes the CRC the header promises

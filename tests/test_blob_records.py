@@ -24,7 +24,7 @@ def test_defaults() -> None:
     assert (r["width"], r["height"], r["max_bounces"]) == (240, 240, 1)
     assert r["flags"] == 1 and r["samples"] == 1  # shadows on, no dither, one ray a pixel
     assert r["ambient"] == q(0.1)
-    assert r["bias"] == q(0.01 * 2)
+    assert r["bias"] == q(8 / 1000 * 2)  # E/1000: E = 8, camera z -8 to the triangle at 0
     (c,) = b.sections["camera"]
     assert c["up"] == (0, Q30, 0)
     assert c["f"] == (0, 0, Q30)
@@ -174,19 +174,51 @@ def test_scale_for_small_scene() -> None:
     assert s == 13
 
 
-def test_huge_ground_sphere_default_bias_raised_with_a_note() -> None:
-    """Issue 10 item 11: a sphere of radius 1e5 with the camera 1.7 up: the
-    default bias (0.01) is below one Q16.16 step at that scale; the compiler
-    raises it to one step with a note instead of blaming a key the user never
-    wrote; a bias the user wrote still gets the error."""
+def test_default_bias_is_a_thousandth_of_the_extent() -> None:
+    """Issue 20: without render.bias the bias is E/1000 (E: the largest side of the
+    box around the camera, the lights and the bounded objects; planes excluded),
+    so it follows the scene's size; check reports it and where it came from."""
+    text = ("[camera]\nposition = [0, 1.7, 0]\nlook_at = [0, 1.7, -5]\n"
+            "[[light]]\nposition = [3, 4, 0]\n"
+            "[[plane]]\nnormal = [0, 1, 0]\noffset = -50\n"
+            "[[box]]\ncenter = [0, 0, -6]\nsize = [2, 2, 2]\nrotate = [0, 45, 0]\n")
+    c = compile_scene(load_text(text, "s.toml"))
+    # x: the box's rotated corners reach +-sqrt(2) = 1.414 around 0, the light 3;
+    # z: the camera 0 to the box's far corner -6 - 1.414
+    e = 6 + math.sqrt(2)
+    k = 2.0 ** c.scale_log2
+    assert parse(c.blob).sections["render"][0]["bias"] == q(e / 1000 * k)
+    assert c.bias == pytest.approx(e / 1000, abs=0.5 / Q16 / k)  # as quantised
+    assert c.bias_source == f"1/1000 of the scene's extent {e:.4g}" and c.warnings == ()
+
+
+def test_huge_ground_sphere_bias_follows_its_size() -> None:
+    """A sphere of radius 1e5 as the ground: its bounds are in E, so the default
+    bias is 200 units, as the spec says (a given bias below what the renderer
+    can honour is raised to its floor, with a warning: see the next test)."""
     text = ("[camera]\nposition = [0, 1.7, 0]\nlook_at = [0, 1.7, -5]\n"
             "[[sphere]]\ncenter = [0, -100000, 0]\nradius = 100000\n")
     c = compile_scene(load_text(text, "huge.toml"))
-    b = parse(c.blob)
-    assert b.sections["render"][0]["bias"] == 1
-    assert any(n.startswith("render.bias:") for n in c.notes), c.notes
-    with pytest.raises(Exception, match="render.bias"):
-        compile_scene(load_text(text + "[render]\nbias = 0.01\n", "huge.toml"))
+    assert c.bias == pytest.approx(200, rel=1e-4) and c.warnings == ()
+
+
+def test_bias_below_the_floor_is_raised_with_a_warning() -> None:
+    """A bias below BIAS_MIN_RAW fixed-point steps (the renderer's floor against
+    self-hits, docs/numerics.md) is raised to the floor: a warning when the user
+    wrote it, a note of where it came from when it is the default."""
+    from scanray.blob import BIAS_MIN_RAW
+
+    cam = "[camera]\nposition = [0, 1.7, 0]\nlook_at = [0, 1.7, -5]\n"
+    c = compile_scene(load_text(cam + "[render]\nbias = 1e-9\n", "s.toml"))
+    floor = BIAS_MIN_RAW / Q16 / 2.0 ** c.scale_log2
+    assert parse(c.blob).sections["render"][0]["bias"] == BIAS_MIN_RAW
+    assert c.bias == pytest.approx(floor)
+    (w,) = c.warnings
+    assert w.startswith("render.bias: 1e-09 is below the") and f"uses {floor:.3g}" in w
+    # the default of a camera with a light 1e-3 from it: E/1000 = 1e-6, below the floor
+    c = compile_scene(load_text(cam + "[[light]]\nposition = [0, 1.701, 0]\n", "s.toml"))
+    assert parse(c.blob).sections["render"][0]["bias"] == BIAS_MIN_RAW
+    assert c.warnings == () and "the floor" in c.bias_source
 
 
 @pytest.mark.parametrize("extra,flags,samples", [

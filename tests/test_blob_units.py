@@ -78,13 +78,26 @@ def assert_nearly_same(a: Blob, b: Blob, factor: float) -> None:
             return [y for e in x for y in flat(e)]
         return [x]
 
+    # where the compiler moved a scene (ORIGIN), positions are compared where the
+    # user put them: each blob's own translation added back
+    points = {"position", "look_at", "center", "v", "bcenter", "a"}
+
+    def absolute(blob: Blob, name: str, rec: dict[str, Any], key: str) -> list[float]:
+        v = flat(rec[key])
+        o = blob.origin
+        if key in points and name != "material":
+            return [x + o[i % 3] for i, x in enumerate(v)]
+        if key == "k":
+            return [v[0] + sum(rec["n"][i] * o[i] for i in range(3)) / Q30]
+        return [float(x) for x in v]
+
     for name in a.sections:
         assert len(a.sections[name]) == len(b.sections[name]), name
         for ra, rb in zip(a.sections[name], b.sections[name], strict=True):
             for key in ra:
                 if key == "scale_log2":
                     continue
-                va, vb = flat(ra[key]), flat(rb[key])
+                va, vb = absolute(a, name, ra, key), absolute(b, name, rb, key)
                 if key == "checker_inv":
                     va = [x / rel for x in va]
                 elif key in length_keys:

@@ -127,6 +127,40 @@ def test_scene_survives_reconnect(device: SimDevice, tmp_path: Path) -> None:
     assert np.array_equal(read_png(a), read_png(b))
 
 
+def test_camera_of_a_scene_moved_to_the_origin(device: SimDevice, tmp_path: Path) -> None:
+    """Issue 20: the compiler moves a scene 1 km from the origin to it (ORIGIN);
+    CAMERA still answers and takes the user's coordinates, and setting the
+    scene's own pose again gives the same picture."""
+    from reference.harness import compare
+    from test_blob_origin import FAR
+
+    scene = tmp_path / "far.toml"
+    scene.write_text(FAR)
+    assert run_cli("upload", str(scene), "--port", device.url).returncode == 0
+    cam = run_cli("camera", "--port", device.url)
+    assert cam.returncode == 0, cam.stderr
+    lines = dict(line.split(": ", 1) for line in cam.stdout.splitlines())
+    assert np.allclose([float(x) for x in lines["position"].split()], [1000, 1.5, 1006],
+                       atol=1e-4), lines
+    before, after = tmp_path / "before.png", tmp_path / "after.png"
+    assert run_cli("capture", "--port", device.url, "-o", str(before), "--width", "64",
+                   "--height", "48").returncode == 0
+    moved = run_cli("camera", "--port", device.url, "--position", "1001", "1.5", "1006",
+                    "--look-at", "1000", "0.5", "1000")
+    assert moved.returncode == 0, moved.stderr
+    back = run_cli("camera", "--port", device.url, "--position", "1000", "1.5", "1006",
+                   "--look-at", "1000", "0.5", "1000")
+    assert back.returncode == 0, back.stderr
+    lines = dict(line.split(": ", 1) for line in back.stdout.splitlines())
+    assert np.allclose([float(x) for x in lines["look at"].split()], [1000, 0.5, 1000],
+                       atol=1e-4), lines
+    assert run_cli("capture", "--port", device.url, "-o", str(after), "--width", "64",
+                   "--height", "48").returncode == 0
+    # the device rebuilds the basis in fixed point, the compiler in double
+    c = compare(read_png(after), read_png(before))
+    assert c.psnr >= 40, f"the scene's own pose set over the link: {c.line()}"
+
+
 def test_camera_and_orbit(device: SimDevice, tmp_path: Path) -> None:
     scene = next(s for s in SCENES if s.name == "classic.toml")
     assert run_cli("upload", str(scene), "--port", device.url).returncode == 0

@@ -336,7 +336,9 @@ def test_defaults_and_inline_overrides() -> None:
     }
     sc = load_scene(doc)
     assert (sc.width, sc.height, sc.max_bounces, sc.shadows) == (240, 240, 1, True)
-    assert (sc.ambient, sc.bias, sc.fov) == (0.1, 0.01, 60.0)
+    # bias: E/1000, E = 5 (x from the first sphere's -1 to the second's 4): the
+    # largest side of the box around the camera, the light and the spheres' bounds
+    assert (sc.ambient, sc.bias, sc.fov) == (0.1, pytest.approx(5 / 1000), 60.0)
     assert sc.cam_up.tolist() == [0.0, 1.0, 0.0]
     assert sc.lights[0].color.tolist() == [1.0, 1.0, 1.0]
     m0, m1 = sc.spheres[0][2], sc.spheres[1][2]

@@ -248,8 +248,6 @@ CASES: list[tuple[str, str, str, str, str]] = [
     ("1025-materials", "s.toml", CAM + coloured_triangles(1025), "triangle[1024]",
      "too many materials"),
     # --- not representable in fixed point (compiler)
-    ("bias-below-lsb", "s.toml", CAM + "[render]\nbias = 1e-9\n", "render.bias",
-     "out of range"),
     ("bias-above-4", "s.toml", "[camera]\nposition = [0, 0, -0.01]\nlook_at = [0, 0, 0]\n"
      "[render]\nbias = 0.01\n", "render.bias", "out of range"),
     ("tiny-radius", "s.toml", CAM + "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1e-6\n",

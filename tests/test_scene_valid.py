@@ -156,9 +156,9 @@ def test_render_samples_dither_bias_given() -> None:
 
     for n in (1, 4, 9, 16):
         r = load_text(CAM + f"[render]\nsamples = {n}\ndither = true\n").render
-        assert (r.samples, r.dither, r.bias_given) == (n, True, False)
+        assert (r.samples, r.dither, r.bias) == (n, True, None)  # None: E/1000
     r = load_text(CAM + "[render]\nbias = 0.01\n").render
-    assert r.bias_given and r.bias == 0.01
+    assert r.bias == 0.01
 
 
 def test_csg_forward_reference_and_sixteen_leaves() -> None:
@@ -205,33 +205,6 @@ def test_notes_no_lights_and_lonely_checker_size() -> None:
     s = load_text(CAM + "[[light]]\nposition = [0, 5, 0]\n[[sphere]]\ncenter = [0, 0, 0]\n"
                   'radius = 1\nchecker = ["#ffffff", "#000000"]\nchecker_size = 2\n')
     assert s.notes == ()
-
-
-def test_resolve_bias_keeps_the_default_and_blames_only_what_was_written() -> None:
-    """Issue 10 item 11: the spec default 0.01 stays whenever it is representable;
-    when it is not and the scene did not set bias, the nearest representable value
-    is used with a note; an error only ever blames a bias the user wrote."""
-    import pytest
-
-    from scanray.errors import SceneError
-    from scanray.scene import Render, resolve_bias
-
-    step, most = 2.0 ** -16, 4.0
-    # representable: the default is kept, exactly, with no note
-    assert resolve_bias(Render(), "s", 2.0 ** 3, 3, step, most) == (0.01 * 8, None)
-    # a huge scene (a ground sphere of radius 1e5): below one step -> one step, a note
-    b, note = resolve_bias(Render(), "s", 2.0 ** -13, -13, step, most)
-    assert b == step and note is not None
-    assert note.startswith("render.bias: the default 0.01 is below one fixed-point step")
-    assert f"using {step / 2.0 ** -13:.3g}" in note
-    # a tiny scene: the default is over the most -> the most, a note
-    b, note = resolve_bias(Render(), "s", 2.0 ** 10, 10, step, most)
-    assert b == most and note is not None and "more than the most" in note
-    # written by the user: an error naming render.bias, both ways
-    for scale, word in ((2.0 ** -13, "raise render.bias"), (2.0 ** 10, "lower render.bias")):
-        with pytest.raises(SceneError) as e:
-            resolve_bias(Render(bias_given=True), "s.toml", scale, 0, step, most)
-        assert e.value.path == "render.bias" and word in str(e.value)
 
 
 def test_named_material_over_one_is_noted_and_fixed_inline() -> None:

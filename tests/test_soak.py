@@ -285,8 +285,9 @@ class Soak:
         scale = struct.unpack_from("<b", p)[0]
         assert scale == self.info["scale_log2"]
         v = struct.unpack_from("<15i", p, 4)
+        origin = struct.unpack_from("<3q", p, 68)  # where the compiler moved the scene from
         to_user = 1.0 / (65536.0 * 2.0 ** scale)
-        pos = [c * to_user for c in v[0:3]]
+        pos = [(c + o) * to_user for c, o in zip(v[0:3], origin, strict=True)]
         fwd = [c / 2 ** 30 for c in v[3:6]]
         if self.rng.random() < 0.5:
             self._count("camera read")
@@ -306,9 +307,9 @@ class Soak:
             return
         got = struct.unpack_from("<3i", p.payload, 4)
         step = to_user * 1.01
-        for g, want in zip(got, new, strict=True):
+        for g, o, want in zip(got, origin, new, strict=True):
             f32 = struct.unpack("<f", struct.pack("<f", want))[0]
-            assert math.isclose(g * to_user, f32, abs_tol=step), (g * to_user, f32)
+            assert math.isclose((g + o) * to_user, f32, abs_tol=step), ((g + o) * to_user, f32)
         self.moves += 1
         self.pose = self.moves  # never reused: a pose is one move
         self._count("camera move")

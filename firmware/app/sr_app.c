@@ -22,11 +22,11 @@
  * interrupted upload leaves the old scene rendering.
  *
  * CAMERA carries the pose in the scene's own (user) units as IEEE-754
- * binary32 bit patterns; vec_from_f32() (by f32_to_fixed()) turns them
- * into Q16.16 scene space (x 2^scale_log2) with integer shifts only,
- * rounding to nearest and refusing NaN, infinities and anything past
- * SR_COORD_MAX, so a kilometre scene and a millimetre scene both land
- * where the compiler put them.
+ * binary32 bit patterns; point_from_f32() (by f32_to_fixed64()) turns them
+ * into Q16.16 scene space (x 2^scale_log2, less the scene's ORIGIN) with
+ * integer shifts only, rounding to nearest and refusing NaN, infinities
+ * and anything past SR_COORD_MAX, so a kilometre scene, a millimetre scene
+ * and one the compiler moved to the origin all land where it put them.
  *
  * CAPTURE streams each row as soon as it is rendered: the streaming encoder
  * takes the pixels straight from the line buffer, so no frame (and no
@@ -800,12 +800,12 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
 
 /* ---- camera ---- */
 
-/* IEEE-754 binary32 `bits` times 2^shift, rounded to the nearest integer;
- * 0 if |result| <= limit, else -1 (also for NaN and infinities). */
-static int f32_to_fixed(uint32_t bits, int32_t shift, uint32_t limit, int32_t *out)
+/* IEEE-754 binary32 `bits` times 2^shift, rounded to the nearest integer,
+ * in 64 bits; 0 if |result| < 2^62, else -1 (also for NaN and infinities). */
+static int f32_to_fixed64(uint32_t bits, int32_t shift, int64_t *out)
 {
     int32_t e = (int32_t)((bits >> 23) & 0xFFu);
-    uint32_t m = bits & 0x7FFFFFu, v;
+    uint64_t m = bits & 0x7FFFFFu, v;
     int32_t sh;
     if (e == 255) {
         return -1;
@@ -817,27 +817,42 @@ static int f32_to_fixed(uint32_t bits, int32_t shift, uint32_t limit, int32_t *o
     m |= 0x800000u; /* value = m * 2^(e - 150) */
     sh = e - 150 + shift;
     if (sh >= 0) {
-        if (sh > 8) {
-            return -1;
+        if (sh > 38) {
+            return -1; /* m < 2^24: at most 2^62 */
         }
         v = m << sh;
     } else if (sh < -25) {
         v = 0;
     } else {
-        v = (m + ((uint32_t)1 << (-sh - 1))) >> (-sh);
+        v = (m + ((uint64_t)1 << (-sh - 1))) >> (-sh);
     }
-    if (v > limit) {
-        return -1;
-    }
-    *out = (bits >> 31) ? -(int32_t)v : (int32_t)v;
+    *out = (bits >> 31) ? -(int64_t)v : (int64_t)v;
     return 0;
 }
 
-static int vec_from_f32(const uint8_t *p, int32_t shift, uint32_t limit, sr_vec3_t *v)
+/* A point in the scene's own units (three binary32) to scene space: times
+ * 2^shift, less the scene's ORIGIN; 0 if every coordinate is within
+ * +-limit there, else -1. */
+static int point_from_f32(const uint8_t *p, int32_t shift, const int64_t origin[3], uint32_t limit,
+                          sr_vec3_t *v)
 {
-    return (f32_to_fixed(sr_link_get32(p), shift, limit, &v->x) |
-            f32_to_fixed(sr_link_get32(p + 4), shift, limit, &v->y) |
-            f32_to_fixed(sr_link_get32(p + 8), shift, limit, &v->z));
+    int32_t c[3];
+    uint32_t i;
+    for (i = 0; i < 3u; i++) {
+        int64_t x;
+        if (f32_to_fixed64(sr_link_get32(p + 4u * i), shift, &x) != 0) {
+            return -1;
+        }
+        x -= origin[i]; /* both below 2^62 in magnitude: no overflow */
+        if (x > (int64_t)limit || x < -(int64_t)limit) {
+            return -1;
+        }
+        c[i] = (int32_t)x;
+    }
+    v->x = c[0];
+    v->y = c[1];
+    v->z = c[2];
+    return 0;
 }
 
 /* A direction from three binary32 values: align the mantissas on the
@@ -901,14 +916,15 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
         uint8_t fl = q[0];
         sr_vec3_t pos = cam.position, look, up = cam.u;
         int32_t tan = cam.tan_half_fov;
+        int64_t tan64 = 0;
         sr_scene_t trial;
         int err;
-        if ((fl & CAM_POSITION) && vec_from_f32(q + 4, shift, limit, &pos) != 0) {
+        if ((fl & CAM_POSITION) && point_from_f32(q + 4, shift, app->scene.origin, limit, &pos) != 0) {
             send_error(app, req->seq, SR_LINK_ERR_RANGE, 0, "position outside the scene's range");
             return;
         }
         if (fl & CAM_LOOK_AT) {
-            if (vec_from_f32(q + 16, shift, limit, &look) != 0) {
+            if (point_from_f32(q + 16, shift, app->scene.origin, limit, &look) != 0) {
                 send_error(app, req->seq, SR_LINK_ERR_RANGE, 1, "look_at outside the scene's range");
                 return;
             }
@@ -924,10 +940,13 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
             send_error(app, req->seq, SR_LINK_ERR_RANGE, 2, "up is zero or not finite");
             return;
         }
-        if ((fl & CAM_FOV) && (f32_to_fixed(sr_link_get32(q + 40), SR_TAN_SHIFT, 0x7FFFFFFFu,
-                                            &tan) != 0 || tan <= 0)) {
+        if ((fl & CAM_FOV) && (f32_to_fixed64(sr_link_get32(q + 40), SR_TAN_SHIFT, &tan64) != 0 ||
+                               tan64 <= 0 || tan64 > INT32_MAX)) {
             send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "fov must be in (0, 165] degrees (tan(fov/2) in (0, 8))");
             return;
+        }
+        if (fl & CAM_FOV) {
+            tan = (int32_t)tan64;
         }
         err = sr_camera_look_at(&cam, &pos, &look, &up, tan);
         if (err == SR_EBLOB_RANGE) {
@@ -974,6 +993,11 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
         }
     }
     sr_link_put32(p + 64, (uint32_t)app->scene.camera.tan_half_fov); /* Q4.28 */
+    for (i = 0; i < 3u; i++) { /* the scene's ORIGIN, i64 */
+        uint64_t o = (uint64_t)app->scene.origin[i];
+        sr_link_put32(p + 68u + 8u * i, (uint32_t)o);
+        sr_link_put32(p + 72u + 8u * i, (uint32_t)(o >> 32));
+    }
     send_ok(app, req, p, sizeof p);
 }
 

@@ -248,21 +248,22 @@ static inline sr_fx_t sr_mul_diff(sr_fx_t k, sr_unit_t u)
 }
 
 
-/* floor(p inv / 2^32) for Q16.16 p and inv > 0 (a checker's position over
- * its cell size). With products in software and inv <= 1 (a cell of size
- * 1 or more: inv has 16 bits), p inv = hi 2^16 + lo with hi = (p >> 16)
- * inv and lo = (p & 0xFFFF) inv >= 0, both within 32 bits, and the floors
+/* floor(p inv / 2^32 + a / 2^16) for Q16.16 p, inv > 0 and 0 <= a < 2^17
+ * (a checker's position over its cell size, plus its phase). With
+ * products in software and inv <= 1 (a cell of size 1 or more: inv has 16
+ * bits), p inv = hi 2^16 + lo with hi = (p >> 16) inv and lo = (p &
+ * 0xFFFF) inv >= 0, both within 32 bits (|p| < 2^29 raw), and the floors
  * nest: the same number from two short products. */
-static inline int64_t sr_mul_floor32(sr_fx_t p, sr_fx_t inv)
+static inline int64_t sr_mul_floor32(sr_fx_t p, sr_fx_t inv, int32_t a)
 {
 #if SR_MUL_SPLIT
     if ((uint32_t)inv <= 65536u) {
         int32_t hi = (p >> 16) * inv;
         uint32_t lo = ((uint32_t)p & 0xFFFFu) * (uint32_t)inv;
-        return (int64_t)((hi + (int32_t)(lo >> 16)) >> 16);
+        return (int64_t)((hi + a + (int32_t)(lo >> 16)) >> 16);
     }
 #endif
-    return sr_mul64(p, inv) >> 32;
+    return (sr_mul64(p, inv) + ((int64_t)a << 16)) >> 32;
 }
 
 /* An axis code of a Q2.30 unit vector n: 0 for a general one; 1, 2, 3 when

@@ -100,7 +100,7 @@ enum sr_link_code {
 /* CAMERA request: u8 flags, 3 reserved, position[3], look_at[3], up[3],
  * tan(fov/2), each binary32; the response is 68 bytes. */
 #define SR_LINK_CAMERA_REQ_SIZE 44u
-#define SR_LINK_CAMERA_RESP_SIZE 68u
+#define SR_LINK_CAMERA_RESP_SIZE 92u
 #define SR_LINK_CAMERA_POSITION 0x01u
 #define SR_LINK_CAMERA_LOOK_AT 0x02u
 #define SR_LINK_CAMERA_UP 0x04u

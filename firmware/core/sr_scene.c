@@ -19,21 +19,26 @@
 #include "sr_cluster.h"
 
 /* Record size and largest count of each tag, from the table in sr_kinds.h. */
-static const uint8_t rec_size[SR_TAG_COUNT] = {
+/* Sections by slot: a tag's own number, and two slots past them for the
+ * optional sections this loader knows (ORIGIN, CHECKER). */
+enum { SLOT_ORIGIN = SR_TAG_COUNT, SLOT_CHECKER, SLOT_COUNT };
+static const uint8_t rec_size[SLOT_COUNT] = {
 #define SR_X_SIZE(NAME, tag, size, max) [tag] = size,
     SR_SECTIONS(SR_X_SIZE)
 #undef SR_X_SIZE
 #define SR_X_SIZE(NAME, name, plural, tag, size, ...) [tag] = size,
     SR_OBJECT_KINDS(SR_X_SIZE)
 #undef SR_X_SIZE
+    [SLOT_ORIGIN] = SR_ORIGIN_SIZE, [SLOT_CHECKER] = SR_CHECKER_SIZE,
 };
-static const uint16_t rec_max[SR_TAG_COUNT] = {
+static const uint16_t rec_max[SLOT_COUNT] = {
 #define SR_X_MAX(NAME, tag, size, max) [tag] = max,
     SR_SECTIONS(SR_X_MAX)
 #undef SR_X_MAX
 #define SR_X_MAX(NAME, name, plural, tag, size, max, ...) [tag] = max,
     SR_OBJECT_KINDS(SR_X_MAX)
 #undef SR_X_MAX
+    [SLOT_ORIGIN] = 1, [SLOT_CHECKER] = SR_MAX_MATERIALS,
 };
 
 /* SR_SCENE_ARENA_MAX is summed in uint32_t term by term because size_t is
@@ -88,22 +93,22 @@ static int is_unit(const sr_vec3_t *u)
 }
 
 typedef struct {
-    uint32_t off[SR_TAG_COUNT];   /* body offset of each tag, 0 when absent */
-    uint16_t count[SR_TAG_COUNT];
+    uint32_t off[SLOT_COUNT];   /* body offset of each slot's section, 0 when absent */
+    uint16_t count[SLOT_COUNT];
 } sections_t;
 
 static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
 {
     uint32_t off = SR_BLOB_HEADER_SIZE;
     uint32_t i;
-    for (i = 0; i < (uint32_t)SR_TAG_COUNT; i++) {
+    for (i = 0; i < (uint32_t)SLOT_COUNT; i++) {
         s->off[i] = 0;
         s->count[i] = 0;
     }
     while (off < len) {
         uint8_t tag;
         uint16_t count;
-        uint32_t size;
+        uint32_t size, slot;
         if (len - off < 8u) {
             return SR_EBLOB_SECTION;
         }
@@ -113,7 +118,10 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         if (blob[off + 1] != 0) {
             return SR_EBLOB_RESERVED;
         }
-        if (tag >= SR_TAG_COUNT || rec_size[tag] == 0) {
+        slot = tag == SR_TAG_ORIGIN ? (uint32_t)SLOT_ORIGIN
+               : tag == SR_TAG_CHECKER ? (uint32_t)SLOT_CHECKER
+               : tag < SR_TAG_COUNT ? tag : (uint32_t)SLOT_COUNT;
+        if (slot >= (uint32_t)SLOT_COUNT || rec_size[slot] == 0) {
             if (!(tag & SR_BLOB_TAG_OPTIONAL)) {
                 return SR_EBLOB_TAG;
             }
@@ -124,20 +132,20 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
             off += 8u + size;
             continue;
         }
-        if (s->off[tag] != 0) {
+        if (s->off[slot] != 0) {
             return SR_EBLOB_DUPLICATE;
         }
-        if (size != (uint32_t)count * rec_size[tag]) {
+        if (size != (uint32_t)count * rec_size[slot]) {
             return SR_EBLOB_SIZE;
         }
         if (size > len - off - 8u) {
             return SR_EBLOB_SECTION;
         }
-        if (count > rec_max[tag] || (tag <= SR_TAG_BACKGROUND && count != 1)) {
+        if (count > rec_max[slot] || (slot <= SR_TAG_BACKGROUND && count != 1)) {
             return SR_EBLOB_COUNT;
         }
-        s->off[tag] = off + 8u;
-        s->count[tag] = count;
+        s->off[slot] = off + 8u;
+        s->count[slot] = count;
         off += 8u + size;
     }
     if (s->off[SR_TAG_RENDER] == 0 || s->off[SR_TAG_CAMERA] == 0) {
@@ -672,7 +680,7 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     sr_scene_t sc;
     const uint8_t *p;
     uint8_t *mem;
-    uint32_t i, pad;
+    uint32_t i, k, pad;
     int err;
     sr_light_t *lights;
     sr_material_t *mats;
@@ -712,6 +720,16 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     sc.ambient = rdi32(p + 8);
     sc.bias = rdi32(p + 12);
     sc.samples = p[7];
+    /* ORIGIN: a translation within 2^46 scene units either way (far beyond
+     * any camera a link can set), so subtracting it cannot overflow */
+    for (i = 0; i < 3u; i++) {
+        const uint8_t *o = blob + s.off[SLOT_ORIGIN] + 8u * i;
+        int32_t hi = s.count[SLOT_ORIGIN] ? rdi32(o + 4) : 0; /* |origin| < 2^62 */
+        if (!in_range(hi, -(INT32_C(1) << 30), (INT32_C(1) << 30) - 1)) {
+            return SR_EBLOB_RANGE;
+        }
+        sc.origin[i] = (int64_t)(((uint64_t)(uint32_t)hi << 32) | (s.count[SLOT_ORIGIN] ? rd32(o) : 0u));
+    }
     if ((sc.flags & ~(SR_SCENE_SHADOWS | SR_SCENE_DITHER)) != 0) {
         return SR_EBLOB_RESERVED;
     }
@@ -722,6 +740,9 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         !in_range(sc.scale_log2, -64, 64) || !in_range(sc.ambient, 0, FX_MAX(16)) ||
         !in_range(sc.bias, 1, FX_MAX(4))) {
         return SR_EBLOB_RANGE;
+    }
+    if (sc.bias < SR_BIAS_MIN) {
+        sc.bias = SR_BIAS_MIN; /* a hand-made blob's: the floor, as the compiler does */
     }
 
     /* CAMERA */
@@ -772,6 +793,14 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         if (mats[i].kt > 0) {
             sc.flags |= SR_SCENE_GLASS;
         }
+        for (k = 0; k < 3u; k++) {
+            mats[i].phase[k] = s.off[SLOT_CHECKER]
+                ? (int32_t)rd16(blob + s.off[SLOT_CHECKER] + SR_CHECKER_SIZE * i + 2u * k) << 1
+                : 0;
+        }
+    }
+    if (s.off[SLOT_CHECKER] && s.count[SLOT_CHECKER] != sc.n_materials) {
+        return SR_EBLOB_COUNT; /* one phase per material */
     }
 
     sc.lights = lights; /* the triangles' light sides read them */

@@ -16,6 +16,12 @@
 
 #define SR_BLOB_VERSION 2u      /* the major version this loader reads */
 #define SR_BLOB_TAG_OPTIONAL 0x80u /* a tag with this bit may be skipped */
+/* The optional sections of version 2.1 (SCENE_BLOB.md): where the compiler
+ * moved the scene from, and each material's checker phase. */
+#define SR_TAG_ORIGIN 0x80u
+#define SR_TAG_CHECKER 0x81u
+#define SR_ORIGIN_SIZE 24u
+#define SR_CHECKER_SIZE 6u
 #define SR_BLOB_HEADER_SIZE 16u
 #define SR_COORD_MAX 64 /* scene-space bound on every finite coordinate */
 
@@ -82,6 +88,8 @@ typedef struct {
     sr_fx_t kt;              /* transparency, Q16.16, kr + kt <= 1 */
     sr_fx_t ior, inv_ior;    /* eta and 1/eta, Q16.16, eta in [1, 3] */
     sr_fx_t checker_inv;     /* 1/checker_size in scene space, Q16.16 */
+    int32_t phase[3];        /* the checker's phase on x, y, z: squares, Q16.16 in [0, 2)
+                                (the CHECKER section's Q1.15, doubled; 0 without it) */
     uint16_t shininess;
     uint8_t flags;
     /* sr_pow_unit(x, shininess) is 0 for 0 <= x < spec_zero 2^22 (Q2.30):
@@ -133,6 +141,12 @@ typedef struct {
  * ray's crossing by the side the ray starts on (the argument is at
  * setup_sides in sr_accel.c): 4 bias + 2^-8, Q16.16. */
 #define SR_SIDE_MARGIN(bias) (4 * (bias) + SR_FX_ONE / 256)
+
+/* The floor under every bias, in Q16.16 steps (2^-11 scene units): the
+ * loader raises a smaller one to it, so no secondary ray meets the surface
+ * it leaves (docs/numerics.md, "Offsets and self-hits"; the host's
+ * BIAS_MIN_RAW is the same number). */
+#define SR_BIAS_MIN 32
 
 /* Triangle clusters: the loader splits the drawn triangles into at most
  * SR_MAX_CLUSTERS runs of consecutive ones (sr_scene.c says how), each
@@ -195,7 +209,11 @@ typedef struct {
     uint8_t samples;         /* rays per pixel: 1, 4, 9 or 16 */
     int8_t scale_log2;       /* scene space = user units x 2^scale_log2 */
     sr_fx_t ambient;         /* Q16.16 */
-    sr_fx_t bias;            /* Q16.16 scene space */
+    sr_fx_t bias;            /* Q16.16 scene space, >= SR_BIAS_MIN */
+    /* the ORIGIN section: the translation the compiler took off every
+     * position, Q16.16 scene space (0 without it); scene space is
+     * user units x 2^scale_log2 - origin */
+    int64_t origin[3];
     sr_camera_t camera;
     sr_vec3_t horizon, zenith; /* decoded Q16.16 */
     uint16_t n_lights, n_materials;

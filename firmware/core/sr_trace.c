@@ -47,13 +47,16 @@ static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const s
 
 /* ---- shading ---------------------------------------------------------- */
 
-/* Base colour of material m at p whose geometric normal is gn. */
+/* Base colour of material m at p whose geometric normal is gn. The phase
+ * (Q16.16 squares) puts back where the compiler moved the scene from
+ * (docs/numerics.md, "Moving the scene"). */
 static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, const sr_vec3_t *gn)
 {
     int32_t ax = gn->x < 0 ? -gn->x : gn->x;
     int32_t ay = gn->y < 0 ? -gn->y : gn->y;
     int32_t az = gn->z < 0 ? -gn->z : gn->z;
     sr_fx_t pi, pj;
+    int i, j;
     if (!(m->flags & SR_MAT_CHECKER)) {
         return &m->color[0];
     }
@@ -61,15 +64,23 @@ static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, c
     if (ax >= ay && ax >= az) {
         pi = p->y;
         pj = p->z;
+        i = 1;
+        j = 2;
     } else if (ay >= az) {
         pi = p->x;
         pj = p->z;
+        i = 0;
+        j = 2;
     } else {
         pi = p->x;
         pj = p->y;
+        i = 0;
+        j = 1;
     }
-    return ((sr_mul_floor32(pi, m->checker_inv) + sr_mul_floor32(pj, m->checker_inv)) & 1) ? &m->color[1]
-                                                                                      : &m->color[0];
+    return ((sr_mul_floor32(pi, m->checker_inv, m->phase[i]) +
+             sr_mul_floor32(pj, m->checker_inv, m->phase[j])) & 1)
+               ? &m->color[1]
+               : &m->color[0];
 }
 
 static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import SceneError
+from .extent import box_axes, choose_origin, extent, moved
 from .kinds import KINDS, Kind
 from .scene import (
     MAX_MATERIALS,
@@ -55,12 +56,11 @@ from .scene import (
     Sphere,
     Triangle,
     Vec3,
-    resolve_bias,
 )
 
 MAGIC = b"SRAY"
 VERSION = 2  # major; the u16 after it is the minor version
-MINOR = 0
+MINOR = 1  # 2.1: the optional ORIGIN and CHECKER sections
 HEADER_SIZE = 16
 
 @dataclass(frozen=True)
@@ -86,12 +86,21 @@ SECTIONS: tuple[Section | Kind, ...] = (
     *KINDS,
 )
 SECTION = {s.name: s for s in SECTIONS}
+#: Optional sections (tag bit 7: a loader that does not know one skips it),
+#: written only for a scene the compiler moved to the origin.
+ORIGIN = Section("origin", 0x80, 24)
+CHECKER = Section("checker", 0x81, 6)
 
 FX_ONE = 1 << 16
 UNIT_ONE = 1 << 30
 TARGET_COORD = 16.0  # the compiler's bound on |coordinate| in scene space
 SCALE_MIN, SCALE_MAX = -64, 64
 BIAS_MAX = 4.0
+#: The floor under every bias, in Q16.16 steps of scene space: SR_BIAS_MIN of
+#: firmware/core/sr_scene.h, which the loader applies too. Why this many:
+#: docs/numerics.md, "Offsets and self-hits" (tests/c/test_selfhit.c measures it).
+BIAS_MIN_RAW = 32
+PHASE_ONE = 1 << 15  # a checker phase is Q1.15 squares, [0, 2)
 RADIUS_MIN_RAW = FX_ONE >> 12  # 2^-12
 CHECKER_INV_MAX = 32767.0
 TAN_MAX = 7.99  # Q4.28 in the blob holds values below 8
@@ -152,17 +161,6 @@ def _scale(v: Vec3, s: float) -> Vec3:
     return (v[0] * s, v[1] * s, v[2] * s)
 
 
-def box_axes(rotate: Vec3) -> tuple[Vec3, Vec3, Vec3]:
-    """The columns e0, e1, e2 of R = Rz(rz) Ry(ry) Rx(rx) (degrees)."""
-    ax, ay, az = (math.radians(a) for a in rotate)
-    cx, sx, cy, sy, cz, sz = (math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay),
-                              math.cos(az), math.sin(az))
-    rows = ((cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx),
-            (sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx),
-            (-sy, cy * sx, cy * cx))
-    return tuple((rows[0][j], rows[1][j], rows[2][j]) for j in range(3))  # type: ignore[return-value]
-
-
 def _norm(v: Vec3) -> float:
     return math.hypot(*v)
 
@@ -200,6 +198,15 @@ class Compiled:
     shadows: bool
     #: what the compiler changed from the scene (e.g. a default bias raised)
     notes: tuple[str, ...] = ()
+    #: the bias in effect, in the scene's units, and where it came from
+    bias: float = 0.0
+    bias_source: str = ""
+    #: what the user should change (e.g. a bias too small to honour)
+    warnings: tuple[str, ...] = ()
+    #: the translation the compiler subtracted from every position (0: none),
+    #: and the scale the scene would have had where it stands
+    origin: Vec3 = (0.0, 0.0, 0.0)
+    scale_log2_unmoved: int = 0
 
 
 def plane_k(normal: Vec3, offset: float | None, point: Vec3 | None) -> float:
@@ -310,14 +317,64 @@ def choose_scale(scene: Scene) -> int:
     return min(s, SCALE_MAX)
 
 
+@dataclass(frozen=True)
+class Bias:
+    """render.bias as compiled: the raw Q16.16 value, what it is in the scene's
+    units, where it came from, and a warning when the scene asked for less."""
+
+    raw: int
+    value: float
+    source: str
+    warning: str | None = None
+
+
+def resolve_bias(scene: Scene, e: float, k: float, s: int) -> Bias:
+    """The spec's bias (render.bias, else E/1000 with E the extent) at scale
+    k = 2^s, raised to BIAS_MIN_RAW steps where it is below that floor."""
+    given = scene.render.bias
+    want = given if given is not None else e / 1000
+    src = "render.bias" if given is not None else f"1/1000 of the scene's extent {e:.4g}"
+    if want * k > BIAS_MAX:
+        assert given is not None  # E/1000 <= 32/1000 in scene space
+        raise scene.error("render.bias", f"out of range: {given:g} is {given * k:.3g} in scene "
+                          f"space (scale 2^{s}), more than {BIAS_MAX:g}; lower render.bias to "
+                          f"suit the scene's size")
+    raw = fx(want * k)
+    if raw >= BIAS_MIN_RAW:
+        return Bias(raw, raw / FX_ONE / k, src)
+    floor = BIAS_MIN_RAW / FX_ONE / k
+    why = (f"below the {floor:.3g} ({BIAS_MIN_RAW} fixed-point steps at this scene's scale, "
+           f"2^{s}) that keeps rays off the surface they leave")
+    if given is not None:
+        return Bias(BIAS_MIN_RAW, floor, f"render.bias {given:g}, raised to the floor",
+                    f"render.bias: {given:g} is {why}; the renderer uses {floor:.3g}")
+    return Bias(BIAS_MIN_RAW, floor, f"{src} is {e / 1000:.3g}, {why}: the floor")
+
+
 class _Writer:
     def __init__(self, scene: Scene) -> None:
+        self.e = extent(scene)
+        # Move the scene to the origin when that makes the step at least 4
+        # times finer (a scene whose box holds the origin gains at most 2x:
+        # it stays as written).
+        s0 = self.s_unmoved = choose_scale(scene)
+        t = choose_origin(scene)
+        if t != (0.0, 0.0, 0.0):
+            there = moved(scene, t)
+            s1 = choose_scale(there)
+            if s1 >= s0 + 2 and all((c * 2.0 ** (s1 + 16)).is_integer() for c in t):
+                scene, s0 = there, s1
+            else:
+                t = (0.0, 0.0, 0.0)
+        self.origin = t
         self.scene = scene
-        self.s = choose_scale(scene)
+        self.s = s0
         self.k = 2.0 ** self.s  # user units -> scene space
         self.materials: list[bytes] = []
+        self.phases: list[bytes] = []  # each material's checker phase (CHECKER)
         self.material_index: dict[bytes, int] = {}
         self.notes: list[str] = []
+        self.bias = resolve_bias(scene, self.e, self.k, self.s)
 
     def err(self, path: str, reason: str) -> SceneError:
         return self.scene.error(path, reason)
@@ -329,12 +386,9 @@ class _Writer:
 
     def render(self) -> bytes:
         r = self.scene.render
-        bias, note = resolve_bias(r, self.scene.source, self.k, self.s, 1.0 / FX_ONE, BIAS_MAX)
-        if note:
-            self.notes.append(note)
         flags = (RENDER_SHADOWS if r.shadows else 0) | (RENDER_DITHER if r.dither else 0)
         return struct.pack("<HHBBbBii", r.width, r.height, r.max_bounces, flags, self.s,
-                           r.samples, fx(r.ambient), max(1, fx(bias)))
+                           r.samples, fx(r.ambient), self.bias.raw)
 
     def camera(self) -> bytes:
         c = self.scene.camera
@@ -391,16 +445,22 @@ class _Writer:
             # coordinate anyway (|p| <= 64), so the smallest raw step gives the same image.
             inv_raw = max(1, fx(inv))
             flags = MAT_CHECKER
+            # the squares are counted from the user's origin: floor(p / size)
+            # at p = p_moved + T is floor(p_moved / size + T / size), and only
+            # its parity counts (docs/numerics.md, "Moving the scene")
+            phase = struct.pack("<3H", *(rnd((c / m.checker_size) % 2.0 * PHASE_ONE)
+                                         % (2 * PHASE_ONE) for c in self.origin))
         else:
             a, b = decode(m.color), (0.0, 0.0, 0.0)
             inv_raw = 0
             flags = 0
+            phase = bytes(6)
         kr = fx(m.reflect)
         kt = min(fx(m.transparency), FX_ONE - kr)  # kr + kt <= 1 after rounding too
         rec = struct.pack("<3i3iiiiiHBBii", *(fx(x) for x in a), *(fx(x) for x in b),
                           fx(m.diffuse), fx(m.specular), kr, inv_raw, m.shininess,
                           flags, 0, kt, fx(m.ior))
-        idx = self.material_index.get(rec)
+        idx = self.material_index.get(rec + phase)
         if idx is None:
             if len(self.materials) >= MAX_MATERIALS:
                 raise self.err(obj_path, f"too many materials: this object needs material "
@@ -408,7 +468,8 @@ class _Writer:
                                f"at most {MAX_MATERIALS} (SR_MAX_MATERIALS)")
             idx = len(self.materials)
             self.materials.append(rec)
-            self.material_index[rec] = idx
+            self.phases.append(phase)
+            self.material_index[rec + phase] = idx
         return idx
 
     def sphere(self, sp: Sphere) -> bytes:
@@ -591,8 +652,16 @@ class _Writer:
             write = _RECORD[kind.name]
             recs[kind.name] = [write(self, o) for o in self.ordered[kind.name]]
         recs["material"] = self.materials
+        sections: list[Section | Kind] = list(SECTIONS)
+        if self.origin != (0.0, 0.0, 0.0):
+            recs["origin"] = [struct.pack("<3q", *(int(c * 2.0 ** (self.s + 16))
+                                                   for c in self.origin))]
+            sections.append(ORIGIN)
+            if any(p != bytes(6) for p in self.phases):
+                recs["checker"] = self.phases
+                sections.append(CHECKER)
         body = bytearray()
-        for sec in SECTIONS:
+        for sec in sections:
             rs = recs[sec.name]
             if not rs:
                 continue
@@ -616,7 +685,8 @@ def compile_scene(scene: Scene) -> Compiled:
     r = scene.render
     counts = {k.name: len(scene.objects[k.name]) for k in KINDS}
     return Compiled(blob, w.s, len(scene.lights), len(w.materials), counts, r.width, r.height,
-                    r.max_bounces, r.shadows, tuple(w.notes))
+                    r.max_bounces, r.shadows, tuple(w.notes), w.bias.value, w.bias.source,
+                    (w.bias.warning,) if w.bias.warning else (), w.origin, w.s_unmoved)
 
 
 _C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

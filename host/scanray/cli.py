@@ -72,7 +72,12 @@ def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
         f"  lights     {c.n_lights}",
         f"  materials  {c.n_materials} (distinct, after inline overrides)",
         f"  scale      2^{c.scale_log2} (scene space = units x {scale:g})",
+        *([f"  centred    every position moved by -({', '.join(f'{x:.6g}' for x in c.origin)}) "
+           f"for a finer scale (2^{c.scale_log2_unmoved} where it stands); the picture is "
+           f"the same"] if c.origin != (0.0, 0.0, 0.0) else []),
+        f"  bias       {c.bias:.3g} ({c.bias_source})",
         f"  blob       {len(c.blob)} bytes",
+        *(f"  warning    {w}" for w in c.warnings),
         *(f"  note       {n}" for n in _notes(c, scene)),
     ])
 

@@ -179,20 +179,26 @@ class Camera:
 
     @staticmethod
     def parse(p: bytes) -> Camera:
-        if len(p) < link.CAMERA_RESP_SIZE:
+        if len(p) < link.CAMERA_RESP_SIZE_V1:
             raise LinkError(f"CAMERA answer too short ({len(p)} bytes)")
         scale = struct.unpack_from("<b", p, 0)[0]
         known = p[1]
         v = struct.unpack_from("<15i", p, 4)
         (tan,) = struct.unpack_from("<i", p, 64)
+        # scene space = user units x 2^scale - origin (the scene's ORIGIN section)
+        origin = struct.unpack_from("<3q", p, 68) if len(p) >= link.CAMERA_RESP_SIZE else (0, 0, 0)
         to_user = 1.0 / (65536.0 * 2.0 ** scale)
         unit = 1.0 / 2 ** 30
 
         def vec(i: int, s: float) -> tuple[float, float, float]:
             return (v[i] * s, v[i + 1] * s, v[i + 2] * s)
 
-        return Camera(scale, vec(0, to_user), vec(3, unit), vec(6, unit), vec(9, unit),
-                      vec(12, to_user) if known else None, tan / 2 ** 28)
+        def point(i: int) -> tuple[float, float, float]:
+            return ((v[i] + origin[0]) * to_user, (v[i + 1] + origin[1]) * to_user,
+                    (v[i + 2] + origin[2]) * to_user)
+
+        return Camera(scale, point(0), vec(3, unit), vec(6, unit), vec(9, unit),
+                      point(12) if known else None, tan / 2 ** 28)
 
 
 @dataclass

@@ -140,12 +140,21 @@ def check_c_name(name: str) -> str:
     return name
 
 
+def compile_file(scene: Path) -> Compiled:
+    """Load and compile `scene`; the compiler's warnings (e.g. a bias below what
+    the renderer can honour) go to standard error, as `check` prints them."""
+    compiled = compile_scene(load_scene(scene))
+    for w in compiled.warnings:
+        print(f"scanray: warning: {scene}: {w}", file=sys.stderr)
+    return compiled
+
+
 def compile_(scene: Path, output: Path, c_name: str | None = None) -> CompileResult:
     """Compile `scene` to a blob file, or to C source defining `c_name` if given."""
     if c_name is not None:
         check_c_name(c_name)
     _guard_output(scene, output)
-    compiled = compile_scene(load_scene(scene))
+    compiled = compile_file(scene)
     data = compiled.blob
     if c_name is not None:
         source = scene.name.replace("*/", "*_/")
@@ -341,7 +350,7 @@ def render(scene: Path, output: Path, width: int | None = None, height: int | No
     compiled: Compiled | None = None
     size: tuple[int, int] | None
     if blob is None:
-        compiled = compile_scene(load_scene(scene))
+        compiled = compile_file(scene)
         blob = compiled.blob
         size = (compiled.width, compiled.height)
     else:

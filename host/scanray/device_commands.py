@@ -199,13 +199,11 @@ class UploadResult:
 
 def upload(lk: Link, scene: Path, progress: bool = True, show: bool = False) -> UploadResult:
     """Compile `scene`, upload it in chunks and commit it atomically."""
-    from .blob import compile_scene
-    from .commands import read_blob
-    from .scene import load_scene
+    from .commands import compile_file, read_blob
 
     blob = read_blob(scene)  # a blob compiled by `scanray compile` goes as it is
     if blob is None:
-        blob = compile_scene(load_scene(scene)).blob
+        blob = compile_file(scene).blob
     return upload_blob(lk, blob, progress, show)
 
 

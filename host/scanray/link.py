@@ -118,7 +118,9 @@ CAPTURE_RLE = 0x02
 
 #: CAMERA request: flags, 3 reserved, then 10 binary32; the response is 68 bytes.
 CAMERA_REQ_SIZE = 44
-CAMERA_RESP_SIZE = 68
+CAMERA_RESP_SIZE = 92
+#: firmware before scanray 0.3 answers without the scene's origin (the last 24 bytes)
+CAMERA_RESP_SIZE_V1 = 68
 CAMERA_POSITION = 0x01
 CAMERA_LOOK_AT = 0x02
 CAMERA_UP = 0x04

@@ -100,10 +100,9 @@ class Render:
     max_bounces: int = 1
     shadows: bool = True
     ambient: float = 0.1
-    bias: float = 0.01
-    #: True when the scene sets render.bias (else `bias` is the spec default and
-    #: the compiler may raise it to the smallest step its scale represents)
-    bias_given: bool = False
+    #: render.bias in the scene's units; None: the spec default, 1/1000 of the
+    #: scene's extent E (the compiler computes it: extent.py)
+    bias: float | None = None
     samples: int = 1  # 1, 4, 9 or 16 rays per pixel
     dither: bool = False  # ordered (Bayer 4x4) dither of RGB565 output
 
@@ -573,7 +572,6 @@ class _Validator:
             if "ambient" in t else d.ambient,
             bias=self.ranged(t["bias"], "render.bias", 0.0, lo_open=True)
             if "bias" in t else d.bias,
-            bias_given="bias" in t,
             samples=samples,
             dither=self.boolean(t["dither"], "render.dither") if "dither" in t else d.dither,
         )
@@ -912,40 +910,6 @@ _READ = {k.name: getattr(_Validator, k.name) for k in KINDS}
 def validate(raw: dict[str, Any], source: str) -> Scene:
     """Check raw parsed tables against the scene format; return the Scene."""
     return _Validator(source).scene(raw)
-
-
-# ------------------------------------------------------------------- bias
-
-
-def resolve_bias(render: Render, source: str, scale: float, scale_log2: int, step: float,
-                 most: float) -> tuple[float, str | None]:
-    """render.bias in scene space (user units x `scale` = 2^scale_log2), and a note
-    for `check` when it is not what the scene says.
-
-    The spec default (0.01) is kept whenever it is representable: it rounds to at
-    least one fixed-point `step` and is at most `most`. When the scene did not set
-    render.bias and the default is not representable at this scale, it becomes
-    the nearest value that is (one step, or `most`) with a note; an error here
-    is only ever about a bias the user wrote."""
-    b = render.bias * scale
-    if math.floor(b / step + 0.5) >= 1 and b <= most:
-        return b, None
-    where = f"scale 2^{scale_log2}"
-    if render.bias_given:
-        if b <= most:
-            raise SceneError(source, "render.bias", f"out of range: {render.bias:g} is {b:.3g} "
-                             f"in scene space ({where}), below one fixed-point step "
-                             f"({step:.3g}); raise render.bias")
-        raise SceneError(source, "render.bias", f"out of range: {render.bias:g} is {b:.3g} in "
-                         f"scene space ({where}), more than {most:g}; lower render.bias to "
-                         f"suit the scene's size")
-    if b > most:
-        return most, (f"render.bias: the default {render.bias:g} is more than the most the "
-                      f"renderer represents at this scene's size ({where}); using "
-                      f"{most / scale:.3g} instead; set render.bias to choose")
-    return step, (f"render.bias: the default {render.bias:g} is below one fixed-point step "
-                  f"at this scene's size ({where}); using {step / scale:.3g} (one step) "
-                  f"instead; set render.bias to choose")
 
 
 # ----------------------------------------------------------- vector helpers

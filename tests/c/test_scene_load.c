@@ -673,8 +673,8 @@ static void test_optional_tags(void)
     static blob_t w;
     spec_t sp = REF;
     int err;
-    sp.optional_tag = 0x80;
-    expect_spec(&sp, 0, "optional tag 0x80 skipped");
+    sp.optional_tag = 0x82;
+    expect_spec(&sp, 0, "optional tag 0x82 skipped");
     sp.optional_tag = 0xFF;
     expect_spec(&sp, 0, "optional tag 0xFF skipped");
     sp.optional_tag = 0x7F;
@@ -698,6 +698,90 @@ static void test_optional_tags(void)
     finish(&w);
     err = load(&w);
     CHECK(err == 0, "empty optional section at the end: %d", err);
+}
+
+/* Version 2.1's optional ORIGIN and CHECKER sections (appended to the
+ * reference blob, whose one material has the checker phases read back). */
+static void origin_checker(blob_t *w, int origin, int checker, uint16_t checker_count)
+{
+    uint16_t i;
+    build(w);
+    if (origin) {
+        put8(w, SR_TAG_ORIGIN); put8(w, 0); put16(w, 1); put32(w, SR_ORIGIN_SIZE);
+        put32(w, 0x89ABCDEFu); put32(w, 0x00000012u); /* x = 0x12_89ABCDEF */
+        put32(w, 0xFFFFFFFFu); put32(w, 0xFFFFFFFFu); /* y = -1 */
+        put32(w, 5u); put32(w, 0u);                   /* z = 5 */
+    }
+    if (checker) {
+        put8(w, SR_TAG_CHECKER); put8(w, 0); put16(w, checker_count);
+        put32(w, SR_CHECKER_SIZE * checker_count);
+        for (i = 0; i < checker_count; i++) {
+            put16(w, 1u); put16(w, 0x8000u); put16(w, 0xFFFFu);
+        }
+    }
+    finish(w);
+}
+
+static void test_origin_and_checker(void)
+{
+    static blob_t w;
+    sr_scene_t s;
+    int err;
+    origin_checker(&w, 1, 1, 1);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0, "ORIGIN and CHECKER load: %d", err);
+    CHECK(s.origin[0] == (int64_t)0x1289ABCDEF && s.origin[1] == -1 && s.origin[2] == 5,
+          "ORIGIN read as three i64");
+    CHECK(s.materials[0].phase[0] == 2 && s.materials[0].phase[1] == 0x10000 &&
+          s.materials[0].phase[2] == 0x1FFFE, "CHECKER phases read, Q1.15 to Q16.16");
+    build(&w);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0 && s.origin[0] == 0 && s.origin[1] == 0 && s.origin[2] == 0 &&
+          s.materials[0].phase[0] == 0 && s.materials[0].phase[2] == 0,
+          "without them: no origin, no phase (%d)", err);
+    origin_checker(&w, 0, 1, 2);
+    /* a count that matches its size but not the materials */
+    CHECK(load(&w) == SR_EBLOB_COUNT, "CHECKER count is not the material count: %d", load(&w));
+    origin_checker(&w, 1, 0, 0);
+    w.b[w.n - 24 - 8 + 2] = 2; /* count 2 */
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_SIZE, "ORIGIN count 2 with one record's size: %d", load(&w));
+    origin_checker(&w, 1, 0, 0);
+    w.b[w.n - 24 - 8 + 4] = 23; /* size 23 */
+    w.n--;
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_SIZE, "ORIGIN of 23 bytes: %d", load(&w));
+    origin_checker(&w, 1, 0, 0);
+    w.b[w.n - 1] = 0x7F; /* z = 0x7F00000000000005: beyond 2^62 */
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_RANGE, "ORIGIN beyond 2^62: %d", load(&w));
+    /* twice */
+    origin_checker(&w, 1, 0, 0);
+    put8(&w, SR_TAG_ORIGIN); put8(&w, 0); put16(&w, 1); put32(&w, SR_ORIGIN_SIZE);
+    for (err = 0; err < 6; err++) {
+        put32(&w, 0);
+    }
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_DUPLICATE, "two ORIGIN sections: %d", load(&w));
+}
+
+/* A bias below SR_BIAS_MIN (a hand-made blob's) is raised to it. */
+static void test_bias_floor(void)
+{
+    static blob_t w;
+    sr_scene_t s;
+    int err;
+    build(&w);
+    set32(w.b + OFF_RENDER + 12, 1u);
+    finish(&w);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0 && s.bias == SR_BIAS_MIN, "bias 1 raised to SR_BIAS_MIN: %d, %d", err,
+          (int)s.bias);
+    build(&w);
+    set32(w.b + OFF_RENDER + 12, SR_BIAS_MIN + 1u);
+    finish(&w);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0 && s.bias == SR_BIAS_MIN + 1, "a bias above the floor is kept");
 }
 
 static void test_camera_degenerate(void)
@@ -834,6 +918,8 @@ int main(void)
     test_box_fields();
     test_cylinder_fields();
     test_optional_tags();
+    test_origin_and_checker();
+    test_bias_floor();
     test_clusters();
     test_spec_zero();
     return sr_test_done("test_scene_load");

@@ -26,7 +26,7 @@ RENDER_DEFAULTS = {
     "max_bounces": 1,
     "shadows": True,
     "ambient": 0.1,
-    "bias": 0.01,
+    "bias": None,  # the extent E / 1000 (docs/render-spec.md, "Bias")
     "samples": 1,
     "dither": False,
 }
@@ -273,6 +273,27 @@ OBJECT_KINDS = ("sphere", "plane", "triangle", "box", "cylinder")
 CSG_OPS = ("union", "intersection", "difference")
 
 
+def extent(scene: Scene, objects: list[tuple[str, str, dict, Any]]) -> float:
+    """The spec's E: the largest side of the box around the camera position,
+    the lights and the bounds of every object but planes, csg operands
+    included (a box by its rotated corners, a cylinder by each end +- radius)."""
+    pts = [scene.cam_pos] + [lt.position for lt in scene.lights]
+    for kind, _, _, geom in objects:
+        if kind == "sphere":
+            pts += [geom[0] - geom[1], geom[0] + geom[1]]
+        elif kind == "triangle":
+            pts += list(geom[0])
+        elif kind == "box":
+            c, axes, half = geom
+            reach = np.abs(axes).T @ half  # per world axis: sum_i |e_i,k| h_i
+            pts += [c - reach, c + reach]
+        elif kind == "cylinder":
+            a, b, rad = geom
+            pts += [a - rad, a + rad, b - rad, b + rad]
+    box = np.array(pts)
+    return float(np.max(box.max(axis=0) - box.min(axis=0)))
+
+
 def load_scene(source: str | Path | dict) -> Scene:
     """Parse a scene (path to .toml/.json, or an already-parsed dict)."""
     doc = load_document(source)
@@ -314,7 +335,7 @@ def load_scene(source: str | Path | dict) -> Scene:
         max_bounces=_int(rv["max_bounces"], "render.max_bounces"),
         shadows=_bool(rv["shadows"], "render.shadows"),
         ambient=_num(rv["ambient"], "render.ambient"),
-        bias=_num(rv["bias"], "render.bias"),
+        bias=0.0 if rv["bias"] is None else _num(rv["bias"], "render.bias"),
         cam_pos=_vec3(cv["position"], "camera.position"),
         cam_look=_vec3(cv["look_at"], "camera.look_at"),
         cam_up=_vec3(cv["up"], "camera.up"),
@@ -506,6 +527,9 @@ def load_scene(source: str | Path | dict) -> Scene:
                 cur = int(parent[4:-1])
             else:
                 raise SceneError(f"csg[{i}]: the csg nodes form a cycle")
+
+    if rv["bias"] is None:
+        scene.bias = extent(scene, objects) / 1000
 
     for j, (kind, w, t, geom) in enumerate(objects):
         if ("obj", j) in used:
