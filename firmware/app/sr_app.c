@@ -833,7 +833,7 @@ static int f32_to_fixed64(uint32_t bits, int32_t shift, int64_t *out)
 /* A point in the scene's own units (three binary32) to scene space: times
  * 2^shift, less the scene's ORIGIN; 0 if every coordinate is within
  * +-limit there, else -1. */
-static int point_from_f32(const uint8_t *p, int32_t shift, const int64_t origin[3], uint32_t limit,
+static int point_from_f32(const uint8_t *p, int32_t shift, const sr_scene_t *sc, uint32_t limit,
                           sr_vec3_t *v)
 {
     int32_t c[3];
@@ -843,7 +843,8 @@ static int point_from_f32(const uint8_t *p, int32_t shift, const int64_t origin[
         if (f32_to_fixed64(sr_link_get32(p + 4u * i), shift, &x) != 0) {
             return -1;
         }
-        x -= origin[i]; /* both below 2^62 in magnitude: no overflow */
+        /* both below 2^62 in magnitude: no overflow */
+        x -= (int64_t)(((uint64_t)(uint32_t)sc->origin_hi[i] << 32) | sc->origin_lo[i]);
         if (x > (int64_t)limit || x < -(int64_t)limit) {
             return -1;
         }
@@ -919,12 +920,12 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
         int64_t tan64 = 0;
         sr_scene_t trial;
         int err;
-        if ((fl & CAM_POSITION) && point_from_f32(q + 4, shift, app->scene.origin, limit, &pos) != 0) {
+        if ((fl & CAM_POSITION) && point_from_f32(q + 4, shift, &app->scene, limit, &pos) != 0) {
             send_error(app, req->seq, SR_LINK_ERR_RANGE, 0, "position outside the scene's range");
             return;
         }
         if (fl & CAM_LOOK_AT) {
-            if (point_from_f32(q + 16, shift, app->scene.origin, limit, &look) != 0) {
+            if (point_from_f32(q + 16, shift, &app->scene, limit, &look) != 0) {
                 send_error(app, req->seq, SR_LINK_ERR_RANGE, 1, "look_at outside the scene's range");
                 return;
             }
@@ -994,9 +995,8 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
     }
     sr_link_put32(p + 64, (uint32_t)app->scene.camera.tan_half_fov); /* Q4.28 */
     for (i = 0; i < 3u; i++) { /* the scene's ORIGIN, i64 */
-        uint64_t o = (uint64_t)app->scene.origin[i];
-        sr_link_put32(p + 68u + 8u * i, (uint32_t)o);
-        sr_link_put32(p + 72u + 8u * i, (uint32_t)(o >> 32));
+        sr_link_put32(p + 68u + 8u * i, app->scene.origin_lo[i]);
+        sr_link_put32(p + 72u + 8u * i, (uint32_t)app->scene.origin_hi[i]);
     }
     send_ok(app, req, p, sizeof p);
 }

@@ -728,7 +728,8 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         if (!in_range(hi, -(INT32_C(1) << 30), (INT32_C(1) << 30) - 1)) {
             return SR_EBLOB_RANGE;
         }
-        sc.origin[i] = (int64_t)(((uint64_t)(uint32_t)hi << 32) | (s.count[SLOT_ORIGIN] ? rd32(o) : 0u));
+        sc.origin_hi[i] = hi;
+        sc.origin_lo[i] = s.count[SLOT_ORIGIN] ? rd32(o) : 0u;
     }
     if ((sc.flags & ~(SR_SCENE_SHADOWS | SR_SCENE_DITHER)) != 0) {
         return SR_EBLOB_RESERVED;

@@ -88,13 +88,14 @@ typedef struct {
     sr_fx_t kt;              /* transparency, Q16.16, kr + kt <= 1 */
     sr_fx_t ior, inv_ior;    /* eta and 1/eta, Q16.16, eta in [1, 3] */
     sr_fx_t checker_inv;     /* 1/checker_size in scene space, Q16.16 */
-    int32_t phase[3];        /* the checker's phase on x, y, z: squares, Q16.16 in [0, 2)
-                                (the CHECKER section's Q1.15, doubled; 0 without it) */
     uint16_t shininess;
     uint8_t flags;
     /* sr_pow_unit(x, shininess) is 0 for 0 <= x < spec_zero 2^22 (Q2.30):
      * the highlight of a mirror direction that far from the light is 0 */
     uint8_t spec_zero;
+    int32_t phase[3];        /* the checker's phase on x, y, z: squares, Q16.16 in [0, 2)
+                                (the CHECKER section's Q1.15, doubled; 0 without it).
+                                Last, so the fields above keep Thumb-1's short offsets */
 } sr_material_t;
 
 /* Object flags (the low byte of each record's flags field, and bits the
@@ -210,10 +211,6 @@ typedef struct {
     int8_t scale_log2;       /* scene space = user units x 2^scale_log2 */
     sr_fx_t ambient;         /* Q16.16 */
     sr_fx_t bias;            /* Q16.16 scene space, >= SR_BIAS_MIN */
-    /* the ORIGIN section: the translation the compiler took off every
-     * position, Q16.16 scene space (0 without it); scene space is
-     * user units x 2^scale_log2 - origin */
-    int64_t origin[3];
     sr_camera_t camera;
     sr_vec3_t horizon, zenith; /* decoded Q16.16 */
     uint16_t n_lights, n_materials;
@@ -230,6 +227,13 @@ typedef struct {
 #undef SR_X_FIELDS
     const sr_cluster_t *clusters; /* n_clusters runs covering the drawn */
     uint16_t n_clusters;          /* triangles in order (0 without any) */
+    /* the ORIGIN section: the translation the compiler took off every
+     * position, Q16.16 scene space, as the high and low words of an i64
+     * (0 without it); scene space is user units x 2^scale_log2 - origin.
+     * Words, not int64_t: an 8-byte-aligned scene costs Cortex-M0 3.5 %
+     * more instructions a pixel (measured); the renderer never reads it. */
+    int32_t origin_hi[3];
+    uint32_t origin_lo[3];
 } sr_scene_t;
 
 /* Bytes of arena the loader needs for the counts in a blob; computed from

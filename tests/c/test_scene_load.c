@@ -730,13 +730,14 @@ static void test_origin_and_checker(void)
     origin_checker(&w, 1, 1, 1);
     err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
     CHECK(err == 0, "ORIGIN and CHECKER load: %d", err);
-    CHECK(s.origin[0] == (int64_t)0x1289ABCDEF && s.origin[1] == -1 && s.origin[2] == 5,
+    CHECK(s.origin_hi[0] == 0x12 && s.origin_lo[0] == 0x89ABCDEFu && s.origin_hi[1] == -1 &&
+          s.origin_lo[1] == 0xFFFFFFFFu && s.origin_hi[2] == 0 && s.origin_lo[2] == 5u,
           "ORIGIN read as three i64");
     CHECK(s.materials[0].phase[0] == 2 && s.materials[0].phase[1] == 0x10000 &&
           s.materials[0].phase[2] == 0x1FFFE, "CHECKER phases read, Q1.15 to Q16.16");
     build(&w);
     err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
-    CHECK(err == 0 && s.origin[0] == 0 && s.origin[1] == 0 && s.origin[2] == 0 &&
+    CHECK(err == 0 && s.origin_hi[0] == 0 && s.origin_lo[0] == 0 && s.origin_lo[2] == 0 &&
           s.materials[0].phase[0] == 0 && s.materials[0].phase[2] == 0,
           "without them: no origin, no phase (%d)", err);
     origin_checker(&w, 0, 1, 2);
