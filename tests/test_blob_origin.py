@@ -83,6 +83,24 @@ def test_far_scene_is_moved_to_the_origin() -> None:
     assert b.phases[m] == tuple(round((x / 0.3) % 2.0 * 2 ** 15) % 2 ** 16 for x in t)
 
 
+@pytest.mark.parametrize("far", [1e13, 1e14, 1e16])
+def test_a_scene_beyond_the_origins_range_is_refused_not_a_crash(far: float) -> None:
+    """ORIGIN holds at most 2^62 raw steps: a scene farther out (a sphere 1e14
+    units from the origin) is refused with the reason and what to do, never a
+    crash; one that fits compiles moved."""
+    from scanray.errors import SceneError
+
+    text = (f"[camera]\nposition = [{far!r}, 1.0, {far + 5!r}]\nlook_at = [{far!r}, 0.0, "
+            f"{far!r}]\n[[sphere]]\ncenter = [{far!r}, 0.0, {far!r}]\nradius = 1\n")
+    try:
+        c = compile_scene(load_text(text, "far.toml"))
+    except SceneError as e:
+        assert e.path == "camera.position" and "from the origin" in e.reason, e
+        assert "subtract a common offset" in e.reason
+    else:
+        assert abs(c.origin[0] * 2.0 ** (c.scale_log2 + 16)) < 2.0 ** 62
+
+
 def test_scene_about_the_origin_is_as_written() -> None:
     text = FAR.replace("1000.0", "0.0").replace("1006.0", "6.0").replace("1003.0", "3.0") \
               .replace("1004.0", "4.0").replace("999.0", "-1.0")

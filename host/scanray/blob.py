@@ -89,6 +89,7 @@ SECTION = {s.name: s for s in SECTIONS}
 #: Optional sections (tag bit 7: a loader that does not know one skips it),
 #: written only for a scene the compiler moved to the origin.
 ORIGIN = Section("origin", 0x80, 24)
+ORIGIN_MAX = 2.0 ** 62  # the loader's bound on |ORIGIN| (raw)
 CHECKER = Section("checker", 0x81, 6)
 
 FX_ONE = 1 << 16
@@ -362,7 +363,16 @@ class _Writer:
         if t != (0.0, 0.0, 0.0):
             there = moved(scene, t)
             s1 = choose_scale(there)
-            if s1 >= s0 + 2 and all((c * 2.0 ** (s1 + 16)).is_integer() for c in t):
+            # ORIGIN holds T as raw Q16.16 within +-2^62 (SCENE_BLOB.md)
+            raw = [c * 2.0 ** (s1 + 16) for c in t]
+            if s1 >= s0 + 2 and any(abs(r) >= ORIGIN_MAX for r in raw):
+                far = max(abs(c) for c in t)
+                raise scene.error("camera.position", f"out of range: the scene lies {far:.3g} "
+                                  f"units from the origin, farther than the blob can move it "
+                                  f"back ({ORIGIN_MAX / 2.0 ** (s1 + 16):.3g} units at this "
+                                  f"scene's size); subtract a common offset from its "
+                                  f"coordinates")
+            if s1 >= s0 + 2 and all(r.is_integer() for r in raw):
                 scene, s0 = there, s1
             else:
                 t = (0.0, 0.0, 0.0)
