@@ -917,7 +917,6 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
         uint8_t fl = q[0];
         sr_vec3_t pos = cam.position, look, up = cam.u;
         int32_t tan = cam.tan_half_fov;
-        int64_t tan64 = 0;
         sr_scene_t trial;
         int err;
         if ((fl & CAM_POSITION) && point_from_f32(q + 4, shift, &app->scene, limit, &pos) != 0) {
@@ -941,13 +940,14 @@ static void do_camera(sr_app_t *app, const sr_link_packet_t *req)
             send_error(app, req->seq, SR_LINK_ERR_RANGE, 2, "up is zero or not finite");
             return;
         }
-        if ((fl & CAM_FOV) && (f32_to_fixed64(sr_link_get32(q + 40), SR_TAN_SHIFT, &tan64) != 0 ||
-                               tan64 <= 0 || tan64 > INT32_MAX)) {
-            send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "fov must be in (0, 165] degrees (tan(fov/2) in (0, 8))");
-            return;
-        }
         if (fl & CAM_FOV) {
-            tan = (int32_t)tan64;
+            int64_t t64;
+            if (f32_to_fixed64(sr_link_get32(q + 40), SR_TAN_SHIFT, &t64) != 0 || t64 <= 0 ||
+                t64 > INT32_MAX) {
+                send_error(app, req->seq, SR_LINK_ERR_RANGE, 3, "fov must be in (0, 165] degrees (tan(fov/2) in (0, 8))");
+                return;
+            }
+            tan = (int32_t)t64;
         }
         err = sr_camera_look_at(&cam, &pos, &look, &up, tan);
         if (err == SR_EBLOB_RANGE) {

@@ -360,23 +360,23 @@ class _Writer:
         # it stays as written).
         s0 = self.s_unmoved = choose_scale(scene)
         t = choose_origin(scene)
-        if t != (0.0, 0.0, 0.0):
-            there = moved(scene, t)
-            s1 = choose_scale(there)
-            # ORIGIN holds T as raw Q16.16 within +-2^62 (SCENE_BLOB.md)
-            raw = [c * 2.0 ** (s1 + 16) for c in t]
-            if s1 >= s0 + 2 and any(abs(r) >= ORIGIN_MAX for r in raw):
+        #: ORIGIN's record: T as raw Q16.16 scene space, within +-2^62 (SCENE_BLOB.md)
+        self.origin_raw: tuple[int, ...] | None = None
+        there = moved(scene, t) if t != (0.0, 0.0, 0.0) else None
+        s1 = choose_scale(there) if there is not None else s0
+        if there is not None and s1 >= s0 + 2:
+            raw = [c * 2.0 ** (s1 + 16) for c in t]  # whole: T is on a power-of-two grid
+            if any(abs(r) >= ORIGIN_MAX for r in raw):
                 far = max(abs(c) for c in t)
                 raise scene.error("camera.position", f"out of range: the scene lies {far:.3g} "
                                   f"units from the origin, farther than the blob can move it "
                                   f"back ({ORIGIN_MAX / 2.0 ** (s1 + 16):.3g} units at this "
                                   f"scene's size); subtract a common offset from its "
                                   f"coordinates")
-            if s1 >= s0 + 2 and all(r.is_integer() for r in raw):
+            if all(r.is_integer() for r in raw):
                 scene, s0 = there, s1
-            else:
-                t = (0.0, 0.0, 0.0)
-        self.origin = t
+                self.origin_raw = tuple(int(r) for r in raw)
+        self.origin = t if self.origin_raw is not None else (0.0, 0.0, 0.0)
         self.scene = scene
         self.s = s0
         self.k = 2.0 ** self.s  # user units -> scene space
@@ -663,9 +663,8 @@ class _Writer:
             recs[kind.name] = [write(self, o) for o in self.ordered[kind.name]]
         recs["material"] = self.materials
         sections: list[Section | Kind] = list(SECTIONS)
-        if self.origin != (0.0, 0.0, 0.0):
-            recs["origin"] = [struct.pack("<3q", *(int(c * 2.0 ** (self.s + 16))
-                                                   for c in self.origin))]
+        if self.origin_raw is not None:
+            recs["origin"] = [struct.pack("<3q", *self.origin_raw)]
             sections.append(ORIGIN)
             if any(p != bytes(6) for p in self.phases):
                 recs["checker"] = self.phases

@@ -271,7 +271,7 @@ static void probe(const object_t *ob)
     for (i = 0; i < N_PRIMARY; i++) {
         sr_ray_t r;
         sr_vec3_t p, gn, n;
-        v3 o, d, target, nd;
+        v3 o, target, nd;
         uint8_t part;
         sr_fx_t t;
         int inside = is_solid(ob) && i % 3 == 2;
@@ -301,8 +301,6 @@ static void probe(const object_t *ob)
             n.z = -n.z;
         }
         nd = unit(fxv(&n, 1073741824.0));
-        d = fxv(&r.d, 1073741824.0);
-        (void)d;
         tried[ob->kind]++;
         for (j = 0; j < N_SECONDARY; j++) {
             int side = j % 2 ? -1 : 1; /* +1: reflection and shadow, -1: transmission */
