@@ -20,9 +20,12 @@ Formats (the extension picks one, in any case):
   polygon of k > 3 vertices is fanned from its first vertex into the
   triangles (v0, v1, v2), (v0, v2, v3), ... Everything after a `#` is a
   comment; every other kind of line (vn, vt, o, g, s, usemtl, mtllib, ...)
-  is ignored, so are texture and normal indices: the spec ignores file
+  is ignored, as are texture and normal indices: the spec ignores file
   normals. Lines end at "\\n" (a "\\r" before it is whitespace), so the
-  line numbers in messages are those an editor shows.
+  line numbers in messages are those an editor shows. Text files (OBJ and
+  ASCII STL) are UTF-8; a leading byte-order mark, which some Windows
+  tools write, is skipped rather than taken for part of the first keyword
+  (which would silently lose a vertex).
 - STL (`.stl`), binary or ASCII, told apart by content. A binary file is
   an 80-byte header, a uint32 facet count and 50 bytes a facet, so its
   size is exactly 84 + 50 count; an ASCII file never has that size (its
@@ -55,6 +58,7 @@ found is reported, as for scene files.
 
 from __future__ import annotations
 
+import codecs
 import io
 import math
 import os
@@ -131,7 +135,8 @@ def world_triangles(vertices: np.ndarray, faces: np.ndarray, position: Sequence[
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
     r = np.array(box_axes(tuple(float(a) for a in rotate)), dtype=np.float64).T  # columns e_i
-    world = (v * s) @ r.T + np.asarray(position, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):  # refused just below
+        world = (v * s) @ r.T + np.asarray(position, dtype=np.float64)
     tris = world[f]
     if not np.isfinite(tris).all():
         raise SceneError(source, key, f"{file}: a coordinate overflows once placed "
@@ -194,23 +199,33 @@ def _read_file(path: Path, source: str, key: str) -> bytes:
 
 
 def _read_obj(data: bytes, file: str, source: str, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """Parse OBJ text (see the module docstring): v and f lines, fanned."""
+    """Parse OBJ text (see the module docstring): v and f lines, fanned.
+
+    One loop over the lines that checks each as it goes, so that an error
+    names its line. It costs some microseconds a line (about 0.8 s for
+    100k faces on a slow machine). A second, whole-file reader (bytes.split,
+    numpy conversions, the slow one only to locate errors) was sketched and
+    was at best 1.7 times faster even before its checks, since work per
+    token stays in Python either way: not worth two readers that must agree."""
 
     def fail(line: int, reason: str) -> NoReturn:
         raise SceneError(source, key, f"{file}, line {line}: {reason}")
 
-    text = data.decode("utf-8", errors="replace")
+    text = data.decode("utf-8-sig", errors="replace")  # "-sig": drop a BOM
     coords = array("d")
     tris = array("q")
-    max_index = 3 * MAX_MESH_FACES  # read at call time: tests lower the limit
+    max_entries = 3 * MAX_MESH_FACES  # read at call time: tests lower the limit
     nv = 0
-    # positive indices beyond the vertices read so far: (line, index), checked
-    # at the end (forward references are rare, so this list stays short)
+    # positive indices beyond the vertices read so far, checked at the end:
+    # (line, index) for each that is larger than every one before it. The
+    # first index in the file beyond the final count is one of those (all
+    # before it are within the count, so smaller), and the list stays short
+    # even in a file that puts every face before its vertices.
     ahead: list[tuple[int, int]] = []
+    ahead_max = 0
     for lineno, line in enumerate(text.split("\n"), 1):
-        hash_at = line.find("#")
-        if hash_at >= 0:
-            line = line[:hash_at]
+        if "#" in line:
+            line = line.partition("#")[0]
         parts = line.split()
         if not parts:
             continue
@@ -242,8 +257,9 @@ def _read_obj(data: bytes, file: str, source: str, key: str) -> tuple[np.ndarray
                              f"i, i/t, i//n or i/t/n")
                     i = int(match[1])
                 if i > 0:
-                    if i > nv:
+                    if i > nv and i > ahead_max:
                         ahead.append((lineno, i))
+                        ahead_max = i
                     rows.append(i - 1)
                 elif i < 0:
                     if nv + i < 0:
@@ -259,7 +275,7 @@ def _read_obj(data: bytes, file: str, source: str, key: str) -> tuple[np.ndarray
                 v0 = rows[0]
                 for k in range(1, len(rows) - 1):
                     tris.extend((v0, rows[k], rows[k + 1]))
-            if len(tris) > max_index:
+            if len(tris) > max_entries:
                 fail(lineno, f"too many faces: at most {MAX_MESH_FACES} triangles in a mesh "
                      f"(polygons count as the triangles they are fanned into)")
     for lineno, i in ahead:
@@ -300,7 +316,8 @@ def _read_stl(data: bytes, file: str, source: str, key: str) -> tuple[np.ndarray
         if size == _STL_HEADER + 4 + _STL_RECORD * count:
             vectors = _read_binary_stl(data, count, file, source, key)
             return _facets(vectors)
-    if data.lstrip()[:5].lower() == b"solid" and b"\0" not in data:
+    if data.removeprefix(codecs.BOM_UTF8).lstrip()[:5].lower() == b"solid" \
+            and b"\0" not in data:
         return _facets(_read_ascii_stl(data, file, source, key))
     _refuse_binary_size(data, file, source, key)
 
@@ -324,7 +341,8 @@ def _refuse_binary_size(data: bytes, file: str, source: str, key: str) -> NoRetu
     else:
         (count,) = struct.unpack_from("<I", data, _STL_HEADER)
         want = head + _STL_RECORD * count
-        says = f"its header says {count} facets, {want} bytes, but the file has {size} bytes"
+        facets = "facet" if count == 1 else "facets"
+        says = f"its header says {count} {facets}, {want} bytes, but the file has {size} bytes"
         whole, part = divmod(size - head, _STL_RECORD)
         if size < want:
             where = (f"it ends inside facet {whole + 1}" if part else
@@ -372,7 +390,7 @@ def _read_ascii_stl(data: bytes, file: str, source: str, key: str) -> np.ndarray
         where = f"line {line} (facet {facet})" if inside else f"line {line}"
         raise SceneError(source, key, f"{file}, {where}: {reason}")
 
-    text = data.decode("utf-8", errors="replace")
+    text = data.decode("utf-8-sig", errors="replace")
     coords = array("d")
     # what the next line must be: "solid" (before a block), "facet" (or
     # endsolid), "outer", "vertex" (n_vertex < 3, or endloop: an error),
