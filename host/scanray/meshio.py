@@ -122,12 +122,14 @@ def world_triangles(vertices: np.ndarray, faces: np.ndarray, position: Sequence[
     are collinear in the file (a common artefact of exporters) has a cross
     product of rounding noise, not 0, once rotated by most angles, and would
     reach the renderer as a sliver with an arbitrary normal. The threshold
-    is relative, so it does not depend on the scene's units, and 1e-12 is
-    far below any face a renderer can show (its angles are ~1e-12 rad);
-    the same face is then dropped here that [[triangle]] refuses."""
-    # Imported here, not at the top: extent and scene import each other's
-    # tables, and scene.py is where a mesh gets read, so a top-level import
-    # of either would make `import scanray.scene` circular.
+    is relative, so it does not depend on the scene's units, and small: a
+    face at it has a smallest angle of about 1e-12 rad, far below what the
+    fixed-point renderer resolves; and the faces dropped here are those a
+    [[triangle]] with the same vertices is refused for."""
+    # Imported here, not at the top: extent.py imports scene.py at its top,
+    # and scene.py (the validator) is where meshes will be read, so a
+    # top-level import would make `import scanray.scene` circular
+    # (scene -> meshio -> extent -> scene, half-initialised).
     from .extent import box_axes
     from .scene import AREA_EPS
 
