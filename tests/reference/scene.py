@@ -7,11 +7,17 @@ made twice. It checks key names and types strictly (unknown keys are errors, as
 the format says) so that a typo in an example scene cannot silently change the
 reference picture; it does not try to replicate every range check of the host.
 All numbers become Python floats / numpy float64 arrays in the user's units.
+
+Meshes ([[mesh]], render-spec version 3) are read here too, by a small OBJ
+reader of this module's own and numpy-stl for STL (never the host's meshio),
+placed in world space and stored as arrays of faces; see `read_mesh_file`
+and `place_mesh` for the rules and the readings they take.
 """
 from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -157,6 +163,23 @@ class Cylinder:
 
 
 @dataclass
+class Mesh:
+    """A [[mesh]] in world space: its faces as arrays, one material for all.
+
+    verts (F, 3, 3): the world vertices v0, v1, v2 of each kept face, in the
+    file's face order after fanning (zero-area faces dropped). vnormals
+    (F, 3, 3): with smooth, the unit vertex normal at each corner (the zero
+    vector where the faces around a vertex cancel, R27); None without smooth.
+    """
+    verts: np.ndarray
+    double_sided: bool
+    material: Material
+    vnormals: np.ndarray | None = None
+    name: str | None = None
+    dropped: int = 0  # faces of zero area left out
+
+
+@dataclass
 class Leaf:
     """A csg operand that is an object: kind 'sphere', 'box', 'cylinder' or 'plane'.
 
@@ -203,6 +226,7 @@ class Scene:
     boxes: list[Box] = field(default_factory=list)
     cylinders: list[Cylinder] = field(default_factory=list)
     csgs: list[CsgNode] = field(default_factory=list)  # roots: nodes no other node uses
+    meshes: list[Mesh] = field(default_factory=list)
 
 
 def _material_fields(t: dict, where: str, base: dict) -> dict:
@@ -258,6 +282,184 @@ def rotation(rx: float, ry: float, rz: float) -> np.ndarray:
     return mz @ my @ mx
 
 
+# -- mesh files ([[mesh]]) -----------------------------------------------------
+
+# R26: a face is of zero area when |(v1 − v0) × (v2 − v0)| <= AREA_REL × (its
+# longest edge)². Not an exact zero: three collinear file vertices give a cross
+# product of rounding noise once rotated, and such a sliver would carry an
+# arbitrary normal. Relative, so a scene's units do not matter.
+AREA_REL = 1e-12
+
+# An OBJ number: plain decimal or exponent notation (float() alone would also
+# take "nan", "inf" and "1_0", none of which an OBJ writer means).
+_OBJ_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+# A face vertex: "i", "i/t", "i//n" or "i/t/n"; only i (group 1) is used.
+_OBJ_REF = re.compile(r"([+-]?[0-9]+)(?:/[+-]?[0-9]+|//[+-]?[0-9]+|/[+-]?[0-9]+/[+-]?[0-9]+)?")
+
+
+def _read_obj(data: bytes, where: str, file: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and 0-based faces (m, 3) of an OBJ text.
+
+    Only `v` and `f` lines count (file normals are ignored by the spec, so `vn`
+    is skipped with every other line kind); text after `#` is a comment. A
+    negative index counts back from the last vertex defined so far; a positive
+    one counts from 1 and may name a vertex defined further down (R29), so
+    those are checked once the whole file is read. Polygons are fanned from
+    their first vertex: (v0, v1, v2), (v0, v2, v3), ...
+    """
+    try:
+        text = data.decode("utf-8-sig")  # a leading BOM is not part of a keyword
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{where}: {file}: not UTF-8 text ({exc.reason})") from exc
+    verts: list[tuple[float, float, float]] = []
+    faces: list[tuple[int, int, int]] = []
+    ahead: list[tuple[int, int]] = []  # (0-based index, line) not yet defined when read
+    for lineno, line in enumerate(text.split("\n"), 1):
+        words = line.split("#", 1)[0].split()
+        if not words:
+            continue
+        at = f"{where}: {file} line {lineno}"
+        if words[0] == "v":
+            if len(words) < 4:
+                raise SceneError(f"{at}: a vertex needs three coordinates")
+            xyz = []
+            for w in words[1:4]:  # more numbers (w, vertex colours) are ignored
+                if not _OBJ_NUMBER.fullmatch(w):
+                    raise SceneError(f"{at}: bad number {w!r}")
+                x = float(w)
+                if not math.isfinite(x):
+                    raise SceneError(f"{at}: coordinate {w!r} is not finite")
+                xyz.append(x)
+            verts.append((xyz[0], xyz[1], xyz[2]))
+        elif words[0] == "f":
+            if len(words) < 4:
+                raise SceneError(f"{at}: a face needs at least three vertices")
+            idx = []
+            for w in words[1:]:
+                m = _OBJ_REF.fullmatch(w)
+                if not m:
+                    raise SceneError(f"{at}: bad face vertex {w!r}")
+                i = int(m.group(1))
+                if i == 0:
+                    raise SceneError(f"{at}: vertex index 0 (OBJ counts from 1)")
+                j = len(verts) + i if i < 0 else i - 1
+                if j < 0:
+                    raise SceneError(f"{at}: index {i} reaches before the first vertex")
+                if j >= len(verts):
+                    ahead.append((j, lineno))
+                idx.append(j)
+            for k in range(1, len(idx) - 1):
+                faces.append((idx[0], idx[k], idx[k + 1]))
+    for j, lineno in ahead:
+        if j >= len(verts):
+            raise SceneError(f"{where}: {file} line {lineno}: index {j + 1} but the file "
+                             f"has {len(verts)} vertices")
+    return (np.array(verts, dtype=np.float64).reshape(-1, 3),
+            np.array(faces, dtype=np.int64).reshape(-1, 3))
+
+
+def _read_stl(path: Path, where: str, file: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of a binary or ASCII STL, read by numpy-stl.
+
+    numpy-stl tells the two apart itself. Its float32 coordinates become
+    doubles; each facet has three vertices of its own (STL shares none), which
+    only matters for smooth normals, and those merge by world position anyway.
+    Imported here so that scenes without STL need no numpy-stl.
+    """
+    from stl import mesh as stl_mesh
+
+    try:
+        m = stl_mesh.Mesh.from_file(str(path), calculate_normals=False)
+    except Exception as exc:  # numpy-stl raises several kinds (ValueError, RuntimeError, ...)
+        raise SceneError(f"{where}: {file}: not a readable STL file ({exc})") from exc
+    tris = np.asarray(m.vectors, dtype=np.float64).reshape(-1, 3, 3)
+    if not np.isfinite(tris).all():
+        raise SceneError(f"{where}: {file}: a coordinate is not finite")
+    return tris.reshape(-1, 3), np.arange(3 * len(tris), dtype=np.int64).reshape(-1, 3)
+
+
+def read_mesh_file(path: Path, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The file's vertices (n, 3) and faces (m, 3) of 0-based vertex rows.
+
+    The extension (any case) picks the format: .obj or .stl. `where` is the
+    key path of the mesh's `file`, for messages; a file without any face is
+    an error like a missing one.
+    """
+    file = str(path)
+    ext = path.suffix.lower()
+    if ext not in (".obj", ".stl"):
+        raise SceneError(f"{where}: {file}: mesh files are .obj or .stl")
+    if not path.is_file():
+        raise SceneError(f"{where}: {file}: no such mesh file")
+    if ext == ".obj":
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise SceneError(f"{where}: {file}: cannot read ({exc.strerror})") from exc
+        verts, faces = _read_obj(data, where, file)
+    else:
+        verts, faces = _read_stl(path, where, file)
+    if len(faces) == 0:
+        raise SceneError(f"{where}: {file}: the file has no faces")
+    return verts, faces
+
+
+def zero_area(tris: np.ndarray) -> np.ndarray:
+    """(F,) True where a face (F, 3, 3) has zero area by the AREA_REL rule (R26).
+
+    Each face is first divided by its largest |coordinate|: the rule is
+    invariant under scaling, and this way neither the squares nor the cross
+    product can overflow or underflow, whatever the scene's units.
+    """
+    m = np.abs(tris).max(axis=(1, 2))
+    t = tris / np.where(m > 0, m, 1.0)[:, None, None]
+    a, b, e = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0], t[:, 2] - t[:, 1]
+    longest2 = np.maximum(np.maximum(_sq(a), _sq(b)), _sq(e))
+    return np.sqrt(_sq(np.cross(a, b))) <= AREA_REL * longest2
+
+
+def _sq(v: np.ndarray) -> np.ndarray:
+    return v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2]
+
+
+def place_mesh(verts: np.ndarray, faces: np.ndarray, position: np.ndarray, scale: np.ndarray,
+               rot: np.ndarray) -> tuple[np.ndarray, int]:
+    """World faces (F', 3, 3), p = position + R·(scale ⊙ p_file), zero-area faces dropped.
+
+    Written out per column of R (R·x = x0·R[:, 0] + x1·R[:, 1] + x2·R[:, 2],
+    then the position) so that an identity placement gives the file's numbers
+    back exactly. Adding 0.0 turns −0.0 into +0.0: vertex merging (R27)
+    compares coordinates, and the two zeros are one position.
+    """
+    loc = verts * scale[None, :]
+    world = (loc[:, 0:1] * rot[None, :, 0] + loc[:, 1:2] * rot[None, :, 1]
+             + loc[:, 2:3] * rot[None, :, 2]) + position[None, :]
+    world = world + 0.0
+    tris = world[faces]
+    keep = ~zero_area(tris)
+    return tris[keep], int(len(keep) - np.count_nonzero(keep))
+
+
+def vertex_normals(tris: np.ndarray) -> np.ndarray:
+    """Unit smooth normal at each corner (F, 3, 3): the normalised sum of the
+    unnormalised world cross products (v1 − v0) × (v2 − v0) of the faces that use
+    the vertex, vertices at exactly the same world position being one (R27).
+
+    A vertex whose sum is the zero vector (its faces cancel) gets the zero
+    vector, so it adds nothing to the mix of shading normals.
+    """
+    flat = tris.reshape(-1, 3)
+    uniq, inv = np.unique(flat, axis=0, return_inverse=True)
+    inv = inv.reshape(-1, 3)
+    cr = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    acc = np.zeros((len(uniq), 3))
+    for c in range(3):
+        np.add.at(acc, inv[:, c], cr)
+    ln = np.sqrt(_sq(acc))
+    vn = np.where(ln[:, None] > 0, acc / np.where(ln > 0, ln, 1.0)[:, None], 0.0)
+    return vn[inv]
+
+
 def load_document(source: str | Path | dict) -> dict:
     """The raw document: a dict, or a .toml / .json file path."""
     if isinstance(source, dict):
@@ -269,14 +471,15 @@ def load_document(source: str | Path | dict) -> dict:
     return tomllib.loads(data.decode("utf-8"))
 
 
-OBJECT_KINDS = ("sphere", "plane", "triangle", "box", "cylinder")
+OBJECT_KINDS = ("sphere", "plane", "triangle", "box", "cylinder", "mesh")
 CSG_OPS = ("union", "intersection", "difference")
 
 
 def extent(scene: Scene, objects: list[tuple[str, str, dict, Any]]) -> float:
     """The spec's E: the largest side of the box around the camera position,
     the lights and the bounds of every object but planes, csg operands
-    included (a box by its rotated corners, a cylinder by each end +- radius)."""
+    included (a box by its rotated corners, a cylinder by each end +- radius,
+    a mesh by the world vertices of the faces it keeps, R30)."""
     pts = [scene.cam_pos] + [lt.position for lt in scene.lights]
     for kind, _, _, geom in objects:
         if kind == "sphere":
@@ -290,13 +493,27 @@ def extent(scene: Scene, objects: list[tuple[str, str, dict, Any]]) -> float:
         elif kind == "cylinder":
             a, b, rad = geom
             pts += [a - rad, a + rad, b - rad, b + rad]
+        elif kind == "mesh":
+            v = geom[0].reshape(-1, 3)
+            pts += [v.min(axis=0), v.max(axis=0)]
     box = np.array(pts)
     return float(np.max(box.max(axis=0) - box.min(axis=0)))
 
 
-def load_scene(source: str | Path | dict) -> Scene:
-    """Parse a scene (path to .toml/.json, or an already-parsed dict)."""
+def load_scene(source: str | Path | dict, base_dir: str | Path | None = None) -> Scene:
+    """Parse a scene (path to .toml/.json, or an already-parsed dict).
+
+    A mesh's `file` is relative to the scene file's directory; a dict has no
+    file, so its meshes are found relative to `base_dir` (default: the current
+    directory). A `base_dir` given with a path replaces the path's directory.
+    """
     doc = load_document(source)
+    if base_dir is not None:
+        base = Path(base_dir)
+    elif isinstance(source, dict):
+        base = Path.cwd()
+    else:
+        base = Path(source).parent
     _check_keys(
         doc,
         {"render", "camera", "background", "light", "material", *OBJECT_KINDS, "csg"},
@@ -451,6 +668,29 @@ def load_scene(source: str | Path | dict) -> Scene:
             raise SceneError(f"{w}.radius: must be > 0")
         objects.append(("cylinder", w, ct, (a, bb, rad)))
 
+    for i, mt in enumerate(_array_of_tables(doc, "mesh")):
+        w = f"mesh[{i}]"
+        _check_keys(mt, {"file", "position", "scale", "rotate", "smooth", "double_sided"}
+                    | common, w)
+        require(mt, w, "file")
+        if not isinstance(mt["file"], str) or not mt["file"]:
+            raise SceneError(f"{w}.file: expected a file name")
+        pos = _vec3(mt.get("position", [0.0, 0.0, 0.0]), f"{w}.position")
+        sc = mt.get("scale", 1.0)
+        scale = _vec3(sc, f"{w}.scale") if isinstance(sc, list) else np.full(
+            3, _num(sc, f"{w}.scale"))
+        if np.any(scale <= 0):
+            raise SceneError(f"{w}.scale: must be > 0")
+        rot = rotation(*_vec3(mt.get("rotate", [0.0, 0.0, 0.0]), f"{w}.rotate"))
+        smooth = _bool(mt.get("smooth", False), f"{w}.smooth")
+        ds = _bool(mt.get("double_sided", True), f"{w}.double_sided")
+        verts, faces = read_mesh_file(base / mt["file"], f"{w}.file")
+        tris, dropped = place_mesh(verts, faces, pos, scale, rot)
+        if len(tris) == 0:
+            raise SceneError(f"{w}.file: {mt['file']}: every face has zero area")
+        vn = vertex_normals(tris) if smooth else None
+        objects.append(("mesh", w, mt, (tris, ds, vn, dropped)))
+
     csg_tables = _array_of_tables(doc, "csg")
     by_name: dict[str, tuple[str, int]] = {}  # name -> ("obj", index) | ("csg", index)
     for j, (_, w, t, _) in enumerate(objects):
@@ -482,8 +722,9 @@ def load_scene(source: str | Path | dict) -> Scene:
             if not isinstance(ref, str) or ref not in by_name:
                 raise SceneError(f"{w}: no object or csg node named {ref!r}")
             target = by_name[ref]
-            if target[0] == "obj" and objects[target[1]][0] == "triangle":
-                raise SceneError(f"{w}: a triangle cannot be a csg operand")
+            if target[0] == "obj" and objects[target[1]][0] in ("triangle", "mesh"):
+                kind = objects[target[1]][0]
+                raise SceneError(f"{w}: a {kind} cannot be a csg operand")
             if target in used:
                 raise SceneError(f"{w}: {ref!r} is already an operand of {used[target]}")
             if target == ("csg", i):
@@ -543,6 +784,8 @@ def load_scene(source: str | Path | dict) -> Scene:
             scene.triangles.append((geom[0], geom[1], mat))
         elif kind == "box":
             scene.boxes.append(Box(geom[0], geom[1], geom[2], mat, t.get("name")))
+        elif kind == "mesh":
+            scene.meshes.append(Mesh(geom[0], geom[1], mat, geom[2], t.get("name"), geom[3]))
         else:
             scene.cylinders.append(Cylinder(geom[0], geom[1], geom[2], mat, t.get("name")))
 
