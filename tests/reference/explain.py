@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .harness import TOL_8BIT
-from .render import Hit, _dot, _Objects, base_color, primary_rays, transmit
+from .render import _dot, _Objects, base_color, primary_rays, transmit
 from .scene import Scene
 
 
@@ -50,10 +50,12 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
         ids[active, depth] = h.sid
         hit = h.sid >= 0
         active, o, d = active[hit], o[hit], d[hit]
-        h = Hit(h.t[hit], h.sid[hit], h.ng[hit], h.solid[hit])
+        h = h.take(hit)
         hid, ng = h.sid, h.ng
         p = o + h.t[:, None] * d
-        n = np.where((_dot(ng, d) > 0)[:, None], -ng, ng)
+        flip = (_dot(ng, d) > 0)[:, None]
+        n = np.where(flip, -ng, ng)
+        ns = n if h.ns is None else np.where(flip, -h.ns, h.ns)  # a smooth mesh's (R28)
         c = base_color(objs, hid, p, ng)
         chk = objs.checker[hid]
         is_a = np.all(c == objs.check_a[hid], axis=1)
@@ -62,7 +64,7 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
             lv = light.position[None, :] - p
             dist = np.linalg.norm(lv, axis=1)
             ldir = lv / dist[:, None]
-            lit = _dot(n, ldir) > 0
+            lit = _dot(ns, ldir) > 0
             if scene.shadows:
                 lit &= objs.transmittance(p + scene.bias * n, ldir, dist) > 0
             visible[active, depth, li] = lit
@@ -72,7 +74,7 @@ def trace_paths(scene: Scene, width: int, height: int) -> Paths:
         to, td, tir = transmit(objs, h, d, n, p, scene.bias)
         through = (kt > kr) & ~tir
         go = (kr > 0) | (kt > 0)
-        m = d - 2.0 * _dot(d, n)[:, None] * n
+        m = d - 2.0 * _dot(d, ns)[:, None] * ns
         no = np.where(through[:, None], to, p + scene.bias * n)
         nd = np.where(through[:, None], td, m)
         active, o, d = active[go], no[go], nd[go]

@@ -9,7 +9,11 @@ ray tree of the spec is evaluated breadth-first over batches (every ray of one
 depth at once), so one 240x240 frame is a few hundred numpy passes, not
 57,600 Python iterations. CSG evaluates padded interval lists: an operand along
 a batch is (N, K, 2) arrays of interval ends (t, outward normal, surface),
-combined by sorting the ends and sweeping inside-counts.
+combined by sorting the ends and sweeping inside-counts. A mesh is a bounding-
+volume tree over its faces, walked breadth-first by a whole batch of (ray, node)
+pairs at once; the faces of the leaves reached are tested with the very
+arithmetic of [[triangle]] (_face_hits), so a mesh face and the same triangle
+give the same bits, and the tree only culls (it never changes the answer).
 
 Readings of the spec where the text leaves a choice (each also noted at the
 place it is implemented; docs/render-spec.md, "Readings this implementation
@@ -99,6 +103,39 @@ chose", restates them):
       kt = 0 (vis is defined by the surfaces' kt, not by the ray's depth).
   R24 Operands' names and object names share one namespace (unique across
       every object and csg node); material names are a separate namespace.
+Meshes (render-spec version 3; docs/render-spec.md does not restate these yet):
+  R25 Meshes come after every other kind in the tie order of R7 (sphere, plane,
+      triangle, box, cylinder, csg, mesh; meshes in file order), and a tie
+      between two faces of one mesh goes to the lower face index (file order
+      after fanning). A mesh is one surface index with one material. A mesh
+      is thin: vis gains kt^k for the k faces a shadow ray crosses.
+  R26 A face has zero area, and is dropped, when
+      |(v1 − v0) × (v2 − v0)| <= 1e-12 · (its longest edge)², computed on the
+      world-space face divided by its largest |coordinate| (so no units and
+      no overflow matter). A file without faces, or whose every face is
+      dropped, is an error.
+  R27 Smooth normals merge vertices whose world coordinates are exactly equal
+      (−0 and +0 alike) over the faces kept. A vertex whose summed cross
+      product is the zero vector gets the zero vector (it adds nothing to the
+      mix); the barycentric weights are used as computed at q = o + t·d, not
+      clamped or renormalised (the mix is normalised anyway); a mix of zero
+      length falls back to the geometric normal.
+  R28 The shading normal flips with the geometric one (only when
+      n_geom·d > 0) and is used as it is, also where it then faces away from
+      the ray: n·l, the cut-off n·l <= 0 and the mirror direction m (and so
+      the reflected ray's direction) use it; the offsets of shadow, reflected
+      and transmitted rays and the checker use the geometric normal.
+  R29 Mesh files: an OBJ positive index may name a vertex defined further
+      down (it is resolved against the whole file); index 0 or one out of
+      range is an error. A `v` line takes its first three numbers (decimal or
+      exponent notation, finite); more are ignored. Text after `#` is a
+      comment; a leading UTF-8 byte-order mark is skipped. STL is read by
+      numpy-stl, which tells binary from ASCII itself; its float32
+      coordinates are widened to double. `file` is relative to the scene
+      file's directory (a dict scene: load_scene's base_dir, default the
+      current directory).
+  R30 A mesh counts in the extent E by the box around the world vertices of
+      the faces it keeps (a vertex no kept face uses does not count).
 """
 from __future__ import annotations
 
@@ -108,10 +145,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Box, CsgNode, Cylinder, Leaf, Material, Scene, load_scene
+from .scene import Box, CsgNode, Cylinder, Leaf, Material, Mesh, Scene, load_scene
 
 CHUNK_ELEMENTS = 1 << 21  # rays x objects per intersection chunk
-RAY_CHUNK = 1 << 15       # rays per chunk for boxes, cylinders and csg trees
+RAY_CHUNK = 1 << 15       # rays per chunk for boxes, cylinders, csg trees and meshes
+MESH_LEAF = 8             # faces per leaf of a mesh's bounding-volume tree
+MESH_CHUNK = 1 << 19      # (ray, face) tests per pass over a mesh's leaves
+# A mesh's boxes are widened by MESH_PAD × (|o|∞ + the mesh's largest |coordinate|)
+# for each ray: far more than the rounding of a face test or a slab test (about
+# 1e-16 of the same size), so culling can never lose a hit the face test takes.
+MESH_PAD = 1e-9
 
 INF = np.inf
 # A convex solid along a batch: t_in, t_out (N,), outward normals there (N, 3), hit mask (N,).
@@ -124,6 +167,238 @@ def _normalize(v: np.ndarray) -> np.ndarray:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...k,...k->...", a, b)
+
+
+# -- triangles, shared by [[triangle]] and the faces of [[mesh]] -----------------
+
+
+def _vdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a·b over the last axis, written out: unlike a matrix product (whose BLAS
+    kernel may sum differently at different sizes), the rounding of each element
+    depends only on its own inputs, so a mesh face and the same [[triangle]]
+    give bit-identical numbers whatever the batch shapes."""
+    r = a[..., 0] * b[..., 0]
+    r += a[..., 1] * b[..., 1]  # in place: the same (x0 + x1) + x2, fewer temporaries
+    r += a[..., 2] * b[..., 2]
+    return r
+
+
+@dataclass
+class _Faces:
+    """Per-face constants of the triangle rule: unit normal n (F, 3), plane
+    offset k = n·v0 (F,), and per edge (a, b) in (v0,v1), (v1,v2), (v2,v0) the
+    vector e = n × (b − a) (F, 3) and a·e (F,)."""
+    n: np.ndarray
+    k: np.ndarray
+    e: list[np.ndarray]
+    ae: list[np.ndarray]
+
+
+def _faces(v0: np.ndarray, v1: np.ndarray, v2: np.ndarray) -> _Faces:
+    n = np.cross(v1 - v0, v2 - v0)
+    n = n / np.sqrt(_vdot(n, n))[:, None]
+    es, aes = [], []
+    for a, b in ((v0, v1), (v1, v2), (v2, v0)):
+        e = np.cross(n, b - a)
+        es.append(e)
+        aes.append(_vdot(a, e))
+    return _Faces(n, _vdot(n, v0), es, aes)
+
+
+def _face_hits(o: np.ndarray, d: np.ndarray, n: np.ndarray, k: np.ndarray,
+               e: list[np.ndarray], ae: list[np.ndarray], ds: np.ndarray | bool) -> np.ndarray:
+    """t of the triangle rule (inf where missed), every argument broadcast
+    against the others: rays o, d (..., 3), faces n, e (..., 3), k, ae (...).
+
+    Edge test ((b − a) × (q − a))·n ≥ 0 for the edges (v0,v1), (v1,v2), (v2,v0)
+    with q = o + t·d: by the scalar triple product it equals (q − a)·(n × (b − a))
+    = o·e + t·(d·e) − a·e with e = n × (b − a), the same number up to double
+    rounding, from per-face constants. A zero normal (padding) never hits.
+    """
+    dn = _vdot(d, n)
+    on = _vdot(o, n)
+    # R3: a one-sided triangle is hit only when d·n < 0, for every ray kind.
+    ok = np.where(ds, dn != 0, dn < 0)
+    t = (k - on) / np.where(ok, dn, 1.0)
+    ok &= t > 0
+    tt = np.where(ok, t, 0.0)
+    for ei, ai in zip(e, ae, strict=True):
+        x = _vdot(d, ei)
+        x *= tt
+        x += _vdot(o, ei)  # o·e + t·(d·e) (a sum is the same either way round)
+        x -= ai
+        ok &= x >= 0
+    return np.where(ok, t, INF)
+
+
+class _MeshTree:
+    """One drawn mesh: its faces' constants and a bounding-volume tree over them.
+
+    The tree is built by splitting the faces at the median centroid along the
+    longest side of their centroids' box, down to MESH_LEAF faces a leaf. It
+    only culls: a ray is tested against the faces of every leaf whose
+    (widened, MESH_PAD) box it passes, with the triangle rule's own arithmetic
+    (_face_hits), and the nearest hit is chosen by (t, face index), so the
+    answer is that of testing every face in file order.
+
+    Rays go down the tree breadth-first as (ray, node) pairs: every pair of a
+    level is tested at once, the survivors at inner nodes become two pairs of
+    the next level, those at leaves are kept for the face tests.
+    """
+
+    def __init__(self, mesh: Mesh, sid: int) -> None:
+        self.sid = sid
+        v = mesh.verts
+        self.nf = len(v)
+        self.v = v
+        self.ds = bool(mesh.double_sided)
+        self.faces = _faces(v[:, 0], v[:, 1], v[:, 2])
+        cr = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        self.area2 = np.sqrt(_vdot(cr, cr))  # |(v1 − v0) × (v2 − v0)|
+        self.vn = mesh.vnormals
+        self.size = float(np.abs(v).max())
+        lo_f, hi_f = v.min(axis=1), v.max(axis=1)
+        cen = v.mean(axis=1)
+        los, his, kids, leaves = [], [], [], []
+        stack = [(np.arange(self.nf), 0)]
+        los.append(None)
+        his.append(None)
+        kids.append(None)
+        while stack:
+            idx, node = stack.pop()
+            los[node] = lo_f[idx].min(axis=0)
+            his[node] = hi_f[idx].max(axis=0)
+            if len(idx) <= MESH_LEAF:
+                kids[node] = (-1, len(leaves))
+                leaves.append(np.sort(idx))  # ascending: argmin keeps the lowest index
+                continue
+            c = cen[idx]
+            axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+            order = idx[np.argsort(c[:, axis], kind="stable")]
+            half = len(order) // 2
+            left, right = len(los), len(los) + 1
+            los += [None, None]
+            his += [None, None]
+            kids += [None, None]
+            kids[node] = (left, right)
+            stack.append((order[:half], left))
+            stack.append((order[half:], right))
+        self.lo = np.array(los)
+        self.hi = np.array(his)
+        self.kid = np.array(kids, dtype=np.int64)  # (M, 2): children, or (−1, leaf)
+        nl = len(leaves)
+        self.leaf_face = np.full((nl, MESH_LEAF), -1, dtype=np.int64)
+        for i, f in enumerate(leaves):
+            self.leaf_face[i, : len(f)] = f
+        # Leaf-major copies of the face constants, zero (never hit) in the padding.
+        pad = self.leaf_face < 0
+        fi = np.where(pad, 0, self.leaf_face)
+
+        def lm(a: np.ndarray) -> np.ndarray:
+            out = a[fi]
+            out[pad] = 0.0
+            return out
+
+        f = self.faces
+        self.ln, self.lk = lm(f.n), lm(f.k)
+        self.le = [lm(e) for e in f.e]
+        self.lae = [lm(a) for a in f.ae]
+
+    def _pairs(self, o: np.ndarray, d: np.ndarray,
+               limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """(ray, leaf) pairs whose widened leaf box the ray passes with t_far ≥ 0
+        (and t_near ≤ limit, for shadow rays)."""
+        pad = MESH_PAD * (np.abs(o).max(axis=1) + self.size)
+        rays = np.arange(o.shape[0])
+        nodes = np.zeros(o.shape[0], dtype=np.int64)
+        out_r, out_l = [], []
+        while rays.size:
+            oo, dd, pp = o[rays], d[rays], pad[rays][:, None]
+            lo, hi = self.lo[nodes] - pp, self.hi[nodes] + pp
+            par = dd == 0
+            dq = np.where(par, 1.0, dd)
+            with np.errstate(divide="ignore", over="ignore"):
+                ta, tb = (lo - oo) / dq, (hi - oo) / dq
+            inside = (oo >= lo) & (oo <= hi)
+            near = np.where(par, np.where(inside, -INF, INF), np.minimum(ta, tb)).max(axis=1)
+            far = np.where(par, np.where(inside, INF, -INF), np.maximum(ta, tb)).min(axis=1)
+            ok = (near <= far) & (far >= 0)
+            if limit is not None:
+                ok &= near <= limit[rays]
+            rays, nodes = rays[ok], nodes[ok]
+            kid = self.kid[nodes]
+            leaf = kid[:, 0] < 0
+            out_r.append(rays[leaf])
+            out_l.append(kid[leaf, 1])
+            inner = ~leaf
+            rays = np.repeat(rays[inner], 2)
+            nodes = kid[inner].reshape(-1)
+        return np.concatenate(out_r), np.concatenate(out_l)
+
+    def _tests(self, o: np.ndarray, d: np.ndarray, rays: np.ndarray, leaves: np.ndarray):
+        """(P, MESH_LEAF) t of the faces of each pair's leaf, in slices of MESH_CHUNK tests."""
+        step = max(1, MESH_CHUNK // MESH_LEAF)
+        for s in range(0, len(rays), step):
+            r, lf = rays[s : s + step], leaves[s : s + step]
+            t = _face_hits(o[r][:, None, :], d[r][:, None, :], self.ln[lf], self.lk[lf],
+                           [e[lf] for e in self.le], [a[lf] for a in self.lae], self.ds)
+            yield r, lf, t
+
+    def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest t > 0 (inf on a miss) and its face (−1), ties to the lower face."""
+        n = o.shape[0]
+        best_t = np.full(n, INF)
+        best_f = np.full(n, -1, dtype=np.int64)
+        rays, leaves = self._pairs(o, d, None)
+        cand_r, cand_t, cand_f = [], [], []
+        for r, lf, t in self._tests(o, d, rays, leaves):
+            j = np.argmin(t, axis=1)  # first minimum: the lowest face of the leaf
+            tj = t[np.arange(len(j)), j]
+            hit = np.isfinite(tj)
+            cand_r.append(r[hit])
+            cand_t.append(tj[hit])
+            cand_f.append(self.leaf_face[lf[hit], j[hit]])
+        if cand_r:
+            r, t, f = np.concatenate(cand_r), np.concatenate(cand_t), np.concatenate(cand_f)
+            order = np.lexsort((f, t, r))  # by ray, then t, then face index (R25)
+            r, t, f = r[order], t[order], f[order]
+            first = np.ones(len(r), dtype=bool)
+            first[1:] = r[1:] != r[:-1]
+            best_t[r[first]] = t[first]
+            best_f[r[first]] = f[first]
+        return best_t, best_f
+
+    def crossings(self, o: np.ndarray, d: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """How many faces each shadow ray crosses with 0 < t < dist (each face once)."""
+        count = np.zeros(o.shape[0])
+        rays, leaves = self._pairs(o, d, dist)
+        for r, _, t in self._tests(o, d, rays, leaves):
+            count += np.bincount(r, weights=(t < dist[r][:, None]).sum(axis=1),
+                                 minlength=o.shape[0])
+        return count
+
+    def normals(self, f: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Geometric (unit, unflipped) and shading normal of faces f at points p.
+
+        Without smooth both are the face normal. With smooth the shading normal
+        is normalize(b0·n0 + b1·n1 + b2·n2) with b0 = ((v2 − v1) × (p − v1))·n /
+        |(v1 − v0) × (v2 − v0)| and so on round the face (b1 from the edge
+        (v0, v2), b2 from (v0, v1)); a mix of zero length keeps the face normal
+        (R27).
+        """
+        ng = self.faces.n[f]
+        if self.vn is None:
+            return ng, ng.copy()
+        v0, v1, v2 = self.v[f, 0], self.v[f, 1], self.v[f, 2]
+        ar = self.area2[f]
+        b0 = _vdot(np.cross(v2 - v1, p - v1), ng) / ar
+        b1 = _vdot(np.cross(v0 - v2, p - v2), ng) / ar
+        b2 = _vdot(np.cross(v1 - v0, p - v0), ng) / ar
+        vn = self.vn[f]
+        mix = b0[:, None] * vn[:, 0] + b1[:, None] * vn[:, 1] + b2[:, None] * vn[:, 2]
+        ln = np.sqrt(_vdot(mix, mix))
+        ns = np.where((ln > 0)[:, None], mix / np.where(ln > 0, ln, 1.0)[:, None], ng)
+        return ng, ns
 
 
 # -- intervals along a batch of lines -----------------------------------------
@@ -402,13 +677,24 @@ class Hit:
     sid: np.ndarray    # (N,) surface / material index, −1 on a miss
     ng: np.ndarray     # (N, 3) geometric (outward, unflipped) normal
     solid: np.ndarray  # (N,) bool: a solid's surface (refracts) rather than a thin one
+    # (N, 3) shading normal, unflipped: a smooth mesh's interpolated normal, else ng.
+    # None stands for ng (a Hit built by hand).
+    ns: np.ndarray | None = None
+
+    def take(self, sel: np.ndarray) -> Hit:
+        """The hits of the rays selected by a mask or an index array."""
+        return Hit(self.t[sel], self.sid[sel], self.ng[sel], self.solid[sel],
+                   None if self.ns is None else self.ns[sel])
 
 
 class _Objects:
     """All drawn objects of a scene, and one material per surface index (sid).
 
     Surfaces: spheres, planes, triangles, boxes, cylinders (one each, in that
-    order), then the leaves of every csg tree.
+    order), then the leaves of every csg tree, then the meshes (one each: a
+    mesh has one material). Candidate columns of a nearest-hit pass follow the
+    same kind order (R7, R25): spheres, planes, triangles, boxes, cylinders,
+    csg trees, meshes.
     """
 
     def __init__(self, scene: Scene) -> None:
@@ -429,7 +715,13 @@ class _Objects:
             tree = _Csg(root, len(mats))
             mats += [leaf.material for leaf in tree.leaves]
             self.csgs.append(tree)
-        self.count = self.cyl0 + len(self.cyls) + len(self.csgs)  # drawn objects
+        self.meshes: list[_MeshTree] = []
+        for mesh in scene.meshes:
+            self.meshes.append(_MeshTree(mesh, len(mats)))
+            mats.append(mesh.material)
+        self.nx = len(self.boxes) + len(self.cyls) + len(self.csgs)
+        self.mesh_col0 = self.box0 + self.nx  # candidate column of the first mesh
+        self.count = self.mesh_col0 + len(self.meshes)  # drawn objects
         self.nsurf = len(mats)
         if self.ns:
             self.sc = np.array([c for c, _, _ in scene.spheres])
@@ -439,19 +731,10 @@ class _Objects:
             self.pk = np.array([k for _, k, _ in scene.planes])
         if self.nt:
             v = np.array([vs for vs, _, _ in scene.triangles])  # (T, 3, 3)
-            v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
-            n = np.cross(v1 - v0, v2 - v0)
-            n /= np.linalg.norm(n, axis=1, keepdims=True)
-            self.tv0, self.tv1, self.tv2 = v0, v1, v2
-            self.tn = n
-            self.tk = np.einsum("ij,ij->i", n, v0)
+            self.tv0, self.tv1, self.tv2 = v[:, 0], v[:, 1], v[:, 2]
+            self.tri = _faces(self.tv0, self.tv1, self.tv2)
+            self.tn = self.tri.n
             self.tds = np.array([ds for _, ds, _ in scene.triangles], dtype=bool)
-            self.te = []
-            self.tae = []
-            for a, b in ((v0, v1), (v1, v2), (v2, v0)):
-                e = np.cross(n, b - a)
-                self.te.append(e)
-                self.tae.append(np.einsum("ij,ij->i", a, e))
         # Materials, per surface index.
         o = max(self.nsurf, 1)
         self.color = np.zeros((o, 3))
@@ -511,21 +794,10 @@ class _Objects:
         return np.where(ok & (t > 0), t, np.inf)
 
     def _triangles(self, o: np.ndarray, d: np.ndarray) -> np.ndarray:
-        dn = d @ self.tn.T
-        on = o @ self.tn.T
-        # R3: a one-sided triangle is hit only when d·n < 0, for every ray kind.
-        ok = np.where(self.tds[None, :], dn != 0, dn < 0)
-        t = (self.tk[None, :] - on) / np.where(ok, dn, 1.0)
-        ok &= t > 0
-        tt = np.where(ok, t, 0.0)
-        # Edge test ((b − a) × (q − a))·n ≥ 0 for the edges (v0,v1), (v1,v2),
-        # (v2,v0), with q = o + t·d. By the scalar triple product it equals
-        # (q − a)·(n × (b − a)) = o·e + t·(d·e) − a·e with e = n × (b − a):
-        # the same number (up to double rounding), but three (N,3)@(3,T)
-        # products instead of an (N,T,3) cross product per edge.
-        for e, ae in zip(self.te, self.tae, strict=True):
-            ok &= (o @ e.T) + tt * (d @ e.T) - ae[None, :] >= 0
-        return np.where(ok, t, np.inf)
+        """(N, T) hit distances of the triangle rule, inf where missed."""
+        f = self.tri
+        return _face_hits(o[:, None, :], d[:, None, :], f.n[None], f.k[None],
+                          [e[None] for e in f.e], [a[None] for a in f.ae], self.tds[None, :])
 
     def _extras(self, o: np.ndarray, d: np.ndarray):
         """Boxes, cylinders, csg trees: (N, X) t, (N, X, 3) normals, (N, X) sid."""
@@ -551,12 +823,13 @@ class _Objects:
         """Nearest hit with t > 0 of every ray of a batch."""
         n = o.shape[0]
         out = Hit(np.full(n, np.inf), np.full(n, -1, dtype=np.int64), np.zeros((n, 3)),
-                  np.zeros(n, dtype=bool))
+                  np.zeros(n, dtype=bool), np.zeros((n, 3)))
         if n == 0 or self.count == 0:
             return out
-        nx = len(self.boxes) + len(self.cyls) + len(self.csgs)
+        nx = self.nx
         widest = max(self.ns, self.np_, self.nt, 1)
-        step = max(1, min(CHUNK_ELEMENTS // widest, RAY_CHUNK if nx else n))
+        step = max(1, min(CHUNK_ELEMENTS // widest,
+                          RAY_CHUNK if nx or self.meshes else n))
         for s in range(0, n, step):
             oo, dd = o[s : s + step], d[s : s + step]
             parts = []
@@ -569,6 +842,11 @@ class _Objects:
             if nx:
                 xt, xn, xs = self._extras(oo, dd)
                 parts.append(xt)
+            mesh_f = []
+            for mesh in self.meshes:
+                mt, mf = mesh.nearest(oo, dd)
+                parts.append(mt[:, None])
+                mesh_f.append(mf)
             allt = np.concatenate(parts, axis=1)
             # R7: argmin takes the first (lowest index) of equal minima.
             idx = np.argmin(allt, axis=1)
@@ -592,14 +870,21 @@ class _Objects:
             tr = found & (idx >= self.ns + self.np_) & (idx < self.box0)
             if tr.any():
                 ng[tr] = self.tn[idx[tr] - self.ns - self.np_]
-            ex = found & (idx >= self.box0)
+            ex = found & (idx >= self.box0) & (idx < self.mesh_col0)
             if ex.any():
                 j = idx[ex] - self.box0
                 ng[ex] = xn[rows[ex], j]
                 sid[ex] = xs[rows[ex], j]
                 solid[ex] = True
+            ns = ng.copy()
+            for j, mesh in enumerate(self.meshes):
+                me = found & (idx == self.mesh_col0 + j)
+                if me.any():  # a mesh is thin: solid stays False
+                    ng[me], ns[me] = mesh.normals(mesh_f[j][me], p[me])
+                    sid[me] = mesh.sid
             out.sid[sl] = sid
             out.ng[sl] = ng
+            out.ns[sl] = ns
             out.solid[sl] = solid
         return out
 
@@ -609,7 +894,8 @@ class _Objects:
         return h.t, h.sid
 
     def geometric_normal(self, ids: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Unflipped geometric normal of spheres, planes and triangles at points p."""
+        """Unflipped geometric normal of spheres, planes and triangles at points p
+        (the kinds whose normal follows from the surface and the point alone)."""
         ng = np.zeros_like(p)
         sph = ids < self.ns
         if self.ns and sph.any():
@@ -666,6 +952,9 @@ class _Objects:
                 t, _, sid, valid = tree.intervals(oo, dd).ends()
                 cross = valid & (t > 0) & (t < lim)  # R11: ±inf ends never cross
                 v *= np.prod(np.where(cross, self.kt[np.where(cross, sid, 0)], 1.0), axis=1)
+            for mesh in self.meshes:
+                # Thin faces, each crossed once like a triangle (one-sided: d·n < 0).
+                v *= np.power(self.kt[mesh.sid], mesh.crossings(oo, dd, dl))
             vis[s : s + step] = v
         return vis
 
@@ -717,13 +1006,23 @@ def base_color(objs: _Objects, ids: np.ndarray, p: np.ndarray, ng: np.ndarray) -
 
 
 def shade(scene: Scene, objs: _Objects, ids: np.ndarray, p: np.ndarray, d: np.ndarray,
-          ng: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Local colour L, facing normal n and mirror direction m at hits p."""
+          ng: np.ndarray | None = None,
+          ns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local colour L, facing geometric normal n and mirror direction m at hits p.
+
+    `ns` is the unflipped shading normal (a smooth mesh's; ng where None). Both
+    normals flip together when ng·d > 0 (R28); the checker and the shadow rays'
+    offset use the geometric normal, n·l, the light cut-off and m the shading
+    one. The returned n is the geometric facing normal, for the offsets of the
+    reflected and transmitted rays.
+    """
     if ng is None:
         ng = objs.geometric_normal(ids, p)
-    n = np.where((_dot(ng, d) > 0)[:, None], -ng, ng)  # facing normal
+    flip = (_dot(ng, d) > 0)[:, None]
+    n = np.where(flip, -ng, ng)  # facing normal
+    nsh = n if ns is None else np.where(flip, -ns, ns)  # facing shading normal
     c = base_color(objs, ids, p, ng)
-    m = d - 2.0 * _dot(d, n)[:, None] * n
+    m = d - 2.0 * _dot(d, nsh)[:, None] * nsh
     kd = objs.kd[ids][:, None]
     ks = objs.ks[ids]
     shin = objs.shin[ids]
@@ -733,8 +1032,8 @@ def shade(scene: Scene, objs: _Objects, ids: np.ndarray, p: np.ndarray, d: np.nd
         dist = np.linalg.norm(lv, axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             ldir = lv / dist[:, None]
-        ndl = _dot(n, ldir)
-        lit = ndl > 0  # a light with n·l ≤ 0 adds nothing
+        ndl = _dot(nsh, ldir)
+        lit = ndl > 0  # a light with n·l ≤ 0 adds nothing (shading normal)
         vis = np.ones(len(p))
         if scene.shadows and lit.any():
             idx = np.nonzero(lit)[0]
@@ -785,9 +1084,9 @@ def trace(scene: Scene, objs: _Objects, o: np.ndarray, d: np.ndarray) -> np.ndar
             add(pix[miss], w[miss][:, None] * background(scene, d[miss]))
         keep = ~miss
         pix, o, d, w = pix[keep], o[keep], d[keep], w[keep]
-        h = Hit(h.t[keep], h.sid[keep], h.ng[keep], h.solid[keep])
+        h = h.take(keep)
         p = o + h.t[:, None] * d
-        L, n, m = shade(scene, objs, h.sid, p, d, h.ng)
+        L, n, m = shade(scene, objs, h.sid, p, d, h.ng, h.ns)
         last = depth >= scene.max_bounces
         kr = np.zeros(pix.size) if last else objs.kr[h.sid]
         kt = np.zeros(pix.size) if last else objs.kt[h.sid]
@@ -795,8 +1094,7 @@ def trace(scene: Scene, objs: _Objects, o: np.ndarray, d: np.ndarray) -> np.ndar
         nxt_pix, nxt_o, nxt_d, nxt_w = [], [], [], []
         tr = kt > 0
         if tr.any():
-            to, td, tir = transmit(objs, Hit(h.t[tr], h.sid[tr], h.ng[tr], h.solid[tr]),
-                                   d[tr], n[tr], p[tr], scene.bias)
+            to, td, tir = transmit(objs, h.take(tr), d[tr], n[tr], p[tr], scene.bias)
             idx = np.nonzero(tr)[0]
             kr = kr.copy()
             kr[idx[tir]] += kt[idx[tir]]  # TIR: its weight joins the reflection
