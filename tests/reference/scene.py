@@ -368,6 +368,19 @@ def _read_stl(path: Path, where: str, file: str) -> tuple[np.ndarray, np.ndarray
     """
     from stl import mesh as stl_mesh
 
+    # numpy-stl reads a cut-off binary file silently (as fewer facets), so the
+    # size is checked here: a file not starting with "solid" is binary, and a
+    # binary file is exactly 84 + 50·count bytes.
+    try:
+        head = path.read_bytes()[:84]
+        size = path.stat().st_size
+    except OSError as exc:
+        raise SceneError(f"{where}: {file}: cannot read ({exc.strerror})") from exc
+    if not head.lstrip().lower().startswith(b"solid"):
+        count = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+        if size != 84 + 50 * count:
+            raise SceneError(f"{where}: {file}: a binary STL of {size} bytes is not "
+                             f"84 + 50 × its facet count ({max(count, 0)})")
     try:
         m = stl_mesh.Mesh.from_file(str(path), calculate_normals=False)
     except Exception as exc:  # numpy-stl raises several kinds (ValueError, RuntimeError, ...)
