@@ -249,7 +249,6 @@ class _MeshTree:
     def __init__(self, mesh: Mesh, sid: int) -> None:
         self.sid = sid
         v = mesh.verts
-        self.nf = len(v)
         self.v = v
         self.ds = bool(mesh.double_sided)
         self.faces = _faces(v[:, 0], v[:, 1], v[:, 2])
@@ -257,34 +256,27 @@ class _MeshTree:
         self.area2 = np.sqrt(_vdot(cr, cr))  # |(v1 − v0) × (v2 − v0)|
         self.vn = mesh.vnormals
         self.size = float(np.abs(v).max())
-        lo_f, hi_f = v.min(axis=1), v.max(axis=1)
-        cen = v.mean(axis=1)
-        los, his, kids, leaves = [], [], [], []
-        stack = [(np.arange(self.nf), 0)]
-        los.append(None)
-        his.append(None)
-        kids.append(None)
-        while stack:
-            idx, node = stack.pop()
-            los[node] = lo_f[idx].min(axis=0)
-            his[node] = hi_f[idx].max(axis=0)
+        lo_f, hi_f, cen = v.min(axis=1), v.max(axis=1), v.mean(axis=1)
+        # Breadth-first: node i's faces are under[i]; its children are appended.
+        under: list[np.ndarray] = [np.arange(len(v))]
+        kids: list[tuple[int, int]] = []
+        leaves: list[np.ndarray] = []
+        i = 0
+        while i < len(under):
+            idx = under[i]
             if len(idx) <= MESH_LEAF:
-                kids[node] = (-1, len(leaves))
+                kids.append((-1, len(leaves)))
                 leaves.append(np.sort(idx))  # ascending: argmin keeps the lowest index
-                continue
-            c = cen[idx]
-            axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-            order = idx[np.argsort(c[:, axis], kind="stable")]
-            half = len(order) // 2
-            left, right = len(los), len(los) + 1
-            los += [None, None]
-            his += [None, None]
-            kids += [None, None]
-            kids[node] = (left, right)
-            stack.append((order[:half], left))
-            stack.append((order[half:], right))
-        self.lo = np.array(los)
-        self.hi = np.array(his)
+            else:
+                c = cen[idx]
+                axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+                order = idx[np.argsort(c[:, axis], kind="stable")]
+                half = len(order) // 2
+                kids.append((len(under), len(under) + 1))
+                under += [order[:half], order[half:]]
+            i += 1
+        self.lo = np.array([lo_f[idx].min(axis=0) for idx in under])
+        self.hi = np.array([hi_f[idx].max(axis=0) for idx in under])
         self.kid = np.array(kids, dtype=np.int64)  # (M, 2): children, or (−1, leaf)
         nl = len(leaves)
         self.leaf_face = np.full((nl, MESH_LEAF), -1, dtype=np.int64)
@@ -308,10 +300,10 @@ class _MeshTree:
                limit: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """(ray, leaf) pairs whose widened leaf box the ray passes with t_far ≥ 0
         (and t_near ≤ limit, for shadow rays)."""
-        pad = MESH_PAD * (np.abs(o).max(axis=1) + self.size)
+        pad = MESH_PAD * (np.abs(o).max(axis=1, initial=0.0) + self.size)
         rays = np.arange(o.shape[0])
         nodes = np.zeros(o.shape[0], dtype=np.int64)
-        out_r, out_l = [], []
+        out_r, out_l = [rays[:0]], [nodes[:0]]  # so that no rays give no pairs
         while rays.size:
             oo, dd, pp = o[rays], d[rays], pad[rays][:, None]
             lo, hi = self.lo[nodes] - pp, self.hi[nodes] + pp
