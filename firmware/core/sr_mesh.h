@@ -1,0 +1,124 @@
+/*
+ * sr_mesh.h - a mesh face hit by a ray, on vertices decoded from the blob
+ * (work in progress for issue 21: docs/mesh-design.md, "Core").
+ *
+ * A face stores no plane (its Q2.30 normal alone would be 12 bytes), so the
+ * test works from the three vertices. Ranges: vertices within +-64 scene
+ * units (2^22 raw), so edges e1 = v1 - v0, e2 = v2 - v0 are below 2^23
+ * raw; ray origins within +-8192 (SR_FAR), so T = o - v0 is below 2^30 raw.
+ *
+ * Precision: u and v carry P's and R's rounding (a step) times |T|, so the
+ * caller starts the ray at its entry into the leaf's box (o + t_leaf d,
+ * from the slab test it has done anyway) and adds t_leaf back: T is then
+ * about a face's size, not the distance from the camera. From the camera
+ * itself a face 0.5 units wide 885 units away came out wrong by more than
+ * its width (tests/c/test_mesh_face.c measured it before the change).
+ *
+ * Inside: with P = (d x e2) and R = (d x e1), each shifted to Q16.16
+ * (Q18.46 products in 64 bits; |P|, |R| <= |e| < 2^23 raw), det = e1.P,
+ * u = T.P and v = -T.R are Q32.32 within 2^48 and 2^55. det > 0 exactly
+ * when d.n < 0 (the front of the face), and the point of the plane is
+ * inside when u >= 0, v >= 0 and u + v <= det (signs turned for a negative
+ * det): the spec's edge rule's answer in exact arithmetic.
+ *
+ * Distance: only for a face found inside, t comes from the plane, as for
+ * triangles of their own: n = normalize(e1 x e2), the cross product in 64
+ * bits (below 2^47) shifted down to 30 bits (a direction does not care
+ * about scale), then t = -(T.n) / (d.n). The Moller-Trumbore quotient
+ * e2.(T x e1) / det would need T x e1 (up to 2^54) rounded before its dot
+ * product, tens of fixed-point steps off the plane on a small face far
+ * from the origin: docs/mesh-design.md.
+ */
+#ifndef SR_MESH_H
+#define SR_MESH_H
+
+#include <stdint.h>
+#include "sr_fx.h"
+#include "sr_geom.h"
+
+/* (d x e) >> 30: Q2.30 d, Q16.16 e (|e| < 2^23 raw), Q16.16 result. */
+static inline void sr_mesh_cross_de(const sr_vec3_t *d, const sr_vec3_t *e, sr_vec3_t *out)
+{
+    out->x = (int32_t)((sr_mul64(d->y, e->z) - sr_mul64(d->z, e->y)) >> 30);
+    out->y = (int32_t)((sr_mul64(d->z, e->x) - sr_mul64(d->x, e->z)) >> 30);
+    out->z = (int32_t)((sr_mul64(d->x, e->y) - sr_mul64(d->y, e->x)) >> 30);
+}
+
+static inline int64_t sr_mesh_dot64(const sr_vec3_t *a, const sr_vec3_t *b)
+{
+    return sr_mul64(a->x, b->x) + sr_mul64(a->y, b->y) + sr_mul64(a->z, b->z);
+}
+
+/* The unit normal of the face v0 v1 v2, normalize((v1 - v0) x (v2 - v0)),
+ * in Q2.30; 0 for a face whose cross product is 0. */
+static inline int sr_mesh_normal(const sr_vec3_t *e1, const sr_vec3_t *e2, sr_vec3_t *n)
+{
+    int64_t c[3];
+    uint64_t m = 0;
+    int i, s = 0;
+    sr_vec3_t w;
+    c[0] = sr_mul64(e1->y, e2->z) - sr_mul64(e1->z, e2->y);
+    c[1] = sr_mul64(e1->z, e2->x) - sr_mul64(e1->x, e2->z);
+    c[2] = sr_mul64(e1->x, e2->y) - sr_mul64(e1->y, e2->x);
+    for (i = 0; i < 3; i++) {
+        uint64_t a = c[i] < 0 ? (uint64_t)0 - (uint64_t)c[i] : (uint64_t)c[i];
+        m = a > m ? a : m;
+    }
+    if (m == 0) {
+        return 0;
+    }
+    while ((m >> s) >= ((uint64_t)1 << 30)) {
+        s++;
+    }
+    w.x = (int32_t)(c[0] >> s);
+    w.y = (int32_t)(c[1] >> s);
+    w.z = (int32_t)(c[2] >> s);
+    return sr_unit_dir(n, &w);
+}
+
+/* First t in (0, tmax) where ray meets the face v0 v1 v2 (two_sided: from
+ * either side; else only from the front, d.n < 0), its unit normal in *n;
+ * else -1. */
+static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
+                                       const sr_vec3_t *v1, const sr_vec3_t *v2, int two_sided,
+                                       sr_fx_t tmax, sr_vec3_t *n)
+{
+    sr_vec3_t e1, e2, t, p, r;
+    int64_t det, u, v;
+    sr_unit_t dn;
+    e1.x = v1->x - v0->x;
+    e1.y = v1->y - v0->y;
+    e1.z = v1->z - v0->z;
+    e2.x = v2->x - v0->x;
+    e2.y = v2->y - v0->y;
+    e2.z = v2->z - v0->z;
+    sr_mesh_cross_de(&ray->d, &e2, &p);
+    det = sr_mesh_dot64(&e1, &p);
+    if (det == 0 || (det < 0 && !two_sided)) {
+        return -1;
+    }
+    t.x = ray->o.x - v0->x;
+    t.y = ray->o.y - v0->y;
+    t.z = ray->o.z - v0->z;
+    u = sr_mesh_dot64(&t, &p);
+    sr_mesh_cross_de(&ray->d, &e1, &r);
+    v = -sr_mesh_dot64(&t, &r);
+    if (det < 0) {
+        det = -det;
+        u = -u;
+        v = -v;
+    }
+    if (u < 0 || v < 0 || u > det - v) {
+        return -1;
+    }
+    if (!sr_mesh_normal(&e1, &e2, n)) {
+        return -1;
+    }
+    dn = sr_dot_unit(&ray->d, n);
+    if (!two_sided && dn >= 0) {
+        return -1; /* det and d.n disagree only for a ray along the face */
+    }
+    return sr_geom_plane_t(-sr_dot_unit(&t, n), dn, tmax);
+}
+
+#endif
