@@ -51,6 +51,12 @@ bench-core: ## host instructions/pixel per scene (culling on/off), core size, re
 BENCH_TARGETS += bench-core
 .PHONY: bench-core
 
+bench-mesh: venv ## a mesh's host time (read, tree, pack) and blob bytes a face, 5k and 100k faces
+	$(VPY) tools/bench_mesh.py
+
+BENCH_TARGETS += bench-mesh
+.PHONY: bench-mesh
+
 CPPCHECK ?= cppcheck
 lint: venv ## ruff over every Python file; cppcheck over the portable C (core, app, drivers)
 	$(VENV)/bin/ruff check host tests tools fuzz firmware

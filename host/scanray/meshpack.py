@@ -38,13 +38,15 @@ from .bvh import Bvh, build
 
 FX_ONE = 1 << 16
 Q15 = 1 << 15
-#: node record: 6 u16 bounds, u16 right child or first face, u8 count, u8 axis
+#: node record: 6 u16 bounds, then a u32: the second child's index or the
+#: first face (bits 0-23), the face count (bits 24-27, 0 for an inner node)
+#: and the split axis (bits 28-29)
 NODE_SIZE = 16
 VERTEX_SIZE = 6
 FACE_SIZE = 6
 NORMAL_SIZE = 6
 MAX_VERTICES = 65535
-MAX_NODES = 65535
+MAX_NODES = (1 << 24) - 1
 
 
 @dataclass(frozen=True)
