@@ -121,4 +121,78 @@ static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
     return sr_geom_plane_t(-sr_dot_unit(&t, n), dn, tmax);
 }
 
+/* ---- node boxes ------------------------------------------------------- */
+
+/* A ray's reciprocal direction for the box tests: inv_i = 2^46 / d_i raw
+ * (1/d_i in Q16.16), saturated to +-INT32_MAX where |d_i| < 2^-15 (such
+ * an axis is tested as parallel: the origin must be within the slab,
+ * widened by the most the ray moves along that axis before tmax). */
+typedef struct {
+    int32_t inv[3];
+    int32_t ad[3];   /* |d_i|, Q2.30 */
+    uint8_t flat[3]; /* 1: the axis is taken as parallel */
+} sr_mesh_ray_t;
+
+static inline void sr_mesh_ray_prepare(const sr_vec3_t *d, sr_mesh_ray_t *mr)
+{
+    const int32_t dv[3] = {d->x, d->y, d->z};
+    int i;
+    for (i = 0; i < 3; i++) {
+        int32_t a = dv[i] < 0 ? -dv[i] : dv[i];
+        mr->ad[i] = a;
+        mr->flat[i] = (uint8_t)(a < ((int32_t)1 << 15));
+        mr->inv[i] = mr->flat[i] ? 0 : sr_div_q(1, dv[i], 46);
+    }
+}
+
+/* Raw steps every box is widened by, and the relative widening of its t
+ * interval (2^-12: sr_div_q's 1 LSB + 2^-29 error on inv, 2^-15 at most
+ * relative for |d_i| >= 2^-15, with room), so the test never misses a box
+ * the exact ray meets (tests/c/test_mesh_face.c checks it). */
+#define SR_MESH_BOX_PAD 4
+
+/* Whether the ray o + t d, 0 <= t < tmax, may meet the box lo..hi (Q16.16
+ * scene space): conservative, never a miss where the exact ray hits. The
+ * entry t (>= 0, rounded down) goes to *tin. Ranges: |lo - o| < 2^30 raw,
+ * |inv| < 2^31: products below 2^61. */
+static inline int sr_mesh_box_hit(const sr_vec3_t *o, const sr_mesh_ray_t *mr,
+                                  const int32_t lo[3], const int32_t hi[3], sr_fx_t tmax,
+                                  sr_fx_t *tin)
+{
+    const int32_t ov[3] = {o->x, o->y, o->z};
+    int64_t t0 = 0, t1 = (int64_t)tmax << 16; /* Q32.32 */
+    int i;
+    for (i = 0; i < 3; i++) {
+        int32_t l = lo[i] - SR_MESH_BOX_PAD, h = hi[i] + SR_MESH_BOX_PAD;
+        int64_t a, b, m;
+        if (mr->flat[i]) {
+            /* tmax |d_i| < 2^31 2^-15: the reach fits 32 bits */
+            int32_t reach = (int32_t)(sr_mul64(tmax, mr->ad[i]) >> 30) + 1;
+            if ((int64_t)ov[i] < (int64_t)l - reach || (int64_t)ov[i] > (int64_t)h + reach) {
+                return 0;
+            }
+            continue;
+        }
+        a = sr_mul64(l - ov[i], mr->inv[i]);
+        b = sr_mul64(h - ov[i], mr->inv[i]);
+        if (a > b) {
+            m = a;
+            a = b;
+            b = m;
+        }
+        /* widen by 2^-12 of |t| and one step */
+        a -= (a < 0 ? -a : a) >> 12;
+        b += (b < 0 ? -b : b) >> 12;
+        a -= (int64_t)1 << 16;
+        b += (int64_t)1 << 16;
+        t0 = a > t0 ? a : t0;
+        t1 = b < t1 ? b : t1;
+        if (t0 > t1) {
+            return 0;
+        }
+    }
+    *tin = (sr_fx_t)(t0 >> 16);
+    return 1;
+}
+
 #endif

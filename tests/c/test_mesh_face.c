@@ -22,8 +22,75 @@ static double edge_dist(v3 q, v3 a, v3 b)
     return sqrt(dot(vsub(q, c), vsub(q, c)));
 }
 
+/* The box test is conservative: every box the exact ray meets before tmax
+ * is reported, including from far away, along an axis and grazing. */
+static void test_box_never_misses(void)
+{
+    int n, exact_hits = 0, extra = 0;
+    for (n = 0; n < 200000; n++) {
+        double size = pow(2.0, range(-8, 5));
+        v3 c = {range(-60, 60), range(-60, 60), range(-60, 60)}, lo, hi, o, d, target;
+        sr_vec3_t bl, bh;
+        int32_t l3[3], h3[3];
+        sr_ray_t r;
+        sr_mesh_ray_t mr;
+        double t0 = 0, t1 = n % 3 ? 1e30 : range(0, 200), tmax = t1;
+        int k, exact;
+        sr_fx_t tin;
+        tofx(&bl, vsub(c, vmul((v3){range(0, 1), range(0, 1), range(0, 1)}, size)));
+        tofx(&bh, vadd(c, vmul((v3){range(0, 1), range(0, 1), range(0, 1)}, size)));
+        lo = fxv(&bl, 65536.0);
+        hi = fxv(&bh, 65536.0);
+        target = vadd(c, vmul(rand_dir(), size * range(0, 1.5)));
+        tofx(&r.o, vadd(target, vmul(rand_dir(), n % 7 == 0 ? range(500, 4000) : range(0, 30))));
+        o = fxv(&r.o, 65536.0);
+        d = vsub(target, o);
+        if (n % 11 == 0) { /* nearly along an axis */
+            d.y *= 1e-6;
+            d.z *= 1e-6;
+        }
+        if (dot(d, d) < 1e-12) {
+            continue;
+        }
+        toun(&r.d, unit(d));
+        d = fxv(&r.d, 1073741824.0); /* the ray the core has, not renormalised */
+        exact = 1;
+        for (k = 0; k < 3 && exact; k++) {
+            double ok = k == 0 ? o.x : k == 1 ? o.y : o.z, dk = k == 0 ? d.x : k == 1 ? d.y : d.z;
+            double l = k == 0 ? lo.x : k == 1 ? lo.y : lo.z, h = k == 0 ? hi.x : k == 1 ? hi.y : hi.z;
+            if (dk == 0) {
+                exact = ok >= l && ok <= h;
+            } else {
+                double a = (l - ok) / dk, b = (h - ok) / dk;
+                t0 = fmax(t0, fmin(a, b));
+                t1 = fmin(t1, fmax(a, b));
+                exact = t0 <= t1;
+            }
+        }
+        sr_mesh_ray_prepare(&r.d, &mr);
+        l3[0] = bl.x; l3[1] = bl.y; l3[2] = bl.z;
+        h3[0] = bh.x; h3[1] = bh.y; h3[2] = bh.z;
+        {
+            sr_fx_t tm = tmax > 30000 ? SR_T_INF : (sr_fx_t)(tmax * 65536.0);
+            int got = sr_mesh_box_hit(&r.o, &mr, l3, h3, tm, &tin);
+            if (exact && tmax <= 30000 && t0 > tmax - 1e-3) {
+                continue; /* the entry is at tmax itself: either answer */
+            }
+            CHECK(got || !exact, "box %d: missed (exact entry %g, exit %g)", n, t0, t1);
+            if (got && exact) {
+                CHECK(tin / 65536.0 <= t0 + 1e-6, "box %d: entry %g after the exact %g", n,
+                      tin / 65536.0, t0);
+            }
+            exact_hits += exact;
+            extra += got && !exact;
+        }
+    }
+    printf("mesh box: %d exact hits all found; %d extra (conservative) reports\n", exact_hits, extra);
+}
+
 int main(void)
 {
+    test_box_never_misses();
     int n, agree = 0, skipped = 0, hits = 0;
     double worst_plane = 0, worst_t = 0;
     for (n = 0; n < 200000; n++) {
