@@ -17,5 +17,6 @@
 #define SR_MAX_CYLINDERS 1024
 #define SR_MAX_CSG_NODES 256
 #define SR_MAX_CSG_LEAVES 16
+#define SR_MAX_MESHES 64
 
 #endif

@@ -49,6 +49,18 @@
 #define SR_MAX_CSG_LEAVES 8
 #endif
 
+/* Meshes in a scene ([[mesh]]: each has its faces, vertices and tree in
+ * the blob, read in place; this counts only their 60-byte bookkeeping),
+ * and the traversal stack of one walk of a mesh's tree: 4 bytes per entry
+ * on the C stack, and the loader refuses a tree with more inner nodes on
+ * a root-to-leaf path (the compiler's trees for a million faces need 24). */
+#ifndef SR_MAX_MESHES
+#define SR_MAX_MESHES 4
+#endif
+#ifndef SR_MESH_STACK
+#define SR_MESH_STACK 32
+#endif
+
 /* Largest image width and height sr_render_begin() accepts. */
 #ifndef SR_MAX_SIZE
 #define SR_MAX_SIZE 4096
@@ -125,6 +137,12 @@
 #error "SR_MAX_CSG_LEAVES must be 2..32 (a tree's inside-state is a 32-bit mask)"
 #endif
 
+#if SR_MAX_MESHES < 0 || SR_MAX_MESHES > 255
+#error "SR_MAX_MESHES must be 0..255"
+#endif
+#if SR_MESH_STACK < 1 || SR_MESH_STACK > 64
+#error "SR_MESH_STACK must be 1..64"
+#endif
 #if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 65535
 #error "SR_MAX_LIGHTS must be 0..65535"
 #endif

@@ -45,7 +45,8 @@
     X(TRIANGLE, triangle, triangles, 8, 108, SR_MAX_TRIANGLES, 0, 0, 1) \
     X(BOX, box, boxes, 9, 68, SR_MAX_BOXES, 1, 1, 1)                    \
     X(CYLINDER, cylinder, cylinders, 10, 52, SR_MAX_CYLINDERS, 1, 1, 0) \
-    X(CSG, csg, csgs, 11, 24, SR_MAX_CSG_NODES, 1, 0, 0)
+    X(CSG, csg, csgs, 11, 24, SR_MAX_CSG_NODES, 1, 0, 0)               \
+    X(MESH, mesh, meshes, 12, 48, SR_MAX_MESHES, 0, 0, 1)
 
 /* SR_TAG_<NAME> for every section, SR_TAG_COUNT one past the largest. */
 enum sr_tag {
