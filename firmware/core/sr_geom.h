@@ -655,4 +655,79 @@ static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t 
     return vis;
 }
 
+/* ---- mesh (sr_mesh.c) ---------------------------------------------------- */
+
+/* A mesh has no sr_geom_normal_mesh(): its normal needs the face, which a
+ * hit keeps in sf (index: bits 0-15, part: bits 16-23). */
+#define SR_MESH_NEAREST 0 /* the nearest face: its t, or -1; the face in *face */
+#define SR_MESH_ANY 1     /* some face: its t, or -1 */
+#define SR_MESH_COUNT 2   /* the number of faces crossed (0 for none) */
+/* The faces of m the ray meets at 0 < t < tmax, as mode says. */
+sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                     uint32_t *face);
+/* The geometric unit normal of face at p (outward: counter-clockwise
+ * seen from the front) and the shading one (the vertex normals mixed by
+ * p's barycentric weights with smooth, else the geometric one). */
+void sr_mesh_normals(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, sr_vec3_t *gn,
+                     sr_vec3_t *sn);
+
+static inline sr_fx_t sr_geom_hit_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
+                                       const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
+{
+    uint32_t f;
+    sr_fx_t t;
+    (void)sc;
+    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, tmax)) {
+        return -1;
+    }
+    t = sr_mesh_walk(o, ray, tmax, SR_MESH_NEAREST, &f);
+    if (t >= 0 && sf != NULL) {
+        sf->index = (uint16_t)f;
+        sf->part = (uint8_t)(f >> 16);
+    }
+    return t;
+}
+
+static inline int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
+                                        const sr_ray_t *ray, sr_fx_t dist)
+{
+    (void)sc;
+    return !sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist) &&
+           sr_mesh_walk(o, ray, dist, SR_MESH_ANY, NULL) >= 0;
+}
+
+static inline int sr_geom_bound_mesh(const sr_mesh_t *o, sr_vec3_t *c, sr_fx_t *r)
+{
+    *c = o->bound_center;
+    *r = o->bound_radius;
+    return 1;
+}
+
+/* A thin surface: kt for each face crossed. */
+static inline sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
+                                            const sr_ray_t *ray, sr_fx_t dist)
+{
+    sr_fx_t vis = SR_FX_ONE, kt = sc->materials[o->material].kt, k;
+    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist)) {
+        return SR_FX_ONE;
+    }
+    k = sr_mesh_walk(o, ray, dist, SR_MESH_COUNT, NULL);
+    while (k-- > 0 && vis != 0) {
+        vis = sr_mul_frac(vis, kt);
+    }
+    return vis;
+}
+
+/* The geometric normal at p (and, with sn, the shading one) and the
+ * material of a mesh hit. */
+static inline uint16_t sr_geom_surface_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
+                                            const sr_vec3_t *p, const sr_surf_t *sf,
+                                            sr_vec3_t *gn)
+{
+    sr_vec3_t sn;
+    (void)sc;
+    sr_mesh_normals(o, (uint32_t)sf->index | ((uint32_t)sf->part << 16), p, gn, &sn);
+    return o->material;
+}
+
 #endif /* SR_GEOM_H */

@@ -197,22 +197,7 @@ static inline int sr_mesh_box_hit(const sr_vec3_t *o, const sr_mesh_ray_t *mr,
 
 /* ---- the tree walk ---------------------------------------------------- */
 
-#ifndef SR_MESH_STACK
-#define SR_MESH_STACK 32 /* nodes waiting in a walk: the loader refuses a deeper tree */
-#endif
-
-/* A mesh as the renderer walks it: arrays in the blob (little-endian, any
- * alignment), read in place. A vertex is base + (q << shift). */
-typedef struct {
-    const uint8_t *verts;  /* n_verts x 3 u16 */
-    const uint8_t *faces;  /* n_faces x 3 u16 vertex indices, in leaf order */
-    const uint8_t *nodes;  /* n_nodes x 16 bytes (docs/mesh-design.md) */
-    sr_vec3_t base;        /* Q16.16 */
-    uint8_t shift;
-    uint8_t two_sided;
-    uint32_t n_verts, n_faces, n_nodes;
-} sr_mesh_t;
-
+/* Grid value i of the little-endian u16 array at p. */
 static inline uint32_t sr_mesh_u16(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
@@ -224,6 +209,15 @@ static inline void sr_mesh_vertex(const sr_mesh_t *m, uint32_t i, sr_vec3_t *v)
     v->x = m->base.x + (int32_t)(sr_mesh_u16(p) << m->shift);
     v->y = m->base.y + (int32_t)(sr_mesh_u16(p + 2) << m->shift);
     v->z = m->base.z + (int32_t)(sr_mesh_u16(p + 4) << m->shift);
+}
+
+/* Face f's three vertices. */
+static inline void sr_mesh_face(const sr_mesh_t *m, uint32_t f, sr_vec3_t v[3])
+{
+    const uint8_t *q = m->faces + 6u * f;
+    sr_mesh_vertex(m, sr_mesh_u16(q), &v[0]);
+    sr_mesh_vertex(m, sr_mesh_u16(q + 2), &v[1]);
+    sr_mesh_vertex(m, sr_mesh_u16(q + 4), &v[2]);
 }
 
 /* Node i's box and its word: index (bits 0-23), count (24-27), axis (28-29). */
@@ -241,63 +235,5 @@ static inline uint32_t sr_mesh_node(const sr_mesh_t *m, uint32_t i, int32_t lo[3
 
 /* Steps before a leaf's box entry where the faces' ray starts. */
 #define SR_MESH_LEAD 64
-
-/* The nearest face the ray meets with 0 < t < tmax: its t (else -1), its
- * index in *face and unit normal in *n. Nearest child first (by the split
- * axis and the ray's direction), pruning by the best t so far. */
-static inline sr_fx_t sr_mesh_nearest(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax,
-                                      uint32_t *face, sr_vec3_t *n)
-{
-    sr_mesh_ray_t mr;
-    uint32_t stack[SR_MESH_STACK], node = 0;
-    int sp = 0;
-    sr_fx_t best = tmax, found = -1;
-    const int32_t dv[3] = {ray->d.x, ray->d.y, ray->d.z};
-    sr_mesh_ray_prepare(&ray->d, &mr);
-    for (;;) {
-        int32_t lo[3], hi[3];
-        sr_fx_t tin;
-        uint32_t w = sr_mesh_node(m, node, lo, hi);
-        uint32_t idx = w & 0xFFFFFFu, count = (w >> 24) & 15u;
-        if (sr_mesh_box_hit(&ray->o, &mr, lo, hi, best, &tin)) {
-            if (count == 0) {
-                uint32_t axis = (w >> 28) & 3u, near = node + 1, far = idx;
-                if (dv[axis] < 0) {
-                    near = idx;
-                    far = node + 1;
-                }
-                if (sp < SR_MESH_STACK) {
-                    stack[sp++] = far;
-                }
-                node = near;
-                continue;
-            } else {
-                sr_ray_t r = *ray;
-                sr_fx_t te = tin > SR_MESH_LEAD ? tin - SR_MESH_LEAD : 0;
-                uint32_t f;
-                sr_geom_at(&r.o, ray, te);
-                for (f = idx; f < idx + count; f++) {
-                    const uint8_t *q = m->faces + 6u * f;
-                    sr_vec3_t v0, v1, v2, nf;
-                    sr_fx_t t;
-                    sr_mesh_vertex(m, sr_mesh_u16(q), &v0);
-                    sr_mesh_vertex(m, sr_mesh_u16(q + 2), &v1);
-                    sr_mesh_vertex(m, sr_mesh_u16(q + 4), &v2);
-                    t = sr_mesh_hit_face(&r, &v0, &v1, &v2, m->two_sided, best - te, &nf);
-                    if (t >= 0 && t + te < best) {
-                        best = t + te;
-                        found = best;
-                        *face = f;
-                        *n = nf;
-                    }
-                }
-            }
-        }
-        if (sp == 0) {
-            return found;
-        }
-        node = stack[--sp];
-    }
-}
 
 #endif

@@ -21,7 +21,7 @@
 /* Record size and largest count of each tag, from the table in sr_kinds.h. */
 /* Sections by slot: a tag's own number, and two slots past them for the
  * optional sections this loader knows (ORIGIN, CHECKER). */
-enum { SLOT_ORIGIN = SR_TAG_COUNT, SLOT_CHECKER, SLOT_COUNT };
+enum { SLOT_ORIGIN = SR_TAG_COUNT, SLOT_CHECKER, SLOT_MESHDATA, SLOT_COUNT };
 static const uint8_t rec_size[SLOT_COUNT] = {
 #define SR_X_SIZE(NAME, tag, size, max) [tag] = size,
     SR_SECTIONS(SR_X_SIZE)
@@ -30,6 +30,7 @@ static const uint8_t rec_size[SLOT_COUNT] = {
     SR_OBJECT_KINDS(SR_X_SIZE)
 #undef SR_X_SIZE
     [SLOT_ORIGIN] = SR_ORIGIN_SIZE, [SLOT_CHECKER] = SR_CHECKER_SIZE,
+    [SLOT_MESHDATA] = 4, /* (its size is checked on its own: count 0) */
 };
 static const uint16_t rec_max[SLOT_COUNT] = {
 #define SR_X_MAX(NAME, tag, size, max) [tag] = max,
@@ -38,7 +39,7 @@ static const uint16_t rec_max[SLOT_COUNT] = {
 #define SR_X_MAX(NAME, name, plural, tag, size, max, ...) [tag] = max,
     SR_OBJECT_KINDS(SR_X_MAX)
 #undef SR_X_MAX
-    [SLOT_ORIGIN] = 1, [SLOT_CHECKER] = SR_MAX_MATERIALS,
+    [SLOT_ORIGIN] = 1, [SLOT_CHECKER] = SR_MAX_MATERIALS, [SLOT_MESHDATA] = 0,
 };
 
 /* SR_SCENE_ARENA_MAX is summed in uint32_t term by term because size_t is
@@ -94,7 +95,8 @@ static int is_unit(const sr_vec3_t *u)
 
 typedef struct {
     uint32_t off[SLOT_COUNT];   /* body offset of each slot's section, 0 when absent */
-    uint16_t count[SLOT_COUNT];
+    uint16_t count[SLOT_COUNT]; /* (MESHDATA: 1 when present) */
+    uint32_t meshdata_len;      /* MESHDATA's body size */
 } sections_t;
 
 static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
@@ -105,6 +107,7 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         s->off[i] = 0;
         s->count[i] = 0;
     }
+    s->meshdata_len = 0;
     while (off < len) {
         uint8_t tag;
         uint16_t count;
@@ -120,6 +123,7 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         }
         slot = tag == SR_TAG_ORIGIN ? (uint32_t)SLOT_ORIGIN
                : tag == SR_TAG_CHECKER ? (uint32_t)SLOT_CHECKER
+               : tag == SR_TAG_MESHDATA ? (uint32_t)SLOT_MESHDATA
                : tag < SR_TAG_COUNT ? tag : (uint32_t)SLOT_COUNT;
         if (slot >= (uint32_t)SLOT_COUNT || rec_size[slot] == 0) {
             if (!(tag & SR_BLOB_TAG_OPTIONAL)) {
@@ -135,7 +139,8 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         if (s->off[slot] != 0) {
             return SR_EBLOB_DUPLICATE;
         }
-        if (size != (uint32_t)count * rec_size[slot]) {
+        if (slot == (uint32_t)SLOT_MESHDATA ? count != 0 || (size & 3u) != 0
+                                            : size != (uint32_t)count * rec_size[slot]) {
             return SR_EBLOB_SIZE;
         }
         if (size > len - off - 8u) {
@@ -145,7 +150,10 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
             return SR_EBLOB_COUNT;
         }
         s->off[slot] = off + 8u;
-        s->count[slot] = count;
+        s->count[slot] = slot == (uint32_t)SLOT_MESHDATA ? 1u : count; /* (present) */
+        if (slot == (uint32_t)SLOT_MESHDATA) {
+            s->meshdata_len = size;
+        }
         off += 8u + size;
     }
     if (s->off[SR_TAG_RENDER] == 0 || s->off[SR_TAG_CAMERA] == 0) {
@@ -179,7 +187,7 @@ static int check_header(const uint8_t *blob, uint32_t len)
     if (blob[0] != 'S' || blob[1] != 'R' || blob[2] != 'A' || blob[3] != 'Y') {
         return SR_EBLOB_MAGIC;
     }
-    if (rd16(blob + 4) != SR_BLOB_VERSION) {
+    if (rd16(blob + 4) != SR_BLOB_VERSION && rd16(blob + 4) != 2u) {
         return SR_EBLOB_VERSION;
     }
     /* blob + 6: the minor version. Any minor of this major loads: later
@@ -531,6 +539,148 @@ static int load_cylinder(sr_cylinder_t *o, const uint8_t *p, const sr_scene_t *s
     return 0;
 }
 
+/* ---- meshes ------------------------------------------------------------ */
+
+/* Whether count records of size bytes at byte offset off fit MESHDATA's
+ * len bytes (off a multiple of 4). count < 2^24 and size <= 16, so the
+ * product fits 32 bits; off is compared first, so nothing wraps. */
+static int mesh_array_fits(uint32_t off, uint32_t count, uint32_t size, uint32_t len)
+{
+    return (off & 3u) == 0 && off <= len && count * size <= len - off;
+}
+
+/* Walk mesh m's tree once, as the renderer's walk would, with a stack of
+ * SR_MESH_STACK entries: the nodes must come in index order 0..n_nodes-1
+ * (a preorder layout, so each is visited exactly once and the walk ends:
+ * no cycle, no shared child, no deep-but-small trick), leaves must cover
+ * the faces in order, axes be 0..2 and reserved bits 0. Every face's
+ * vertex indices are checked against the vertex count too. */
+static int check_mesh_tree(const sr_mesh_t *m, uint32_t n_verts)
+{
+    uint32_t stack[SR_MESH_STACK];
+    uint32_t node = 0, next = 0, face = 0, i;
+    int sp = 0;
+    for (;;) {
+        const uint8_t *q = m->nodes + 16u * node;
+        uint32_t w = rd32(q + 12), idx = w & 0xFFFFFFu, count = (w >> 24) & 15u;
+        if (node != next || (w >> 28) > 2u) {
+            return SR_EBLOB_MESH;
+        }
+        next++;
+        if (count == 0) {
+            /* the second child comes after the first's subtree */
+            if (idx <= node + 1u || idx >= m->n_nodes || node + 1u >= m->n_nodes ||
+                sp == SR_MESH_STACK) {
+                return SR_EBLOB_MESH;
+            }
+            stack[sp++] = idx;
+            node++;
+            continue;
+        }
+        if (idx != face || count > m->n_faces - face) {
+            return SR_EBLOB_MESH;
+        }
+        face += count;
+        if (sp == 0) {
+            break;
+        }
+        node = stack[--sp];
+    }
+    if (next != m->n_nodes || face != m->n_faces) {
+        return SR_EBLOB_MESH;
+    }
+    for (i = 0; i < 3u * m->n_faces; i++) {
+        if (rd16(m->faces + 2u * i) >= n_verts) {
+            return SR_EBLOB_MESH;
+        }
+    }
+    return 0;
+}
+
+/* A mesh's bounding ball from its root box: the centre on the raw grid
+ * (Q16.16), the radius half the box's diagonal, rounded up, plus a step. */
+static void mesh_bound(sr_mesh_t *m)
+{
+    const uint8_t *q = m->nodes;
+    const int32_t b[3] = {m->base.x, m->base.y, m->base.z};
+    int32_t c[3];
+    uint64_t d2 = 0;
+    uint32_t r;
+    int k;
+    for (k = 0; k < 3; k++) {
+        int64_t lo = (int64_t)b[k] + ((int64_t)rd16(q + 2 * k) << m->shift);
+        int64_t hi = (int64_t)b[k] + ((int64_t)rd16(q + 6 + 2 * k) << m->shift);
+        int64_t h = (hi - lo + 1) / 2 + 1; /* |half side|, up; lo > hi only if hand-made */
+        h = h < 0 ? -h : h;
+        c[k] = (int32_t)((lo + hi) / 2);
+        d2 += (uint64_t)(h * h); /* h < 2^23: d2 < 2^48 */
+    }
+    r = sr_sqrt_u64(d2) + 2u;
+    m->bound_center.x = c[0];
+    m->bound_center.y = c[1];
+    m->bound_center.z = c[2];
+    m->bound_radius = (sr_fx_t)r;
+}
+
+static int load_mesh(sr_mesh_t *o, const uint8_t *p, const sr_scene_t *sc)
+{
+    uint32_t flags = rd16(p + 14), n_verts = rd32(p + 20), len = sc->meshdata_len;
+    uint32_t off_v = rd32(p + 32), off_f = rd32(p + 36), off_n = rd32(p + 40), off_t = rd32(p + 44);
+    const uint8_t *data = sc->meshdata;
+    int k;
+    rdvec(&o->base, p);
+    o->material = rd16(p + 12);
+    o->shift = p[16];
+    o->n_faces = rd32(p + 24);
+    o->n_nodes = rd32(p + 28);
+    if ((flags & ~6u) != 0 || p[17] != 0 || p[18] != 0 || p[19] != 0) {
+        return SR_EBLOB_RESERVED; /* (bit 0, a csg operand, is never set for a mesh) */
+    }
+    o->flags = (uint8_t)(((flags & 2u) ? SR_MESH_DOUBLE_SIDED : 0u) | ((flags & 4u) ? SR_MESH_SMOOTH : 0u));
+    if (o->material >= sc->n_materials) {
+        return SR_EBLOB_INDEX;
+    }
+    /* the grid: base within +-64, its far corner base + 65535 << shift
+     * within 256 (so every box corner is below 2^24 raw); each vertex is
+     * checked to be within +-64 below */
+    if (o->shift > 15u || !vec_in(&o->base, -FX_MAX(SR_COORD_MAX), FX_MAX(SR_COORD_MAX))) {
+        return SR_EBLOB_RANGE;
+    }
+    for (k = 0; k < 3; k++) {
+        int32_t b = k == 0 ? o->base.x : k == 1 ? o->base.y : o->base.z;
+        if ((int64_t)b + ((int64_t)65535 << o->shift) > (int64_t)FX_MAX(256)) {
+            return SR_EBLOB_RANGE;
+        }
+    }
+    if (data == NULL || !in_range((int32_t)(n_verts > 65535u ? 0 : n_verts), 3, 65535) ||
+        o->n_faces < 1u || o->n_faces > 0xFFFFFFu || o->n_nodes < 1u || o->n_nodes > 0xFFFFFFu) {
+        return data == NULL ? SR_EBLOB_MISSING : SR_EBLOB_RANGE;
+    }
+    if (!mesh_array_fits(off_v, n_verts, 6u, len) || !mesh_array_fits(off_f, o->n_faces, 6u, len) ||
+        !mesh_array_fits(off_t, o->n_nodes, 16u, len) ||
+        ((flags & 4u) ? !mesh_array_fits(off_n, n_verts, 6u, len) : off_n != 0u)) {
+        return SR_EBLOB_MESH;
+    }
+    {
+        uint32_t i;
+        for (i = 0; i < 3u * n_verts; i++) {
+            int32_t b = i % 3u == 0 ? o->base.x : i % 3u == 1 ? o->base.y : o->base.z;
+            if (b + (int32_t)((uint32_t)rd16(data + off_v + 2u * i) << o->shift) > FX_MAX(SR_COORD_MAX)) {
+                return SR_EBLOB_RANGE;
+            }
+        }
+    }
+    o->verts = data + off_v;
+    o->faces = data + off_f;
+    o->normals = (flags & 4u) ? data + off_n : NULL;
+    o->nodes = data + off_t;
+    if (check_mesh_tree(o, n_verts)) {
+        return SR_EBLOB_MESH;
+    }
+    mesh_bound(o);
+    return 0;
+}
+
 /* Object kind of a section tag, or SR_KIND_NONE. */
 static uint8_t kind_of_tag(uint8_t tag)
 {
@@ -804,6 +954,8 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
         return SR_EBLOB_COUNT; /* one phase per material */
     }
 
+    sc.meshdata = s.off[SLOT_MESHDATA] ? blob + s.off[SLOT_MESHDATA] : NULL;
+    sc.meshdata_len = s.meshdata_len;
     sc.lights = lights; /* the triangles' light sides read them */
     /* Object kinds, in table order: each array follows the last in the
      * arena (every struct holds int32 fields, so 4-byte alignment carries
@@ -887,7 +1039,7 @@ const char *sr_scene_strerror(int err)
     case SR_EBLOB_NULL: return "NULL argument";
     case SR_EBLOB_SHORT: return "blob shorter than its header";
     case SR_EBLOB_MAGIC: return "not a scene blob (bad magic)";
-    case SR_EBLOB_VERSION: return "blob version not supported (this firmware reads version 2)";
+    case SR_EBLOB_VERSION: return "blob version not supported (this firmware reads versions 2 and 3)";
     case SR_EBLOB_FLAGS: return "reserved header flags set";
     case SR_EBLOB_LENGTH: return "length in header does not match the data";
     case SR_EBLOB_CRC: return "CRC-32 mismatch (corrupted blob)";
@@ -904,6 +1056,7 @@ const char *sr_scene_strerror(int err)
     case SR_EBLOB_NORMAL: return "normal or up vector not unit length";
     case SR_EBLOB_CAMERA: return "camera at its target or up parallel to the view";
     case SR_EBLOB_CSG: return "csg tree not well formed";
+    case SR_EBLOB_MESH: return "mesh arrays or tree not well formed";
     default: return "unknown error";
     }
 }

@@ -4,7 +4,9 @@
  * All geometry is in scene space (SCENE_BLOB.md): Q16.16, |coordinate| <=
  * SR_COORD_MAX, unit vectors Q2.30. Colours are decoded (linear) Q16.16.
  * The loader fills an sr_scene_t whose object arrays live in a caller's
- * arena; nothing is allocated and the blob is not referenced afterwards.
+ * arena; nothing is allocated. The blob is referenced afterwards only by
+ * meshes, whose arrays are read in place (a blob with a mesh must stay
+ * where it is while its scene is drawn).
  */
 #ifndef SR_SCENE_H
 #define SR_SCENE_H
@@ -14,12 +16,15 @@
 #include "sr_fx.h"
 #include "sr_kinds.h"
 
-#define SR_BLOB_VERSION 2u      /* the major version this loader reads */
+#define SR_BLOB_VERSION 3u      /* the major version this loader reads (and 2) */
 #define SR_BLOB_TAG_OPTIONAL 0x80u /* a tag with this bit may be skipped */
 /* The optional sections of version 2.1 (SCENE_BLOB.md): where the compiler
  * moved the scene from, and each material's checker phase. */
 #define SR_TAG_ORIGIN 0x80u
 #define SR_TAG_CHECKER 0x81u
+/* MESHDATA (version 3): the arrays MESH records point into; count 0, any
+ * body size that is a multiple of 4 (SCENE_BLOB.md). */
+#define SR_TAG_MESHDATA 13u
 #define SR_ORIGIN_SIZE 24u
 #define SR_CHECKER_SIZE 6u
 #define SR_BLOB_HEADER_SIZE 16u
@@ -45,7 +50,8 @@ enum sr_blob_error {
     SR_EBLOB_INDEX = -17,      /* material index out of range */
     SR_EBLOB_NORMAL = -18,     /* a unit vector that is not unit length */
     SR_EBLOB_CAMERA = -19,     /* camera at its target or up parallel to view */
-    SR_EBLOB_CSG = -20         /* a csg tree that is not well formed */
+    SR_EBLOB_CSG = -20,        /* a csg tree that is not well formed */
+    SR_EBLOB_MESH = -21        /* a mesh's arrays or tree not well formed */
 };
 
 /* The camera: the pose as the user gave it (position, look_at, up), and
@@ -200,6 +206,27 @@ typedef struct {
     sr_fx_t bound_radius;    /* Q16.16; 0: unbounded (a half-space in a union) */
 } sr_csg_t;
 
+/* A mesh ([[mesh]]): faces of three vertices each and their bounding-
+ * volume tree, read in place from the blob's MESHDATA (little-endian, any
+ * alignment; the blob must outlive the scene). A vertex is base + (q <<
+ * shift) for its three u16 grid values q, within +-64 (the loader checks
+ * the grid's far corner). Node layout: SCENE_BLOB.md, "MESH". */
+#define SR_MESH_DOUBLE_SIDED 0x10u /* (the blob's flag bit 1) */
+#define SR_MESH_SMOOTH 0x20u       /* (bit 2): shade with the vertex normals */
+typedef struct {
+    const uint8_t *verts;    /* n_verts x 3 u16 */
+    const uint8_t *faces;    /* n_faces x 3 u16 vertex indices, in leaf order */
+    const uint8_t *normals;  /* n_verts x 3 i16 Q1.15 (smooth), else NULL */
+    const uint8_t *nodes;    /* n_nodes x 16 bytes, node 0 the root */
+    sr_vec3_t base;          /* Q16.16 */
+    sr_vec3_t bound_center;  /* Q16.16: a ball around the root box */
+    sr_fx_t bound_radius;
+    uint32_t n_faces, n_nodes;
+    uint16_t material;
+    uint8_t flags;           /* SR_OBJ_* (never an operand), SR_MESH_* */
+    uint8_t shift;           /* 0..15 */
+} sr_mesh_t;
+
 #define SR_SCENE_SHADOWS 0x01u
 #define SR_SCENE_DITHER  0x02u /* ordered dither of RGB565 output */
 #define SR_SCENE_GLASS   0x80u /* loader: some material has kt > 0 */
@@ -225,6 +252,8 @@ typedef struct {
     uint16_t n_##plural, n_##plural##_drawn;
     SR_OBJECT_KINDS(SR_X_FIELDS)
 #undef SR_X_FIELDS
+    const uint8_t *meshdata;      /* the blob's MESHDATA body (NULL without) */
+    uint32_t meshdata_len;
     const sr_cluster_t *clusters; /* n_clusters runs covering the drawn */
     uint16_t n_clusters;          /* triangles in order (0 without any) */
     /* the ORIGIN section: the translation the compiler took off every

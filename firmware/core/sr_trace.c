@@ -26,10 +26,18 @@ static const uint8_t kind_solid[SR_KIND_END] = {
 #undef SR_X_SOLID
 };
 
-/* Geometric normal and material of hit h at p. */
+/* Geometric normal and material of hit h at p; for a smooth mesh also
+ * the shading normal in *sn, and *smooth = 1 (else *sn is not written). */
 static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const sr_vec3_t *p,
-                                    sr_vec3_t *gn)
+                                    sr_vec3_t *gn, sr_vec3_t *sn, int *smooth)
 {
+    *smooth = 0;
+    if (h->kind == SR_KIND_MESH) {
+        const sr_mesh_t *o = &s->meshes[h->index];
+        sr_mesh_normals(o, (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16), p, gn, sn);
+        *smooth = o->normals != NULL;
+        return &s->materials[o->material];
+    }
     switch (h->kind) {
 #define SR_X_SURF(NAME, name, plural, ...)                                             \
     case SR_KIND_##NAME:                                                               \
@@ -121,9 +129,12 @@ static inline sr_unit_t ndl_of(const sr_halves_t *a, const sr_vec3_t *n, const s
     return sr_dot_unit(n, l);
 }
 
-/* Local shading L at p with facing normal n, base colour c, mirror m. */
+/* Local shading L at p with facing geometric normal gn (the shadow rays'
+ * offset), facing shading normal n (n.l and the light's cut-off; gn but
+ * for a smooth mesh), base colour c, mirror m. */
 static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
-                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
+                  const sr_vec3_t *p, const sr_vec3_t *gn, const sr_vec3_t *n, const sr_vec3_t *m,
+                  int far, sr_vec3_t *L)
 {
     const sr_scene_t *s = rc->scene;
     ray_t sh;
@@ -135,9 +146,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     L->y = sr_mul_frac(s->ambient, c->y);
     L->z = sr_mul_frac(s->ambient, c->z);
     if (shadows) {
-        sh.o.x = p->x + sr_mul_small(s->bias, n->x);
-        sh.o.y = p->y + sr_mul_small(s->bias, n->y);
-        sh.o.z = p->z + sr_mul_small(s->bias, n->z);
+        sh.o.x = p->x + sr_mul_small(s->bias, gn->x);
+        sh.o.y = p->y + sr_mul_small(s->bias, gn->y);
+        sh.o.z = p->z + sr_mul_small(s->bias, gn->z);
     }
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
@@ -282,11 +293,12 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
     for (;;) {
         const ray_t *ray = &cur->ray;
         hit_t h;
-        sr_vec3_t p, gn, n, m, L;
+        sr_vec3_t p, gn, n, sn, m, L;
+        const sr_vec3_t *ns = &n; /* the facing shading normal */
         const sr_material_t *mat;
-        sr_unit_t dn;
+        sr_unit_t dn, dns;
         sr_fx_t kr, kt, wl;
-        int far;
+        int far, smooth;
         h.t = SR_T_INF;
         h.kind = SR_KIND_NONE;
         h.sf.part = 0;
@@ -305,7 +317,7 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
         SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
-        mat = surface(s, &h, &p, &gn);
+        mat = surface(s, &h, &p, &gn, &sn, &smooth);
         n = gn;
         dn = sr_dot_unit(&n, &ray->d);
         if (dn > 0) {
@@ -313,6 +325,20 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             n.y = -n.y;
             n.z = -n.z;
             dn = -dn;
+            smooth = -smooth; /* (flip the shading normal too, below) */
+        }
+        dns = dn;
+        if (smooth) {
+            /* it flips with the geometric normal and is used as it is,
+             * also where it faces away from the ray (the spec's reading
+             * R28, docs/render-spec.md) */
+            if (smooth < 0) {
+                sn.x = -sn.x;
+                sn.y = -sn.y;
+                sn.z = -sn.z;
+            }
+            ns = &sn;
+            dns = sr_dot_unit(&sn, &ray->d);
         }
         kr = 0;
         kt = 0;
@@ -322,9 +348,9 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         }
         /* m (for highlights and the reflected ray) only when used */
         if (mat->ks != 0 || kr > 0 || kt > 0) {
-            mirror(&m, &ray->d, &n, dn);
+            mirror(&m, &ray->d, ns, dns);
         }
-        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
+        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, ns, &m, far, &L);
         wl = sr_mul_frac(cur->w, SR_FX_ONE - kr - kt);
         colour->x += sr_mul_frac(L.x, wl);
         colour->y += sr_mul_frac(L.y, wl);

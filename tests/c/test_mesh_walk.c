@@ -1,6 +1,7 @@
 /*
- * test_mesh_walk.c - sr_mesh_nearest() walks a mesh's tree to the same face
- * the spec's rule finds in double over every face: a random soup of faces
+ * test_mesh_walk.c - sr_mesh_walk() walks a mesh's tree to the same face
+ * the spec's rule finds in double over every face (and, asked for any face
+ * or for the count of faces crossed, agrees with that too): a random soup of faces
  * (sizes 2^-4 to 2, a box of a few units anywhere in the range), quantised
  * and laid out as the blob holds a mesh (docs/mesh-design.md), its tree
  * built here by median splits in the same node format. Rays from near and
@@ -116,7 +117,7 @@ int main(void)
 {
     static v3 cen[NF];
     sr_mesh_t m;
-    int round, n, checked = 0, skipped = 0;
+    int round, n, checked = 0, skipped = 0, two_sided = 0, counted = 0;
     for (round = 0; round < 6; round++) {
         double spread = pow(2.0, range(-2, 3));
         v3 c = {range(-40, 40), range(-40, 40), range(-40, 40)};
@@ -162,9 +163,9 @@ int main(void)
         m.verts = verts;
         m.faces = faces;
         m.nodes = nodes;
-        m.n_verts = NF * 3;
         m.n_faces = NF;
-        m.two_sided = (uint8_t)(round % 2);
+        m.flags = round % 2 ? SR_MESH_DOUBLE_SIDED : 0;
+        two_sided = round % 2;
         n_nodes = 0;
         (void)build(&m, 0, NF, cen);
         m.n_nodes = (uint32_t)n_nodes;
@@ -176,7 +177,8 @@ int main(void)
         for (n = 0; n < 4000; n++) {
             sr_ray_t r;
             v3 o, d, target = vadd(c, vmul(rand_dir(), spread * range(0, 1.2)));
-            double best = -1, second = -1, edge_best = 0;
+            double best = -1, second = -1, edge_best = 0, worst_edge = 1e30;
+            int crossed = 0;
             uint32_t face = 0;
             sr_vec3_t nf;
             sr_fx_t t;
@@ -189,12 +191,18 @@ int main(void)
             for (i = 0; i < NF; i++) {
                 double edge = 0, te, pt;
                 v3 nn = cross(vsub(dv[3 * i + 1], dv[3 * i]), vsub(dv[3 * i + 2], dv[3 * i]));
-                if (!m.two_sided && dot(nn, d) >= 0) {
+                if (!two_sided && dot(nn, d) >= 0) {
                     continue;
                 }
                 te = exact_face(o, d, &dv[3 * i], &pt, &edge);
                 if (te < 0 && pt > 0 && edge > -2e-3 * (1 + pt) && (near_miss < 0 || pt < near_miss)) {
                     near_miss = pt;
+                }
+                if (te > 0) {
+                    crossed++;
+                    worst_edge = fmin(worst_edge, edge / (1 + te));
+                } else if (pt > 0 && edge > -2e-3 * (1 + pt)) {
+                    worst_edge = -1; /* a face missed by a hair: count unsure */
                 }
                 if (te > 0 && (best < 0 || te < best)) {
                     second = best;
@@ -211,7 +219,16 @@ int main(void)
                 skipped++;
                 continue;
             }
-            t = sr_mesh_nearest(&m, &r, SR_T_INF, &face, &nf);
+            (void)nf;
+            t = sr_mesh_walk(&m, &r, SR_T_INF, SR_MESH_NEAREST, &face);
+            CHECK((sr_mesh_walk(&m, &r, SR_T_INF, SR_MESH_ANY, NULL) >= 0) == (t >= 0),
+                  "round %d ray %d: any-hit walk disagrees with the nearest", round, n);
+            if (worst_edge > 2e-3) {
+                sr_fx_t kc = sr_mesh_walk(&m, &r, SR_T_INF, SR_MESH_COUNT, NULL);
+                CHECK(kc == crossed, "round %d ray %d: %d faces crossed, exact %d", round, n, kc,
+                      crossed);
+                counted++;
+            }
             CHECK((t >= 0) == (best > 0), "round %d ray %d: walk %d, exact %g", round, n, t, best);
             if (t >= 0 && best > 0) {
                 CHECK(order[face] == bestf, "round %d ray %d: face %d, exact %d", round, n,
@@ -222,7 +239,8 @@ int main(void)
             checked++;
         }
     }
-    printf("mesh walk: %d rays agree with every-face double, %d near an edge or a tie skipped\n",
-           checked, skipped);
+    printf("mesh walk: %d rays agree with every-face double, %d near an edge or a tie skipped;"
+           " %d crossing counts agree\n", checked, skipped, counted);
+    CHECK(counted > checked / 4, "too few crossing counts checked (%d)", counted);
     return sr_test_done("test_mesh_walk");
 }

@@ -12,6 +12,7 @@
 #include <string.h>
 #include "sr_scene.h"
 #include "sr_render.h"
+#include "sr_geom.h"
 #include "sr_test.h"
 #include "sr_crc.h"
 
@@ -227,8 +228,11 @@ static void test_header(void)
     w.b[4] = 1;
     CHECK(load(&w) == SR_EBLOB_VERSION, "version 1 (older)");
     build(&w);
-    w.b[4] = 3;
-    CHECK(load(&w) == SR_EBLOB_VERSION, "version 3 (newer)");
+    w.b[4] = 4;
+    CHECK(load(&w) == SR_EBLOB_VERSION, "version 4 (newer)");
+    build(&w);
+    w.b[4] = 2;
+    CHECK(load(&w) == 0, "version 2 (older, no meshes) loads");
     build(&w);
     w.b[4] = 0;
     CHECK(load(&w) == SR_EBLOB_VERSION, "version 0");
@@ -305,6 +309,11 @@ static void test_bitflips(void)
         build(&w);
         w.b[bit / 8] ^= (uint8_t)(1u << (bit % 8));
         err = load(&w);
+        if (bit == 4 * 8) {
+            /* major 3 to 2: this loader reads both */
+            CHECK(err == 0, "version 3 flipped to 2: %d", err);
+            continue;
+        }
         if (bit >= 6 * 8 && bit < 8 * 8) {
             /* the minor version: any value loads (later minors only add
              * optional sections) */
@@ -384,7 +393,7 @@ static void test_counts(void)
     CHECK(load(&w) == SR_EBLOB_DUPLICATE, "duplicate plane section");
     build(&w);
     w.n = off_tri + 108;
-    section(&w, SR_TAG_COUNT, 0);
+    section(&w, SR_TAG_MESHDATA + 1, 0);
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_TAG, "unknown tag");
     build(&w);
@@ -679,7 +688,7 @@ static void test_optional_tags(void)
     expect_spec(&sp, 0, "optional tag 0xFF skipped");
     sp.optional_tag = 0x7F;
     expect_spec(&sp, SR_EBLOB_TAG, "unknown tag 0x7F");
-    sp.optional_tag = (uint8_t)SR_TAG_COUNT;
+    sp.optional_tag = (uint8_t)(SR_TAG_MESHDATA + 1);
     expect_spec(&sp, SR_EBLOB_TAG, "unknown tag one past the last");
     /* the optional section's size is walked, not its count */
     build(&w);
@@ -764,6 +773,224 @@ static void test_origin_and_checker(void)
     }
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_DUPLICATE, "two ORIGIN sections: %d", load(&w));
+}
+
+/* ------------------------------------------------------------ version 3 */
+
+/* A mesh appended to the reference blob: a quad of two faces in z = 0
+ * (grid base (-1, -1, 0), shift 6: 1000 grid steps = 0.977), a root
+ * and two leaves; with smooth, every vertex normal +z. Offsets in
+ * MESHDATA: vertices 0, faces 24, normals 36, nodes 60 (108 bytes). The
+ * MESH record starts at mesh_rec, MESHDATA's body at mesh_data. */
+static uint32_t mesh_rec, mesh_data;
+static void mesh_blob(blob_t *w, int smooth)
+{
+    static const uint16_t q[4][3] = {{0, 0, 0}, {1000, 0, 0}, {1000, 1000, 0}, {0, 1000, 0}};
+    static const uint16_t f[2][3] = {{0, 1, 2}, {0, 2, 3}};
+    uint32_t i, k;
+    build(w);
+    put8(w, SR_TAG_MESH); put8(w, 0); put16(w, 1); put32(w, 48);
+    mesh_rec = w->n;
+    putv(w, -ONE, -ONE, 0);
+    put16(w, 0); put16(w, smooth ? 4u : 2u); /* material 0; double-sided or smooth */
+    put8(w, 6); put8(w, 0); put8(w, 0); put8(w, 0);
+    put32(w, 4); put32(w, 2); put32(w, 3);
+    put32(w, 0); put32(w, 24); put32(w, smooth ? 36u : 0u); put32(w, 60);
+    put8(w, SR_TAG_MESHDATA); put8(w, 0); put16(w, 0); put32(w, 108);
+    mesh_data = w->n;
+    for (i = 0; i < 4; i++) {
+        for (k = 0; k < 3; k++) {
+            put16(w, q[i][k]);
+        }
+    }
+    for (i = 0; i < 2; i++) {
+        for (k = 0; k < 3; k++) {
+            put16(w, f[i][k]);
+        }
+    }
+    for (i = 0; i < 4; i++) {
+        put16(w, 0); put16(w, 0); put16(w, 32767);
+    }
+    /* root: both leaves' box, second child node 2, split on x */
+    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1000); put16(w, 1000); put16(w, 0); put32(w, 2u);
+    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1000); put16(w, 1000); put16(w, 0);
+    put32(w, 0u | (1u << 24));
+    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1000); put16(w, 1000); put16(w, 0);
+    put32(w, 1u | (1u << 24));
+    finish(w);
+}
+
+/* Mutate mesh field at off (a byte offset from the blob's start) to the
+ * 32-bit value v (or 16-bit with bytes 2), fix the CRC, expect err. */
+static void expect_mesh(int smooth, uint32_t off, uint32_t v, int bytes, int err, const char *what)
+{
+    static blob_t w;
+    int got;
+    mesh_blob(&w, smooth);
+    if (bytes == 4) {
+        set32(w.b + off, v);
+    } else if (bytes == 2) {
+        w.b[off] = (uint8_t)v;
+        w.b[off + 1] = (uint8_t)(v >> 8);
+    } else {
+        w.b[off] = (uint8_t)v;
+    }
+    finish(&w);
+    got = load(&w);
+    CHECK(got == err, "%s: %d, want %d", what, got, err);
+}
+
+/* A tree of `inner` inner nodes in a chain (each one's first child the
+ * next), their second children leaves: inner + 1 leaves of one face each,
+ * all the same triangle. */
+static void chain_blob(blob_t *w, uint32_t inner)
+{
+    uint32_t nodes = 2u * inner + 1u, faces = inner + 1u, i, data;
+    build(w);
+    put8(w, SR_TAG_MESH); put8(w, 0); put16(w, 1); put32(w, 48);
+    putv(w, 0, 0, 0);
+    put16(w, 0); put16(w, 2u);
+    put8(w, 0); put8(w, 0); put8(w, 0); put8(w, 0);
+    put32(w, 3); put32(w, faces); put32(w, nodes);
+    /* vertices 0 (18 bytes, to 20), faces 20, nodes after them */
+    data = 20u + ((6u * faces + 3u) & ~3u);
+    put32(w, 0); put32(w, 20); put32(w, 0); put32(w, data);
+    put8(w, SR_TAG_MESHDATA); put8(w, 0); put16(w, 0); put32(w, data + 16u * nodes);
+    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0);
+    put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0); /* + 2 bytes of padding */
+    for (i = 0; i < faces; i++) {
+        put16(w, 0); put16(w, 1); put16(w, 2);
+    }
+    for (i = 20u + 6u * faces; i < data; i++) {
+        put8(w, 0);
+    }
+    /* preorder: inner 0..inner-1, the deepest leaf, then the second
+     * children from the deepest inner node up: node inner + 1 + j is the
+     * second child of inner node inner - 1 - j */
+    for (i = 0; i < nodes; i++) {
+        uint32_t word;
+        if (i < inner) {
+            word = 2u * inner - i;
+        } else {
+            word = (i - inner) | (1u << 24);
+        }
+        put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 1); put16(w, 0);
+        put32(w, word);
+    }
+    finish(w);
+}
+
+static void test_meshes(void)
+{
+    static blob_t w;
+    sr_scene_t s;
+    int err;
+    sr_ray_t r;
+    sr_fx_t t;
+    sr_surf_t sf;
+    sr_vec3_t p, gn, sn;
+    mesh_blob(&w, 0);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0, "a mesh loads: %d", err);
+    CHECK(s.n_meshes == 1 && s.n_meshes_drawn == 1 && s.meshes[0].n_faces == 2 &&
+          s.meshes[0].n_nodes == 3 && s.meshes[0].shift == 6 &&
+          s.meshes[0].flags == SR_MESH_DOUBLE_SIDED && s.meshes[0].normals == NULL,
+          "its record read");
+    CHECK(s.meshes[0].verts == w.b + mesh_data && s.meshes[0].nodes == w.b + mesh_data + 60,
+          "its arrays are read in place");
+    /* the ball holds the quad's corners (-1, -1) .. (-0.0234, -0.0234) */
+    {
+        const sr_mesh_t *o = &s.meshes[0];
+        double cx = o->bound_center.x / 65536.0, cy = o->bound_center.y / 65536.0;
+        double rr = o->bound_radius / 65536.0, c[2] = {-1.0, -1.0 + 64000 / 65536.0};
+        int i, j;
+        for (i = 0; i < 2; i++) {
+            for (j = 0; j < 2; j++) {
+                double dx = c[i] - cx, dy = c[j] - cy;
+                CHECK(dx * dx + dy * dy <= rr * rr, "ball holds corner %d %d", i, j);
+            }
+        }
+        CHECK(rr < 0.75, "ball not much larger than the quad: %g", rr);
+    }
+    /* a ray down -z through (-0.5, -0.5) meets face 0 or 1 at t = 5 */
+    r.o.x = -ONE / 2; r.o.y = -ONE / 4; r.o.z = 5 * ONE;
+    r.d.x = 0; r.d.y = 0; r.d.z = -U1;
+    sf.part = 0;
+    t = sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf);
+    CHECK(t >= 5 * ONE - 2 && t <= 5 * ONE + 2, "the quad is hit at t = 5: %d", t);
+    CHECK(sf.index == 1 && sf.part == 0, "face 1 (above the diagonal x = y): %u", sf.index);
+    CHECK(sr_geom_occludes_mesh(&s, &s.meshes[0], &r, 6 * ONE) &&
+          !sr_geom_occludes_mesh(&s, &s.meshes[0], &r, 4 * ONE), "the quad occludes before t 6");
+    sr_geom_at(&p, &r, t);
+    sr_mesh_normals(&s.meshes[0], 1, &p, &gn, &sn);
+    CHECK(gn.x == 0 && gn.y == 0 && gn.z == U1 && sn.z == U1, "flat: the face's +z normal");
+    r.o.x = ONE / 8; /* beyond x = -0.0234 */
+    CHECK(sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf) < 0, "a ray past the quad misses");
+
+    mesh_blob(&w, 1);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0 && s.meshes[0].flags == SR_MESH_SMOOTH &&
+          s.meshes[0].normals == w.b + mesh_data + 36, "a smooth one-sided mesh loads: %d", err);
+    r.o.x = -ONE / 2;
+    CHECK(sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf) >= 0, "hit from the front (+z)");
+    sr_mesh_normals(&s.meshes[0], 1, &p, &gn, &sn);
+    CHECK(sn.z > U1 - 64 && sn.x == 0 && sn.y == 0, "smooth: the vertices' +z: %d", sn.z);
+    r.o.z = -5 * ONE;
+    r.d.z = U1;
+    CHECK(sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf) < 0, "one-sided: not from behind");
+
+    /* every malformed form */
+    expect_mesh(0, mesh_rec + 12, 1, 2, SR_EBLOB_INDEX, "material 1 of 1");
+    expect_mesh(0, mesh_rec + 14, 3, 2, SR_EBLOB_RESERVED, "the csg operand flag");
+    expect_mesh(0, mesh_rec + 14, 10, 2, SR_EBLOB_RESERVED, "flag bit 3");
+    expect_mesh(0, mesh_rec + 17, 1, 1, SR_EBLOB_RESERVED, "reserved byte 17");
+    expect_mesh(0, mesh_rec + 16, 16, 1, SR_EBLOB_RANGE, "shift 16");
+    expect_mesh(0, mesh_rec + 16, 15, 1, SR_EBLOB_RANGE, "shift 15");
+    expect_mesh(0, mesh_rec + 0, (uint32_t)(63 * ONE + ONE / 2), 4, SR_EBLOB_RANGE, "base 63.5: a vertex past 64");
+    expect_mesh(0, mesh_rec + 16, 9, 1, SR_EBLOB_RANGE, "shift 9: the grid past 256");
+    expect_mesh(0, mesh_rec + 4, (uint32_t)(-65 * ONE), 4, SR_EBLOB_RANGE, "base -65");
+    expect_mesh(0, mesh_rec + 20, 2, 4, SR_EBLOB_RANGE, "2 vertices");
+    expect_mesh(0, mesh_rec + 20, 65536, 4, SR_EBLOB_RANGE, "65536 vertices");
+    expect_mesh(0, mesh_rec + 24, 0, 4, SR_EBLOB_RANGE, "no faces");
+    expect_mesh(0, mesh_rec + 28, 0, 4, SR_EBLOB_RANGE, "no nodes");
+    expect_mesh(0, mesh_rec + 28, 1u << 24, 4, SR_EBLOB_RANGE, "2^24 nodes");
+    expect_mesh(0, mesh_rec + 20, 19, 4, SR_EBLOB_MESH, "19 vertices: past the end");
+    expect_mesh(0, mesh_rec + 32, 2, 4, SR_EBLOB_MESH, "vertices at an odd offset");
+    expect_mesh(0, mesh_rec + 36, 100, 4, SR_EBLOB_MESH, "faces past the end");
+    expect_mesh(0, mesh_rec + 36, 0xFFFFFFFCu, 4, SR_EBLOB_MESH, "faces at 2^32 - 4");
+    expect_mesh(0, mesh_rec + 44, 64, 4, SR_EBLOB_MESH, "nodes past the end");
+    expect_mesh(0, mesh_rec + 40, 36, 4, SR_EBLOB_MESH, "normals without smooth");
+    expect_mesh(1, mesh_rec + 40, 88, 4, SR_EBLOB_MESH, "normals past the end");
+    expect_mesh(0, mesh_rec + 24, 3, 4, SR_EBLOB_MESH, "3 faces: leaves cover 2");
+    expect_mesh(0, mesh_rec + 28, 4, 4, SR_EBLOB_MESH, "4 nodes: the walk visits 3");
+    expect_mesh(0, mesh_data + 24 + 4, 4, 2, SR_EBLOB_MESH, "a vertex index of 4 of 4");
+    expect_mesh(0, mesh_data + 60 + 12, 1u, 4, SR_EBLOB_MESH, "second child = first (shared)");
+    expect_mesh(0, mesh_data + 60 + 12, 3u, 4, SR_EBLOB_MESH, "second child past the end");
+    expect_mesh(0, mesh_data + 60 + 12, 2u | (3u << 28), 4, SR_EBLOB_MESH, "axis 3");
+    expect_mesh(0, mesh_data + 60 + 12, 2u | (1u << 30), 4, SR_EBLOB_MESH, "reserved node bit");
+    expect_mesh(0, mesh_data + 76 + 12, 1u | (1u << 24), 4, SR_EBLOB_MESH, "leaves out of order");
+    expect_mesh(0, mesh_data + 76 + 12, 0u | (2u << 24), 4, SR_EBLOB_MESH, "leaf past the faces");
+    expect_mesh(0, mesh_data + 92 + 12, 0u, 4, SR_EBLOB_MESH, "an inner node without children");
+    expect_mesh(0, mesh_data - 4, 107, 4, SR_EBLOB_SIZE, "MESHDATA of 107 bytes");
+    expect_mesh(0, mesh_data - 6, 1, 2, SR_EBLOB_SIZE, "MESHDATA count 1");
+    /* without MESHDATA */
+    mesh_blob(&w, 0);
+    w.n = mesh_data - 8;
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_MISSING, "MESH without MESHDATA: %d", load(&w));
+    /* a version-2 loader's answer is SR_EBLOB_VERSION for any version 3 blob;
+     * this one reads both */
+    mesh_blob(&w, 0);
+    w.b[4] = 2;
+    finish(&w);
+    CHECK(load(&w) == 0, "version 2 still loads (a mesh in it too: harmless)");
+    /* the traversal stack: SR_MESH_STACK inner nodes on a path load, one more does not */
+    chain_blob(&w, SR_MESH_STACK);
+    err = load(&w);
+    CHECK(err == 0, "a tree %d inner nodes deep loads: %d", SR_MESH_STACK, err);
+    chain_blob(&w, SR_MESH_STACK + 1);
+    err = load(&w);
+    CHECK(err == SR_EBLOB_MESH, "a tree %d deep is refused: %d", SR_MESH_STACK + 1, err);
 }
 
 /* A bias below SR_BIAS_MIN (a hand-made blob's) is raised to it. */
@@ -921,6 +1148,7 @@ int main(void)
     test_optional_tags();
     test_origin_and_checker();
     test_bias_floor();
+    test_meshes();
     test_clusters();
     test_spec_zero();
     return sr_test_done("test_scene_load");

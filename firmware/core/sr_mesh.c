@@ -1,0 +1,177 @@
+/*
+ * sr_mesh.c - a ray against a mesh ([[mesh]]): the walk of its tree and
+ * the normals of a face hit.
+ *
+ * One walk serves every ray (sr_mesh_walk): nearest face first with the
+ * best t pruning the rest (primary, reflected and transmitted rays), the
+ * first face at all (opaque shadow rays), or the number of faces crossed
+ * (shadow rays through a transparent mesh, which is thin: kt per face).
+ * Out of line, one copy: a mesh ray does tens of box and face tests, so a
+ * call is nothing beside them, and flash is scarce on the small boards.
+ *
+ * The tree's layout and the loader's checks on it: SCENE_BLOB.md, "MESH";
+ * the face and box tests and their ranges: sr_mesh.h.
+ */
+#include "sr_mesh.h"
+
+sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                     uint32_t *face)
+{
+    sr_mesh_ray_t mr;
+    uint32_t stack[SR_MESH_STACK], node = 0, best_face = 0;
+    int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0;
+    sr_fx_t best = tmax, found = -1, crossed = 0;
+    const int32_t dv[3] = {ray->d.x, ray->d.y, ray->d.z};
+    sr_mesh_ray_prepare(&ray->d, &mr);
+    for (;;) {
+        int32_t lo[3], hi[3];
+        sr_fx_t tin;
+        uint32_t w = sr_mesh_node(m, node, lo, hi);
+        uint32_t idx = w & 0xFFFFFFu, count = (w >> 24) & 15u;
+        if (sr_mesh_box_hit(&ray->o, &mr, lo, hi, best, &tin)) {
+            if (count == 0) {
+                /* near child first: the first lies below the second on axis */
+                uint32_t near = node + 1u, far = idx;
+                if (dv[(w >> 28) & 3u] < 0) {
+                    near = idx;
+                    far = node + 1u;
+                }
+                /* (the loader proved no path has more than SR_MESH_STACK
+                 * inner nodes, so this never drops a node) */
+                if (sp < SR_MESH_STACK) {
+                    stack[sp++] = far;
+                }
+                node = near;
+                continue;
+            } else {
+                /* the faces' ray starts at the leaf's box (sr_mesh.h) */
+                sr_ray_t r;
+                sr_fx_t te = tin > SR_MESH_LEAD ? tin - SR_MESH_LEAD : 0;
+                uint32_t f;
+                r.d = ray->d;
+                sr_geom_at(&r.o, ray, te);
+                for (f = idx; f < idx + count; f++) {
+                    sr_vec3_t v[3], nf;
+                    sr_fx_t t;
+                    sr_mesh_face(m, f, v);
+                    t = sr_mesh_hit_face(&r, &v[0], &v[1], &v[2], two_sided, best - te, &nf);
+                    if (t < 0) {
+                        continue;
+                    }
+                    t += te;
+                    if (mode == SR_MESH_ANY) {
+                        return t;
+                    }
+                    if (mode == SR_MESH_COUNT) {
+                        crossed++;
+                    } else {
+                        /* nearer than every face before (hit_face's bound);
+                         * of two at the same t the first found stays */
+                        best = t;
+                        found = t;
+                        best_face = f;
+                    }
+                }
+            }
+        }
+        if (sp == 0) {
+            break;
+        }
+        node = stack[--sp];
+    }
+    if (mode == SR_MESH_COUNT) {
+        return crossed;
+    }
+    if (face != NULL) {
+        *face = best_face;
+    }
+    return found;
+}
+
+/* (p - v0) x e and e x (p - v0)'s component k, in 64 bits: Q32.32, below
+ * 2^48 for points and edges within +-64. */
+static int64_t cross_k(const sr_vec3_t *a, const sr_vec3_t *b, int k)
+{
+    if (k == 0) {
+        return sr_mul64(a->y, b->z) - sr_mul64(a->z, b->y);
+    }
+    if (k == 1) {
+        return sr_mul64(a->z, b->x) - sr_mul64(a->x, b->z);
+    }
+    return sr_mul64(a->x, b->y) - sr_mul64(a->y, b->x);
+}
+
+void sr_mesh_normals(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, sr_vec3_t *gn,
+                     sr_vec3_t *sn)
+{
+    sr_vec3_t v[3], e1, e2, w;
+    int32_t ax, ay, az;
+    int k;
+    sr_mesh_face(m, face, v);
+    e1.x = v[1].x - v[0].x;
+    e1.y = v[1].y - v[0].y;
+    e1.z = v[1].z - v[0].z;
+    e2.x = v[2].x - v[0].x;
+    e2.y = v[2].y - v[0].y;
+    e2.z = v[2].z - v[0].z;
+    if (!sr_mesh_normal(&e1, &e2, gn)) {
+        gn->x = gn->y = 0; /* (not reached: the walk hit this face) */
+        gn->z = SR_UNIT_ONE;
+    }
+    *sn = *gn;
+    if (m->normals == NULL) {
+        return;
+    }
+    /* Barycentric weights of p from the face projected along its largest
+     * normal axis k: p - v0 = b1 e1 + b2 e2 in that plane, so b1 = ((p -
+     * v0) x e2)_k / (e1 x e2)_k and b2 = (e1 x (p - v0))_k / (e1 x e2)_k:
+     * the spec's area ratios for p on the face (p is off its plane by a
+     * few steps at most, along n, which the projection ignores). The three
+     * Q32.32 cross products are shifted together until the denominator
+     * fits 31 bits (|numerators| stay near it: p is on the face, within
+     * rounding), then divided to Q2.30. Weights are not clamped (R27). */
+    ax = gn->x < 0 ? -gn->x : gn->x;
+    ay = gn->y < 0 ? -gn->y : gn->y;
+    az = gn->z < 0 ? -gn->z : gn->z;
+    k = ax >= ay && ax >= az ? 0 : ay >= az ? 1 : 2;
+    w.x = p->x - v[0].x;
+    w.y = p->y - v[0].y;
+    w.z = p->z - v[0].z;
+    {
+        int64_t den = cross_k(&e1, &e2, k), n1 = cross_k(&w, &e2, k), n2 = cross_k(&e1, &w, k);
+        int64_t mix[3] = {0, 0, 0};
+        int32_t b[3];
+        sr_vec3_t s;
+        int i;
+        while (den >= ((int64_t)1 << 30) || den <= -((int64_t)1 << 30) ||
+               n1 >= ((int64_t)1 << 30) || n1 <= -((int64_t)1 << 30) ||
+               n2 >= ((int64_t)1 << 30) || n2 <= -((int64_t)1 << 30)) {
+            den >>= 1;
+            n1 >>= 1;
+            n2 >>= 1;
+        }
+        if (den == 0) {
+            return;
+        }
+        /* |b| < 2: a weight beyond that is a point far off the face */
+        b[1] = sr_div_q((int32_t)n1, (int32_t)den, 30);
+        b[2] = sr_div_q((int32_t)n2, (int32_t)den, 30);
+        b[0] = (int32_t)((int64_t)SR_UNIT_ONE - b[1] - b[2]);
+        for (i = 0; i < 3; i++) {
+            const uint8_t *q = m->normals + 6u * sr_mesh_u16(m->faces + 6u * face + 2u * (uint32_t)i);
+            int32_t nx = (int16_t)sr_mesh_u16(q), ny = (int16_t)sr_mesh_u16(q + 2);
+            int32_t nz = (int16_t)sr_mesh_u16(q + 4);
+            mix[0] += (int64_t)b[i] * nx; /* Q2.30 x Q1.15: below 2^47 */
+            mix[1] += (int64_t)b[i] * ny;
+            mix[2] += (int64_t)b[i] * nz;
+        }
+        /* Q17.45 to 2^-28 units (a direction: sr_unit_dir normalises it):
+         * |mix| <= sum |b_i| < 4 for unit normals, below 2^30 */
+        s.x = (int32_t)(mix[0] >> 17);
+        s.y = (int32_t)(mix[1] >> 17);
+        s.z = (int32_t)(mix[2] >> 17);
+        if (!sr_unit_dir(sn, &s)) {
+            *sn = *gn; /* a mix of zero length (R27) */
+        }
+    }
+}
