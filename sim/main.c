@@ -23,7 +23,7 @@
 #include "serve.h"
 #include "sr_link.h"
 
-#define SIM_MAX_BLOB (1024u * 1024u)
+#define SIM_MAX_BLOB (64u * 1024u * 1024u) /* a mesh of a million faces is about 20 MiB */
 /* The release (the host tool's and the firmware's are the same). */
 #define SIM_VERSION "0.1.0"
 
@@ -130,7 +130,7 @@ static uint8_t *read_file(const char *path, uint32_t *len)
 }
 
 /* Load a blob file (or the built-in scene when demo != 0) into *scene,
- * with its arrays in the static arena. Prints the reason and returns -1 on
+ * with its arrays in the static arena and its meshes in the blob's buffer. Prints the reason and returns -1 on
  * failure. */
 static int load_scene(sr_scene_t *scene, const char *path, int demo)
 {
@@ -150,12 +150,14 @@ static int load_scene(sr_scene_t *scene, const char *path, int demo)
         return -1;
     }
     err = sr_scene_load(scene, blob, len, arena, sizeof arena);
-    free(blob);
     if (err) {
+        free(blob);
         fprintf(stderr, "scanray-sim: %s: not a valid scene blob: %s (error %d)\n", path,
                 sr_scene_strerror(err), err);
         return -1;
     }
+    /* (not freed: a mesh's arrays are read in place from it while the
+     * scene is drawn, which lasts until the program ends) */
     return 0;
 }
 

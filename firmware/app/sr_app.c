@@ -15,9 +15,10 @@
  * COMMIT repeated after it succeeded matches the running scene's length
  * and CRC and is answered OK again.
  *
- * Atomic upload: chunks fill `staging`; COMMIT checks the whole-blob CRC
- * the host announced, then sr_scene_load()s the staged blob into the arena
- * that is not in use. Only when that returns 0 does `scene` (a copy of the
+ * Atomic upload: chunks fill the blob buffer the running scene does not
+ * use (staging[!active]: a mesh is drawn from its blob in place); COMMIT
+ * checks the whole-blob CRC the host announced, then sr_scene_load()s the
+ * staged blob into the arena that is not in use. Only when that returns 0 does `scene` (a copy of the
  * new sr_scene_t) and `active` change, so a failed, corrupted or
  * interrupted upload leaves the old scene rendering.
  *
@@ -294,7 +295,7 @@ static void do_upload_chunk(sr_app_t *app, const sr_link_packet_t *req)
                       "chunk ends at %u, past the announced %u bytes", off + n, app->up_total);
         return;
     }
-    memcpy(app->staging + off, req->payload + 4, (size_t)n);
+    memcpy(app->staging[app->active ^ 1u] + off, req->payload + 4, (size_t)n);
     if (off + n > app->up_received) {
         app->up_received = off + n;
     }
@@ -309,6 +310,7 @@ static void do_upload_commit(sr_app_t *app, const sr_link_packet_t *req)
     int32_t need;
     int err;
     sr_scene_t fresh;
+    const uint8_t *blob;
 
     if (req->len != 8u) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0, "UPLOAD_COMMIT needs 8 bytes");
@@ -334,17 +336,18 @@ static void do_upload_commit(sr_app_t *app, const sr_link_packet_t *req)
         return;
     }
     app->up_open = 0;
-    if (sr_crc32(0u, app->staging, total) != crc) {
+    blob = app->staging[app->active ^ 1u];
+    if (sr_crc32(0u, blob, total) != crc) {
         send_error(app, req->seq, SR_LINK_ERR_UPLOAD_CRC, 0, "uploaded bytes fail their CRC");
         return;
     }
-    need = sr_scene_arena_need(app->staging, total);
+    need = sr_scene_arena_need(blob, total);
     if (need == SR_EBLOB_COUNT) {
         /* say which section and what this board takes: "10 lights; this
          * board takes 8" */
         uint8_t tag;
         uint16_t n, max;
-        if (sr_scene_over_limit(app->staging, total, &tag, &n, &max)) {
+        if (sr_scene_over_limit(blob, total, &tag, &n, &max)) {
             char text[64];
             const char *name = sr_scene_section_name(tag);
             const char *tail = "; this board takes %u";
@@ -372,7 +375,7 @@ static void do_upload_commit(sr_app_t *app, const sr_link_packet_t *req)
                       (uint32_t)need, SR_APP_ARENA_SIZE);
         return;
     }
-    err = sr_scene_load(&fresh, app->staging, total, app->arena[app->active ^ 1u].bytes,
+    err = sr_scene_load(&fresh, blob, total, app->arena[app->active ^ 1u].bytes,
                         SR_APP_ARENA_SIZE);
     if (err) {
         send_error(app, req->seq, SR_LINK_ERR_SCENE, (int16_t)err, sr_scene_strerror(err));

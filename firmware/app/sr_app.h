@@ -21,14 +21,20 @@
 /* ---- knobs (override with -D or through SR_CONFIG) ---- */
 
 /* Largest scene blob an upload may carry, in bytes (the "scene capacity"
- * HELLO reports). */
+ * HELLO reports). The app holds two blobs of this size: meshes are read in
+ * place from the running scene's blob, so an upload goes to the other. */
 #ifndef SR_APP_SCENE_CAPACITY
 #define SR_APP_SCENE_CAPACITY 16384
 #endif
 /* Bytes of each of the two scene arenas. The in-memory records are at most
- * 6/5 of the blob's (spheres: 24 bytes for 20), hence the default. */
+ * 6/5 of the blob's (spheres: 24 bytes for 20), hence the default, which
+ * never exceeds what the object limits can use (a mesh's arrays stay in
+ * its blob: it costs the arena only its bookkeeping). */
 #ifndef SR_APP_ARENA_SIZE
-#define SR_APP_ARENA_SIZE (SR_APP_SCENE_CAPACITY + SR_APP_SCENE_CAPACITY / 4 + 64)
+#define SR_APP_ARENA_SIZE                                                                  \
+    (SR_APP_SCENE_CAPACITY + SR_APP_SCENE_CAPACITY / 4 + 64 < SR_SCENE_ARENA_MAX             \
+         ? SR_APP_SCENE_CAPACITY + SR_APP_SCENE_CAPACITY / 4 + 64                            \
+         : SR_SCENE_ARENA_MAX)
 #endif
 /* Widest line the app renders (the two line buffers hold this many pixels). */
 #ifndef SR_APP_MAX_WIDTH
@@ -135,8 +141,9 @@ typedef struct {
     uint8_t look_at_known;         /* 0 until a CAMERA gave look_at */
     union { uint32_t align; uint8_t bytes[SR_APP_ARENA_SIZE]; } arena[2];
 
-    /* Upload in progress. */
-    uint8_t staging[SR_APP_SCENE_CAPACITY];
+    /* The blobs: staging[active] is the running scene's (unless it is the
+     * boot scene, in flash), an upload fills staging[!active]. */
+    uint8_t staging[2][SR_APP_SCENE_CAPACITY];
     uint32_t up_total, up_crc, up_received;
     uint8_t up_open;
 
