@@ -18,5 +18,8 @@
 #define SR_MAX_CSG_NODES 256
 #define SR_MAX_CSG_LEAVES 16
 #define SR_MAX_MESHES 64
+/* the virtual board's (scanray-sim --serve) scene capacity: a PC holds
+ * the two blob buffers of a large mesh easily */
+#define SR_APP_SCENE_CAPACITY (4ul * 1024ul * 1024ul)
 
 #endif

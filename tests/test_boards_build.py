@@ -6,8 +6,9 @@
   report their GPIO API and a clear error for a missing chip, a label no
   chip has, and (on a machine without GPIO chips) the default chip;
 - stm32f411-blackpill links and fits the STM32F411CE (512 KiB flash,
-  128 KiB RAM) with a 16 KiB scene capacity; mps2-an385 links; lm3s6965evb
-  fits its 256 KiB / 64 KiB with an 8 KiB scene capacity;
+  128 KiB RAM) with a 32 KiB scene capacity, rp2040-pico its 256 KiB of
+  RAM with 80 KiB; mps2-an385 links (256 KiB); lm3s6965evb fits its
+  256 KiB / 64 KiB with an 8 KiB scene capacity;
 - no firmware image links a soft-float helper (no float in firmware/), and
   each vector table points at RAM for the stack and at Thumb code for reset.
 """
@@ -154,10 +155,10 @@ def _symbols(elf: Path) -> dict[str, int]:
 
 
 @pytest.mark.parametrize("board, flash, ram, capacity", [
-    ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024), 16384),
-    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 16384),
+    ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024), 32768),
+    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 262144),
     ("lm3s6965evb", (0x00000000, 256 * 1024), (0x20000000, 64 * 1024), 8192),
-    ("rp2040-pico", (0x10000000, 2 * 1024 * 1024), (0x20000000, 256 * 1024), 16384),
+    ("rp2040-pico", (0x10000000, 2 * 1024 * 1024), (0x20000000, 256 * 1024), 81920),
 ])
 def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
                                          ram: tuple[int, int], capacity: int,
@@ -186,8 +187,10 @@ def test_bare_metal_image_links_and_fits(board: str, flash: tuple[int, int],
     info = dump.read_bytes()
     magic, arena, staging, _gram = struct.unpack("<4I", info[:16])
     assert magic == 0x53524946
-    assert staging == capacity, f"{board}: scene capacity {staging}, want {capacity}"
-    assert arena >= 2 * staging
+    # two blob buffers (meshes are drawn from the running scene's blob) and
+    # two arenas, each able to hold any scene's records
+    assert staging == 2 * capacity, f"{board}: blob buffers {staging}, want 2 x {capacity}"
+    assert arena >= 2 * min(capacity + capacity // 4, 23000)
 
 
 def test_stm32_spi_hz_option_reaches_the_image(tmp_path: Path) -> None:

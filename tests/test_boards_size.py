@@ -1,6 +1,6 @@
 """`make size` reports what the images hold: its flash figure is the ELF's
 boot block + .text + .ARM.exidx + .data, its chip figures are the linker
-script's, the scene memory is the 16 KiB capacity's, and
+script's, the scene memory is each board's SCENE_CAPACITY's, and
 the worst-case stack from the call graph fits the reserved stack and is at
 least the deepest single frame."""
 from __future__ import annotations
@@ -54,8 +54,9 @@ def test_size_report_matches_the_elf(report: str, board: str) -> None:
     mem = (BUILD / "fw" / board / "firmware.map").read_text()
     m = re.search(r"^FLASH\s+0x[0-9a-f]+\s+0x([0-9a-f]+)", mem, re.M)
     assert m and float(chip_flash) == int(m.group(1), 16) / 1024
-    assert flash <= 48 * 1024
-    assert f"scenes up to {8 if board == 'lm3s6965evb' else 16} KiB" in block
+    assert flash <= 64 * 1024
+    cap = {'lm3s6965evb': 8, 'stm32f411-blackpill': 32, 'rp2040-pico': 80, 'mps2-an385': 256}
+    assert f"scenes up to {cap[board]} KiB" in block
     stack = int(re.search(r"worst-case stack\s+(\d+) B", block).group(1))
     reserved = int(re.search(r"reserved (\d+) B", block).group(1))
     assert reserved == sec[".stack"] and stack <= reserved

@@ -112,7 +112,7 @@ def test_info(device: SimDevice) -> None:
     assert lines["board"] == "sim"
     assert lines["protocol"] == "1"
     assert lines["panel"].startswith("240 x 240")
-    assert lines["scene capacity"] == "16384 bytes"
+    assert lines["scene capacity"] == "4194304 bytes"  # sim/sim_config.h
     assert "capture" in lines["features"] and "rle" in lines["features"]
 
 

@@ -160,8 +160,8 @@ def test_upload_rules_and_atomic_commit(dev: SimDevice) -> None:
     assert err(raw.call(T.UPLOAD_CHUNK, 21, struct.pack("<I", 0) + new[:10]))[0] == Code.NO_UPLOAD
     assert err(raw.call(T.UPLOAD_COMMIT, 22, head))[0] == Code.NO_UPLOAD
     # too big for the capacity
-    code, _, text = err(raw.call(T.UPLOAD_BEGIN, 23, struct.pack("<II", 1 << 20, 0)))
-    assert code == Code.TOO_BIG and "16384" in text and str(1 << 20) in text
+    code, _, text = err(raw.call(T.UPLOAD_BEGIN, 23, struct.pack("<II", 1 << 23, 0)))
+    assert code == Code.TOO_BIG and "4194304" in text and str(1 << 23) in text
     # out of order, past the end, incomplete
     assert raw.call(T.UPLOAD_BEGIN, 24, head).type == T.UPLOAD_BEGIN | T.RESPONSE
     assert err(raw.call(T.UPLOAD_CHUNK, 25, struct.pack("<I", 100) + new[100:150]))[0] \

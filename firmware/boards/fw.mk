@@ -28,7 +28,7 @@ include firmware/core/module.mk firmware/app/module.mk firmware/drivers/module.m
 OUT := $(BUILD)/fw/$(FW_BOARD)
 # Every option any board takes; a board lists its own, NAME=default, in
 # FW_OPTIONS (image.mk).
-FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE
+FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE SCENE_CAPACITY
 FW_GIVEN := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter command line environment%,$(origin $(v))),$(v)))
 -include $(OUT)/options.mk
 FW_SAVED := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter file,$(origin $(v))),$(v)))
@@ -82,7 +82,7 @@ $(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 # command, not per pixel, the link codec once per byte on a serial line
 # (thousands of cycles a byte at 921600 baud), and the virtual panel's
 # decoder (mps2-an385's emulated LCD, a test device) once per byte sent to
-# it: they are built -Os, which keeps every image within the 48 KiB flash
+# it: they are built -Os, which keeps every image within the 64 KiB flash
 # target (on mps2-an385 about 3.4 KB less than -O2) without slowing a
 # frame's rendering.
 FW_COLD := firmware/core/sr_scene.c firmware/core/sr_cluster.c firmware/core/sr_crc.c \

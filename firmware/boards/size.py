@@ -3,8 +3,8 @@
 
 Flash = boot block + .text + .ARM.exidx + .data (initial values); the chip's
 flash and RAM come from the board's linker script (the map file). Static RAM = .data +
-.bss; the scene memory inside it (the app's two scene arenas and its upload
-staging buffer) is read from the image's .sr_info facts, and "RAM beyond the
+.bss; the scene memory inside it (the app's two scene arenas and its two
+blob buffers) is read from the image's .sr_info facts, and "RAM beyond the
 scenes" is static RAM - scene memory + the reserved stack (which must hold
 the worst case). The virtual panel's
 GRAM (.vpanel, mps2-an385 only) stands for the LCD's own memory and is shown
@@ -31,7 +31,10 @@ import tempfile
 from pathlib import Path
 
 EXTERN_FRAME = 64
-FLASH_TARGET = 48 * 1024
+#: 64 KiB: the smallest chip of a supported board has 256 KiB of flash; the
+#: target keeps the renderer small enough for a 64 KiB part (it was 48 KiB
+#: until meshes added about 5.7 KiB: their walk, loader checks and normals)
+FLASH_TARGET = 64 * 1024
 RAM_TARGET = 8 * 1024
 ROOTS = ("Reset_Handler",)
 ISRS = ("fault_handler", "systick_handler")
@@ -174,11 +177,11 @@ def report(build: Path, board: str, verbose: bool) -> bool:
     ok = flash <= FLASH_TARGET and beyond <= RAM_TARGET and flash <= chip_flash and \
         ram_total <= chip_ram and stack <= s.get(".stack", 0)
     print(f"{board}:")
-    print(f"  flash            {flash:7d} B  {kib(flash):>10}   (target <= 48 KiB; chip "
+    print(f"  flash            {flash:7d} B  {kib(flash):>10}   (target <= 64 KiB; chip "
           f"{kib(chip_flash)})")
     print(f"  static RAM       {static:7d} B  {kib(static):>10}   (.data + .bss)")
-    print(f"    scene memory   {scenes:7d} B  {kib(scenes):>10}   (2 arenas {arena} B + upload "
-          f"staging {staging} B: scenes up to {staging // 1024} KiB)")
+    print(f"    scene memory   {scenes:7d} B  {kib(scenes):>10}   (2 arenas {arena} B + 2 blob "
+          f"buffers {staging} B: scenes up to {staging // 2 // 1024} KiB)")
     print(f"  worst-case stack {stack:7d} B  {kib(stack):>10}   (reserved {s.get('.stack', 0)} B)")
     print(f"  RAM beyond scenes{beyond:7d} B  {kib(beyond):>10}   (static - scenes + reserved "
           f"stack; target <= 8 KiB)")

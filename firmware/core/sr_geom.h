@@ -671,51 +671,22 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
 void sr_mesh_normals(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, sr_vec3_t *gn,
                      sr_vec3_t *sn);
 
-static inline sr_fx_t sr_geom_hit_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
-                                       const sr_ray_t *ray, sr_fx_t tmax, sr_surf_t *sf)
-{
-    uint32_t f;
-    sr_fx_t t;
-    (void)sc;
-    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, tmax)) {
-        return -1;
-    }
-    t = sr_mesh_walk(o, ray, tmax, SR_MESH_NEAREST, &f);
-    if (t >= 0 && sf != NULL) {
-        sf->index = (uint16_t)f;
-        sf->part = (uint8_t)(f >> 16);
-    }
-    return t;
-}
-
-static inline int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
-                                        const sr_ray_t *ray, sr_fx_t dist)
-{
-    (void)sc;
-    return !sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist) &&
-           sr_mesh_walk(o, ray, dist, SR_MESH_ANY, NULL) >= 0;
-}
+/* The kind's functions, out of line in sr_mesh.c: one call per mesh per
+ * ray is nothing beside its walk, and each ray loop would otherwise carry
+ * a copy. */
+sr_fx_t sr_geom_hit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                         sr_fx_t tmax, sr_surf_t *sf);
+int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                          sr_fx_t dist);
+/* A thin surface: kt for each face crossed. */
+sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                              sr_fx_t dist);
 
 static inline int sr_geom_bound_mesh(const sr_mesh_t *o, sr_vec3_t *c, sr_fx_t *r)
 {
     *c = o->bound_center;
     *r = o->bound_radius;
     return 1;
-}
-
-/* A thin surface: kt for each face crossed. */
-static inline sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
-                                            const sr_ray_t *ray, sr_fx_t dist)
-{
-    sr_fx_t vis = SR_FX_ONE, kt = sc->materials[o->material].kt, k;
-    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist)) {
-        return SR_FX_ONE;
-    }
-    k = sr_mesh_walk(o, ray, dist, SR_MESH_COUNT, NULL);
-    while (k-- > 0 && vis != 0) {
-        vis = sr_mul_frac(vis, kt);
-    }
-    return vis;
 }
 
 /* The geometric normal at p (and, with sn, the shading one) and the

@@ -3,9 +3,12 @@
 # CPU=cortex-m0 builds the same firmware for ARMv6-M (no long multiply, no
 # divide, no CLZ); QEMU's Cortex-M3 runs it, so STATS then counts the
 # instructions a Cortex-M0 would execute (make bench-boards compares them).
-FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 CPU=cortex-m3
+# SCENE_CAPACITY: the largest scene blob an upload may carry, in bytes (the
+# app holds two, and two arenas); QEMU gives the board 4 MiB of RAM.
+FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 CPU=cortex-m3 SCENE_CAPACITY=262144
 FW_FAMILY   := cortex-m
 FW_CPU       = $(CPU)
 FW_SRC      := firmware/boards/mps2-an385/board.c firmware/boards/cortex-m/semihost.c
-FW_DEFS      = -DSR_BOARD_PANEL='"$(PANEL)"' -DSR_BOARD_ROTATION=$(ROTATION)
+FW_DEFS      = -DSR_BOARD_PANEL='"$(PANEL)"' -DSR_BOARD_ROTATION=$(ROTATION) \
+               -DSR_APP_SCENE_CAPACITY=$(SCENE_CAPACITY)
 FW_LDSCRIPT := firmware/boards/mps2-an385/mps2.ld

@@ -5,7 +5,11 @@
 # the emulator, which has no core 1).
 # Options (NAME=default) that stick from one build to the next (fw.mk); an
 # empty PANEL or ROTATION follows the pack. The PIN_* overrides do not stick.
-FW_OPTIONS  := PACK=lcd-1in3 PANEL= ROTATION= LINK_BAUD=115200 CORES=1 CORE1_INLINE=0
+# SCENE_CAPACITY: the largest scene blob an upload may carry, in bytes; the
+# app holds two blobs and two arenas of up to 23 KiB, which with 80 KiB
+# use about 210 KiB of its 256 KiB of striped SRAM.
+FW_OPTIONS  := PACK=lcd-1in3 PANEL= ROTATION= LINK_BAUD=115200 CORES=1 CORE1_INLINE=0 \
+               SCENE_CAPACITY=81920
 RP_PACK  := $(or $(PACK),lcd-1in3)
 ifeq ($(RP_PACK),display-pack)
 # Pimoroni Pico Display Pack (ST7789, 240x135 landscape), SPI0
@@ -29,13 +33,14 @@ PIN_BL   ?= $(word 6,$(RP_PINS))
 LINK_BAUD ?= 115200
 FW_FAMILY   := cortex-m
 FW_CPU      := cortex-m0plus
-# -Os: Thumb-1 code of the renderer at -O2 takes the image past the 48 KiB
-# flash target (49 KiB), and all code runs through the 16 KiB XIP cache.
+# -Os: Thumb-1 code of the renderer at -O2 is larger by a few KiB, and all
+# code runs through the 16 KiB XIP cache.
 FW_OPT      := -Os
 FW_SRC      := firmware/boards/rp2040-pico/board.c firmware/boards/rp2040-pico/boot2.c
 FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),$(RP_PANEL))"' \
                -DSR_BOARD_ROTATION=$(or $(ROTATION),$(RP_ROTATION)) \
                -DSR_BOARD_BAUD=$(or $(LINK_BAUD),115200)u \
+               -DSR_APP_SCENE_CAPACITY=$(SCENE_CAPACITY) \
                -DSR_PIN_SCK=$(PIN_SCK) -DSR_PIN_MOSI=$(PIN_MOSI) -DSR_PIN_CS=$(PIN_CS) \
                -DSR_PIN_DC=$(PIN_DC) -DSR_PIN_RST=$(PIN_RST) -DSR_PIN_BL=$(PIN_BL) \
                -DSR_BOARD_CORES=$(or $(CORES),1) -DSR_BOARD_CORE1_INLINE=$(or $(CORE1_INLINE),0)
