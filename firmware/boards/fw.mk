@@ -28,11 +28,12 @@ include firmware/core/module.mk firmware/app/module.mk firmware/drivers/module.m
 OUT := $(BUILD)/fw/$(FW_BOARD)
 # Every option any board takes; a board lists its own, NAME=default, in
 # FW_OPTIONS (image.mk).
-FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE SCENE_CAPACITY
+FW_ALL_OPTIONS := PANEL ROTATION LINK_BAUD SPI_HZ CPU PACK CORES CORE1_INLINE SCENE_CAPACITY SCENE
 FW_GIVEN := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter command line environment%,$(origin $(v))),$(v)))
 -include $(OUT)/options.mk
 FW_SAVED := $(foreach v,$(FW_ALL_OPTIONS),$(if $(filter file,$(origin $(v))),$(v)))
 include firmware/boards/$(FW_BOARD)/image.mk
+FW_OPTIONS += SCENE=
 ifeq ($(wildcard firmware/boards/$(FW_FAMILY)/family.mk),)
 $(error $(FW_BOARD): image.mk's FW_FAMILY=$(FW_FAMILY) is not a folder of firmware/boards with a family.mk)
 endif
@@ -54,7 +55,14 @@ FW_KEPT := $(strip $(foreach o,$(FW_OPTIONS),$(if $(filter $(call fw_opt_name,$(
 ifneq ($(FW_KEPT),)
 $(info $(FW_BOARD): $(FW_KEPT) as last built (remembered in $(OUT)/options.mk; give $(call fw_opt_name,$(firstword $(FW_KEPT)))=... to change it))
 endif
-SRC := $(CORE_SRC) $(APP_SRC) $(DRIVERS_SRC) $(FAMILY_SRC.$(FW_FAMILY)) $(FW_SRC)
+# SCENE=my.toml (every board): that scene, compiled by the host tool, is
+# the boot scene instead of the built-in one, linked into flash and read in
+# place (a mesh larger than RAM runs from there). Remembered like the
+# other options; SCENE= goes back to the built-in scene.
+VENV ?= .venv
+FW_BOOT_C := $(if $(SCENE),$(OUT)/boot_scene.c,firmware/app/sr_demo_blob.c)
+SRC := $(CORE_SRC) $(filter-out firmware/app/sr_demo_blob.c,$(APP_SRC)) $(FW_BOOT_C) \
+       $(DRIVERS_SRC) $(FAMILY_SRC.$(FW_FAMILY)) $(FW_SRC)
 OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(SRC))
 # Every firmware source obeys the project's warning set with -Werror; no
 # float anywhere (the family's ABI flags say how).
@@ -70,12 +78,12 @@ all: $(OUT)/firmware.elf
 # the options they came from are remembered for the next build.
 FW_RECORD := $(foreach v,$(FW_OPTION_NAMES),$(v) ?= $($(v))\n)
 # (echo drops the quotes, so compare without them)
-FW_DEFS_NOW := $(strip $(subst ",,$(subst ',,$(CFLAGS))))
+FW_DEFS_NOW := $(strip $(subst ",,$(subst ',,$(CFLAGS) SCENE=$(SCENE))))
 FW_DEFS_WAS := $(strip $(file <$(OUT)/defs.txt))
 FW_DEFS_CHANGED := $(subst $(FW_DEFS_NOW),,$(FW_DEFS_WAS))$(subst $(FW_DEFS_WAS),,$(FW_DEFS_NOW))$(if $(wildcard $(OUT)/options.mk),,1)
 $(OUT)/defs.txt: $(if $(FW_DEFS_CHANGED),FORCE)
 	@mkdir -p $(dir $@)
-	@echo '$(CFLAGS)' > $@
+	@echo '$(CFLAGS) SCENE=$(SCENE)' > $@
 	@printf '$(FW_RECORD)' | sed 's/^ //' > $(OUT)/options.mk
 
 # The loader (and the CRC) and the command loop run once per upload or
@@ -93,6 +101,15 @@ $(patsubst %.c,$(OUT)/obj/%.o,$(FW_COLD)): FW_FILE_OPT := -Os
 $(OUT)/obj/%.o: %.c $(OUT)/defs.txt
 	@mkdir -p $(dir $@)
 	$(FW_CC) $(CFLAGS) $(FW_FILE_OPT) -MMD -MP -c $< -o $@
+
+# The boot scene is compiled at every build (a scene's model files are not
+# known to make) and the C file replaced only when its bytes change.
+$(OUT)/boot_scene.c: FORCE
+	@mkdir -p $(dir $@)
+	@test -x $(VENV)/bin/scanray || { echo "$(FW_BOARD): SCENE=$(SCENE) needs the host tool: make venv" >&2; exit 1; }
+	@$(VENV)/bin/scanray compile $(SCENE) --c-array sr_demo_blob -o $@.new
+	@if cmp -s $@.new $@; then rm $@.new; else mv $@.new $@; fi
+	@echo "$(FW_BOARD): boot scene $(SCENE), in flash"
 
 $(OUT)/firmware.elf: $(OBJ) $(FW_LDSCRIPT) $(FAMILY_LDDEPS.$(FW_FAMILY))
 	$(FW_CC) $(LDFLAGS) -T$(FW_LDSCRIPT) -Wl,-Map=$(OUT)/firmware.map -o $@ $(OBJ)
