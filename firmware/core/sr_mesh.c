@@ -14,21 +14,80 @@
  */
 #include "sr_mesh.h"
 
+/* A walk's constants for one axis of the fast box test (no axis parallel):
+ * the byte offsets in a node of the grid values the ray meets first (near)
+ * and last (far) along the axis, the constants c that make a corner less
+ * the origin (q << shift) + c, and inv. */
+typedef struct {
+    uint8_t on, of;
+    int32_t cn, cf, inv;
+} axis_t;
+
+/* The slab end of grid value at node byte p along axis a: its t in units of
+ * 2^SR_MESH_T_SHIFT raw (sr_mesh.h, sr_mesh_ray_t). */
+#define END_T(p, a, c, sh) \
+    ((int32_t)(sr_mul64((int32_t)(sr_mesh_u16(p) << (sh)) + (c), (a)->inv) >> 32))
+
 sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
                      uint32_t *face)
 {
     sr_mesh_ray_t mr;
+    axis_t ax[3];
     uint32_t stack[SR_MESH_STACK], node = 0, best_face = 0;
-    int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0;
+    int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0, k, slow = 0;
     sr_fx_t best = tmax, found = -1, crossed = 0;
     const int32_t dv[3] = {ray->d.x, ray->d.y, ray->d.z};
+    const int32_t ov[3] = {ray->o.x, ray->o.y, ray->o.z};
+    const int32_t bv[3] = {m->base.x, m->base.y, m->base.z};
+    const unsigned shift = m->shift;
+    /* a box corner less the origin is (q << shift) + c: c = base - o -+
+     * the pad (|base - o| < 2^22 + 2^29, q << shift < 2^24: within 2^30) */
+    int32_t clo[3], chi[3];
     sr_mesh_ray_prepare(&ray->d, &mr);
+    for (k = 0; k < 3; k++) {
+        int up = dv[k] >= 0;
+        clo[k] = bv[k] - ov[k] - SR_MESH_BOX_PAD;
+        chi[k] = bv[k] - ov[k] + SR_MESH_BOX_PAD;
+        ax[k].on = (uint8_t)(up ? 2 * k : 6 + 2 * k);
+        ax[k].of = (uint8_t)(up ? 6 + 2 * k : 2 * k);
+        ax[k].cn = up ? clo[k] : chi[k];
+        ax[k].cf = up ? chi[k] : clo[k];
+        ax[k].inv = mr.inv[k];
+        slow |= mr.flat[k];
+    }
     for (;;) {
-        int32_t lo[3], hi[3];
+        const uint8_t *q = m->nodes + 16u * node;
         sr_fx_t tin;
-        uint32_t w = sr_mesh_node(m, node, lo, hi);
+        uint32_t w = sr_mesh_u16(q + 12) | (sr_mesh_u16(q + 14) << 16);
         uint32_t idx = w & 0xFFFFFFu, count = (w >> 24) & 15u;
-        if (sr_mesh_box_hit(&ray->o, &mr, lo, hi, best, &tin)) {
+        int hit;
+        if (!slow) {
+            /* the slab test of sr_mesh_slab with the ends in ray order:
+             * entry and exit of each axis without a compare */
+            int32_t a0 = END_T(q + ax[0].on, &ax[0], ax[0].cn, shift);
+            int32_t b0 = END_T(q + ax[0].of, &ax[0], ax[0].cf, shift);
+            int32_t a1 = END_T(q + ax[1].on, &ax[1], ax[1].cn, shift);
+            int32_t b1 = END_T(q + ax[1].of, &ax[1], ax[1].cf, shift);
+            int32_t a2 = END_T(q + ax[2].on, &ax[2], ax[2].cn, shift);
+            int32_t b2 = END_T(q + ax[2].of, &ax[2], ax[2].cf, shift);
+            int32_t t0 = a0 > a1 ? a0 : a1, t1 = b0 < b1 ? b0 : b1, lim = best >> SR_MESH_T_SHIFT;
+            t0 = t0 > a2 ? t0 : a2;
+            t1 = t1 < b2 ? t1 : b2;
+            /* widened as sr_mesh_slab does (|t| < 2^28) */
+            t0 = t0 - ((t0 < 0 ? -t0 : t0) >> 12) - 2;
+            t1 = t1 + ((t1 < 0 ? -t1 : t1) >> 12) + 2;
+            t0 = t0 > 0 ? t0 : 0;
+            hit = t0 <= lim && (t1 > lim || t0 <= t1);
+            tin = t0 << SR_MESH_T_SHIFT;
+        } else {
+            int32_t dlo[3], dhi[3];
+            for (k = 0; k < 3; k++) {
+                dlo[k] = (int32_t)(sr_mesh_u16(q + 2 * k) << shift) + clo[k];
+                dhi[k] = (int32_t)(sr_mesh_u16(q + 6 + 2 * k) << shift) + chi[k];
+            }
+            hit = sr_mesh_slab(&mr, dlo, dhi, best, &tin);
+        }
+        if (hit) {
             if (count == 0) {
                 /* near child first: the first lies below the second on axis */
                 uint32_t near = node + 1u, far = idx;

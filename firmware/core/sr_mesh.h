@@ -33,6 +33,7 @@
 #define SR_MESH_H
 
 #include <stdint.h>
+#include <string.h>
 #include "sr_fx.h"
 #include "sr_geom.h"
 
@@ -86,6 +87,7 @@ static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
     sr_vec3_t e1, e2, t, p, r;
     int64_t det, u, v;
     sr_unit_t dn;
+    int neg;
     e1.x = v1->x - v0->x;
     e1.y = v1->y - v0->y;
     e1.z = v1->z - v0->z;
@@ -101,14 +103,18 @@ static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
     t.y = ray->o.y - v0->y;
     t.z = ray->o.z - v0->z;
     u = sr_mesh_dot64(&t, &p);
-    sr_mesh_cross_de(&ray->d, &e1, &r);
-    v = -sr_mesh_dot64(&t, &r);
-    if (det < 0) {
+    neg = det < 0;
+    if (neg) {
         det = -det;
         u = -u;
-        v = -v;
     }
-    if (u < 0 || v < 0 || u > det - v) {
+    if (u < 0 || u > det) {
+        return -1; /* before R: most faces a ray meets in a leaf miss here */
+    }
+    sr_mesh_cross_de(&ray->d, &e1, &r);
+    v = sr_mesh_dot64(&t, &r);
+    v = neg ? v : -v;
+    if (v < 0 || u > det - v) {
         return -1;
     }
     if (!sr_mesh_normal(&e1, &e2, n)) {
@@ -123,10 +129,15 @@ static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
 
 /* ---- node boxes ------------------------------------------------------- */
 
-/* A ray's reciprocal direction for the box tests: inv_i = 2^46 / d_i raw
- * (1/d_i in Q16.16), saturated to +-INT32_MAX where |d_i| < 2^-15 (such
- * an axis is tested as parallel: the origin must be within the slab,
- * widened by the most the ray moves along that axis before tmax). */
+/* A ray's constants for the box tests. The slab ends' t are computed in
+ * units of 2^SR_MESH_T_SHIFT raw steps (1/256 scene units) as the high word
+ * of (x - o_i) inv_i, inv_i = 2^(62 - 8) / d_i raw = 2^24 / d_i, so that
+ * everything after the two multiplies of an axis is 32-bit. An axis with
+ * |d_i| < 2^-6 is tested as parallel instead (the origin must be within the
+ * slab widened by the most the ray moves along it before tmax), so
+ * |inv_i| <= 2^30 and, with |x - o_i| < 2^30 raw, every product is below
+ * 2^60 and every t below 2^28 units. */
+#define SR_MESH_T_SHIFT 8
 typedef struct {
     int32_t inv[3];
     int32_t ad[3];   /* |d_i|, Q2.30 */
@@ -140,67 +151,96 @@ static inline void sr_mesh_ray_prepare(const sr_vec3_t *d, sr_mesh_ray_t *mr)
     for (i = 0; i < 3; i++) {
         int32_t a = dv[i] < 0 ? -dv[i] : dv[i];
         mr->ad[i] = a;
-        mr->flat[i] = (uint8_t)(a < ((int32_t)1 << 15));
-        mr->inv[i] = mr->flat[i] ? 0 : sr_div_q(1, dv[i], 46);
+        mr->flat[i] = (uint8_t)(a < ((int32_t)1 << 24));
+        mr->inv[i] = mr->flat[i] ? 0 : sr_div_q(1, dv[i], 62 - SR_MESH_T_SHIFT);
     }
 }
 
-/* Raw steps every box is widened by, and the relative widening of its t
- * interval (2^-12: sr_div_q's 1 LSB + 2^-29 error on inv, 2^-15 at most
- * relative for |d_i| >= 2^-15, with room), so the test never misses a box
- * the exact ray meets (tests/c/test_mesh_face.c checks it). */
+/* Raw steps every box is widened by; the t interval is widened by 2^-12
+ * of |t| and 2 units (the high word floors, by under a unit, and inv
+ * carries sr_div_q's 1 LSB + 2^-29: 2^-24 relative at most), so the test
+ * never misses a box the exact ray meets (tests/c/test_mesh_face.c checks
+ * it). */
 #define SR_MESH_BOX_PAD 4
 
-/* Whether the ray o + t d, 0 <= t < tmax, may meet the box lo..hi (Q16.16
- * scene space): conservative, never a miss where the exact ray hits. The
- * entry t (>= 0, rounded down) goes to *tin. Ranges: |lo - o| < 2^30 raw,
- * |inv| < 2^31: products below 2^61. */
+/* The slab test on the box's corners relative to the ray's origin, lo - o
+ * and hi - o (already widened by SR_MESH_BOX_PAD), in Q16.16 within 2^30:
+ * whether the ray o + t d, 0 <= t < tmax, may meet the box (conservative,
+ * never a miss where the exact ray hits) and its entry t (>= 0, rounded
+ * down, Q16.16) in *tin. */
+static inline int sr_mesh_slab(const sr_mesh_ray_t *mr, const int32_t dlo[3],
+                               const int32_t dhi[3], sr_fx_t tmax, sr_fx_t *tin)
+{
+    int32_t amax = INT32_MIN, bmin = INT32_MAX, t0, t1;
+    int i;
+    for (i = 0; i < 3; i++) {
+        int32_t a, b;
+        if (mr->flat[i]) {
+            /* tmax |d_i| < 2^31 2^-6: the reach fits 32 bits; the origin
+             * must lie within lo - reach .. hi + reach, i.e. dlo <= reach
+             * and dhi >= -reach (|dlo|, |dhi| < 2^30: no overflow) */
+            int32_t reach = (int32_t)(sr_mul64(tmax, mr->ad[i]) >> 30) + 1;
+            if (dlo[i] > reach || dhi[i] < -reach) {
+                return 0;
+            }
+            continue;
+        }
+        a = (int32_t)(sr_mul64(dlo[i], mr->inv[i]) >> 32);
+        b = (int32_t)(sr_mul64(dhi[i], mr->inv[i]) >> 32);
+        if (a > b) {
+            int32_t m = a;
+            a = b;
+            b = m;
+        }
+        amax = a > amax ? a : amax;
+        bmin = b < bmin ? b : bmin;
+    }
+    /* widen (monotone, so once on the two is as on every end); |t| < 2^28.
+     * With every axis parallel (not a unit d) nothing bounds t but tmax. */
+    t0 = amax == INT32_MIN ? 0 : amax - ((amax < 0 ? -amax : amax) >> 12) - 2;
+    t1 = bmin == INT32_MAX ? INT32_MAX : bmin + ((bmin < 0 ? -bmin : bmin) >> 12) + 2;
+    t0 = t0 > 0 ? t0 : 0;
+    if (t1 < (tmax >> SR_MESH_T_SHIFT) + 1 && t0 > t1) {
+        return 0;
+    }
+    if (t0 > (tmax >> SR_MESH_T_SHIFT)) {
+        return 0; /* enters at or after tmax */
+    }
+    *tin = t0 << SR_MESH_T_SHIFT;
+    return 1;
+}
+
+/* sr_mesh_slab() for the box lo..hi (Q16.16 scene space, |lo - o| < 2^30). */
 static inline int sr_mesh_box_hit(const sr_vec3_t *o, const sr_mesh_ray_t *mr,
                                   const int32_t lo[3], const int32_t hi[3], sr_fx_t tmax,
                                   sr_fx_t *tin)
 {
     const int32_t ov[3] = {o->x, o->y, o->z};
-    int64_t t0 = 0, t1 = (int64_t)tmax << 16; /* Q32.32 */
+    int32_t dlo[3], dhi[3];
     int i;
     for (i = 0; i < 3; i++) {
-        int32_t l = lo[i] - SR_MESH_BOX_PAD, h = hi[i] + SR_MESH_BOX_PAD;
-        int64_t a, b, m;
-        if (mr->flat[i]) {
-            /* tmax |d_i| < 2^31 2^-15: the reach fits 32 bits */
-            int32_t reach = (int32_t)(sr_mul64(tmax, mr->ad[i]) >> 30) + 1;
-            if ((int64_t)ov[i] < (int64_t)l - reach || (int64_t)ov[i] > (int64_t)h + reach) {
-                return 0;
-            }
-            continue;
-        }
-        a = sr_mul64(l - ov[i], mr->inv[i]);
-        b = sr_mul64(h - ov[i], mr->inv[i]);
-        if (a > b) {
-            m = a;
-            a = b;
-            b = m;
-        }
-        /* widen by 2^-12 of |t| and one step */
-        a -= (a < 0 ? -a : a) >> 12;
-        b += (b < 0 ? -b : b) >> 12;
-        a -= (int64_t)1 << 16;
-        b += (int64_t)1 << 16;
-        t0 = a > t0 ? a : t0;
-        t1 = b < t1 ? b : t1;
-        if (t0 > t1) {
-            return 0;
-        }
+        dlo[i] = lo[i] - SR_MESH_BOX_PAD - ov[i];
+        dhi[i] = hi[i] + SR_MESH_BOX_PAD - ov[i];
     }
-    *tin = (sr_fx_t)(t0 >> 16);
-    return 1;
+    return sr_mesh_slab(mr, dlo, dhi, tmax, tin);
 }
 
 /* ---- the tree walk ---------------------------------------------------- */
 
-/* Grid value i of the little-endian u16 array at p. */
+/* The little-endian u16 at p (2-aligned in a blob laid out as the
+ * compiler writes it, but any alignment works): one load where the compiler
+ * says the target is little-endian (memcpy of two bytes becomes a halfword
+ * load), else two bytes. */
 static inline uint32_t sr_mesh_u16(const uint8_t *p)
 {
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) && \
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    uint16_t v;
+    memcpy(&v, p, sizeof v);
+    return v;
+#else
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
+#endif
 }
 
 static inline void sr_mesh_vertex(const sr_mesh_t *m, uint32_t i, sr_vec3_t *v)
