@@ -1,7 +1,8 @@
 """The host's BVH over a mesh (host/scanray/bvh.py): every face in exactly one
 leaf of at most four, every box holding what is under it, the depth-first
-layout the core walks (first child next, second at `right`), the same tree
-for the same faces, and the cases with nothing to split on. Build times for
+layout the core walks (first child next, second at `right`), no path of more
+than MAX_DEPTH inner nodes (the chip's walk stack), the same tree for the
+same faces, and the cases with nothing to split on. Build times for
 4k and 100k faces are printed (`pytest -s`), not asserted: `make bench`
 reports them."""
 from __future__ import annotations
@@ -11,7 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from scanray.bvh import build
+from scanray import bvh
+from scanray.bvh import Bvh, build
 
 
 def shell(n: int, seed: int = 1) -> np.ndarray:
@@ -87,6 +89,58 @@ def test_sah_beats_a_median_split_on_a_skewed_mesh() -> None:
         if e - s > 4:
             stack += [(s, (s + e) // 2), ((s + e) // 2, e)]
     assert cost(b.lo, b.hi) < cost(np.array(lo), np.array(hi))
+
+
+def inner_depth(b: Bvh) -> int:
+    """Inner nodes on the longest root-to-leaf path, walked from the arrays."""
+    best, stack = 0, [(0, 0)]
+    while stack:
+        i, d = stack.pop()
+        if b.count[i] == 0:
+            stack += [(i + 1, d + 1), (int(b.right[i]), d + 1)]
+        else:
+            best = max(best, d)
+    return best
+
+
+def peeling_line(k: int) -> np.ndarray:
+    """k faces along the x axis at x = 2^i, each as large as its distance:
+    SAH cuts one face (or a few) off the far end at every level."""
+    x = 2.0 ** np.arange(k)
+    z = np.zeros(k)
+    return np.stack([np.stack([x, z, z], 1), np.stack([x * 1.25, z, z], 1),
+                     np.stack([x, x * 0.25, z], 1)], 1)
+
+
+def test_depth_is_capped_on_a_peeling_mesh(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SR_MESH_STACK: the chip's walk and loader take at most MAX_DEPTH inner
+    nodes on a path. Without the cap SAH goes past it here; with it the tree
+    keeps to it and is still a valid tree."""
+    assert bvh.MAX_DEPTH == 32
+    tris = peeling_line(200)
+    capped = build(tris)
+    assert inner_depth(capped) <= bvh.MAX_DEPTH
+    assert capped.depth() - 1 == inner_depth(capped)
+    check_tree(tris)
+    monkeypatch.setattr(bvh, "MAX_DEPTH", 10**6)
+    assert inner_depth(build(tris)) > 40  # what SAH alone does
+
+
+def test_the_cap_leaves_ordinary_meshes_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    tris = np.concatenate([shell(3000), shell(50, seed=3) * 0.01 + 4.0])
+    a = build(tris)
+    monkeypatch.setattr(bvh, "MAX_DEPTH", 10**6)
+    b = build(tris)
+    for f in ("lo", "hi", "right", "first", "count", "axis", "order"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert inner_depth(a) < 20
+
+
+def test_levels() -> None:
+    """ceil(log2(ceil(n / leaf_max))): inner levels that halving takes."""
+    assert [bvh.levels(n, 4) for n in (1, 4, 5, 8, 9, 16, 17, 1 << 24)] == \
+        [0, 0, 1, 1, 2, 2, 3, 22]
+    assert [bvh.levels(n, 1) for n in (1, 2, 3, 4, 5)] == [0, 1, 2, 2, 3]
 
 
 @pytest.mark.slow

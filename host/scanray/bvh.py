@@ -18,6 +18,20 @@ of at most SMALL faces split at the centroid median of their widest axis:
 there SAH gains little and numpy's per-call cost would dominate the build.
 The build is iterative (an explicit stack) and vectorised per node with
 numpy; it is deterministic: the same triangles give the same tree.
+
+Depth. The chip walks the tree with a stack of SR_MESH_STACK entries and
+its loader refuses a tree with more than that many inner nodes on a
+root-to-leaf path, so no path here has more than MAX_DEPTH. SAH alone does
+not promise that: faces spread very unevenly (e.g. along a line at
+distances growing geometrically) make it peel one face off a node at a
+time. So each node knows its depth d (the inner nodes above it), and the
+budget is kept: halving n faces down to leaves takes levels(n) =
+ceil(log2(ceil(n / leaf_max))) more inner nodes, and a node keeps d +
+levels(n) <= MAX_DEPTH (the root does: levels(2^24) = 22). Where an SAH
+split would leave a child beyond it (d + 1 + levels(child) > MAX_DEPTH),
+the node is split at the centroid median instead, whose halves are each
+one level cheaper, so the rule holds all the way down. Ordinary meshes
+never get near the budget and are built as before.
 """
 
 from __future__ import annotations
@@ -32,6 +46,9 @@ SMALL = 32
 #: a face test costs this many box tests (the core's Moller-Trumbore test
 #: is about twice a slab test)
 INTERSECT_COST = 2.0
+#: the most inner nodes on a root-to-leaf path: equals SR_MESH_STACK in
+#: firmware/core/sr_config.h (the chip's walk stack; its loader refuses more)
+MAX_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -51,7 +68,8 @@ class Bvh:
         return len(self.count)
 
     def depth(self) -> int:
-        """Nodes on the longest root-to-leaf path."""
+        """Nodes on the longest root-to-leaf path (the leaf included: one more
+        than the inner nodes MAX_DEPTH bounds)."""
         best, stack = 0, [(0, 1)]
         while stack:
             i, d = stack.pop()
@@ -106,10 +124,19 @@ def _best_split(c: np.ndarray, flo: np.ndarray, fhi: np.ndarray,
     return best
 
 
+def levels(n: int, leaf_max: int) -> int:
+    """Inner levels that halving n faces takes to reach leaves of at most
+    leaf_max: ceil(log2(ceil(n / leaf_max))), 0 for a leaf."""
+    leaves = -(-n // leaf_max)
+    return (leaves - 1).bit_length()
+
+
 def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
-    """The BVH of triangles `tris` ((m, 3, 3), m >= 1)."""
+    """The BVH of triangles `tris` ((m, 3, 3), m >= 1), no root-to-leaf path
+    with more than MAX_DEPTH inner nodes."""
     m = len(tris)
     assert m >= 1 and tris.shape[1:] == (3, 3)
+    assert levels(m, leaf_max) <= MAX_DEPTH, m
     flo, fhi = tris.min(axis=1), tris.max(axis=1)
     cen = tris.mean(axis=1)
     order = np.arange(m)
@@ -119,10 +146,10 @@ def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
     first: list[int] = []
     count: list[int] = []
     axis: list[int] = []
-    # (start, end, parent whose `right` this node is, or -1)
-    stack: list[tuple[int, int, int]] = [(0, m, -1)]
+    # (start, end, parent whose `right` this node is or -1, inner nodes above it)
+    stack: list[tuple[int, int, int, int]] = [(0, m, -1, 0)]
     while stack:
-        s, e, parent = stack.pop()
+        s, e, parent, d = stack.pop()
         me = len(count)
         if parent >= 0:
             right[parent] = me
@@ -132,12 +159,22 @@ def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
         hi.append(nhi)
         n = e - s
         split = None
+        median = False
         if n > SMALL:
             area = float(_area(nlo, nhi))
             split = _best_split(cen[idx], flo[idx], fhi[idx], area) if area > 0 else None
-        elif n > leaf_max:
+            if split is not None:
+                left = cen[idx, split[1]] < split[2]
+                nl = int(left.sum())
+                # the SAH split, unless a child could not be finished within the
+                # depth budget (or rounding left a side empty: the bins and `<`
+                # disagree on a centroid at the boundary)
+                median = d + 1 + levels(max(nl, n - nl), leaf_max) > MAX_DEPTH or \
+                    nl in (0, n)
+        if leaf_max < n <= SMALL or median:
             # small nodes: the centroid median on the widest axis (SAH's gain
-            # there is small, and a node's numpy set-up would dominate)
+            # there is small, and a node's numpy set-up would dominate); and
+            # nodes an SAH split would take past MAX_DEPTH
             c = cen[idx]
             ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
             part = np.argsort(c[:, ax], kind="stable")
@@ -147,8 +184,8 @@ def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
             first.append(-1)
             count.append(0)
             axis.append(ax)
-            stack.append((mid, e, me))
-            stack.append((s, mid, -1))
+            stack.append((mid, e, me, d + 1))
+            stack.append((s, mid, -1, d + 1))
             continue
         if n <= leaf_max:
             right.append(-1)
@@ -161,8 +198,7 @@ def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
             mid = s + n // 2
             ax = 0
         else:
-            _, ax, pos = split
-            left = cen[idx, ax] < pos
+            ax = split[1]
             # stable partition: the left side first, each side in its old order
             order[s:e] = np.concatenate([idx[left], idx[~left]])
             mid = s + int(left.sum())
@@ -171,7 +207,7 @@ def build(tris: np.ndarray, leaf_max: int = 4) -> Bvh:
         count.append(0)
         axis.append(ax)
         # depth-first: the first child is made next (pushed last)
-        stack.append((mid, e, me))
-        stack.append((s, mid, -1))
+        stack.append((mid, e, me, d + 1))
+        stack.append((s, mid, -1, d + 1))
     return Bvh(np.array(lo), np.array(hi), np.array(right), np.array(first), np.array(count),
                np.array(axis), order)
