@@ -49,6 +49,17 @@ MAX_VERTICES = 65535
 MAX_NODES = (1 << 24) - 1
 
 
+class PackError(ValueError):
+    """A mesh the blob cannot hold: `what` says why ("collapsed": no face is
+    left on the grid, "vertices": too many after welding, "nodes": too many
+    tree nodes) and `count` how many there were."""
+
+    def __init__(self, what: str, count: int, message: str) -> None:
+        super().__init__(message)
+        self.what = what
+        self.count = count
+
+
 @dataclass(frozen=True)
 class Packed:
     base: tuple[int, int, int]  # raw Q16.16 scene space
@@ -117,13 +128,14 @@ def pack(tris: np.ndarray, smooth: bool, leaf_max: int = 4) -> Packed:
     dropped = int((~keep).sum())
     qt, dec = qt[keep], dec[keep]
     if len(qt) == 0:
-        raise ValueError("every face collapsed when quantised")
+        raise PackError("collapsed", dropped, "every face collapsed when quantised")
     verts_q, faces = weld(qt.astype(np.float64))
     if len(verts_q) > MAX_VERTICES:
-        raise ValueError(f"{len(verts_q)} distinct vertices, more than {MAX_VERTICES}")
+        raise PackError("vertices", len(verts_q),
+                        f"{len(verts_q)} distinct vertices, more than {MAX_VERTICES}")
     bvh = build(dec, leaf_max)
     if bvh.nodes > MAX_NODES:
-        raise ValueError(f"{bvh.nodes} tree nodes, more than {MAX_NODES}")
+        raise PackError("nodes", bvh.nodes, f"{bvh.nodes} tree nodes, more than {MAX_NODES}")
     # node boxes on the grid, outwards: they hold the decoded faces exactly
     glo = np.floor((bvh.lo * FX_ONE - base) / (1 << e))
     ghi = np.ceil((bvh.hi * FX_ONE - base) / (1 << e))
