@@ -1,5 +1,5 @@
 """An independent reader of the scene blob for the test_blob_*.py tests,
-written from the tables in firmware/core/SCENE_BLOB.md (version 2), not
+written from the tables in firmware/core/SCENE_BLOB.md (version 3), not
 from host/scanray/blob.py, plus what those tests share: the rounding the
 spec states (decode = c^2, Q16.16 / Q2.30, round to nearest with ties away
 from zero), a minimal and a full scene, and the rotation R = Rz Ry Rx."""
@@ -17,13 +17,17 @@ Q16 = 65536
 Q30 = 1 << 30
 Q28 = 1 << 28  # tan(fov/2)
 
-# record size and name of each tag (SCENE_BLOB.md, version 2)
-REC = {1: 16, 2: 76, 3: 24, 4: 24, 5: 52, 6: 20, 7: 20, 8: 108, 9: 68, 10: 52, 11: 24}
+# record size and name of each tag (SCENE_BLOB.md, version 3)
+REC = {1: 16, 2: 76, 3: 24, 4: 24, 5: 52, 6: 20, 7: 20, 8: 108, 9: 68, 10: 52, 11: 24, 12: 48}
 NAMES = {1: "render", 2: "camera", 3: "background", 4: "light", 5: "material", 6: "sphere",
-         7: "plane", 8: "triangle", 9: "box", 10: "cylinder", 11: "csg"}
-MAJOR = 2
+         7: "plane", 8: "triangle", 9: "box", 10: "cylinder", 11: "csg", 12: "mesh"}
+MAJOR = 3
+MINOR = 0
 OPTIONAL = 0x80  # tags 0x80..0xFF: optional sections a loader that does not know skips
 ORIGIN_TAG, CHECKER_TAG = 0x80, 0x81  # version 2.1's
+#: MESHDATA: count 0, its body the bytes MESH records point into (no record size)
+MESHDATA_TAG = 13
+MESH_TAG = 12
 #: object sections whose records carry flag bit 0 = csg operand
 OPERAND_TAGS = (6, 7, 9, 10)
 CSG_TAG = 11
@@ -61,6 +65,8 @@ class Blob:
     origin: tuple[int, int, int] = (0, 0, 0)
     #: CHECKER (0x81): each material's phase per axis, raw Q1.15 squares
     phases: list[tuple[int, int, int]] | None = None
+    #: MESHDATA's body (None: no MESHDATA section)
+    meshdata: bytes | None = None
 
 
 def _vec(b: bytes, off: int) -> tuple[int, int, int]:
@@ -110,6 +116,12 @@ def parse_record(tag: int, r: bytes) -> dict[str, Any]:
         op, res, ta, tb, ia, ib = struct.unpack_from("<BBBBHH", r, 0)
         return dict(op=op, reserved=res, a_tag=ta, b_tag=tb, a=ia, b=ib, bcenter=_vec(r, 8),
                     bradius=struct.unpack_from("<i", r, 20)[0])
+    if tag == 12:
+        mat, fl, shift = struct.unpack_from("<HHB", r, 12)
+        nv, nf, nn, off_v, off_f, off_n, off_t = struct.unpack_from("<7I", r, 20)
+        return dict(base=_vec(r, 0), material=mat, flags=fl, shift=shift, reserved=r[17:20],
+                    n_verts=nv, n_faces=nf, n_nodes=nn, off_verts=off_v, off_faces=off_f,
+                    off_normals=off_n, off_nodes=off_t)
     raise AssertionError(f"unknown tag {tag}")
 
 
@@ -123,6 +135,7 @@ def parse(blob: bytes) -> Blob:
     skipped = []
     origin = (0, 0, 0)
     phases = None
+    meshdata = None
     while off < length:
         assert length - off >= 8, "truncated section header"
         tag, res, count, size = struct.unpack_from("<BBHI", blob, off)
@@ -136,6 +149,13 @@ def parse(blob: bytes) -> Blob:
         if tag == CHECKER_TAG:
             assert size == 6 * count
             phases = [struct.unpack_from("<3H", blob, off + 8 + 6 * i) for i in range(count)]
+            off += 8 + size
+            continue
+        if tag == MESHDATA_TAG:
+            assert meshdata is None, "duplicate MESHDATA"
+            assert count == 0 and size % 4 == 0, (count, size)
+            meshdata = blob[off + 8: off + 8 + size]
+            order.append(tag)
             off += 8 + size
             continue
         if tag not in REC:
@@ -159,7 +179,47 @@ def parse(blob: bytes) -> Blob:
         assert operand == sorted(operand), (NAMES[tag], "a drawn object after an operand")
     if phases is not None:
         assert len(phases) == len(sections.get("material", [])), "a phase per material"
-    return Blob(version, minor, length, crc, sections, order, skipped, origin, phases)
+    # MESHDATA is there exactly when there is a mesh
+    assert (meshdata is not None) == bool(sections.get("mesh")), "MESHDATA without MESH or back"
+    return Blob(version, minor, length, crc, sections, order, skipped, origin, phases, meshdata)
+
+
+@dataclass
+class MeshArrays:
+    """A MESH record's arrays, read from MESHDATA at its offsets."""
+
+    verts: list[tuple[int, int, int]]  # grid values q
+    faces: list[tuple[int, int, int]]  # vertex indices
+    normals: list[tuple[int, int, int]] | None  # Q1.15, with smooth
+    #: nodes: (lo grid, hi grid, index bits 0-23, count bits 24-27, axis bits 28-29,
+    #: bits 30-31)
+    nodes: list[tuple[tuple[int, int, int], tuple[int, int, int], int, int, int, int]]
+
+    def decoded(self, rec: dict[str, Any]) -> list[tuple[int, int, int]]:
+        """The vertices in raw Q16.16 scene space: base + q * 2^shift."""
+        b, e = rec["base"], rec["shift"]
+        return [tuple(b[k] + (v[k] << e) for k in range(3)) for v in self.verts]  # type: ignore[misc]
+
+
+def mesh_arrays(b: Blob, i: int) -> MeshArrays:
+    """Mesh i's arrays; each offset a multiple of 4 and its array inside MESHDATA."""
+    rec = b.sections["mesh"][i]
+    data = b.meshdata
+    assert data is not None
+
+    def arr(off: int, count: int, size: int, fmt: str) -> list[Any]:
+        assert off % 4 == 0 and off + count * size <= len(data), (off, count, size, len(data))
+        return [struct.unpack_from(fmt, data, off + size * j) for j in range(count)]
+
+    nv, nf, nn = rec["n_verts"], rec["n_faces"], rec["n_nodes"]
+    verts = arr(rec["off_verts"], nv, 6, "<3H")
+    faces = arr(rec["off_faces"], nf, 6, "<3H")
+    normals = arr(rec["off_normals"], nv, 6, "<3h") if rec["flags"] & 4 else None
+    nodes = []
+    for lo0, lo1, lo2, hi0, hi1, hi2, w in arr(rec["off_nodes"], nn, 16, "<6HI"):
+        nodes.append(((lo0, lo1, lo2), (hi0, hi1, hi2), w & 0xFFFFFF, (w >> 24) & 15,
+                      (w >> 28) & 3, w >> 30))
+    return MeshArrays(verts, faces, normals, nodes)
 
 
 def compile_text(text: str, fmt: str = "toml") -> bytes:

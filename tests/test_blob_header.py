@@ -10,7 +10,7 @@ import re
 import zlib
 from pathlib import Path
 
-from blob_parse import FULL, MAJOR, MIN, NAMES, REC, compile_text, parse
+from blob_parse import FULL, MAJOR, MESHDATA_TAG, MIN, MINOR, NAMES, REC, compile_text, parse
 from helpers import ROOT, run_cli
 
 SPEC = ROOT / "firmware" / "core" / "SCENE_BLOB.md"
@@ -19,7 +19,7 @@ SPEC = ROOT / "firmware" / "core" / "SCENE_BLOB.md"
 def test_header_and_crc() -> None:
     blob = compile_text(MIN + "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n")
     b = parse(blob)
-    assert (b.version, b.minor) == (MAJOR, 1) and b.skipped == []
+    assert (b.version, b.minor) == (MAJOR, MINOR) == (3, 0) and b.skipped == []
     assert b.crc == zlib.crc32(blob[16:])
     assert b.order == sorted(b.order), "sections in tag order"
     # any flipped body bit changes the CRC the header promises
@@ -43,17 +43,23 @@ def spec_sizes_from_table() -> dict[int, tuple[str, int]]:
 
 def test_parser_table_is_the_spec_headings() -> None:
     assert spec_sizes_from_headings() == {NAMES[t]: REC[t] for t in REC}
-    assert re.search(r"\| 4 +\| u16 +\| major version, = 2 ", SPEC.read_text())
+    assert re.search(r"\| 4 +\| u16 +\| major version, = 3 ", SPEC.read_text())
+    assert re.search(r"\| 6 +\| u16 +\| minor version, = 0 ", SPEC.read_text())
+    assert re.search(r"^### MESHDATA \(tag 13, count 0\)", SPEC.read_text(), re.M)
 
 
 def test_parser_table_is_the_spec_section_table() -> None:
     assert spec_sizes_from_table() == {t: (NAMES[t], REC[t]) for t in REC}
+    # MESHDATA has no record size: its row says so instead
+    assert re.search(r"^\| 13 +\| MESHDATA +\| count 0, any size that is a multiple of 4 \|$",
+                     SPEC.read_text(), re.M)
 
 
 def test_compiler_table_is_the_parser_table() -> None:
-    from scanray.blob import SECTIONS, VERSION
+    from scanray.blob import MESHDATA, MINOR, SECTIONS, VERSION
     assert {s.tag: s.size for s in SECTIONS} == REC
-    assert VERSION == MAJOR
+    assert (VERSION, MINOR) == (MAJOR, 0)
+    assert (MESHDATA.tag, MESHDATA.size) == (MESHDATA_TAG, 0)
 
 
 def test_json_equals_toml() -> None:

@@ -4,9 +4,10 @@ says in one sentence what to do (issue 7, Part 2).
 The device answers the UPLOAD_COMMIT of a blob whose major version its
 loader does not read with an ERROR of code SCENE and detail
 SR_EBLOB_VERSION (-4); this firmware's text names the version it reads
-("... (this firmware reads version 2)"), scanray 0.1's firmware says only
-"unsupported blob version". The real simulator serving as a device gets
-hand-made blobs of major versions 1 and 3 through the real CLI; a scripted
+("... (this firmware reads version 3)"; a version-3 loader reads version-2
+blobs too), scanray 0.1's firmware says only "unsupported blob version".
+The real simulator serving as a device gets hand-made blobs of major
+versions 1 and 4 through the real CLI; a scripted
 fake device stands in for a board (its name goes into the make command) and
 for firmware older or newer than this one.
 """
@@ -39,7 +40,7 @@ look_at = [0, 0, 0]
 center = [0, 0, 0]
 radius = 2
 """
-THIS = "blob version not supported (this firmware reads version 2)"
+THIS = "blob version not supported (this firmware reads version 3)"
 OLD = "unsupported blob version"  # scanray 0.1's firmware
 
 
@@ -58,8 +59,8 @@ def error_line(stderr: str) -> str:
     return lines[0][len("scanray: error: "):]
 
 
-def test_version_is_two() -> None:
-    assert VERSION == 2  # the sentences below name it
+def test_version_is_three() -> None:
+    assert VERSION == 3  # the sentences below name it
     assert THIS.endswith(f"reads version {VERSION})")
 
 
@@ -69,10 +70,10 @@ def test_simulator_refuses_other_majors_with_the_sentence(tmp_path: Path) -> Non
         with Client(d.url) as c:
             before = c.hello().scene_crc
         for major, want in (
-            (3, "upload: this simulator (scanray-sim) is older than the scene format "
-                "(version 3): rebuild it (make sim)"),
+            (4, "upload: this simulator (scanray-sim) is older than the scene format "
+                "(version 4): rebuild it (make sim)"),
             (1, "upload: this simulator (scanray-sim) is newer than this scanray (it reads "
-                "scene format version 2): update scanray"),
+                "scene format version 3): update scanray"),
         ):
             f = tmp_path / f"v{major}.srb"
             f.write_bytes(blob_of_major(major))
@@ -82,7 +83,7 @@ def test_simulator_refuses_other_majors_with_the_sentence(tmp_path: Path) -> Non
         # the refused uploads left the device's scene alone; this version loads
         with Client(d.url) as c:
             assert c.hello().scene_crc == before
-        f = tmp_path / "v2.srb"
+        f = tmp_path / "v3.srb"
         f.write_bytes(blob_of_major(VERSION))
         p = run_cli("upload", str(f), "--port", d.url, "--no-progress")
         assert p.returncode == 0, p.stderr
@@ -116,15 +117,15 @@ NEWER = ("upload: this board's firmware is newer than this scanray (it reads sce
 
 @pytest.mark.parametrize("board,text,major,want", [
     (BOARD, OLD, 2, OLDER.format(v=2, b=BOARD)),  # scanray 0.1's firmware does not say
-    (BOARD, THIS, 3, OLDER.format(v=3, b=BOARD)),
+    (BOARD, THIS, 4, OLDER.format(v=4, b=BOARD)),
     ("mps2-an385", "blob version not supported (this firmware reads version 1)", 2,
      OLDER.format(v=2, b="mps2-an385")),
-    (BOARD, "blob version not supported (this firmware reads version 3)", 2,
-     NEWER.format(n=3)),
-    (BOARD, THIS, 1, NEWER.format(n=2)),
+    (BOARD, "blob version not supported (this firmware reads version 4)", 3,
+     NEWER.format(n=4)),
+    (BOARD, THIS, 1, NEWER.format(n=3)),
     ("?", OLD, 2, OLDER.format(v=2, b="...")),  # a board name make cannot take
     ("my board", "", 2, OLDER.format(v=2, b="...")),
-], ids=["old-firmware", "blob-newer", "reads-1", "reads-3", "blob-older", "no-name", "odd-name"])
+], ids=["old-firmware", "blob-newer", "reads-1", "reads-4", "blob-older", "no-name", "odd-name"])
 def test_board_sentences(fake: Callable[..., FakeDevice], tmp_path: Path, board: str, text: str,
                          major: int, want: str) -> None:
     d = fake(refusing_board(board, -4, text))

@@ -113,7 +113,7 @@ def mutate(tree: dict[str, Any], rng: random.Random) -> None:
 def check_blob(blob: bytes) -> None:
     assert blob[:4] == b"SRAY"
     version, flags, length, crc = struct.unpack_from("<HHII", blob, 4)
-    assert (version, flags, length) == (2, 1, len(blob))  # major 2, minor 1
+    assert (version, flags, length) == (3, 0, len(blob))  # major 3, minor 0
     assert crc == zlib.crc32(blob[16:])
 
 

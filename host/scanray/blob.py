@@ -25,7 +25,12 @@ Steps, all in double precision until the last one:
    away from zero (so mirror-symmetric scenes stay symmetric). Values that
    cannot be represented within the ranges of SCENE_BLOB.md are refused with
    the key path that caused them.
-6. Write the 16-byte header and the sections in tag order; CRC-32 by zlib.
+6. Meshes: each mesh's world triangles go to scene space like every other
+   position (times 2^scale_log2, less the centring origin), are welded,
+   quantised to the mesh's own grid and given their tree (meshpack.py);
+   the arrays go to one MESHDATA section, each at a multiple of 4 bytes,
+   and the MESH record points into it.
+7. Write the 16-byte header and the sections in tag order; CRC-32 by zlib.
 
 The output is deterministic: the same scene gives the same bytes.
 """
@@ -40,6 +45,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from . import meshpack
+from .bvh import MAX_DEPTH
 from .errors import SceneError
 from .extent import box_axes, choose_origin, extent, moved
 from .kinds import KINDS, Kind
@@ -51,6 +60,7 @@ from .scene import (
     Csg,
     Cylinder,
     Material,
+    Mesh,
     Plane,
     Scene,
     Sphere,
@@ -59,8 +69,8 @@ from .scene import (
 )
 
 MAGIC = b"SRAY"
-VERSION = 2  # major; the u16 after it is the minor version
-MINOR = 1  # 2.1: the optional ORIGIN and CHECKER sections
+VERSION = 3  # major; the u16 after it is the minor version
+MINOR = 0  # 3.0: meshes (MESH and MESHDATA); every scene is written as 3.0
 HEADER_SIZE = 16
 
 @dataclass(frozen=True)
@@ -90,6 +100,12 @@ SECTION = {s.name: s for s in SECTIONS}
 #: written only for a scene the compiler moved to the origin.
 ORIGIN = Section("origin", 0x80, 24)
 CHECKER = Section("checker", 0x81, 6)
+#: The bytes the MESH records point into: count 0, the body the data itself
+#: (a multiple of 4 bytes), so it has no record size (0 here); written once,
+#: after the object sections, only for a scene with a mesh. Not in SECTIONS:
+#: like ORIGIN and CHECKER it is no row of sr_kinds.h's SR_SECTIONS (the
+#: loader gives it a slot of its own).
+MESHDATA = Section("meshdata", 13, 0)
 
 FX_ONE = 1 << 16
 UNIT_ONE = 1 << 30
@@ -113,6 +129,12 @@ RENDER_DITHER = 0x02
 MAT_CHECKER = 0x01
 TRI_DOUBLE_SIDED = 0x01
 OBJ_OPERAND = 0x01  # a csg operand: not drawn by itself
+MESH_DOUBLE_SIDED = 0x02
+MESH_SMOOTH = 0x04
+#: a MESH record's counts: V <= 65535 (u16 vertex indices), F and N < 2^24
+MESH_MAX_FACES = (1 << 24) - 1
+#: the node word of a mesh's tree: index in bits 0-23, count 24-27, axis 28-29
+NODE_COUNT_SHIFT, NODE_AXIS_SHIFT = 24, 28
 CSG_OPS = {"union": 1, "intersection": 2, "difference": 3}
 #: LSBs added to computed bounding radii (boxes, cylinders, csg trees).
 BOUND_SLACK = 8
@@ -183,6 +205,21 @@ def _enclose(a: tuple[Vec3, float], b: tuple[Vec3, float]) -> tuple[Vec3, float]
 
 
 @dataclass(frozen=True)
+class MeshStats:
+    """One mesh as compiled, for `scanray check`."""
+
+    path: str  # mesh[0]
+    file: str  # as the scene names it
+    faces: int  # in the blob
+    dropped: int  # faces of zero area in the file (world space)
+    collapsed: int  # faces that lost their area on the fixed-point grid
+    vertices: int  # after welding
+    nodes: int
+    depth: int  # inner nodes on the longest root-to-leaf path
+    bytes: int  # its MESH record and its arrays in MESHDATA, padding included
+
+
+@dataclass(frozen=True)
 class Compiled:
     """The blob and what `scanray check` reports about it."""
 
@@ -207,6 +244,9 @@ class Compiled:
     #: and the scale the scene would have had where it stands
     origin: Vec3 = (0.0, 0.0, 0.0)
     scale_log2_unmoved: int = 0
+    #: what each mesh became, in the scene's order of [[mesh]] tables
+    meshes: tuple[MeshStats, ...] = ()
+
 
 
 def plane_k(normal: Vec3, offset: float | None, point: Vec3 | None) -> float:
@@ -256,6 +296,16 @@ def _coords_cylinder(cy: Cylinder) -> Coords:
 
 def _coords_csg(node: Csg) -> Coords:
     return []  # a node has no geometry of its own
+
+
+def _coords_mesh(m: Mesh) -> Coords:
+    """Its world vertices: the largest |coordinate| on each axis, blamed on
+    `position` where that is most of it, else on `scale`."""
+    v = m.triangles.reshape(-1, 3)
+    big = np.abs(v).max(axis=0)
+    reach = np.abs(v - np.array(m.position)).max(axis=0)
+    return [(float(big[k]), f"{m.path}.position" if abs(m.position[k]) >= reach[k]
+             else f"{m.path}.scale") for k in range(3)]
 
 
 def _bound_sphere(s: Sphere, k: float) -> Bound:
@@ -375,6 +425,8 @@ class _Writer:
         self.material_index: dict[bytes, int] = {}
         self.notes: list[str] = []
         self.bias = resolve_bias(scene, self.e, self.k, self.s)
+        self.meshdata = bytearray()  # MESHDATA's body
+        self.mesh_stats: dict[str, MeshStats] = {}  # by key path
 
     def err(self, path: str, reason: str) -> SceneError:
         return self.scene.error(path, reason)
@@ -550,7 +602,64 @@ class _Writer:
                            *(fx(x) for ei in e for x in ei),
                            *cen, brad, m, flags, 0)
 
-    # ---- assembly
+    def mesh(self, m: object) -> bytes:
+        """The mesh packed on its grid (meshpack.py), its arrays appended to
+        MESHDATA, and its MESH record pointing at them."""
+        assert isinstance(m, Mesh)
+        p = f"{m.path}.file"
+        try:
+            pk = meshpack.pack(m.triangles * self.k, m.smooth)
+        except meshpack.PackError as e:
+            raise self.err(p, self.pack_error(m, e)) from None
+        faces = len(pk.faces)
+        if faces > MESH_MAX_FACES:
+            raise self.err(p, f"{m.file}: too many faces: {faces:,}, at most "
+                           f"{MESH_MAX_FACES:,} in one mesh")
+        b = pk.bvh
+        depth = b.depth() - 1
+        assert depth <= MAX_DEPTH, (m.path, depth)  # bvh.build keeps to it
+        start = len(self.meshdata)
+        off_v = self.put(pk.q.astype("<u2"))
+        off_f = self.put(pk.faces.astype("<u2"))
+        off_n = self.put(pk.normals.astype("<i2")) if pk.normals is not None else 0
+        nodes = np.zeros(b.nodes, dtype=[("lo", "<u2", 3), ("hi", "<u2", 3), ("w", "<u4")])
+        nodes["lo"] = pk.node_lo
+        nodes["hi"] = pk.node_hi
+        leaf = b.count > 0
+        index = np.where(leaf, b.first, b.right)
+        assert np.all(index >= 0) and np.all(b.count <= 15)
+        nodes["w"] = (index.astype(np.uint32) | (b.count.astype(np.uint32) << NODE_COUNT_SHIFT)
+                      | (b.axis.astype(np.uint32) << NODE_AXIS_SHIFT))
+        off_t = self.put(nodes)
+        mat = self.material(m.material, m.path)
+        flags = (MESH_DOUBLE_SIDED if m.double_sided else 0) | (MESH_SMOOTH if m.smooth else 0)
+        rec = struct.pack("<3iHHB3xIIIIIII", *pk.base, mat, flags, pk.shift, len(pk.q), faces,
+                          b.nodes, off_v, off_f, off_n, off_t)
+        self.mesh_stats[m.path] = MeshStats(
+            m.path, m.file, faces, m.dropped, pk.dropped, len(pk.q), b.nodes, depth,
+            len(rec) + len(self.meshdata) - start)
+        return rec
+
+    def put(self, arr: np.ndarray) -> int:
+        """Append arr's bytes (already little-endian) to MESHDATA, padded to a
+        multiple of 4; its offset from MESHDATA's start."""
+        off = len(self.meshdata)
+        self.meshdata += arr.tobytes()
+        self.meshdata += bytes(-len(self.meshdata) % 4)
+        return off
+
+    def pack_error(self, m: Mesh, e: meshpack.PackError) -> str:
+        if e.what == "vertices":
+            return (f"{m.file}: too many vertices: {e.count:,} after welding (vertices at "
+                    f"the same place on the fixed-point grid are one), at most "
+                    f"{meshpack.MAX_VERTICES:,} in one mesh; simplify the model or split it "
+                    f"into several [[mesh]] tables")
+        if e.what == "collapsed":
+            return (f"{m.file}: every face has zero area once its vertices are on the "
+                    f"fixed-point grid (scale 2^{self.s}); the mesh is too small next to the "
+                    f"rest of the scene")
+        return (f"{m.file}: too many tree nodes: {e.count:,}, at most "
+                f"{meshpack.MAX_NODES:,} in one mesh")
 
     # ---- csg trees
 
@@ -653,6 +762,8 @@ class _Writer:
             recs[kind.name] = [write(self, o) for o in self.ordered[kind.name]]
         recs["material"] = self.materials
         sections: list[Section | Kind] = list(SECTIONS)
+        if self.meshdata:
+            sections.append(MESHDATA)  # after the object sections, in tag order
         if self.origin != (0.0, 0.0, 0.0):
             recs["origin"] = [struct.pack("<3q", *(int(c * 2.0 ** (self.s + 16))
                                                    for c in self.origin))]
@@ -662,6 +773,11 @@ class _Writer:
                 sections.append(CHECKER)
         body = bytearray()
         for sec in sections:
+            if sec is MESHDATA:
+                assert len(self.meshdata) % 4 == 0
+                body += struct.pack("<BBHI", sec.tag, 0, 0, len(self.meshdata))
+                body += self.meshdata
+                continue
             rs = recs[sec.name]
             if not rs:
                 continue
@@ -684,9 +800,10 @@ def compile_scene(scene: Scene) -> Compiled:
     blob = w.build()
     r = scene.render
     counts = {k.name: len(scene.objects[k.name]) for k in KINDS}
+    meshes = tuple(w.mesh_stats[m.path] for m in scene.objects["mesh"])
     return Compiled(blob, w.s, len(scene.lights), len(w.materials), counts, r.width, r.height,
                     r.max_bounces, r.shadows, tuple(w.notes), w.bias.value, w.bias.source,
-                    (w.bias.warning,) if w.bias.warning else (), w.origin, w.s_unmoved)
+                    (w.bias.warning,) if w.bias.warning else (), w.origin, w.s_unmoved, meshes)
 
 
 _C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -6,7 +6,8 @@ bounds of every bounded object (csg operands included, planes excluded):
 `extent(scene)`. Each kind says what it adds (`_extent_<name>`): a sphere
 its centre +- radius, a box its eight rotated corners, a cylinder each end
 +- radius on every axis (as the spec words it, a little more than the
-exact bound), a triangle its vertices; planes and csg nodes nothing.
+exact bound), a triangle its vertices, a mesh the box around the world
+vertices of the faces it keeps; planes and csg nodes nothing.
 
 Origin. Fixed point has the same absolute step everywhere, so a scene far
 from the origin (a table 1 km away) would spend its bits on the distance.
@@ -31,8 +32,10 @@ from collections.abc import Callable, Iterable
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from .kinds import KINDS
-from .scene import Box, Csg, Cylinder, Plane, Scene, Sphere, Triangle, Vec3
+from .scene import Box, Csg, Cylinder, Mesh, Plane, Scene, Sphere, Triangle, Vec3
 
 Points = list[Vec3]
 
@@ -81,6 +84,13 @@ def _extent_csg(n: Csg) -> Points:
     return []  # its operands are objects of their own kinds
 
 
+def _extent_mesh(m: Mesh) -> Points:
+    """The box around the world vertices of the faces it keeps (R30)."""
+    v = m.triangles.reshape(-1, 3)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    return [(float(lo[0]), float(lo[1]), float(lo[2])), (float(hi[0]), float(hi[1]), float(hi[2]))]
+
+
 # ---- per kind: the object with every position moved by -t
 
 
@@ -115,6 +125,12 @@ def _moved_cylinder(c: Cylinder, t: Vec3) -> Cylinder:
 
 def _moved_csg(n: Csg, t: Vec3) -> Csg:
     return n
+
+
+def _moved_mesh(m: Mesh, t: Vec3) -> Mesh:
+    """Its position and every world vertex, less t (as a triangle's vertices)."""
+    tris = m.triangles - np.array(t, dtype=np.float64)
+    return replace(m, position=_sub(m.position, t), triangles=tris)
 
 
 def _per_kind(prefix: str) -> dict[str, Callable[..., Any]]:

@@ -75,6 +75,8 @@ KINDS: tuple[Kind, ...] = (
          ("from", "to", "radius"), 1024, 16),
     Kind("csg", "csgs", 11, 24, True, False, ("op", "a", "b"), ("op", "a", "b"), 256, 16,
          ("csg node", "csg nodes")),
+    Kind("mesh", "meshes", 12, 48, False, False,
+         ("file", "position", "scale", "rotate", "smooth", "double_sided"), ("file",), 64, 4),
 )
 KIND = {k.name: k for k in KINDS}
 BY_PLURAL = {k.plural: k for k in KINDS}

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import meshio
 from .errors import SceneError
 from .kinds import BY_PLURAL, KIND, KINDS, article, is_operand, operand_text
 
@@ -184,6 +185,31 @@ class Cylinder:
 
 
 @dataclass(frozen=True)
+class Mesh:
+    """A model from an OBJ or STL file, placed in the world.
+
+    `triangles` holds the world-space faces the file gives, p = position +
+    R (scale * p_file) with R = Rz Ry Rx as for a box, in the file's face
+    order after fanning, without the faces of zero area (`dropped` counts
+    those): an (m, 3, 3) float64 array, m >= 1. The other fields are the
+    scene's keys as written (`file` not yet joined to the scene's
+    directory), for messages and `check`.
+    """
+
+    path: str
+    file: str
+    position: Vec3
+    scale: Vec3
+    rotate: Vec3
+    smooth: bool
+    double_sided: bool
+    triangles: Any = field(compare=False, repr=False)  # np.ndarray (m, 3, 3)
+    dropped: int
+    material: Material
+    name: str | None = None
+
+
+@dataclass(frozen=True)
 class Csg:
     """A csg node: `a` op `b`, operands named by object or node name.
 
@@ -322,8 +348,10 @@ class _JsonObject(dict):  # type: ignore[type-arg]
         return obj
 
 
-def load_scene(path: str | Path) -> Scene:
-    """Read, parse and validate the scene file at `path` (.json is JSON, else TOML)."""
+def load_scene(path: str | Path, base_dir: str | Path | None = None) -> Scene:
+    """Read, parse and validate the scene file at `path` (.json is JSON, else TOML).
+    A mesh's `file` is relative to the scene file's directory, or to
+    `base_dir` when given."""
     source = str(path)
     data = read_limited(path)
     if data.startswith(BLOB_MAGIC):
@@ -336,7 +364,8 @@ def load_scene(path: str | Path) -> Scene:
     except UnicodeDecodeError as e:
         raise SceneError(source, "", f"not UTF-8 text (byte {e.start})") from None
     fmt = "json" if str(path).lower().endswith(".json") else "toml"
-    return validate(parse_text(text, source, fmt), source)
+    base = Path(path).parent if base_dir is None else base_dir
+    return validate(parse_text(text, source, fmt), source, base)
 
 
 #: The first bytes of a compiled scene blob (SCENE_BLOB.md).
@@ -367,9 +396,11 @@ def read_limited(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
     return data
 
 
-def load_text(text: str, source: str = "<string>", fmt: str = "toml") -> Scene:
-    """Parse and validate scene text (for tests and tools)."""
-    return validate(parse_text(text, source, fmt), source)
+def load_text(text: str, source: str = "<string>", fmt: str = "toml",
+              base_dir: str | Path | None = None) -> Scene:
+    """Parse and validate scene text (for tests and tools); mesh files are
+    found relative to `base_dir`, by default the current directory."""
+    return validate(parse_text(text, source, fmt), source, base_dir)
 
 
 # ------------------------------------------------------------- validation
@@ -444,8 +475,10 @@ def limit_text(kind: str, limit: int) -> str:
 class _Validator:
     """Turns the raw parsed tables into a Scene, raising on the first error."""
 
-    def __init__(self, source: str) -> None:
+    def __init__(self, source: str, base_dir: str | Path | None = None) -> None:
         self.source = source
+        #: where a mesh's relative `file` is found (Path(""): the current directory)
+        self.base_dir = Path(base_dir) if base_dir is not None else Path("")
 
     def err(self, path: str, reason: str) -> SceneError:
         return SceneError(self.source, path, reason)
@@ -784,6 +817,42 @@ class _Validator:
                            f"got {_fmt(r)}")
         return Cylinder(path, a, b, r, self.object_material(t, path, named), self.name(t, path))
 
+    def mesh(self, raw: object, path: str, named: dict[str, Material]) -> Mesh:
+        t = self.section(raw, "mesh", path)
+        p = _join(path, "file")
+        file = self.string(t["file"], p)
+        pos = self.vec3(t["position"], _join(path, "position")) if "position" in t \
+            else (0.0, 0.0, 0.0)
+        scale = self.mesh_scale(t["scale"], _join(path, "scale")) if "scale" in t \
+            else (1.0, 1.0, 1.0)
+        rot = self.vec3(t["rotate"], _join(path, "rotate")) if "rotate" in t else (0.0, 0.0, 0.0)
+        smooth = self.boolean(t["smooth"], _join(path, "smooth")) if "smooth" in t else False
+        ds = self.boolean(t["double_sided"], _join(path, "double_sided")) \
+            if "double_sided" in t else True
+        mat = self.object_material(t, path, named)
+        name = self.name(t, path)
+        where = self.base_dir / file  # an absolute `file` stays as it is
+        verts, faces = meshio.read_mesh(where, self.source, p)
+        tris, dropped = meshio.world_triangles(verts, faces, pos, scale, rot, source=self.source,
+                                               key=p, file=str(where))
+        return Mesh(path, file, pos, scale, rot, smooth, ds, tris, dropped, mat, name)
+
+    def mesh_scale(self, v: object, path: str) -> Vec3:
+        """A mesh's `scale`: one number for every axis, or [sx, sy, sz]; each > 0."""
+        if isinstance(v, list):
+            s = self.vec3(v, path)
+            for i, c in enumerate(s):
+                if c <= 0:
+                    raise self.err(f"{path}[{i}]", f"degenerate mesh: every scale factor must "
+                                   f"be > 0, got {_fmt(c)}")
+            return s
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.err(path, f"expected a number or [sx, sy, sz], got {_kind(v)}")
+        f = self.number(v, path)
+        if f <= 0:
+            raise self.err(path, f"degenerate mesh: scale must be > 0, got {_fmt(f)}")
+        return (f, f, f)
+
     def csg(self, raw: object, path: str, named: dict[str, Material]) -> Csg:
         t = self.section(raw, "csg", path)
         p = _join(path, "op")
@@ -907,9 +976,10 @@ class _Validator:
 _READ = {k.name: getattr(_Validator, k.name) for k in KINDS}
 
 
-def validate(raw: dict[str, Any], source: str) -> Scene:
-    """Check raw parsed tables against the scene format; return the Scene."""
-    return _Validator(source).scene(raw)
+def validate(raw: dict[str, Any], source: str, base_dir: str | Path | None = None) -> Scene:
+    """Check raw parsed tables against the scene format; return the Scene. A
+    mesh's `file` is relative to `base_dir` (default: the current directory)."""
+    return _Validator(source, base_dir).scene(raw)
 
 
 # ----------------------------------------------------------- vector helpers
