@@ -4,7 +4,8 @@ The key list comes from scanray.scene's own tables (SECTION_KEYS,
 REQUIRED_KEYS, MATERIAL_KEYS): every key the validator takes is documented
 in its section, no documented key is unknown to it, required keys are marked
 required, and every TOML example in the page is a valid scene (with a camera
-added where the example is a fragment). `scanray format` prints the page.
+added where the example is a fragment, and a small model written where it
+names a mesh file). `scanray format` prints the page.
 """
 
 from __future__ import annotations
@@ -81,7 +82,11 @@ def examples() -> list[str]:
     return re.findall(r"```toml\n(.*?)```", DOC.read_text(), re.S)
 
 
-def test_examples_are_valid_scenes() -> None:
+#: a tetrahedron, for the mesh files the examples name
+TETRAHEDRON = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+
+
+def test_examples_are_valid_scenes(tmp_path: Path) -> None:
     blocks = examples()
     assert len(blocks) >= 8
     kinds = set()
@@ -89,7 +94,12 @@ def test_examples_are_valid_scenes() -> None:
         data = tomllib.loads(block)
         if "camera" not in data:
             block = "[camera]\nposition = [0, 1, -6]\nlook_at = [0, 1, 0]\n" + block
-        s = scene.load_text(block, "example")
+        for mesh in data.get("mesh", []):
+            model = tmp_path / mesh["file"]
+            assert model.suffix == ".obj", model
+            model.parent.mkdir(parents=True, exist_ok=True)
+            model.write_text(TETRAHEDRON)
+        s = scene.load_text(block, "example", base_dir=tmp_path)
         kinds |= {k for k, objs in s.objects.items() if objs}
     # one example at least for each kind of object
     assert set(KIND) <= kinds
