@@ -26,7 +26,7 @@ from types import FrameType
 
 from . import __version__, commands
 from .blob import VERSION as BLOB_VERSION
-from .blob import Compiled
+from .blob import Compiled, MeshStats
 from .errors import ScanrayError
 from .kinds import KINDS
 from .scene import BOARD_MAX, BOARD_SCENE_CAPACITY, KNOB, MAX_SIZE, SAMPLES, Scene
@@ -56,6 +56,28 @@ def _plural(n: int, word: str, words: str) -> str:
     return f"{n} {word if n == 1 else words}"
 
 
+def _count(n: int, word: str, words: str) -> str:
+    """n with thousands separators and its word: "4,968 faces", "1 face"."""
+    return f"{n:,} {word if n == 1 else words}"
+
+
+def mesh_line(m: MeshStats) -> str:
+    """One mesh for `check`: "models/bunny.obj: 4,968 faces (2 dropped: zero
+    area), 2,503 vertices, 2,481 tree nodes, depth 14, 97,332 bytes (19.6 a
+    face)". Depth is the inner nodes on the longest root-to-leaf path (what
+    SR_MESH_STACK bounds); bytes are its MESH record and its arrays."""
+    lost = []
+    if m.dropped:
+        lost.append(f"{m.dropped:,} dropped: zero area")
+    if m.collapsed:
+        lost.append(f"{m.collapsed:,} lost: zero area on the fixed-point grid")
+    why = f" ({'; '.join(lost)})" if lost else ""
+    return (f"{m.file}: {_count(m.faces, 'face', 'faces')}{why}, "
+            f"{_count(m.vertices, 'vertex', 'vertices')}, "
+            f"{_count(m.nodes, 'tree node', 'tree nodes')}, depth {m.depth}, "
+            f"{_count(m.bytes, 'byte', 'bytes')} ({m.bytes / m.faces:.1f} a face)")
+
+
 def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
     """The `check` report for a compiled scene."""
     shadows = "on" if c.shadows else "off"
@@ -69,6 +91,7 @@ def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
         f"{source}: ok",
         f"  image      {image}",
         f"  objects    {objects}",
+        *(f"  {m.path:<10} {mesh_line(m)}" for m in c.meshes),
         f"  lights     {c.n_lights}",
         f"  materials  {c.n_materials} (distinct, after inline overrides)",
         f"  scale      2^{c.scale_log2} (scene space = units x {scale:g})",
@@ -105,10 +128,12 @@ def board_notes(c: Compiled, scene: Scene | None = None) -> list[str]:
                            f"SR_MAX_CSG_LEAVES in firmware/core/sr_config.h); the simulator "
                            f"renders it")
     if len(c.blob) > BOARD_SCENE_CAPACITY:
-        out.append(f"the blob is {len(c.blob)} bytes, more than the {BOARD_SCENE_CAPACITY} a "
-                   f"board built with the defaults holds (SR_APP_SCENE_CAPACITY in "
-                   f"firmware/app/sr_app.h): `scanray upload` to such a board fails; "
-                   f"`scanray render` renders it")
+        meshes = sum(m.bytes for m in c.meshes)
+        of_it = f" ({meshes} of them for its meshes)" if meshes else ""
+        out.append(f"the blob is {len(c.blob)} bytes{of_it}, more than the "
+                   f"{BOARD_SCENE_CAPACITY} a board built with the defaults holds "
+                   f"(SR_APP_SCENE_CAPACITY in firmware/app/sr_app.h): `scanray upload` to "
+                   f"such a board fails; `scanray render` renders it")
     return out
 
 
