@@ -51,6 +51,7 @@ ALLOWED = {
     # outputs and examples in usage text
     "demo.png", "classic.png", "classic.srb", "demo_blob.c", "my.toml", "my.png",
     "my.srb", "my_sr.h", "out.png", "frame.png", "scene.toml", "scene.json",
+    "models/bunny.obj",  # the [[mesh]] example's model (scene-format.md, `check`'s line)
     # files of other projects or of the system
     "pyproject.toml",  # named generically; host/pyproject.toml is the one
 }
