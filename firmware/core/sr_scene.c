@@ -549,16 +549,19 @@ static int mesh_array_fits(uint32_t off, uint32_t count, uint32_t size, uint32_t
     return (off & 3u) == 0 && off <= len && count * size <= len - off;
 }
 
-/* Walk mesh m's tree once, as the renderer's walk would, with a stack of
- * SR_MESH_STACK entries: the nodes must come in index order 0..n_nodes-1
- * (a preorder layout, so each is visited exactly once and the walk ends:
- * no cycle, no shared child, no deep-but-small trick), leaves must cover
- * the faces in order, axes be 0..2 and reserved bits 0. Every face's
- * vertex indices are checked against the vertex count too. */
+/* Walk mesh m's tree once, in preorder: the nodes must come in index
+ * order 0..n_nodes-1 (so each is visited exactly once and the walk ends:
+ * no cycle, no shared child), leaves must cover the faces in order, axes
+ * be 0..2 and reserved bits 0, and no root-to-leaf path may hold more
+ * than SR_MESH_STACK inner nodes (the renderer's walk pushes one entry at
+ * each inner node on its path, whichever child it takes first). Stack
+ * entries are a node index (below 2^24) and, in the top byte, the number
+ * of inner nodes above it. Every face's vertex indices are checked
+ * against the vertex count too. */
 static int check_mesh_tree(const sr_mesh_t *m, uint32_t n_verts)
 {
     uint32_t stack[SR_MESH_STACK];
-    uint32_t node = 0, next = 0, face = 0, i;
+    uint32_t node = 0, depth = 0, next = 0, face = 0, i;
     int sp = 0;
     for (;;) {
         const uint8_t *q = m->nodes + 16u * node;
@@ -568,12 +571,14 @@ static int check_mesh_tree(const sr_mesh_t *m, uint32_t n_verts)
         }
         next++;
         if (count == 0) {
-            /* the second child comes after the first's subtree */
+            /* the second child comes after the first's subtree; this
+             * inner node is the (depth + 1)-th on its path */
             if (idx <= node + 1u || idx >= m->n_nodes || node + 1u >= m->n_nodes ||
-                sp == SR_MESH_STACK) {
+                depth >= (uint32_t)SR_MESH_STACK) {
                 return SR_EBLOB_MESH;
             }
-            stack[sp++] = idx;
+            depth++;
+            stack[sp++] = idx | (depth << 24);
             node++;
             continue;
         }
@@ -584,7 +589,9 @@ static int check_mesh_tree(const sr_mesh_t *m, uint32_t n_verts)
         if (sp == 0) {
             break;
         }
-        node = stack[--sp];
+        sp--;
+        node = stack[sp] & 0xFFFFFFu;
+        depth = stack[sp] >> 24;
     }
     if (next != m->n_nodes || face != m->n_faces) {
         return SR_EBLOB_MESH;
@@ -1039,7 +1046,7 @@ const char *sr_scene_strerror(int err)
     case SR_EBLOB_NULL: return "NULL argument";
     case SR_EBLOB_SHORT: return "blob shorter than its header";
     case SR_EBLOB_MAGIC: return "not a scene blob (bad magic)";
-    case SR_EBLOB_VERSION: return "blob version not supported (this firmware reads versions 2 and 3)";
+    case SR_EBLOB_VERSION: return "blob version not supported (this firmware reads version 3)";
     case SR_EBLOB_FLAGS: return "reserved header flags set";
     case SR_EBLOB_LENGTH: return "length in header does not match the data";
     case SR_EBLOB_CRC: return "CRC-32 mismatch (corrupted blob)";

@@ -718,7 +718,7 @@ def _device_error(what: str, payload: bytes) -> DeviceError:
 #: another major version of the scene blob than the one uploaded.
 EBLOB_VERSION = -4
 #: How a firmware says which major version it reads ("blob version not supported
-#: (this firmware reads version 2)"); firmware of scanray 0.1 says only
+#: (this firmware reads version 3)"); firmware of scanray 0.1 says only
 #: "unsupported blob version".
 _READS_VERSION = re.compile(r"reads version (\d+)")
 #: A board name as `make firmware BOARD=...` takes it.

@@ -841,9 +841,15 @@ static void expect_mesh(int smooth, uint32_t off, uint32_t v, int bytes, int err
 }
 
 /* A tree of `inner` inner nodes in a chain (each one's first child the
- * next), their second children leaves: inner + 1 leaves of one face each,
- * all the same triangle. */
+ * next, or with second != 0 each one's second child the next, its first a
+ * leaf), the other children leaves: inner + 1 leaves of one face each, all
+ * the same triangle. */
+static void chain_blob2(blob_t *w, uint32_t inner, int second);
 static void chain_blob(blob_t *w, uint32_t inner)
+{
+    chain_blob2(w, inner, 0);
+}
+static void chain_blob2(blob_t *w, uint32_t inner, int second)
 {
     uint32_t nodes = 2u * inner + 1u, faces = inner + 1u, i, data;
     build(w);
@@ -869,7 +875,12 @@ static void chain_blob(blob_t *w, uint32_t inner)
      * second child of inner node inner - 1 - j */
     for (i = 0; i < nodes; i++) {
         uint32_t word;
-        if (i < inner) {
+        if (second) {
+            /* preorder: inner node j at 2j, its first child (a leaf,
+             * face j) at 2j + 1, its second child at 2j + 2; the last
+             * leaf (face inner) at 2 inner */
+            word = i % 2u == 0 && i < 2u * inner ? i + 2u : (i / 2u) | (1u << 24);
+        } else if (i < inner) {
             word = 2u * inner - i;
         } else {
             word = (i - inner) | (1u << 24);
@@ -991,6 +1002,15 @@ static void test_meshes(void)
     chain_blob(&w, SR_MESH_STACK + 1);
     err = load(&w);
     CHECK(err == SR_EBLOB_MESH, "a tree %d deep is refused: %d", SR_MESH_STACK + 1, err);
+    /* the same depth down the second children: a ray walking them first
+     * pushes as many entries */
+    chain_blob2(&w, SR_MESH_STACK, 1);
+    err = load(&w);
+    CHECK(err == 0, "%d inner nodes down second children load: %d", SR_MESH_STACK, err);
+    chain_blob2(&w, SR_MESH_STACK + 1, 1);
+    err = load(&w);
+    CHECK(err == SR_EBLOB_MESH, "%d down second children are refused: %d", SR_MESH_STACK + 1,
+          err);
 }
 
 /* A bias below SR_BIAS_MIN (a hand-made blob's) is raised to it. */
