@@ -78,7 +78,7 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
             t1 = t1 + ((t1 < 0 ? -t1 : t1) >> 12) + 2;
             t0 = t0 > 0 ? t0 : 0;
             hit = t0 <= lim && (t1 > lim || t0 <= t1);
-            tin = t0 << SR_MESH_T_SHIFT;
+            tin = (t0 < lim ? t0 : lim) << SR_MESH_T_SHIFT;
         } else {
             int32_t dlo[3], dhi[3];
             for (k = 0; k < 3; k++) {
@@ -87,7 +87,7 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
             }
             hit = sr_mesh_slab(&mr, dlo, dhi, best, &tin);
         }
-        if (hit) {
+        if (hit || !SR_MESH_BOXES) {
             if (count == 0) {
                 /* near child first: the first lies below the second on axis */
                 uint32_t near = node + 1u, far = idx;

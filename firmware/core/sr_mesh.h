@@ -200,14 +200,12 @@ static inline int sr_mesh_slab(const sr_mesh_ray_t *mr, const int32_t dlo[3],
     t0 = amax == INT32_MIN ? 0 : amax - ((amax < 0 ? -amax : amax) >> 12) - 2;
     t1 = bmin == INT32_MAX ? INT32_MAX : bmin + ((bmin < 0 ? -bmin : bmin) >> 12) + 2;
     t0 = t0 > 0 ? t0 : 0;
+    /* (*tin is set on a miss too, clamped: SR_MESH_BOXES 0 uses it) */
+    *tin = (t0 < (tmax >> SR_MESH_T_SHIFT) ? t0 : (tmax >> SR_MESH_T_SHIFT)) << SR_MESH_T_SHIFT;
     if (t1 < (tmax >> SR_MESH_T_SHIFT) + 1 && t0 > t1) {
         return 0;
     }
-    if (t0 > (tmax >> SR_MESH_T_SHIFT)) {
-        return 0; /* enters at or after tmax */
-    }
-    *tin = t0 << SR_MESH_T_SHIFT;
-    return 1;
+    return t0 <= (tmax >> SR_MESH_T_SHIFT); /* else it enters at or after tmax */
 }
 
 /* sr_mesh_slab() for the box lo..hi (Q16.16 scene space, |lo - o| < 2^30). */
@@ -224,6 +222,14 @@ static inline int sr_mesh_box_hit(const sr_vec3_t *o, const sr_mesh_ray_t *mr,
     }
     return sr_mesh_slab(mr, dlo, dhi, tmax, tin);
 }
+
+/* A test hook, not a knob: with 0 the walk takes every box as hit (each
+ * leaf's faces still start from its box's entry), so every face is tested;
+ * tests/test_mesh_accuracy.py builds a simulator with it and holds the
+ * images equal (the boxes never lose a face). */
+#ifndef SR_MESH_BOXES
+#define SR_MESH_BOXES 1
+#endif
 
 /* ---- the tree walk ---------------------------------------------------- */
 
