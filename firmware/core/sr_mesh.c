@@ -34,7 +34,7 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
     sr_mesh_ray_t mr;
     axis_t ax[3];
     uint32_t stack[SR_MESH_STACK], node = 0, best_face = 0;
-    int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0, k, slow = 0;
+    int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0, k;
     sr_fx_t best = tmax, found = -1, crossed = 0;
     const int32_t dv[3] = {ray->d.x, ray->d.y, ray->d.z};
     const int32_t ov[3] = {ray->o.x, ray->o.y, ray->o.z};
@@ -53,7 +53,6 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
         ax[k].cn = up ? clo[k] : chi[k];
         ax[k].cf = up ? chi[k] : clo[k];
         ax[k].inv = mr.inv[k];
-        slow |= mr.flat[k];
     }
     for (;;) {
         const uint8_t *q = m->nodes + 16u * node;
@@ -61,8 +60,8 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
         uint32_t w = sr_mesh_u16(q + 12) | (sr_mesh_u16(q + 14) << 16);
         uint32_t idx = w & 0xFFFFFFu, count = (w >> 24) & 15u;
         int hit;
-        if (!slow) {
-            /* the slab test of sr_mesh_slab with the ends in ray order:
+        if (!mr.slow) {
+            /* the fast slab test of sr_mesh_slab with the ends in ray order:
              * entry and exit of each axis without a compare */
             int32_t a0 = END_T(q + ax[0].on, &ax[0], ax[0].cn, shift);
             int32_t b0 = END_T(q + ax[0].of, &ax[0], ax[0].cf, shift);

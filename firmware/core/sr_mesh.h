@@ -35,6 +35,7 @@
 #include <stdint.h>
 #include <string.h>
 #include "sr_fx.h"
+#include "sr_fx_tables.h"
 #include "sr_geom.h"
 
 /* (d x e) >> 30: Q2.30 d, Q16.16 e (|e| < 2^23 raw), Q16.16 result. */
@@ -129,83 +130,121 @@ static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
 
 /* ---- node boxes ------------------------------------------------------- */
 
-/* A ray's constants for the box tests. The slab ends' t are computed in
- * units of 2^SR_MESH_T_SHIFT raw steps (1/256 scene units) as the high word
- * of (x - o_i) inv_i, inv_i = 2^(62 - 8) / d_i raw = 2^24 / d_i, so that
- * everything after the two multiplies of an axis is 32-bit. An axis with
- * |d_i| < 2^-6 is tested as parallel instead (the origin must be within the
- * slab widened by the most the ray moves along it before tmax), so
- * |inv_i| <= 2^30 and, with |x - o_i| < 2^30 raw, every product is below
- * 2^60 and every t below 2^28 units. */
+/* A ray's constants for the box tests. Most rays take the fast test: the
+ * slab ends' t in units of 2^SR_MESH_T_SHIFT raw steps (1/256 scene units)
+ * as the high word of (x - o_i) inv_i, inv_i = 2^(62 - 8) / d_i raw =
+ * 2^24 / d_i, so that everything after the two multiplies of an axis is
+ * 32-bit; that needs |d_i| >= 2^-6 on every axis (|inv_i| <= 2^30, and with
+ * |x - o_i| < 2^30 raw every product is below 2^60 and every t below 2^28
+ * units). A ray with a smaller component (slow) takes the 64-bit test:
+ * slab ends in Q32.32 from inv64_i = 2^46 / d_i raw (1/d_i in Q16.16), an
+ * axis with |d_i| < 2^-15 tested as parallel (the origin must be within
+ * the slab widened by the most the ray moves along it before tmax). */
 #define SR_MESH_T_SHIFT 8
 typedef struct {
-    int32_t inv[3];
-    int32_t ad[3];   /* |d_i|, Q2.30 */
-    uint8_t flat[3]; /* 1: the axis is taken as parallel */
+    int32_t inv[3];   /* fast: 2^54 / d_i raw */
+    int32_t inv64[3]; /* slow: 2^46 / d_i raw, 0 on a parallel axis */
+    int32_t ad[3];    /* |d_i|, Q2.30 */
+    uint8_t slow;     /* 1: some |d_i| < 2^-6 */
 } sr_mesh_ray_t;
+
+/* 2^54 / a for 2^24 <= a < 2^31, within 2^-15 relative (the box test's
+ * widening of 2^-12 covers it): the seed of sr_div_q's table (2^-9) and one
+ * Newton step, which squares the error, instead of sr_div_q's two steps and
+ * rounding. With m = a << c in [2^31, 2^32) (1 <= c <= 7) and r ~ 2^62 / m
+ * in (2^30, 2^31]: 2^54 / a = r >> (8 - c). */
+static inline int32_t sr_mesh_recip(uint32_t a)
+{
+    int32_t c = sr_clz32(a);
+    uint32_t m = a << c, r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
+    uint32_t t = (uint32_t)(sr_umul64(m, r) >> 32); /* m r / 2^62, ~ 2^30 */
+    r = (uint32_t)(sr_umul64(r, 2147483648u - t) >> 30);
+    return (int32_t)(r >> (8 - c));
+}
 
 static inline void sr_mesh_ray_prepare(const sr_vec3_t *d, sr_mesh_ray_t *mr)
 {
     const int32_t dv[3] = {d->x, d->y, d->z};
     int i;
+    mr->slow = 0;
     for (i = 0; i < 3; i++) {
-        int32_t a = dv[i] < 0 ? -dv[i] : dv[i];
+        int32_t a = dv[i] < 0 ? -dv[i] : dv[i], v;
         mr->ad[i] = a;
-        mr->flat[i] = (uint8_t)(a < ((int32_t)1 << 24));
-        mr->inv[i] = mr->flat[i] ? 0 : sr_div_q(1, dv[i], 62 - SR_MESH_T_SHIFT);
+        mr->slow |= (uint8_t)(a < ((int32_t)1 << 24));
+        v = a < ((int32_t)1 << 24) ? 0 : sr_mesh_recip((uint32_t)a);
+        mr->inv[i] = dv[i] < 0 ? -v : v;
+    }
+    if (mr->slow) {
+        for (i = 0; i < 3; i++) {
+            mr->inv64[i] = mr->ad[i] < ((int32_t)1 << 15) ? 0 : sr_div_q(1, dv[i], 46);
+        }
     }
 }
 
-/* Raw steps every box is widened by; the t interval is widened by 2^-12
- * of |t| and 2 units (the high word floors, by under a unit, and inv
- * carries sr_div_q's 1 LSB + 2^-29: 2^-24 relative at most), so the test
- * never misses a box the exact ray meets (tests/c/test_mesh_face.c checks
- * it). */
+/* Raw steps every box is widened by; the t interval is widened by 2^-12 of
+ * |t| and 2 units in the fast test (the high word floors, by under a unit,
+ * and inv is within 2^-15 relative, sr_mesh_recip), 2^-12 and one step in
+ * the slow one (sr_div_q's 1 LSB + 2^-29 on inv64, 2^-15 relative at most
+ * for |d_i| >= 2^-15), so neither misses a box the exact ray meets
+ * (tests/c/test_mesh_face.c checks it). The widening is monotone, so it is
+ * done once on the interval: the same as on every slab end. */
 #define SR_MESH_BOX_PAD 4
 
-/* The slab test on the box's corners relative to the ray's origin, lo - o
- * and hi - o (already widened by SR_MESH_BOX_PAD), in Q16.16 within 2^30:
- * whether the ray o + t d, 0 <= t < tmax, may meet the box (conservative,
- * never a miss where the exact ray hits) and its entry t (>= 0, rounded
- * down, Q16.16) in *tin. */
+/* Whether the ray o + t d, 0 <= t < tmax, may meet the box whose corners
+ * less the origin are dlo and dhi (lo - o and hi - o, already widened by
+ * SR_MESH_BOX_PAD, Q16.16 within 2^30): conservative, never a miss where
+ * the exact ray hits. Its entry t (>= 0, rounded down, Q16.16, clamped to
+ * tmax) goes to *tin, on a miss too (SR_MESH_BOXES 0 uses it). */
 static inline int sr_mesh_slab(const sr_mesh_ray_t *mr, const int32_t dlo[3],
                                const int32_t dhi[3], sr_fx_t tmax, sr_fx_t *tin)
 {
-    int32_t amax = INT32_MIN, bmin = INT32_MAX, t0, t1;
     int i;
-    for (i = 0; i < 3; i++) {
-        int32_t a, b;
-        if (mr->flat[i]) {
-            /* tmax |d_i| < 2^31 2^-6: the reach fits 32 bits; the origin
-             * must lie within lo - reach .. hi + reach, i.e. dlo <= reach
-             * and dhi >= -reach (|dlo|, |dhi| < 2^30: no overflow) */
-            int32_t reach = (int32_t)(sr_mul64(tmax, mr->ad[i]) >> 30) + 1;
-            if (dlo[i] > reach || dhi[i] < -reach) {
-                return 0;
+    if (!mr->slow) {
+        int32_t amax = INT32_MIN, bmin = INT32_MAX, t0, t1, lim = tmax >> SR_MESH_T_SHIFT;
+        for (i = 0; i < 3; i++) {
+            int32_t a = (int32_t)(sr_mul64(dlo[i], mr->inv[i]) >> 32);
+            int32_t b = (int32_t)(sr_mul64(dhi[i], mr->inv[i]) >> 32);
+            if (a > b) {
+                int32_t m = a;
+                a = b;
+                b = m;
             }
-            continue;
+            amax = a > amax ? a : amax;
+            bmin = b < bmin ? b : bmin;
         }
-        a = (int32_t)(sr_mul64(dlo[i], mr->inv[i]) >> 32);
-        b = (int32_t)(sr_mul64(dhi[i], mr->inv[i]) >> 32);
-        if (a > b) {
-            int32_t m = a;
-            a = b;
-            b = m;
+        t0 = amax - ((amax < 0 ? -amax : amax) >> 12) - 2; /* |t| < 2^28 */
+        t1 = bmin + ((bmin < 0 ? -bmin : bmin) >> 12) + 2;
+        t0 = t0 > 0 ? t0 : 0;
+        *tin = (t0 < lim ? t0 : lim) << SR_MESH_T_SHIFT;
+        return t0 <= lim && (t1 > lim || t0 <= t1);
+    } else {
+        /* Q32.32: products below 2^61 */
+        int64_t t0 = 0, t1 = (int64_t)tmax << 16;
+        int ok = 1;
+        for (i = 0; i < 3; i++) {
+            int64_t a, b;
+            if (mr->inv64[i] == 0) {
+                /* tmax |d_i| < 2^31 2^-15: the reach fits 32 bits; the
+                 * origin must lie within lo - reach .. hi + reach */
+                int32_t reach = (int32_t)(sr_mul64(tmax, mr->ad[i]) >> 30) + 1;
+                ok &= dlo[i] <= reach && dhi[i] >= -reach;
+                continue;
+            }
+            a = sr_mul64(dlo[i], mr->inv64[i]);
+            b = sr_mul64(dhi[i], mr->inv64[i]);
+            if (a > b) {
+                int64_t m = a;
+                a = b;
+                b = m;
+            }
+            a -= ((a < 0 ? -a : a) >> 12) + ((int64_t)1 << 16);
+            b += ((b < 0 ? -b : b) >> 12) + ((int64_t)1 << 16);
+            t0 = a > t0 ? a : t0;
+            t1 = b < t1 ? b : t1;
         }
-        amax = a > amax ? a : amax;
-        bmin = b < bmin ? b : bmin;
+        *tin = (sr_fx_t)((t0 < ((int64_t)tmax << 16) ? t0 : ((int64_t)tmax << 16)) >> 16);
+        return ok && t0 <= t1;
     }
-    /* widen (monotone, so once on the two is as on every end); |t| < 2^28.
-     * With every axis parallel (not a unit d) nothing bounds t but tmax. */
-    t0 = amax == INT32_MIN ? 0 : amax - ((amax < 0 ? -amax : amax) >> 12) - 2;
-    t1 = bmin == INT32_MAX ? INT32_MAX : bmin + ((bmin < 0 ? -bmin : bmin) >> 12) + 2;
-    t0 = t0 > 0 ? t0 : 0;
-    /* (*tin is set on a miss too, clamped: SR_MESH_BOXES 0 uses it) */
-    *tin = (t0 < (tmax >> SR_MESH_T_SHIFT) ? t0 : (tmax >> SR_MESH_T_SHIFT)) << SR_MESH_T_SHIFT;
-    if (t1 < (tmax >> SR_MESH_T_SHIFT) + 1 && t0 > t1) {
-        return 0;
-    }
-    return t0 <= (tmax >> SR_MESH_T_SHIFT); /* else it enters at or after tmax */
 }
 
 /* sr_mesh_slab() for the box lo..hi (Q16.16 scene space, |lo - o| < 2^30). */
