@@ -184,13 +184,16 @@ void sr_assert_fail(const char *file, int line);
 /* Compiler hints. SR_COLD: once-a-frame set-up, built for size (not the
  * once-a-line cull list: a hot caller of a cold function is slowed).
  * SR_NOINLINE: a function kept out of line so that its caller keeps its
- * registers or its frame stays off the render path's stack. */
+ * registers or its frame stays off the render path's stack. SR_INLINE: one
+ * inlined at each of its calls (a hot one with two callers). */
 #if defined(__GNUC__)
 #define SR_COLD __attribute__((cold))
 #define SR_NOINLINE __attribute__((noinline))
+#define SR_INLINE __attribute__((always_inline)) inline
 #else
 #define SR_COLD
 #define SR_NOINLINE
+#define SR_INLINE inline
 #endif
 
 #endif /* SR_CONFIG_H */

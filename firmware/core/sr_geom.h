@@ -665,10 +665,12 @@ static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t 
 /* The faces of m the ray meets at 0 < t < tmax, as mode says. */
 sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
                      uint32_t *face);
-/* The geometric unit normal of face at p (outward: counter-clockwise
- * seen from the front) and the shading one (the vertex normals mixed by
- * p's barycentric weights with smooth, else the geometric one). */
-void sr_mesh_normals(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, sr_vec3_t *gn,
+/* The geometric unit normal of face (outward: counter-clockwise seen
+ * from the front). */
+void sr_mesh_normal_of(const sr_mesh_t *m, uint32_t face, sr_vec3_t *gn);
+/* The shading normal at p on face, whose geometric normal is gn: with
+ * smooth the vertex normals mixed by p's barycentric weights, else gn. */
+void sr_mesh_shading(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, const sr_vec3_t *gn,
                      sr_vec3_t *sn);
 
 /* The kind's functions, out of line in sr_mesh.c: one call per mesh per
@@ -689,15 +691,14 @@ static inline int sr_geom_bound_mesh(const sr_mesh_t *o, sr_vec3_t *c, sr_fx_t *
     return 1;
 }
 
-/* The geometric normal at p (and, with sn, the shading one) and the
- * material of a mesh hit. */
+/* The geometric normal and the material of a mesh hit. */
 static inline uint16_t sr_geom_surface_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
                                             const sr_vec3_t *p, const sr_surf_t *sf,
                                             sr_vec3_t *gn)
 {
-    sr_vec3_t sn;
     (void)sc;
-    sr_mesh_normals(o, (uint32_t)sf->index | ((uint32_t)sf->part << 16), p, gn, &sn);
+    (void)p;
+    sr_mesh_normal_of(o, (uint32_t)sf->index | ((uint32_t)sf->part << 16), gn);
     return o->material;
 }
 

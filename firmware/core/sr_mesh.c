@@ -159,27 +159,40 @@ static int64_t cross_k(const sr_vec3_t *a, const sr_vec3_t *b, int k)
     return sr_mul64(a->x, b->y) - sr_mul64(a->y, b->x);
 }
 
-void sr_mesh_normals(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, sr_vec3_t *gn,
+/* The three vertices of face and its edges e1 = v1 - v0, e2 = v2 - v0. */
+static void face_edges(const sr_mesh_t *m, uint32_t face, sr_vec3_t v[3], sr_vec3_t *e1,
+                       sr_vec3_t *e2)
+{
+    sr_mesh_face(m, face, v);
+    e1->x = v[1].x - v[0].x;
+    e1->y = v[1].y - v[0].y;
+    e1->z = v[1].z - v[0].z;
+    e2->x = v[2].x - v[0].x;
+    e2->y = v[2].y - v[0].y;
+    e2->z = v[2].z - v[0].z;
+}
+
+void sr_mesh_normal_of(const sr_mesh_t *m, uint32_t face, sr_vec3_t *gn)
+{
+    sr_vec3_t v[3], e1, e2;
+    face_edges(m, face, v, &e1, &e2);
+    if (!sr_mesh_normal(&e1, &e2, gn)) {
+        gn->x = gn->y = 0; /* (not reached: the walk hit this face) */
+        gn->z = SR_UNIT_ONE;
+    }
+}
+
+void sr_mesh_shading(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, const sr_vec3_t *gn,
                      sr_vec3_t *sn)
 {
     sr_vec3_t v[3], e1, e2, w;
     int32_t ax, ay, az;
     int k;
-    sr_mesh_face(m, face, v);
-    e1.x = v[1].x - v[0].x;
-    e1.y = v[1].y - v[0].y;
-    e1.z = v[1].z - v[0].z;
-    e2.x = v[2].x - v[0].x;
-    e2.y = v[2].y - v[0].y;
-    e2.z = v[2].z - v[0].z;
-    if (!sr_mesh_normal(&e1, &e2, gn)) {
-        gn->x = gn->y = 0; /* (not reached: the walk hit this face) */
-        gn->z = SR_UNIT_ONE;
-    }
     *sn = *gn;
     if (m->normals == NULL) {
         return;
     }
+    face_edges(m, face, v, &e1, &e2);
     /* Barycentric weights of p from the face projected along its largest
      * normal axis k: p - v0 = b1 e1 + b2 e2 in that plane, so b1 = ((p -
      * v0) x e2)_k / (e1 x e2)_k and b2 = (e1 x (p - v0))_k / (e1 x e2)_k:

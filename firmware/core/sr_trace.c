@@ -26,18 +26,10 @@ static const uint8_t kind_solid[SR_KIND_END] = {
 #undef SR_X_SOLID
 };
 
-/* Geometric normal and material of hit h at p; for a smooth mesh also
- * the shading normal in *sn, and *smooth = 1 (else *sn is not written). */
+/* Geometric normal and material of hit h at p. */
 static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const sr_vec3_t *p,
-                                    sr_vec3_t *gn, sr_vec3_t *sn, int *smooth)
+                                    sr_vec3_t *gn)
 {
-    *smooth = 0;
-    if (h->kind == SR_KIND_MESH) {
-        const sr_mesh_t *o = &s->meshes[h->index];
-        sr_mesh_normals(o, (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16), p, gn, sn);
-        *smooth = o->normals != NULL;
-        return &s->materials[o->material];
-    }
     switch (h->kind) {
 #define SR_X_SURF(NAME, name, plural, ...)                                             \
     case SR_KIND_##NAME:                                                               \
@@ -132,7 +124,7 @@ static inline sr_unit_t ndl_of(const sr_halves_t *a, const sr_vec3_t *n, const s
 /* Local shading L at p with facing geometric normal gn (the shadow rays'
  * offset), facing shading normal n (n.l and the light's cut-off; gn but
  * for a smooth mesh), base colour c, mirror m. */
-static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
+static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
                   const sr_vec3_t *p, const sr_vec3_t *gn, const sr_vec3_t *n, const sr_vec3_t *m,
                   int far, sr_vec3_t *L)
 {
@@ -213,6 +205,38 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
 #endif
 }
 
+/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
+ * d = -n, though m itself is a unit vector. */
+static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
+{
+    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
+    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
+    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
+}
+
+/* shade() and the mirror direction m at a hit h on a smooth mesh at p
+ * (geometric normal gn, n facing the ray along d): the shading normal of
+ * the vertex normals flips with the geometric one and is used as it is,
+ * also where it faces away from the ray, for n.l, the light's cut-off and
+ * m; the shadow rays leave along n (the spec's reading R28,
+ * docs/render-spec.md). Out of line: the other hits do not pay for it. */
+SR_NOINLINE
+static void smooth_shade(sr_render_t *rc, const sr_material_t *mat, const hit_t *h,
+                         const sr_vec3_t *p, const sr_vec3_t *gn, const sr_vec3_t *n,
+                         const sr_vec3_t *d, sr_vec3_t *m, int far, sr_vec3_t *L)
+{
+    const sr_mesh_t *o = &rc->scene->meshes[h->index];
+    sr_vec3_t sn;
+    sr_mesh_shading(o, (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16), p, gn, &sn);
+    if (n->x != gn->x || n->y != gn->y || n->z != gn->z) {
+        sn.x = -sn.x;
+        sn.y = -sn.y;
+        sn.z = -sn.z;
+    }
+    mirror(m, d, &sn, sr_dot_unit(&sn, d));
+    shade(rc, mat, base_color(mat, p, gn), p, n, &sn, m, far, L);
+}
+
 /* colour += w bg(d) */
 static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, sr_vec3_t *colour)
 {
@@ -258,15 +282,6 @@ static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t
     return 1;
 }
 
-/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
- * d = -n, though m itself is a unit vector. */
-static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
-{
-    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
-    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
-    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
-}
-
 /* One ray of the ray tree: where it starts, its weight and depth. */
 typedef struct {
     ray_t ray;
@@ -293,12 +308,11 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
     for (;;) {
         const ray_t *ray = &cur->ray;
         hit_t h;
-        sr_vec3_t p, gn, n, sn, m, L;
-        const sr_vec3_t *ns = &n; /* the facing shading normal */
+        sr_vec3_t p, gn, n, m, L;
         const sr_material_t *mat;
-        sr_unit_t dn, dns;
+        sr_unit_t dn;
         sr_fx_t kr, kt, wl;
-        int far, smooth;
+        int far;
         h.t = SR_T_INF;
         h.kind = SR_KIND_NONE;
         h.sf.part = 0;
@@ -317,7 +331,7 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
         SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
-        mat = surface(s, &h, &p, &gn, &sn, &smooth);
+        mat = surface(s, &h, &p, &gn);
         n = gn;
         dn = sr_dot_unit(&n, &ray->d);
         if (dn > 0) {
@@ -325,20 +339,6 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             n.y = -n.y;
             n.z = -n.z;
             dn = -dn;
-            smooth = -smooth; /* (flip the shading normal too, below) */
-        }
-        dns = dn;
-        if (smooth) {
-            /* it flips with the geometric normal and is used as it is,
-             * also where it faces away from the ray (the spec's reading
-             * R28, docs/render-spec.md) */
-            if (smooth < 0) {
-                sn.x = -sn.x;
-                sn.y = -sn.y;
-                sn.z = -sn.z;
-            }
-            ns = &sn;
-            dns = sr_dot_unit(&sn, &ray->d);
         }
         kr = 0;
         kt = 0;
@@ -346,11 +346,15 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             kr = mat->kr;
             kt = mat->kt;
         }
-        /* m (for highlights and the reflected ray) only when used */
-        if (mat->ks != 0 || kr > 0 || kt > 0) {
-            mirror(&m, &ray->d, ns, dns);
+        if (h.kind == SR_KIND_MESH && s->meshes[h.index].normals != NULL) {
+            smooth_shade(rc, mat, &h, &p, &gn, &n, &ray->d, &m, far, &L);
+        } else {
+            /* m (for highlights and the reflected ray) only when used */
+            if (mat->ks != 0 || kr > 0 || kt > 0) {
+                mirror(&m, &ray->d, &n, dn);
+            }
+            shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &n, &m, far, &L);
         }
-        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, ns, &m, far, &L);
         wl = sr_mul_frac(cur->w, SR_FX_ONE - kr - kt);
         colour->x += sr_mul_frac(L.x, wl);
         colour->y += sr_mul_frac(L.y, wl);
