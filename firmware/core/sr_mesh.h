@@ -170,7 +170,7 @@ static inline void sr_mesh_ray_prepare(const sr_vec3_t *d, sr_mesh_ray_t *mr)
     for (i = 0; i < 3; i++) {
         int32_t a = dv[i] < 0 ? -dv[i] : dv[i], v;
         mr->ad[i] = a;
-        mr->slow |= (uint8_t)(a < ((int32_t)1 << 24));
+        mr->slow = (uint8_t)(mr->slow | (a < ((int32_t)1 << 24)));
         v = a < ((int32_t)1 << 24) ? 0 : sr_mesh_recip((uint32_t)a);
         mr->inv[i] = dv[i] < 0 ? -v : v;
     }

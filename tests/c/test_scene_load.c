@@ -933,7 +933,8 @@ static void test_meshes(void)
     CHECK(sr_geom_occludes_mesh(&s, &s.meshes[0], &r, 6 * ONE) &&
           !sr_geom_occludes_mesh(&s, &s.meshes[0], &r, 4 * ONE), "the quad occludes before t 6");
     sr_geom_at(&p, &r, t);
-    sr_mesh_normals(&s.meshes[0], 1, &p, &gn, &sn);
+    sr_mesh_normal_of(&s.meshes[0], 1, &gn);
+    sr_mesh_shading(&s.meshes[0], 1, &p, &gn, &sn);
     CHECK(gn.x == 0 && gn.y == 0 && gn.z == U1 && sn.z == U1, "flat: the face's +z normal");
     r.o.x = ONE / 8; /* beyond x = -0.0234 */
     CHECK(sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf) < 0, "a ray past the quad misses");
@@ -944,7 +945,8 @@ static void test_meshes(void)
           s.meshes[0].normals == w.b + mesh_data + 36, "a smooth one-sided mesh loads: %d", err);
     r.o.x = -ONE / 2;
     CHECK(sr_geom_hit_mesh(&s, &s.meshes[0], &r, SR_T_INF, &sf) >= 0, "hit from the front (+z)");
-    sr_mesh_normals(&s.meshes[0], 1, &p, &gn, &sn);
+    sr_mesh_normal_of(&s.meshes[0], 1, &gn);
+    sr_mesh_shading(&s.meshes[0], 1, &p, &gn, &sn);
     CHECK(sn.z > U1 - 64 && sn.x == 0 && sn.y == 0, "smooth: the vertices' +z: %d", sn.z);
     r.o.z = -5 * ONE;
     r.d.z = U1;
