@@ -121,6 +121,7 @@ SR_COLD static void setup_sides(sr_render_t *rc)
     sr_fx_t margin = SR_SIDE_MARGIN(s->bias);
     for (l = 0; l < 8; l++) {
         rc->plane_known[l] = rc->plane_below[l] = 0;
+        rc->mesh_hint[l] = 0xFFFFFFFFu;
         if (l >= s->n_lights) {
             continue;
         }

@@ -314,7 +314,11 @@ static int occluded(sr_render_t *rc, const ray_t *ray, sr_fx_t dist, const int16
                 uint32_t n_ = SR_KIND_##NAME == SR_KIND_TRIANGLE && CLUSTERED(s)     \
                                   ? s->n_clusters : s->n_##plural##_drawn;           \
                 if (j < base + n_) {                                                 \
-                    if (sr_geom_occludes_##name(s, &s->plural[j - base], ray, dist)) { \
+                    if (SR_KIND_##NAME == SR_KIND_MESH                                  \
+                            ? sr_mesh_occludes_hinted(                                  \
+                                  rc, (const sr_mesh_t *)(const void *)&s->plural[j - base], \
+                                  ray, dist, l)                                         \
+                            : sr_geom_occludes_##name(s, &s->plural[j - base], ray, dist)) { \
                         return 1;                                                    \
                     }                                                                \
                     j++;                                                             \

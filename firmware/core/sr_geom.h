@@ -665,6 +665,10 @@ static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t 
 /* The faces of m the ray meets at 0 < t < tmax, as mode says. */
 sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
                      uint32_t *face);
+/* sr_mesh_walk() in mode SR_MESH_ANY that visits leaf node `first` (a leaf
+ * of m) before the root, and returns the leaf of the face found in *leaf. */
+sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                          uint32_t *face, uint32_t first, uint32_t *leaf);
 /* The geometric unit normal of face (outward: counter-clockwise seen
  * from the front). */
 void sr_mesh_normal_of(const sr_mesh_t *m, uint32_t face, sr_vec3_t *gn);
@@ -680,6 +684,13 @@ sr_fx_t sr_geom_hit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_
                          sr_fx_t tmax, sr_surf_t *sf);
 int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
                           sr_fx_t dist);
+/* sr_geom_occludes_mesh() for a shadow ray to light l of render context
+ * rc (sr_render.h): with culling on and l < 8 it tries the leaf of
+ * rc->mesh_hint[l] first (when it is one of this mesh's) and keeps there
+ * the leaf where it finds a face. */
+struct sr_render_s;
+int sr_mesh_occludes_hinted(struct sr_render_s *rc, const sr_mesh_t *o, const sr_ray_t *ray,
+                            sr_fx_t dist, uint16_t l);
 /* A thin surface: kt for each face crossed. */
 sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
                               sr_fx_t dist);

@@ -13,6 +13,7 @@
  * the face and box tests and their ranges: sr_mesh.h.
  */
 #include "sr_mesh.h"
+#include "sr_render.h"
 
 /* A walk's constants for one axis of the fast box test (no axis parallel):
  * the byte offsets in a node of the grid values the ray meets first (near)
@@ -31,9 +32,17 @@ typedef struct {
 sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
                      uint32_t *face)
 {
+    return sr_mesh_walk_from(m, ray, tmax, mode, face, 0, NULL);
+}
+
+sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                          uint32_t *face, uint32_t first, uint32_t *leaf)
+{
     sr_mesh_ray_t mr;
     axis_t ax[3];
-    uint32_t stack[SR_MESH_STACK], node = 0, best_face = 0;
+    /* one entry more than a path needs: the root waits there while a
+     * hinted first leaf is tried */
+    uint32_t stack[SR_MESH_STACK + 1], node = first, best_face = 0;
     int sp = 0, two_sided = (m->flags & SR_MESH_DOUBLE_SIDED) != 0, k;
     sr_fx_t best = tmax, found = -1, crossed = 0;
     const int32_t dv[3] = {ray->d.x, ray->d.y, ray->d.z};
@@ -53,6 +62,9 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
         ax[k].cn = up ? clo[k] : chi[k];
         ax[k].cf = up ? chi[k] : clo[k];
         ax[k].inv = mr.inv[k];
+    }
+    if (first != 0) {
+        stack[sp++] = 0;
     }
     for (;;) {
         const uint8_t *q = m->nodes + 16u * node;
@@ -96,7 +108,7 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
                 }
                 /* (the loader proved no path has more than SR_MESH_STACK
                  * inner nodes, so this never drops a node) */
-                if (sp < SR_MESH_STACK) {
+                if (sp < SR_MESH_STACK + 1) {
                     stack[sp++] = far;
                 }
                 node = near;
@@ -118,6 +130,9 @@ sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int 
                     }
                     t += te;
                     if (mode == SR_MESH_ANY) {
+                        if (leaf != NULL) {
+                            *leaf = node;
+                        }
                         return t;
                     }
                     if (mode == SR_MESH_COUNT) {
@@ -270,6 +285,27 @@ int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray
     (void)sc;
     return !sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist) &&
            sr_mesh_walk(o, ray, dist, SR_MESH_ANY, NULL) >= 0;
+}
+
+int sr_mesh_occludes_hinted(struct sr_render_s *rc, const sr_mesh_t *o, const sr_ray_t *ray,
+                            sr_fx_t dist, uint16_t l)
+{
+    const sr_scene_t *sc = rc->scene;
+    uint32_t me = (uint32_t)(o - sc->meshes), first = 0, leaf = 0;
+    uint32_t *hint = rc->culling && l < 8 ? &rc->mesh_hint[l] : NULL;
+    if (sr_geom_misses_bound(&o->bound_center, o->bound_radius, ray, dist)) {
+        return 0;
+    }
+    if (hint != NULL && (*hint >> 24) == me && (*hint & 0xFFFFFFu) < o->n_nodes) {
+        first = *hint & 0xFFFFFFu;
+    }
+    if (sr_mesh_walk_from(o, ray, dist, SR_MESH_ANY, NULL, first, &leaf) < 0) {
+        return 0;
+    }
+    if (hint != NULL) {
+        *hint = (me << 24) | leaf;
+    }
+    return 1;
 }
 
 sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,

@@ -38,7 +38,7 @@ typedef uint16_t sr_obj_index_t;
 #endif
 #undef SR_X_BIG
 
-typedef struct {
+typedef struct sr_render_s {
     const sr_scene_t *scene;
     uint16_t width, height;
     uint8_t culling;          /* 1: culling on (scanlines, clusters, shadow cones,
@@ -73,6 +73,11 @@ typedef struct {
     sr_fx_t cam_num[4];       /* k - c.n of the first 4 planes (c: the camera) */
     uint32_t rays;            /* rays cast since sr_render_begin */
     uint32_t tests;           /* ray-object tests since sr_render_begin */
+    /* (last: the fields above keep their offsets) Shadow hints (sr_mesh.c): for light l of the first 8, the mesh leaf
+     * whose face last blocked one of its shadow rays (the mesh's index
+     * << 24 | the node), tried before the walk; ~0 for none. Speed only:
+     * a ray is blocked or not whichever leaf is tried first. */
+    uint32_t mesh_hint[8];
 } sr_render_t;
 
 /* Start a frame of width x height (1..SR_MAX_SIZE) for scene. Culling is on
