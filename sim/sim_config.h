@@ -20,6 +20,8 @@
 #define SR_MAX_MESHES 64
 /* the virtual board's (scanray-sim --serve) scene capacity: a PC holds
  * the two blob buffers of a large mesh easily */
+#ifndef SR_APP_SCENE_CAPACITY /* (a -D wins: the link fuzzer sets its own) */
 #define SR_APP_SCENE_CAPACITY (4ul * 1024ul * 1024ul)
+#endif
 
 #endif
