@@ -1,6 +1,6 @@
 /*
  * sr_mesh.h - a mesh face hit by a ray, on vertices decoded from the blob
- * (work in progress for issue 21: docs/mesh-design.md, "Core").
+ * (docs/numerics.md, "Meshes", argues every range).
  *
  * A face stores no plane (its Q2.30 normal alone would be 12 bytes), so the
  * test works from the three vertices. Ranges: vertices within +-64 scene
@@ -27,7 +27,7 @@
  * about scale), then t = -(T.n) / (d.n). The Moller-Trumbore quotient
  * e2.(T x e1) / det would need T x e1 (up to 2^54) rounded before its dot
  * product, tens of fixed-point steps off the plane on a small face far
- * from the origin: docs/mesh-design.md.
+ * from the origin: docs/numerics.md, "Meshes".
  */
 #ifndef SR_MESH_H
 #define SR_MESH_H
