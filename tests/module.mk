@@ -57,6 +57,10 @@ bench-mesh: venv ## a mesh's host time (read, tree, pack) and blob bytes a face,
 BENCH_TARGETS += bench-mesh
 .PHONY: bench-mesh
 
+models: venv ## write the generated mesh models of scenes/models/ again (tools/gen_models.py)
+	$(VPY) tools/gen_models.py
+.PHONY: models
+
 CPPCHECK ?= cppcheck
 lint: venv ## ruff over every Python file; cppcheck over the portable C (core, app, drivers)
 	$(VENV)/bin/ruff check host tests tools fuzz firmware
