@@ -105,6 +105,8 @@ def test_scene_larger_than_capacity(fake: Callable[..., FakeDevice]) -> None:
     assert_user_error(p, "larger than the 100 bytes", "fake-m3")
     size = int(p.stderr.split("scene is ")[1].split()[0])
     assert size > 100
+    # it names the build option and the way round it
+    assert f"SCENE_CAPACITY={size}" in p.stderr and "SCENE=" in p.stderr
 
 
 def test_device_error_is_reported(fake: Callable[..., FakeDevice]) -> None:

@@ -483,9 +483,13 @@ class Client:
         """Upload and commit `blob`; on any failure the old scene keeps running."""
         assert self.info is not None
         if len(blob) > self.info.capacity:
+            board = self.info.board
             raise ScanrayError(
                 f"upload: the scene is {len(blob)} bytes, larger than the "
-                f"{self.info.capacity} bytes this device ({self.info.board}) holds",
+                f"{self.info.capacity} bytes this device ({board}) holds (its scene "
+                f"capacity): build its firmware with a larger one if the chip's RAM allows "
+                f"(make firmware BOARD={board} SCENE_CAPACITY={len(blob)}), or make the scene "
+                f"its boot scene in flash (make firmware BOARD={board} SCENE=your.toml)",
                 EXIT_FAILURE)
         crc = link.crc32(blob)
         head = struct.pack("<II", len(blob), crc)
