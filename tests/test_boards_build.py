@@ -7,7 +7,7 @@
   chip has, and (on a machine without GPIO chips) the default chip;
 - stm32f411-blackpill links and fits the STM32F411CE (512 KiB flash,
   128 KiB RAM) with a 32 KiB scene capacity, rp2040-pico its 256 KiB of
-  RAM with 80 KiB; mps2-an385 links (256 KiB); lm3s6965evb fits its
+  RAM with 80 KiB; mps2-an385 links (1 MiB); lm3s6965evb fits its
   256 KiB / 64 KiB with an 8 KiB scene capacity;
 - no firmware image links a soft-float helper (no float in firmware/), and
   each vector table points at RAM for the stack and at Thumb code for reset.
@@ -156,7 +156,7 @@ def _symbols(elf: Path) -> dict[str, int]:
 
 @pytest.mark.parametrize("board, flash, ram, capacity", [
     ("stm32f411-blackpill", (0x08000000, 512 * 1024), (0x20000000, 128 * 1024), 32768),
-    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 262144),
+    ("mps2-an385", (0x00000000, 4 * 1024 * 1024), (0x20000000, 4 * 1024 * 1024), 1048576),
     ("lm3s6965evb", (0x00000000, 256 * 1024), (0x20000000, 64 * 1024), 8192),
     ("rp2040-pico", (0x10000000, 2 * 1024 * 1024), (0x20000000, 256 * 1024), 81920),
 ])

@@ -55,7 +55,7 @@ def test_size_report_matches_the_elf(report: str, board: str) -> None:
     m = re.search(r"^FLASH\s+0x[0-9a-f]+\s+0x([0-9a-f]+)", mem, re.M)
     assert m and float(chip_flash) == int(m.group(1), 16) / 1024
     assert flash <= 64 * 1024
-    cap = {'lm3s6965evb': 8, 'stm32f411-blackpill': 32, 'rp2040-pico': 80, 'mps2-an385': 256}
+    cap = {'lm3s6965evb': 8, 'stm32f411-blackpill': 32, 'rp2040-pico': 80, 'mps2-an385': 1024}
     assert f"scenes up to {cap[board]} KiB" in block
     stack = int(re.search(r"worst-case stack\s+(\d+) B", block).group(1))
     reserved = int(re.search(r"reserved (\d+) B", block).group(1))

@@ -19,6 +19,14 @@ whose cycle model takes the ARMv6-M instruction timings and no wait states
 so the two-core build is not measured). Skipped, with the reason, when Node or
 the emulator is missing.
 
+The mesh scene is measured twice: scenes/mesh.toml and `mesh4`, the same
+surface with every face cut into four coplanar ones (tools/gen_models.py
+--split 1, 12,288 faces, the same picture), and their ratio printed
+(issue 21's goals: mesh <= 3,000 M3 instructions a pixel, mesh4 <= 1.25x
+that). mesh4's blob is larger than the Pico's scene capacity, so on the
+RP2040 it is built into the image as its boot scene (make firmware
+SCENE=..., read in place from flash) and measured from there.
+
 The Cortex-M0 column (with --elf-m0): the same mps2-an385 firmware built
 with CPU=cortex-m0 (ARMv6-M: no long multiply, divide or CLZ), run by the
 same QEMU and counted the same way, and its ratio to the M3.
@@ -51,7 +59,9 @@ RP_MODULES = BUILD / "rp2040-node" / "node_modules"
 RP_RUNNER = ROOT / "firmware" / "boards" / "rp2040-pico" / "runner.mjs"
 RP_HZ = 125e6
 TARGETS = {"classic": 650, "raycast": 750, "sky": 550, "demo": 1400, "lights": 2000,
-           "triangles": 4000, "mirrors": 5000}  # M3 instructions per pixel (issue 8)
+           "triangles": 4000, "mirrors": 5000,  # M3 instructions per pixel (issue 8)
+           "mesh": 3000}  # (issue 21)
+SPLIT_TARGET = 1.25  # mesh4 / mesh, M3 instructions (issue 21)
 CLOCKS = [("STM32F411 SPI1, ST7789 (100 MHz / 2)", 50e6),
           ("linux-spidev default cap", 32e6),
           ("ILI9341 datasheet limit", 10e6)]
@@ -155,6 +165,39 @@ def rp2040_cycles(url: str, scenes: list[Path], size: int) -> dict[str, float]:
     return out
 
 
+def split_scene(tmp: Path) -> Path:
+    """scenes/mesh.toml with its model's every face cut in four (mesh4)."""
+    obj = tmp / "knot4.obj"
+    subprocess.run([sys.executable, str(ROOT / "tools" / "gen_models.py"), "--split", "1", "-o",
+                    str(obj)], check=True, capture_output=True)
+    text = (ROOT / "scenes" / "mesh.toml").read_text()
+    assert 'file = "models/knot.obj"' in text
+    out = tmp / "mesh4.toml"
+    out.write_text(text.replace('file = "models/knot.obj"', f'file = "{obj}"'))
+    return out
+
+
+def rp2040_boot_cycles(scene: Path, size: int) -> float:
+    """Cycles per pixel of `scene` built into an rp2040-pico image as its
+    boot scene (in flash), from STATS after a capture."""
+    build = BUILD / "bench-rp2040"
+    subprocess.run(["make", "--no-print-directory", "-s", f"BUILD={build}", "fw-rp2040-pico",
+                    f"SCENE={scene}"], cwd=ROOT, check=True, capture_output=True)
+    out = build / "fw" / "rp2040-pico"
+    port = free_port()
+    url = f"socket://127.0.0.1:{port}"
+    with serving(["node", str(RP_RUNNER), "--modules", str(RP_MODULES), "--bootrom",
+                  str(RP_OUT / "bootrom.bin"), "--keep", "--port", str(port), "--timeout",
+                  "3000", str(out / "firmware.bin")], "the rp2040 emulator"), \
+            tempfile.TemporaryDirectory() as tmp:
+        # it renders its boot scene first: wait as long as the emulation takes
+        cli("info", "--port", url, "--timeout", "300")
+        cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
+            "--height", str(size), "--no-progress", "--timeout", "120")
+        st = cli("stats", "--port", url)
+    return float(re.search(r"^cycles per pixel: ([0-9.]+)", st, re.M).group(1))
+
+
 def rp2040_skip_reason() -> str | None:
     if shutil.which("node") is None:
         return "node not found"
@@ -176,6 +219,11 @@ def main() -> int:
     args = ap.parse_args()
     size = args.size
     rows = []
+    work = Path(tempfile.mkdtemp(prefix="bench-"))
+    scenes = list(args.scenes)
+    if any(s.stem == "mesh" for s in scenes):
+        scenes.append(split_scene(work))
+    args.scenes = scenes
     m3 = qemu_stats(ELF, args.scenes, size)
     m0 = qemu_stats(args.elf_m0, args.scenes, size) if args.elf_m0 else {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -193,7 +241,11 @@ def main() -> int:
         with serving(["node", str(RP_RUNNER), "--modules", str(RP_MODULES), "--bootrom",
                       str(RP_OUT / "bootrom.bin"), "--keep", "--port", str(port), "--timeout",
                       "3000", str(RP_OUT / "firmware.bin")], "the rp2040 emulator"):
-            rp = rp2040_cycles(f"socket://127.0.0.1:{port}", args.scenes, size)
+            rp = rp2040_cycles(f"socket://127.0.0.1:{port}",
+                               [s for s in args.scenes if s.stem != "mesh4"], size)
+        for s in args.scenes:
+            if s.stem == "mesh4":
+                rp[s.stem] = rp2040_boot_cycles(s, size)
 
     print(f"Cortex-M3 (mps2-an385, QEMU -icount shift=0) at {size}x{size}, from STATS"
           + ("; Cortex-M0: the same firmware built for -mcpu=cortex-m0, counted the same way:"
@@ -207,6 +259,11 @@ def main() -> int:
         m0s = (f"{m0[name][0]:12.0f} {m0[name][0] / ipp:6.2f}" if name in m0
                else f"{'-':>12} {'-':>6}")
         print(f"  {name:<12} {ipp:12.0f} {m0s} {host:13.0f} {rpp:8.3f}  {verdict}")
+    byname = {r[0]: r[1] for r in rows}
+    if "mesh" in byname and "mesh4" in byname:
+        ratio = byname["mesh4"] / byname["mesh"]
+        print(f"  mesh4 (every face of mesh's model cut in four): {ratio:.3f}x mesh's M3 "
+              f"instructions (<= {SPLIT_TARGET}: {'met' if ratio <= SPLIT_TARGET else 'MISSED'})")
 
     if rp:
         print(f"\nRP2040 (rp2040-pico, rp2040js cycle model: M0+ timings, no XIP or bus wait "
@@ -215,7 +272,9 @@ def main() -> int:
               f"{'render s/frame @125MHz':>23}")
         for name, ipp, _rpp, _host in rows:
             cpp = rp[name]
-            print(f"  {name:<12} {cpp:14.0f} {cpp / ipp:11.2f}x {cpp * size * size / RP_HZ:23.2f}")
+            where = "  (boot scene, in flash)" if name == "mesh4" else ""
+            print(f"  {name:<12} {cpp:14.0f} {cpp / ipp:11.2f}x "
+                  f"{cpp * size * size / RP_HZ:23.2f}{where}")
         print("  two cores (CORES=2): not measured - rp2040js runs core 0 only")
     else:
         print(f"\nRP2040: SKIP: {rp_skip}")
@@ -235,6 +294,7 @@ def main() -> int:
         bound = "render-bound" if r_us > bus50 else "bus-bound"
         print(f"    {name:<12} {r_us:8.0f} us/line = {r_us / bus50:5.1f}x the 50 MHz bus "
               f"time ({bound}; with DMA the bus time hides behind rendering)")
+    shutil.rmtree(work, ignore_errors=True)
     return 0
 
 

@@ -5,7 +5,7 @@
 # instructions a Cortex-M0 would execute (make bench-boards compares them).
 # SCENE_CAPACITY: the largest scene blob an upload may carry, in bytes (the
 # app holds two, and two arenas); QEMU gives the board 4 MiB of RAM.
-FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 CPU=cortex-m3 SCENE_CAPACITY=262144
+FW_OPTIONS  := PANEL=st7789-240x240 ROTATION=0 CPU=cortex-m3 SCENE_CAPACITY=1048576
 FW_FAMILY   := cortex-m
 FW_CPU       = $(CPU)
 FW_SRC      := firmware/boards/mps2-an385/board.c firmware/boards/cortex-m/semihost.c
