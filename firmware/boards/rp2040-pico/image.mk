@@ -40,7 +40,7 @@ FW_SRC      := firmware/boards/rp2040-pico/board.c firmware/boards/rp2040-pico/b
 FW_DEFS     := -DSR_BOARD_PANEL='"$(or $(PANEL),$(RP_PANEL))"' \
                -DSR_BOARD_ROTATION=$(or $(ROTATION),$(RP_ROTATION)) \
                -DSR_BOARD_BAUD=$(or $(LINK_BAUD),115200)u \
-               -DSR_APP_SCENE_CAPACITY=$(SCENE_CAPACITY) \
+               -DSR_APP_SCENE_CAPACITY=$(or $(SCENE_CAPACITY),81920) \
                -DSR_PIN_SCK=$(PIN_SCK) -DSR_PIN_MOSI=$(PIN_MOSI) -DSR_PIN_CS=$(PIN_CS) \
                -DSR_PIN_DC=$(PIN_DC) -DSR_PIN_RST=$(PIN_RST) -DSR_PIN_BL=$(PIN_BL) \
                -DSR_BOARD_CORES=$(or $(CORES),1) -DSR_BOARD_CORE1_INLINE=$(or $(CORE1_INLINE),0)
