@@ -29,7 +29,7 @@ from .blob import VERSION as BLOB_VERSION
 from .blob import Compiled, MeshStats
 from .errors import ScanrayError
 from .kinds import KINDS
-from .scene import BOARD_MAX, BOARD_SCENE_CAPACITY, KNOB, MAX_SIZE, SAMPLES, Scene
+from .scene import BOARD_CAPACITY, BOARD_MAX, BOARD_SCENE_CAPACITY, KNOB, MAX_SIZE, SAMPLES, Scene
 
 PROG = "scanray"
 FORMAT_DOC = "docs/scene-format.md"
@@ -100,9 +100,26 @@ def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
            f"the same"] if c.origin != (0.0, 0.0, 0.0) else []),
         f"  bias       {c.bias:.3g} ({c.bias_source})",
         f"  blob       {len(c.blob)} bytes",
+        f"  boards     {boards_line(len(c.blob))}",
         *(f"  warning    {w}" for w in c.warnings),
         *(f"  note       {n}" for n in _notes(c, scene)),
     ])
+
+
+def _kib(n: int) -> str:
+    return f"{n // 1048576} MiB" if n % 1048576 == 0 else f"{n // 1024} KiB"
+
+
+def boards_line(size: int) -> str:
+    """Which boards (as built by default) take a blob of `size` bytes by
+    upload, and what to do for the others."""
+    fit = [f"{b} ({_kib(c)})" for b, c in BOARD_CAPACITY.items() if size <= c]
+    over = [f"{b} ({_kib(c)})" for b, c in BOARD_CAPACITY.items() if size > c]
+    text = f"uploads to {', '.join(fit)}" if fit else "uploads to none of the boards"
+    if over:
+        text += (f"; too large for {', '.join(over)}: build those with SCENE_CAPACITY= "
+                 f"(RAM allowing) or SCENE= (the scene in flash)")
+    return text
 
 
 def _notes(c: Compiled, scene: Scene | None) -> list[str]:
