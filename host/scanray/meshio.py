@@ -84,6 +84,10 @@ MAX_MESH_FACES = 1_000_000
 #: other scripts' digits and "1_0")
 _INDEX = re.compile(r"([+-]?[0-9]+)(?:/[+-]?[0-9]+|/[+-]?[0-9]*/[+-]?[0-9]+)?")
 
+#: the largest index kept in a face row: beyond any file's vertex count (a
+#: file within MAX_MESH_BYTES defines fewer than 2^24), within int64
+_INDEX_CAP = 1 << 62
+
 _STL_HEADER = 80
 _STL_RECORD = 50  # 12 floats (normal, three vertices) and a uint16
 
@@ -259,9 +263,13 @@ def _read_obj(data: bytes, file: str, source: str, key: str) -> tuple[np.ndarray
                              f"i, i/t, i//n or i/t/n")
                     i = int(match[1])
                 if i > 0:
-                    if i > nv and i > ahead_max:
-                        ahead.append((lineno, i))
-                        ahead_max = i
+                    if i > nv:
+                        if i > ahead_max:
+                            ahead.append((lineno, i))
+                            ahead_max = i
+                        # refused at the end in any case (no file defines
+                        # that many vertices); capped so the row fits int64
+                        i = min(i, _INDEX_CAP)
                     rows.append(i - 1)
                 elif i < 0:
                     if nv + i < 0:
@@ -373,7 +381,8 @@ def _read_binary_stl(data: bytes, count: int, file: str, source: str,
 
     m = mesh.Mesh.from_file(file, calculate_normals=False, fh=io.BytesIO(data),
                             mode=Mode.BINARY, speedups=False)
-    vectors = np.asarray(m.vectors, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN: refused just below, silently
+        vectors = np.asarray(m.vectors, dtype=np.float64)
     finite = np.isfinite(vectors).all(axis=(1, 2))
     if not finite.all():
         k = int(np.argmin(finite))
