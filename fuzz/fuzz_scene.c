@@ -17,7 +17,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static uint8_t arena[SR_SCENE_ARENA_MAX];
 
-static uint8_t fixed[1u << 16];
+/* inputs up to FUZZ_SCENE_MAX_LEN (fuzz/module.mk): scenes/mesh.toml's
+ * blob, the largest seed, is about 68 KiB */
+static uint8_t fixed[1u << 17];
 
 static void put32(uint8_t *p, uint32_t v)
 {

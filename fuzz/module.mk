@@ -8,8 +8,13 @@ CLANG ?= clang
 
 # libFuzzer target on the scene loader (and the renderer on what it
 # accepts), ASan + UBSan; `make test` runs it for FUZZ_SECONDS over a corpus
-# seeded with every compiled scene in scenes/.
+# seeded with every compiled scene in scenes/ and the small mesh scenes of
+# fuzz/make_corpus_scene.py (valid MESH and MESHDATA sections), after
+# replaying the reproducers in fuzz/regress_scene/. Inputs may be as long
+# as FUZZ_SCENE_MAX_LEN: scenes/mesh.toml's blob (the knot, about 68 KiB)
+# is a seed, whole (fuzz_scene.c's buffer holds 128 KiB).
 FUZZ_SECONDS ?= 30
+FUZZ_SCENE_MAX_LEN ?= 131072
 FUZZ_FLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all $(CORE_INC)
 FUZZ_SCENE := $(BUILD)/fuzz/fuzz_scene
 FUZZ_SCENE_CORPUS := $(BUILD)/fuzz/corpus_scene
@@ -24,7 +29,12 @@ fuzz-scene: ## fuzz the scene loader for FUZZ_SECONDS (skips without clang unles
 	  echo "fuzz-scene: SKIP: $(CLANG) not found"; exit 0; fi; \
 	$(MAKE) --no-print-directory $(FUZZ_SCENE) && mkdir -p $(FUZZ_SCENE_CORPUS) && \
 	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
-	$(FUZZ_SCENE) -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -print_final_stats=1 $(FUZZ_SCENE_CORPUS) 2>&1 | \
+	$(VPY) fuzz/make_corpus_scene.py $(FUZZ_SCENE_CORPUS) >/dev/null && \
+	if ! $(FUZZ_SCENE) fuzz/regress_scene/* > $(BUILD)/fuzz/fuzz_scene_regress.log 2>&1; then \
+	  echo "fuzz-scene: FAIL: a saved reproducer in fuzz/regress_scene/ still fails:"; \
+	  grep -E "runtime error|ERROR|SUMMARY|Running" $(BUILD)/fuzz/fuzz_scene_regress.log | head -20; exit 1; fi; \
+	$(FUZZ_SCENE) -max_total_time=$(FUZZ_SECONDS) -max_len=$(FUZZ_SCENE_MAX_LEN) -artifact_prefix=$(BUILD)/fuzz/ \
+	  -print_final_stats=1 $(FUZZ_SCENE_CORPUS) 2>&1 | \
 	  grep -E "^(stat::number_of_executed_units|stat::new_units_added|==.*ERROR|SUMMARY)|runtime error|Done" ; \
 	  test $${PIPESTATUS[0]} -eq 0
 
@@ -69,7 +79,8 @@ TEST_TARGETS += fuzz-link
 # larger limits change array sizes and the saturating shading path):
 # `fuzz-simcfg` builds them, replays the saved reproducers
 # (fuzz/regress_scene/) and runs each for 20000 inputs from a fixed seed
-# (the same inputs on every machine).
+# (the same inputs on every machine), the scene fuzzer over the same corpus
+# as fuzz-scene (meshes included).
 FUZZ_SIMCFG_FLAGS = -DSR_CONFIG='"sim_config.h"' -Isim
 fuzz-simcfg: ## build both fuzzers with the simulator's limits, replay fuzz/regress_scene, run each for 20000 seeded inputs (skips without clang unless SCANRAY_REQUIRE_ALL=1)
 	@if ! command -v $(CLANG) >/dev/null; then \
@@ -81,8 +92,9 @@ fuzz-simcfg: ## build both fuzzers with the simulator's limits, replay fuzz/regr
 	  $(FUZZ_LINK_KNOBS) -Ifirmware/core $(APP_INC) -o $(BUILD)/fuzz/fuzz_link_simcfg fuzz/fuzz_link.c \
 	  $(CORE_SRC) $(APP_SRC) && \
 	for s in scenes/*.toml; do $(SCANRAY) compile $$s -o $(FUZZ_SCENE_CORPUS)/$$(basename $$s .toml).srb >/dev/null || exit 1; done && \
+	$(VPY) fuzz/make_corpus_scene.py $(FUZZ_SCENE_CORPUS) >/dev/null && \
 	$(BUILD)/fuzz/fuzz_scene_simcfg fuzz/regress_scene/* > $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
-	$(BUILD)/fuzz/fuzz_scene_simcfg -seed=1 -runs=20000 -max_len=8192 -artifact_prefix=$(BUILD)/fuzz/ \
+	$(BUILD)/fuzz/fuzz_scene_simcfg -seed=1 -runs=20000 -max_len=$(FUZZ_SCENE_MAX_LEN) -artifact_prefix=$(BUILD)/fuzz/ \
 	  $(FUZZ_SCENE_CORPUS) >> $(BUILD)/fuzz/fuzz_scene_simcfg.log 2>&1 && \
 	mkdir -p $(BUILD)/fuzz/corpus_link_simcfg && \
 	$(BUILD)/fuzz/fuzz_link_simcfg -seed=1 -runs=20000 -max_len=4096 -timeout=10 -artifact_prefix=$(BUILD)/fuzz/ \

@@ -35,12 +35,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import BUILD, run_cli
+from blob_parse import parse
+from helpers import BUILD, ROOT, SCENES_DIR, run_cli
 from mesh_helpers import binary_stl, facets, icosphere, obj_text, torus
 from scanray import meshio
 from scanray.blob import compile_scene
 from scanray.errors import SceneError
-from scanray.scene import load_text
+from scanray.scene import load_scene, load_text
 
 pytestmark = pytest.mark.slow
 
@@ -415,3 +416,57 @@ def run_case_strict(path: Path) -> None:
         warnings.simplefilter("error")
         load_text(HEAD + f'\n[[mesh]]\nfile = "{path.name}"\n', "fuzz.toml",
                   base_dir=path.parent)
+
+
+# ---- the blob fuzzer's mesh seeds (fuzz/make_corpus_scene.py, fuzz/module.mk)
+
+
+def _fuzz_limits() -> tuple[int, int]:
+    """FUZZ_SCENE_MAX_LEN of fuzz/module.mk and the size of fuzz_scene.c's buffer."""
+    mk = (ROOT / "fuzz" / "module.mk").read_text()
+    max_len = int(re.search(r"^FUZZ_SCENE_MAX_LEN \?= (\d+)$", mk, re.M)[1])
+    src = (ROOT / "fuzz" / "fuzz_scene.c").read_text()
+    buf = 1 << int(re.search(r"static uint8_t fixed\[1u << (\d+)\];", src)[1])
+    assert "-max_len=$(FUZZ_SCENE_MAX_LEN)" in mk
+    return max_len, buf
+
+
+def test_blob_fuzzer_starts_from_valid_meshes(tmp_path: Path, sim: Path) -> None:
+    """The seeds hold MESH and MESHDATA sections of every flavour (one- and
+    two-sided, flat and smooth, a one-leaf tree and deeper ones, two meshes
+    in a scene, meshes beside other kinds), each loads and renders in the
+    simulator, and each, scenes/mesh.toml's blob too, fits the fuzzer's
+    -max_len whole (libFuzzer cuts a longer seed, which then fails its CRC
+    and section checks and reaches no mesh code) and its buffer."""
+    import importlib.util
+    import subprocess
+
+    spec = importlib.util.spec_from_file_location("make_corpus_scene",
+                                                  ROOT / "fuzz" / "make_corpus_scene.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    seeds = mod.write(tmp_path / "corpus")
+    assert sorted(p.name for p in (tmp_path / "corpus").iterdir()) == sorted(p.name for p in seeds)
+    max_len, buf = _fuzz_limits()
+    assert max_len <= buf
+    flags, nodes, kinds = set(), set(), set()
+    for path in seeds:
+        data = path.read_bytes()
+        assert len(data) <= max_len, (path.name, len(data))
+        b = parse(data)
+        assert b.meshdata is not None and b.sections["mesh"], path.name
+        for rec in b.sections["mesh"]:
+            flags.add(rec["flags"])
+            nodes.add(min(rec["n_nodes"], 3))
+        kinds.update(k for k, v in b.sections.items() if v)
+        r = subprocess.run([str(sim), str(path), "-o", str(tmp_path / "s.png"), "--width", "8",
+                            "--height", "6"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, (path.name, r.stderr)
+    assert flags >= {0, 2, 4, 6}, flags  # flat / two-sided / smooth / both
+    assert nodes == {1, 3}, nodes  # a tree of one leaf, and trees of 3 nodes or more
+    assert kinds >= {"sphere", "plane", "triangle", "mesh"}, kinds
+    assert max(len(b.sections["mesh"]) for b in map(parse, (p.read_bytes() for p in seeds))) >= 2
+    knot = compile_scene(load_scene(SCENES_DIR / "mesh.toml")).blob
+    assert parse(knot).meshdata is not None
+    assert len(knot) <= max_len, f"scenes/mesh.toml compiles to {len(knot)} bytes"
