@@ -1,5 +1,7 @@
 """What the [[mesh]] scene and blob tests share: small models (a tetrahedron,
-a cube), writers of OBJ and binary STL files, and scenes that place them.
+a cube), generated ones (an icosphere, a torus, a wavy open sheet, the knot
+of tools/gen_models.py), writers of OBJ and binary STL files, and scenes
+that place them.
 
 Every model is written by the test that uses it, into its tmp_path; nothing
 here reads scanray's own mesh code.
