@@ -173,7 +173,11 @@ static uint32_t arena_need(const sections_t *s)
            + (uint32_t)(s->count[SR_TAG_TRIANGLE] < SR_MAX_CLUSTERS ? s->count[SR_TAG_TRIANGLE]
                                                                     : SR_MAX_CLUSTERS) *
                  (uint32_t)sizeof(sr_cluster_t)
-           + 8u; /* worst-case alignment of the arena start */
+           + 8u /* worst-case alignment of the arena start */
+#define SR_X_PAD(NAME, ...) + 7u
+           SR_OBJECT_KINDS(SR_X_PAD) /* and of each kind's array and the clusters' */
+#undef SR_X_PAD
+           + 7u;
 }
 
 static int check_header(const uint8_t *blob, uint32_t len)
@@ -965,9 +969,11 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     sc.meshdata_len = s.meshdata_len;
     sc.lights = lights; /* the triangles' light sides read them */
     /* Object kinds, in table order: each array follows the last in the
-     * arena (every struct holds int32 fields, so 4-byte alignment carries
-     * over). Objects drawn on their own come first, csg operands last. */
+     * arena, from an 8-byte boundary (a mesh holds pointers, 8 bytes on a
+     * 64-bit host; arena_need counts the padding). Objects drawn on their
+     * own come first, csg operands last. */
 #define SR_X_LOAD(NAME, name, plural, tag, size, ...)                                    \
+    mem += (8u - ((uintptr_t)mem & 7u)) & 7u;                                           \
     w.plural = (sr_##name##_t *)(void *)mem;                                            \
     mem += s.count[tag] * sizeof(sr_##name##_t);                                        \
     sc.plural = w.plural;                                                               \
@@ -992,6 +998,7 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     if (err) {
         return err;
     }
+    mem += (8u - ((uintptr_t)mem & 7u)) & 7u;
     sc.clusters = (sr_cluster_t *)(void *)mem;
     sc.n_clusters = sr_accel_build_clusters((sr_cluster_t *)(void *)mem, sc.triangles, sc.n_triangles_drawn);
 

@@ -272,11 +272,12 @@ int32_t sr_scene_arena_need(const uint8_t *blob, uint32_t len);
 
 /* Largest arena any valid blob can need (the SR_MAX_* limits). Each term
  * is cast before it is multiplied: size_t is 16 bits on AVR. */
-#define SR_X_ARENA(NAME, name, plural, tag, size, max, ...) +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t)
+#define SR_X_ARENA(NAME, name, plural, tag, size, max, ...) \
+    +(uint32_t)(max) * (uint32_t)sizeof(sr_##name##_t) + 7u /* (each array 8-aligned) */
 #define SR_SCENE_ARENA_MAX                                                                   \
     ((uint32_t)SR_MAX_LIGHTS * (uint32_t)sizeof(sr_light_t) +                                \
      (uint32_t)SR_MAX_MATERIALS * (uint32_t)sizeof(sr_material_t) SR_OBJECT_KINDS(SR_X_ARENA) + \
-     (uint32_t)SR_MAX_CLUSTERS * (uint32_t)sizeof(sr_cluster_t) + 8u)
+     (uint32_t)SR_MAX_CLUSTERS * (uint32_t)sizeof(sr_cluster_t) + 8u + 7u)
 
 /* Validate blob[0..len) and build *scene with its arrays in arena (any
  * alignment; arena_size bytes). Returns 0, or a negative SR_EBLOB_* code;
