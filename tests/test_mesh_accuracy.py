@@ -26,8 +26,8 @@ known far-plane limit (a test checks it), so what is left is precision at
 silhouettes and checker edges. The mm twin must also match the metre
 scene's simulator image to 45 dB. Identity: --no-cull, and the simulator
 built with -DSR_MESH_BOXES=0 (every face of every mesh tested, sr_mesh.h),
-give bit-identical images. One known defect is held as a strict xfail:
-rays through an edge two faces share can miss both. Figures are printed
+give bit-identical images, and a closed mesh shows no background through
+itself (no ray slips between two faces that share an edge). Figures are printed
 (pytest -s); on a failure a side-by-side diff is saved under
 build/accuracy/.
 """
@@ -598,17 +598,15 @@ color = "#20c020"
 """
 
 
-@pytest.mark.xfail(strict=True, reason="the fixed-point face test is not watertight: a ray "
-                   "within a raw step or two of an edge that two faces share can miss both "
-                   "(a one-sided closed mesh then shows the background through itself; a "
-                   "two-sided one shows the inside of its far wall)")
 def test_closed_mesh_has_no_holes(sim: Path, work: Path) -> None:
     """The spec counts a face's edges as inside, so a ray through an edge that
     two faces of a closed mesh share hits one of them: no pixel inside the
     knot's outline (the reference's, one pixel in from every silhouette)
-    may show the background. At 480x480 the simulator shows it at 9 pixels
-    (e.g. (269, 179), where the reference's ray passes 5e-5 of an edge's
-    length from the edge between faces 2071 and 2102)."""
+    may show the background. The face test's edge functions are exact on
+    sheared vertices (sr_mesh.h), so two faces compute opposite values for
+    the edge they share; the Moller-Trumbore form it replaced let 9 rays
+    at 480x480 through (e.g. (269, 179), 5e-5 of an edge's length from the
+    edge between faces 2071 and 2102)."""
     scene = work / "holes.toml"
     scene.write_text(_holes_scene())
     got = sim_image(sim, work, "holes", 480, 480)

@@ -51,10 +51,13 @@ sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax,
     const unsigned shift = m->shift;
     /* a box corner less the origin is (q << shift) + c: c = base - o -+
      * the pad (|base - o| < 2^22 + 2^29, q << shift < 2^24: within 2^30) */
-    int32_t clo[3], chi[3];
+    int32_t clo[3], chi[3], bo[3];
+    sr_mesh_shear_t sh;
     sr_mesh_ray_prepare(&ray->d, &mr);
+    sr_mesh_shear_prepare(&ray->d, &sh);
     for (k = 0; k < 3; k++) {
         int up = dv[k] >= 0;
+        bo[k] = bv[k] - ov[k];
         clo[k] = bv[k] - ov[k] - SR_MESH_BOX_PAD;
         chi[k] = bv[k] - ov[k] + SR_MESH_BOX_PAD;
         ax[k].on = (uint8_t)(up ? 2 * k : 6 + 2 * k);
@@ -114,21 +117,24 @@ sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax,
                 node = near;
                 continue;
             } else {
-                /* the faces' ray starts at the leaf's box (sr_mesh.h) */
-                sr_ray_t r;
-                sr_fx_t te = tin > SR_MESH_LEAD ? tin - SR_MESH_LEAD : 0;
                 uint32_t f;
-                r.d = ray->d;
-                sr_geom_at(&r.o, ray, te);
                 for (f = idx; f < idx + count; f++) {
-                    sr_vec3_t v[3], nf;
+                    const uint8_t *fq = m->faces + 6u * f;
+                    int32_t a[3][3];
+                    sr_vec3_t nf;
                     sr_fx_t t;
-                    sr_mesh_face(m, f, v);
-                    t = sr_mesh_hit_face(&r, &v[0], &v[1], &v[2], two_sided, best - te, &nf);
+                    int j;
+                    /* each vertex less the origin: (q << shift) + (base - o) */
+                    for (j = 0; j < 3; j++) {
+                        const uint8_t *vq = m->verts + 6u * sr_mesh_u16(fq + 2 * j);
+                        a[j][0] = (int32_t)(sr_mesh_u16(vq) << shift) + bo[0];
+                        a[j][1] = (int32_t)(sr_mesh_u16(vq + 2) << shift) + bo[1];
+                        a[j][2] = (int32_t)(sr_mesh_u16(vq + 4) << shift) + bo[2];
+                    }
+                    t = sr_mesh_face_test(&sh, a[0], a[1], a[2], two_sided, best, &nf);
                     if (t < 0) {
                         continue;
                     }
-                    t += te;
                     if (mode == SR_MESH_ANY) {
                         if (leaf != NULL) {
                             *leaf = node;

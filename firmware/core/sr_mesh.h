@@ -4,30 +4,27 @@
  *
  * A face stores no plane (its Q2.30 normal alone would be 12 bytes), so the
  * test works from the three vertices. Ranges: vertices within +-64 scene
- * units (2^22 raw), so edges e1 = v1 - v0, e2 = v2 - v0 are below 2^23
- * raw; ray origins within +-8192 (SR_FAR), so T = o - v0 is below 2^30 raw.
+ * units (2^22 raw), so edges are below 2^23 raw; ray origins within +-8192
+ * (SR_FAR), so a vertex less the origin, a = v - o, is below 2^30 raw.
  *
- * Precision: u and v carry P's and R's rounding (a step) times |T|, so the
- * caller starts the ray at its entry into the leaf's box (o + t_leaf d,
- * from the slab test it has done anyway) and adds t_leaf back: T is then
- * about a face's size, not the distance from the camera. From the camera
- * itself a face 0.5 units wide 885 units away came out wrong by more than
- * its width (tests/c/test_mesh_face.c measured it before the change).
- *
- * Inside: with P = (d x e2) and R = (d x e1), each shifted to Q16.16
- * (Q18.46 products in 64 bits; |P|, |R| <= |e| < 2^23 raw), det = e1.P,
- * u = T.P and v = -T.R are Q32.32 within 2^48 and 2^55. det > 0 exactly
- * when d.n < 0 (the front of the face), and the point of the plane is
- * inside when u >= 0, v >= 0 and u + v <= det (signs turned for a negative
- * det): the spec's edge rule's answer in exact arithmetic.
+ * Inside, watertight: the ray is taken along the axis kz of its largest
+ * component, and each vertex sheared onto the plane across it, A = (a_kx -
+ * Sx a_kz, a_ky - Sy a_kz) / 2 with Sx = d_kx/d_kz, Sy = d_ky/d_kz (|S| <=
+ * 1), so |A| < 2^30 raw. The ray passes the edge from P to Q on the
+ * side given by the sign of E(P, Q) = Qx Py - Qy Px, exact in 64 bits
+ * (|E| < 2^61): the face is hit when E(B, C), E(C, A) and E(A, B) have one
+ * sign (0 counts as inside, as the spec's edges do) and their sum, the
+ * face's projected area, is not 0. Two faces that share an edge compute
+ * E of it from the same sheared vertices in opposite order, so exactly
+ * opposite values: a ray cannot slip between them (the test of the spec's
+ * edge rule in any rounded form can). The shear's rounding moves the ray
+ * by about a step at each vertex, whatever its distance. The sum is
+ * positive exactly when d.n < 0 (the front of the face).
  *
  * Distance: only for a face found inside, t comes from the plane, as for
  * triangles of their own: n = normalize(e1 x e2), the cross product in 64
  * bits (below 2^47) shifted down to 30 bits (a direction does not care
- * about scale), then t = -(T.n) / (d.n). The Moller-Trumbore quotient
- * e2.(T x e1) / det would need T x e1 (up to 2^54) rounded before its dot
- * product, tens of fixed-point steps off the plane on a small face far
- * from the origin: docs/numerics.md, "Meshes".
+ * about scale), then t = (a0.n) / (d.n).
  */
 #ifndef SR_MESH_H
 #define SR_MESH_H
@@ -37,19 +34,6 @@
 #include "sr_fx.h"
 #include "sr_fx_tables.h"
 #include "sr_geom.h"
-
-/* (d x e) >> 30: Q2.30 d, Q16.16 e (|e| < 2^23 raw), Q16.16 result. */
-static inline void sr_mesh_cross_de(const sr_vec3_t *d, const sr_vec3_t *e, sr_vec3_t *out)
-{
-    out->x = (int32_t)((sr_mul64(d->y, e->z) - sr_mul64(d->z, e->y)) >> 30);
-    out->y = (int32_t)((sr_mul64(d->z, e->x) - sr_mul64(d->x, e->z)) >> 30);
-    out->z = (int32_t)((sr_mul64(d->x, e->y) - sr_mul64(d->y, e->x)) >> 30);
-}
-
-static inline int64_t sr_mesh_dot64(const sr_vec3_t *a, const sr_vec3_t *b)
-{
-    return sr_mul64(a->x, b->x) + sr_mul64(a->y, b->y) + sr_mul64(a->z, b->z);
-}
 
 /* The unit normal of the face v0 v1 v2, normalize((v1 - v0) x (v2 - v0)),
  * in Q2.30; 0 for a face whose cross product is 0. */
@@ -69,8 +53,11 @@ static inline int sr_mesh_normal(const sr_vec3_t *e1, const sr_vec3_t *e2, sr_ve
     if (m == 0) {
         return 0;
     }
-    while ((m >> s) >= ((uint64_t)1 << 30)) {
-        s++;
+    /* the shift that brings m (below 2^47) under 2^30: its bit length - 30 */
+    {
+        uint32_t hi = (uint32_t)(m >> 32), lo = (uint32_t)m;
+        int bits = hi != 0 ? 64 - (int)sr_clz32(hi) : lo != 0 ? 32 - (int)sr_clz32(lo) : 0;
+        s = bits > 30 ? bits - 30 : 0;
     }
     w.x = (int32_t)(c[0] >> s);
     w.y = (int32_t)(c[1] >> s);
@@ -78,54 +65,118 @@ static inline int sr_mesh_normal(const sr_vec3_t *e1, const sr_vec3_t *e2, sr_ve
     return sr_unit_dir(n, &w);
 }
 
+/* A ray's constants for the face test: the axes (kz the largest |d_k|;
+ * kx, ky the next two in cyclic order, swapped when d_kz < 0 so the
+ * projected area's sign is the front's) and half the shear, Sx / 2 and
+ * Sy / 2 in Q0.31. */
+typedef struct {
+    uint8_t kx, ky, kz;
+    int32_t sx, sy;
+    const sr_vec3_t *d;
+} sr_mesh_shear_t;
+
+static inline void sr_mesh_shear_prepare(const sr_vec3_t *d, sr_mesh_shear_t *sh)
+{
+    const int32_t dv[3] = {d->x, d->y, d->z};
+    int32_t ax = dv[0] < 0 ? -dv[0] : dv[0], ay = dv[1] < 0 ? -dv[1] : dv[1];
+    int32_t az = dv[2] < 0 ? -dv[2] : dv[2];
+    uint8_t kz = (uint8_t)(ax >= ay && ax >= az ? 0 : ay >= az ? 1 : 2), t;
+    sh->kz = kz;
+    sh->kx = (uint8_t)((kz + 1u) % 3u);
+    sh->ky = (uint8_t)((kz + 2u) % 3u);
+    if (dv[kz] < 0) {
+        t = sh->kx;
+        sh->kx = sh->ky;
+        sh->ky = t;
+    }
+    /* S / 2 in Q0.31 (|S| <= 1: S = +-1 saturates, the same for every
+     * vertex of the ray) */
+    sh->sx = sr_div_q(dv[sh->kx], dv[kz], 31);
+    sh->sy = sr_div_q(dv[sh->ky], dv[kz], 31);
+    sh->d = d;
+}
+
+/* Vertex a (less the ray's origin) sheared, halved: a_kx / 2 - (Sx / 2)
+ * a_kz and a_ky / 2 - (Sy / 2) a_kz, the products' high words (S / 2 is
+ * Q0.31 in sx, sy), below 2^30 (|a| < 2^30, |S| <= 1). Rounding does not
+ * matter here, only that a vertex always comes out the same. */
+#define SR_MESH_SHEAR(sh, a, x, y)                                                          \
+    do {                                                                                   \
+        int32_t z_ = (a)[(sh)->kz];                                                        \
+        (x) = ((a)[(sh)->kx] >> 1) - (int32_t)(sr_mul64((sh)->sx, z_) >> 32);              \
+        (y) = ((a)[(sh)->ky] >> 1) - (int32_t)(sr_mul64((sh)->sy, z_) >> 32);              \
+    } while (0)
+
+/* The face whose vertices less the ray's origin are a0, a1, a2 (Q16.16,
+ * each component below 2^30): t in (0, tmax) of the ray's hit (two_sided:
+ * from either side; else only from the front, d.n < 0) and the face's unit
+ * normal in *n; else -1. */
+static inline sr_fx_t sr_mesh_face_test(const sr_mesh_shear_t *sh, const int32_t a0[3],
+                                        const int32_t a1[3], const int32_t a2[3], int two_sided,
+                                        sr_fx_t tmax, sr_vec3_t *n)
+{
+    int32_t bx, by, cx, cy, ax, ay;
+    int64_t u, v, w, det;
+    sr_vec3_t e1, e2, na;
+    sr_unit_t dn;
+    /* E(B, C) first, then E(C, A), E(A, B), each rejecting as soon as the
+     * signs disagree (or, one-sided, one is negative) */
+    SR_MESH_SHEAR(sh, a1, bx, by);
+    SR_MESH_SHEAR(sh, a2, cx, cy);
+    u = sr_mul64(cx, by) - sr_mul64(cy, bx);
+    if (u < 0 && !two_sided) {
+        return -1;
+    }
+    SR_MESH_SHEAR(sh, a0, ax, ay);
+    v = sr_mul64(ax, cy) - sr_mul64(ay, cx);
+    if ((v < 0 && (u > 0 || !two_sided)) || (v > 0 && u < 0)) {
+        return -1;
+    }
+    w = sr_mul64(bx, ay) - sr_mul64(by, ax);
+    if ((u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0)) {
+        return -1;
+    }
+    det = u + v + w;
+    if (det == 0 || (det < 0 && !two_sided)) {
+        return -1;
+    }
+    e1.x = a1[0] - a0[0];
+    e1.y = a1[1] - a0[1];
+    e1.z = a1[2] - a0[2];
+    e2.x = a2[0] - a0[0];
+    e2.y = a2[1] - a0[1];
+    e2.z = a2[2] - a0[2];
+    if (!sr_mesh_normal(&e1, &e2, n)) {
+        return -1;
+    }
+    dn = sr_dot_unit(sh->d, n);
+    if (!two_sided && dn >= 0) {
+        return -1; /* the area's sign and d.n disagree only along the face */
+    }
+    na.x = a0[0];
+    na.y = a0[1];
+    na.z = a0[2];
+    return sr_geom_plane_t(sr_dot_unit(&na, n), dn, tmax);
+}
+
 /* First t in (0, tmax) where ray meets the face v0 v1 v2 (two_sided: from
  * either side; else only from the front, d.n < 0), its unit normal in *n;
- * else -1. */
+ * else -1 (sr_mesh_face_test with the ray's constants made here). */
 static inline sr_fx_t sr_mesh_hit_face(const sr_ray_t *ray, const sr_vec3_t *v0,
                                        const sr_vec3_t *v1, const sr_vec3_t *v2, int two_sided,
                                        sr_fx_t tmax, sr_vec3_t *n)
 {
-    sr_vec3_t e1, e2, t, p, r;
-    int64_t det, u, v;
-    sr_unit_t dn;
-    int neg;
-    e1.x = v1->x - v0->x;
-    e1.y = v1->y - v0->y;
-    e1.z = v1->z - v0->z;
-    e2.x = v2->x - v0->x;
-    e2.y = v2->y - v0->y;
-    e2.z = v2->z - v0->z;
-    sr_mesh_cross_de(&ray->d, &e2, &p);
-    det = sr_mesh_dot64(&e1, &p);
-    if (det == 0 || (det < 0 && !two_sided)) {
-        return -1;
+    sr_mesh_shear_t sh;
+    const sr_vec3_t *v[3] = {v0, v1, v2};
+    int32_t a[3][3];
+    int i;
+    sr_mesh_shear_prepare(&ray->d, &sh);
+    for (i = 0; i < 3; i++) {
+        a[i][0] = v[i]->x - ray->o.x;
+        a[i][1] = v[i]->y - ray->o.y;
+        a[i][2] = v[i]->z - ray->o.z;
     }
-    t.x = ray->o.x - v0->x;
-    t.y = ray->o.y - v0->y;
-    t.z = ray->o.z - v0->z;
-    u = sr_mesh_dot64(&t, &p);
-    neg = det < 0;
-    if (neg) {
-        det = -det;
-        u = -u;
-    }
-    if (u < 0 || u > det) {
-        return -1; /* before R: most faces a ray meets in a leaf miss here */
-    }
-    sr_mesh_cross_de(&ray->d, &e1, &r);
-    v = sr_mesh_dot64(&t, &r);
-    v = neg ? v : -v;
-    if (v < 0 || u > det - v) {
-        return -1;
-    }
-    if (!sr_mesh_normal(&e1, &e2, n)) {
-        return -1;
-    }
-    dn = sr_dot_unit(&ray->d, n);
-    if (!two_sided && dn >= 0) {
-        return -1; /* det and d.n disagree only for a ray along the face */
-    }
-    return sr_geom_plane_t(-sr_dot_unit(&t, n), dn, tmax);
+    return sr_mesh_face_test(&sh, a[0], a[1], a[2], two_sided, tmax, n);
 }
 
 /* ---- node boxes ------------------------------------------------------- */
@@ -262,8 +313,8 @@ static inline int sr_mesh_box_hit(const sr_vec3_t *o, const sr_mesh_ray_t *mr,
     return sr_mesh_slab(mr, dlo, dhi, tmax, tin);
 }
 
-/* A test hook, not a knob: with 0 the walk takes every box as hit (each
- * leaf's faces still start from its box's entry), so every face is tested;
+/* A test hook, not a knob: with 0 the walk takes every box as hit, so
+ * every face is tested;
  * tests/test_mesh_accuracy.py builds a simulator with it and holds the
  * images equal (the boxes never lose a face). */
 #ifndef SR_MESH_BOXES
@@ -317,8 +368,5 @@ static inline uint32_t sr_mesh_node(const sr_mesh_t *m, uint32_t i, int32_t lo[3
     }
     return sr_mesh_u16(p + 12) | (sr_mesh_u16(p + 14) << 16);
 }
-
-/* Steps before a leaf's box entry where the faces' ray starts. */
-#define SR_MESH_LEAD 64
 
 #endif
