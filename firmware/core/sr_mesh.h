@@ -65,22 +65,48 @@ static inline int sr_mesh_normal(const sr_vec3_t *e1, const sr_vec3_t *e2, sr_ve
     return sr_unit_dir(n, &w);
 }
 
+/* 1 / mu for mu = a / 2^(32 - c) in [1/2, 1), c = clz(a) (a > 0): r ~
+ * 2^30 / mu in (2^30, 2^31], from the seed table of sr_div_q (2^-9) and two
+ * Newton steps, each of which squares the error: within 2^-29 relative. */
+static inline uint32_t sr_mesh_recip_r(uint32_t a, int32_t *c)
+{
+    uint32_t m, r, t;
+    *c = sr_clz32(a);
+    m = a << *c;
+    r = (uint32_t)sr_recip_seed[(m >> 24) - 128u] << 15;
+    t = (uint32_t)(sr_umul64(m, r) >> 32); /* m r / 2^62, ~ 2^30 */
+    r = (uint32_t)(sr_umul64(r, 2147483648u - t) >> 30);
+    t = (uint32_t)(sr_umul64(m, r) >> 32);
+    return (uint32_t)(sr_umul64(r, 2147483648u - t) >> 30);
+}
+
 /* A ray's constants for the face test: the axes (kz the largest |d_k|;
  * kx, ky the next two in cyclic order, swapped when d_kz < 0 so the
- * projected area's sign is the front's) and half the shear, Sx / 2 and
- * Sy / 2 in Q0.31. */
+ * projected area's sign is the front's) and the shear Sx, Sy in Q0.31. */
 typedef struct {
     uint8_t kx, ky, kz;
     int32_t sx, sy;
     const sr_vec3_t *d;
 } sr_mesh_shear_t;
 
+/* S = d_k / d_kz in Q0.31 (the high word of its product with a Q16.16
+ * coordinate is S z / 2): d_k r 2^(c - 31) for r, c of |d_kz| (1 <= c <= 2
+ * as |d_kz| >= 3^-1/2), saturated at S = +-1 (the same for every vertex of
+ * the ray, which is all the test needs). */
+static inline int32_t sr_mesh_half_shear(int32_t dk, int32_t dkz, uint32_t r, int32_t c)
+{
+    int64_t q = (sr_mul64(dk, (int32_t)(r >> 1)) >> (30 - c));
+    q = dkz < 0 ? -q : q;
+    return q > INT32_MAX ? INT32_MAX : q < -INT32_MAX ? -INT32_MAX : (int32_t)q;
+}
+
 static inline void sr_mesh_shear_prepare(const sr_vec3_t *d, sr_mesh_shear_t *sh)
 {
     const int32_t dv[3] = {d->x, d->y, d->z};
     int32_t ax = dv[0] < 0 ? -dv[0] : dv[0], ay = dv[1] < 0 ? -dv[1] : dv[1];
-    int32_t az = dv[2] < 0 ? -dv[2] : dv[2];
+    int32_t az = dv[2] < 0 ? -dv[2] : dv[2], c;
     uint8_t kz = (uint8_t)(ax >= ay && ax >= az ? 0 : ay >= az ? 1 : 2), t;
+    uint32_t r = sr_mesh_recip_r((uint32_t)(kz == 0 ? ax : kz == 1 ? ay : az), &c);
     sh->kz = kz;
     sh->kx = (uint8_t)((kz + 1u) % 3u);
     sh->ky = (uint8_t)((kz + 2u) % 3u);
@@ -89,16 +115,14 @@ static inline void sr_mesh_shear_prepare(const sr_vec3_t *d, sr_mesh_shear_t *sh
         sh->kx = sh->ky;
         sh->ky = t;
     }
-    /* S / 2 in Q0.31 (|S| <= 1: S = +-1 saturates, the same for every
-     * vertex of the ray) */
-    sh->sx = sr_div_q(dv[sh->kx], dv[kz], 31);
-    sh->sy = sr_div_q(dv[sh->ky], dv[kz], 31);
+    sh->sx = sr_mesh_half_shear(dv[sh->kx], dv[kz], r, c);
+    sh->sy = sr_mesh_half_shear(dv[sh->ky], dv[kz], r, c);
     sh->d = d;
 }
 
 /* Vertex a (less the ray's origin) sheared, halved: a_kx / 2 - (Sx / 2)
- * a_kz and a_ky / 2 - (Sy / 2) a_kz, the products' high words (S / 2 is
- * Q0.31 in sx, sy), below 2^30 (|a| < 2^30, |S| <= 1). Rounding does not
+ * a_kz and a_ky / 2 - (Sy / 2) a_kz, (S / 2) z the high word of S z with S
+ * in Q0.31; below 2^30 (|a| < 2^30, |S| <= 1). Rounding does not
  * matter here, only that a vertex always comes out the same. */
 #define SR_MESH_SHEAR(sh, a, x, y)                                                          \
     do {                                                                                   \
