@@ -11,7 +11,7 @@ libFuzzer's mutations start from meshes the loader accepts: one-sided and
 two-sided, flat and smooth (the normals array), a tree of one leaf and trees
 of several levels, a transparent and a mirror mesh (the count and any-hit
 walks of shadow rays, reflected rays), two meshes in one scene, and a mesh
-beside spheres, a plane and a triangle. Each is written as DIR/mesh_NAME.srb
+beside spheres, a plane and a triangle. Each is written as mesh_<name>.srb in the directory given
 and must stay below FUZZ_SCENE_MAX_LEN bytes (tests/test_mesh_fuzz.py checks
 that and that each one loads and renders).
 """

@@ -29,6 +29,8 @@ CASES = {
     "SR_MAX_CYLINDERS": ("3", "3"),
     "SR_MAX_CSG_NODES": ("7", "7"),  # >= 7: the leaves probe needs 7 nodes
     "SR_MAX_CSG_LEAVES": ("5", "5"),
+    "SR_MAX_MESHES": ("3", "3"),
+    "SR_MESH_STACK": ("9", "9"),  # the deepest tree (inner nodes on a path) that loads
     "SR_MUL_SPLIT": ("1", "1"),
     "SR_HAS_LONG_MUL": ("0", None),  # seen through the policies it sets
     "SR_HAS_CLZ": ("0", "0"),
@@ -41,7 +43,8 @@ DEFAULTS = {"SR_MAX_LIGHTS": "8", "SR_MAX_MATERIALS": "64", "SR_MAX_SPHERES": "6
             "SR_MAX_PLANES": "16", "SR_MAX_TRIANGLES": "128", "SR_MAX_SIZE": "4096",
             "SR_CULLING": "1", "SR_ASSERTS": "0", "SR_MAX_BOXES": "16", "SR_MAX_CYLINDERS": "16",
             "SR_MAX_CSG_NODES": "16", "SR_MAX_CSG_LEAVES": "8", "SR_MUL_SPLIT": "0",
-            "SR_SHADOW_PAIRS": "32", "SR_HAS_CLZ": "1", "SR_CAMERA_CONES": "0"}
+            "SR_SHADOW_PAIRS": "32", "SR_HAS_CLZ": "1", "SR_CAMERA_CONES": "0",
+            "SR_MAX_MESHES": "4", "SR_MESH_STACK": "32"}
 # Knobs whose defaults derive from another's: setting the one changes these.
 DERIVED = {"SR_HAS_LONG_MUL": {"SR_MUL_SPLIT": "1", "SR_CAMERA_CONES": "1"},
            "SR_MUL_SPLIT": {"SR_CAMERA_CONES": "1"}}

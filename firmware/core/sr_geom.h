@@ -657,8 +657,8 @@ static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t 
 
 /* ---- mesh (sr_mesh.c) ---------------------------------------------------- */
 
-/* A mesh has no sr_geom_normal_mesh(): its normal needs the face, which a
- * hit keeps in sf (index: bits 0-15, part: bits 16-23). */
+/* A mesh has no normal function of the kind's set (its normal needs the
+ * face, which a hit keeps in sf: index bits 0-15, part bits 16-23). */
 #define SR_MESH_NEAREST 0 /* the nearest face: its t, or -1; the face in *face */
 #define SR_MESH_ANY 1     /* some face: its t, or -1 */
 #define SR_MESH_COUNT 2   /* the number of faces crossed (0 for none) */

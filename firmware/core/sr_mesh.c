@@ -9,7 +9,7 @@
  * Out of line, one copy: a mesh ray does tens of box and face tests, so a
  * call is nothing beside them, and flash is scarce on the small boards.
  *
- * The tree's layout and the loader's checks on it: SCENE_BLOB.md, "MESH";
+ * The tree's layout and the loader's checks on it: SCENE_BLOB.md, "MESH (48 bytes)";
  * the face and box tests and their ranges: sr_mesh.h.
  */
 #include "sr_mesh.h"

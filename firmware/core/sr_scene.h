@@ -210,7 +210,7 @@ typedef struct {
  * volume tree, read in place from the blob's MESHDATA (little-endian, any
  * alignment; the blob must outlive the scene). A vertex is base + (q <<
  * shift) for its three u16 grid values q, within +-64 (the loader checks
- * the grid's far corner). Node layout: SCENE_BLOB.md, "MESH". */
+ * the grid's far corner). Node layout: SCENE_BLOB.md, "MESH (48 bytes)". */
 #define SR_MESH_DOUBLE_SIDED 0x10u /* (the blob's flag bit 1) */
 #define SR_MESH_SMOOTH 0x20u       /* (bit 2): shade with the vertex normals */
 typedef struct {

@@ -4,7 +4,7 @@
 returns a `Bvh`: nodes in depth-first order (a node's first child is the
 next node, its second child is at `right`), each with its box, and the
 faces reordered so that every leaf covers a run of them. The tree is what
-the core walks on the chip (firmware/core/SCENE_BLOB.md, "MESH"); the compiler quantises
+the core walks on the chip (firmware/core/SCENE_BLOB.md, "MESH (48 bytes)"); the compiler quantises
 its boxes outwards afterwards.
 
 How it splits: binned SAH (the surface area heuristic over BINS buckets of

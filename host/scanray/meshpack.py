@@ -3,7 +3,7 @@
 `pack(tris, smooth)` takes a mesh's triangles in the renderer's scene space
 ((m, 3, 3) float64, already scaled and centred with the rest of the scene)
 and returns a `Packed` mesh: the arrays of the blob's MESHDATA and the
-numbers of its MESH record (firmware/core/SCENE_BLOB.md, "MESH", has the layout).
+numbers of its MESH record (firmware/core/SCENE_BLOB.md, "MESH (48 bytes)", has the layout).
 
 Steps:
 

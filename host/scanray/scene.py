@@ -53,7 +53,7 @@ KNOB = {"lights": "SR_MAX_LIGHTS", "materials": "SR_MAX_MATERIALS",
 #: firmware/app/sr_app.h); `check` notes a blob over it
 BOARD_SCENE_CAPACITY = 16384
 #: each bare-metal board's scene capacity as built by default (SCENE_CAPACITY
-#: in its firmware/boards/NAME/image.mk; tests/test_boards_capacity.py holds
+#: in the board's image.mk under firmware/boards/; tests/test_boards_capacity.py holds
 #: them equal): `check` says which of them can take a scene by upload
 BOARD_CAPACITY = {"mps2-an385": 1048576, "rp2040-pico": 81920, "stm32f411-blackpill": 32768,
                   "lm3s6965evb": 8192}

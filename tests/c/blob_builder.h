@@ -1,6 +1,6 @@
 /*
  * blob_builder.h - a tiny writer of scene blobs in exactly the format of
- * firmware/core/SCENE_BLOB.md (version 2), for the C tests
+ * firmware/core/SCENE_BLOB.md (version 3), for the C tests
  * (test_scene_load.c, knob_probe.c). Header-only: every function is static.
  */
 #ifndef BLOB_BUILDER_H
@@ -109,6 +109,53 @@ static inline void rec_csg(blob_t *w, uint8_t op, uint8_t a_tag, uint16_t a, uin
 {
     put8(w, op); put8(w, 0); put8(w, a_tag); put8(w, b_tag); put16(w, a); put16(w, b);
     putv(w, 0, 0, 0); puti(w, br);
+}
+
+/* MESH and MESHDATA sections: n_meshes records sharing one mesh whose
+ * tree is a chain of `inner` inner nodes (each one's first child the next,
+ * or with second != 0 each one's second child the next, its first a
+ * leaf), the other children leaves: inner + 1 leaves of one face each, all
+ * the same triangle (0,0,0) (1,0,0) (0,1,0) on the unit grid. */
+static inline void mesh_chain(blob_t *w, uint32_t inner, int second, uint16_t n_meshes)
+{
+    uint32_t nodes = 2u * inner + 1u, faces = inner + 1u, i, data;
+    /* vertices at 0 (18 bytes, to 20), faces at 20, nodes after them */
+    data = 20u + ((6u * faces + 3u) & ~3u);
+    put8(w, SR_TAG_MESH); put8(w, 0); put16(w, n_meshes); put32(w, 48u * n_meshes);
+    for (i = 0; i < n_meshes; i++) {
+        putv(w, 0, 0, 0);
+        put16(w, 0); put16(w, 2u); /* material 0, double-sided */
+        put8(w, 0); put8(w, 0); put8(w, 0); put8(w, 0);
+        put32(w, 3); put32(w, faces); put32(w, nodes);
+        put32(w, 0); put32(w, 20); put32(w, 0); put32(w, data);
+    }
+    put8(w, SR_TAG_MESHDATA); put8(w, 0); put16(w, 0); put32(w, data + 16u * nodes);
+    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0);
+    put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0); /* + 2 bytes of padding */
+    for (i = 0; i < faces; i++) {
+        put16(w, 0); put16(w, 1); put16(w, 2);
+    }
+    for (i = 20u + 6u * faces; i < data; i++) {
+        put8(w, 0);
+    }
+    /* preorder. A chain of first children: inner nodes 0..inner-1, the
+     * deepest leaf, then the second children from the deepest inner node
+     * up (node inner + 1 + j is the second child of inner node inner - 1 -
+     * j). Of second children: inner node j at 2j, its first child (a leaf,
+     * face j) at 2j + 1, its second child at 2j + 2; the last leaf (face
+     * inner) at 2 inner. */
+    for (i = 0; i < nodes; i++) {
+        uint32_t word;
+        if (second) {
+            word = i % 2u == 0 && i < 2u * inner ? i + 2u : (i / 2u) | (1u << 24);
+        } else if (i < inner) {
+            word = 2u * inner - i;
+        } else {
+            word = (i - inner) | (1u << 24);
+        }
+        put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 1); put16(w, 0);
+        put32(w, word);
+    }
 }
 
 /* The 16-byte header of the blob version this core reads (CRC and length

@@ -129,6 +129,20 @@ static int loads_with(uint8_t tag, uint16_t n)
     return sr_scene_load(&s, w.b, w.n, arena, sizeof arena) == 0;
 }
 
+/* A blob with n meshes (sharing one chain tree of `inner` inner nodes). */
+static int meshes_load(uint16_t n, uint32_t inner)
+{
+    sr_scene_t s;
+    w.n = 0;
+    header(&w);
+    section(&w, SR_TAG_RENDER, 1); rec_render(&w);
+    section(&w, SR_TAG_CAMERA, 1); rec_camera(&w);
+    section(&w, SR_TAG_MATERIAL, 1); rec_material(&w);
+    mesh_chain(&w, inner, 0, n);
+    finish(&w);
+    return sr_scene_load(&s, w.b, w.n, arena, sizeof arena) == 0;
+}
+
 static unsigned largest(uint8_t tag)
 {
     unsigned n = 0;
@@ -165,6 +179,17 @@ int main(void)
             k++;
         }
         printf("SR_MAX_CSG_LEAVES %u\n", k);
+    }
+    {
+        unsigned n = 0, d = 0;
+        while (n < 300 && meshes_load((uint16_t)(n + 1), 1)) {
+            n++;
+        }
+        printf("SR_MAX_MESHES %u\n", n);
+        while (d < 70 && meshes_load(1, d + 1)) { /* inner nodes on the path */
+            d++;
+        }
+        printf("SR_MESH_STACK %u\n", d);
     }
     printf("SR_MUL_SPLIT %d\n", sr_fx_mul_split());
     printf("SR_HAS_CLZ %d\n", sr_fx_has_clz());

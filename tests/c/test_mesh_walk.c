@@ -3,7 +3,7 @@
  * the spec's rule finds in double over every face (and, asked for any face
  * or for the count of faces crossed, agrees with that too): a random soup of faces
  * (sizes 2^-4 to 2, a box of a few units anywhere in the range), quantised
- * and laid out as the blob holds a mesh (SCENE_BLOB.md, "MESH"), its tree
+ * and laid out as the blob holds a mesh (SCENE_BLOB.md, "MESH (48 bytes)"), its tree
  * built here by median splits in the same node format. Rays from near and
  * far; rays whose nearest exact hit lies within a small margin of an edge,
  * or whose two nearest faces are about as near, are skipped (either answer

@@ -840,55 +840,17 @@ static void expect_mesh(int smooth, uint32_t off, uint32_t v, int bytes, int err
     CHECK(got == err, "%s: %d, want %d", what, got, err);
 }
 
-/* A tree of `inner` inner nodes in a chain (each one's first child the
- * next, or with second != 0 each one's second child the next, its first a
- * leaf), the other children leaves: inner + 1 leaves of one face each, all
- * the same triangle. */
-static void chain_blob2(blob_t *w, uint32_t inner, int second);
+/* The reference blob and a chain tree of `inner` inner nodes
+ * (blob_builder.h, mesh_chain). */
+static void chain_blob2(blob_t *w, uint32_t inner, int second)
+{
+    build(w);
+    mesh_chain(w, inner, second, 1);
+    finish(w);
+}
 static void chain_blob(blob_t *w, uint32_t inner)
 {
     chain_blob2(w, inner, 0);
-}
-static void chain_blob2(blob_t *w, uint32_t inner, int second)
-{
-    uint32_t nodes = 2u * inner + 1u, faces = inner + 1u, i, data;
-    build(w);
-    put8(w, SR_TAG_MESH); put8(w, 0); put16(w, 1); put32(w, 48);
-    putv(w, 0, 0, 0);
-    put16(w, 0); put16(w, 2u);
-    put8(w, 0); put8(w, 0); put8(w, 0); put8(w, 0);
-    put32(w, 3); put32(w, faces); put32(w, nodes);
-    /* vertices 0 (18 bytes, to 20), faces 20, nodes after them */
-    data = 20u + ((6u * faces + 3u) & ~3u);
-    put32(w, 0); put32(w, 20); put32(w, 0); put32(w, data);
-    put8(w, SR_TAG_MESHDATA); put8(w, 0); put16(w, 0); put32(w, data + 16u * nodes);
-    put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0);
-    put16(w, 0); put16(w, 1); put16(w, 0); put16(w, 0); /* + 2 bytes of padding */
-    for (i = 0; i < faces; i++) {
-        put16(w, 0); put16(w, 1); put16(w, 2);
-    }
-    for (i = 20u + 6u * faces; i < data; i++) {
-        put8(w, 0);
-    }
-    /* preorder: inner 0..inner-1, the deepest leaf, then the second
-     * children from the deepest inner node up: node inner + 1 + j is the
-     * second child of inner node inner - 1 - j */
-    for (i = 0; i < nodes; i++) {
-        uint32_t word;
-        if (second) {
-            /* preorder: inner node j at 2j, its first child (a leaf,
-             * face j) at 2j + 1, its second child at 2j + 2; the last
-             * leaf (face inner) at 2 inner */
-            word = i % 2u == 0 && i < 2u * inner ? i + 2u : (i / 2u) | (1u << 24);
-        } else if (i < inner) {
-            word = 2u * inner - i;
-        } else {
-            word = (i - inner) | (1u << 24);
-        }
-        put16(w, 0); put16(w, 0); put16(w, 0); put16(w, 1); put16(w, 1); put16(w, 0);
-        put32(w, word);
-    }
-    finish(w);
 }
 
 static void test_meshes(void)
