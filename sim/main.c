@@ -92,11 +92,13 @@ static int parse_size(const char *opt, const char *s, uint16_t *out)
 /* Read a whole file (at most SIM_MAX_BLOB bytes) into a malloc'd buffer. */
 static uint8_t *read_file(const char *path, uint32_t *len)
 {
+    size_t cap;
     FILE *f;
     uint8_t *buf;
     size_t n;
     struct stat st;
-    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+    int have_st = stat(path, &st) == 0;
+    if (have_st && S_ISDIR(st.st_mode)) {
         fprintf(stderr, "scanray-sim: %s: is a directory, not a scene blob (make one with: "
                         "scanray compile SCENE.toml -o SCENE.srb)\n", path);
         return NULL;
@@ -106,13 +108,17 @@ static uint8_t *read_file(const char *path, uint32_t *len)
         fprintf(stderr, "scanray-sim: %s: %s\n", path, strerror(errno));
         return NULL;
     }
-    buf = malloc(SIM_MAX_BLOB + 1u);
+    /* a regular file's own size (plus the byte that tells a file too
+     * large), else the most a blob may be */
+    cap = have_st && S_ISREG(st.st_mode) && st.st_size >= 0 && (uint64_t)st.st_size < SIM_MAX_BLOB
+              ? (size_t)st.st_size + 1u : SIM_MAX_BLOB + 1u;
+    buf = malloc(cap);
     if (buf == NULL) {
         fclose(f);
         fprintf(stderr, "scanray-sim: out of memory\n");
         return NULL;
     }
-    n = fread(buf, 1, SIM_MAX_BLOB + 1u, f);
+    n = fread(buf, 1, cap, f);
     if (ferror(f)) {
         fprintf(stderr, "scanray-sim: %s: cannot read it: %s\n", path, strerror(errno));
         fclose(f);
@@ -125,6 +131,11 @@ static uint8_t *read_file(const char *path, uint32_t *len)
         free(buf);
         return NULL;
     }
+    if (n == cap) {
+        fprintf(stderr, "scanray-sim: %s: it grew while it was read; try again\n", path);
+        free(buf);
+        return NULL;
+    }
     *len = (uint32_t)n;
     return buf;
 }
@@ -132,6 +143,13 @@ static uint8_t *read_file(const char *path, uint32_t *len)
 /* Load a blob file (or the built-in scene when demo != 0) into *scene,
  * with its arrays in the static arena and its meshes in the blob's buffer. Prints the reason and returns -1 on
  * failure. */
+static uint8_t *loaded_blob;
+
+static void free_loaded_blob(void)
+{
+    free(loaded_blob);
+}
+
 static int load_scene(sr_scene_t *scene, const char *path, int demo)
 {
     uint8_t *blob;
@@ -156,8 +174,10 @@ static int load_scene(sr_scene_t *scene, const char *path, int demo)
                 sr_scene_strerror(err), err);
         return -1;
     }
-    /* (not freed: a mesh's arrays are read in place from it while the
-     * scene is drawn, which lasts until the program ends) */
+    /* kept (reachable) until the program ends: a mesh's arrays are read
+     * in place from it while the scene is drawn */
+    loaded_blob = blob;
+    atexit(free_loaded_blob);
     return 0;
 }
 

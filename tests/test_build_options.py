@@ -95,7 +95,7 @@ def test_unknown_flash_tool_is_refused(build: Path) -> None:
 
 def test_option_a_board_does_not_take_is_named(build: Path) -> None:
     out = _ok(_make(build, "fw-lm3s6965evb", "PANEL=st7789-135x240", dry=True))
-    assert "lm3s6965evb: PANEL ignored: this board takes no options" in out
+    assert "lm3s6965evb: PANEL ignored: this board takes SCENE_CAPACITY SCENE" in out
 
 
 def test_venv_is_a_plain_pth_editable_install() -> None:

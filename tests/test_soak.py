@@ -65,6 +65,11 @@ def refs(tmp_path_factory: pytest.TempPathFactory) -> list[Ref]:
     out = []
     for path in SCENES:
         c = compile_scene(load_scene(path))
+        if len(c.blob) > 16384:
+            # a mesh scene: its upload alone would be a hundred chunk
+            # requests of the mix's budget (the link is the same for it;
+            # test_device_e2e uploads it)
+            continue
         blob_path = tmp / (path.stem + ".srb")
         blob_path.write_bytes(c.blob)
         frames = {}
