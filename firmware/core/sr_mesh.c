@@ -167,6 +167,11 @@ sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax,
     return found;
 }
 
+static uint64_t mag64(int64_t v)
+{
+    return v < 0 ? (uint64_t)0 - (uint64_t)v : (uint64_t)v;
+}
+
 /* (p - v0) x e and e x (p - v0)'s component k, in 64 bits: Q32.32, below
  * 2^48 for points and edges within +-64. */
 static int64_t cross_k(const sr_vec3_t *a, const sr_vec3_t *b, int k)
@@ -235,12 +240,16 @@ void sr_mesh_shading(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, cons
         int32_t b[3];
         sr_vec3_t s;
         int i;
-        while (den >= ((int64_t)1 << 30) || den <= -((int64_t)1 << 30) ||
-               n1 >= ((int64_t)1 << 30) || n1 <= -((int64_t)1 << 30) ||
-               n2 >= ((int64_t)1 << 30) || n2 <= -((int64_t)1 << 30)) {
-            den >>= 1;
-            n1 >>= 1;
-            n2 >>= 1;
+        {
+            /* one shift for the three, by the largest magnitude's bit
+             * length past 30 (|values| < 2^49), so each fits 31 bits */
+            uint64_t big = mag64(den) | mag64(n1) | mag64(n2);
+            uint32_t hi = (uint32_t)(big >> 32);
+            int bits = hi != 0 ? 64 - (int)sr_clz32(hi) : 32 - (int)sr_clz32((uint32_t)big | 1u);
+            int sh = bits > 30 ? bits - 30 : 0;
+            den = den >> sh;
+            n1 = n1 >> sh;
+            n2 = n2 >> sh;
         }
         if (den == 0) {
             return;
