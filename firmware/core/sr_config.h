@@ -50,10 +50,11 @@
 #endif
 
 /* Meshes in a scene ([[mesh]]: each has its faces, vertices and tree in
- * the blob, read in place; this counts only their 60-byte bookkeeping),
- * and the traversal stack of one walk of a mesh's tree: 4 bytes per entry
- * on the C stack, and the loader refuses a tree with more inner nodes on
- * a root-to-leaf path (the compiler's trees for a million faces need 24). */
+ * the blob, read in place; this counts only their bookkeeping, 56 bytes on
+ * a 32-bit chip), and the traversal stack of one walk of a mesh's tree: 4
+ * bytes per entry (and one more) on the C stack; the loader refuses a tree
+ * with more inner nodes on a root-to-leaf path (the compiler caps its
+ * trees at 32, host/scanray/bvh.py; a 100k-face mesh's has 18). */
 #ifndef SR_MAX_MESHES
 #define SR_MAX_MESHES 4
 #endif
