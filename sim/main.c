@@ -23,7 +23,7 @@
 #include "serve.h"
 #include "sr_link.h"
 
-#define SIM_MAX_BLOB (1024u * 1024u)
+#define SIM_MAX_BLOB (64u * 1024u * 1024u) /* a mesh of a million faces is about 20 MiB */
 /* The release (the host tool's and the firmware's are the same). */
 #define SIM_VERSION "0.1.0"
 
@@ -92,11 +92,13 @@ static int parse_size(const char *opt, const char *s, uint16_t *out)
 /* Read a whole file (at most SIM_MAX_BLOB bytes) into a malloc'd buffer. */
 static uint8_t *read_file(const char *path, uint32_t *len)
 {
+    size_t cap;
     FILE *f;
     uint8_t *buf;
     size_t n;
     struct stat st;
-    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+    int have_st = stat(path, &st) == 0;
+    if (have_st && S_ISDIR(st.st_mode)) {
         fprintf(stderr, "scanray-sim: %s: is a directory, not a scene blob (make one with: "
                         "scanray compile SCENE.toml -o SCENE.srb)\n", path);
         return NULL;
@@ -106,13 +108,17 @@ static uint8_t *read_file(const char *path, uint32_t *len)
         fprintf(stderr, "scanray-sim: %s: %s\n", path, strerror(errno));
         return NULL;
     }
-    buf = malloc(SIM_MAX_BLOB + 1u);
+    /* a regular file's own size (plus the byte that tells a file too
+     * large), else the most a blob may be */
+    cap = have_st && S_ISREG(st.st_mode) && st.st_size >= 0 && (uint64_t)st.st_size < SIM_MAX_BLOB
+              ? (size_t)st.st_size + 1u : SIM_MAX_BLOB + 1u;
+    buf = malloc(cap);
     if (buf == NULL) {
         fclose(f);
         fprintf(stderr, "scanray-sim: out of memory\n");
         return NULL;
     }
-    n = fread(buf, 1, SIM_MAX_BLOB + 1u, f);
+    n = fread(buf, 1, cap, f);
     if (ferror(f)) {
         fprintf(stderr, "scanray-sim: %s: cannot read it: %s\n", path, strerror(errno));
         fclose(f);
@@ -125,13 +131,25 @@ static uint8_t *read_file(const char *path, uint32_t *len)
         free(buf);
         return NULL;
     }
+    if (n == cap) {
+        fprintf(stderr, "scanray-sim: %s: it grew while it was read; try again\n", path);
+        free(buf);
+        return NULL;
+    }
     *len = (uint32_t)n;
     return buf;
 }
 
 /* Load a blob file (or the built-in scene when demo != 0) into *scene,
- * with its arrays in the static arena. Prints the reason and returns -1 on
+ * with its arrays in the static arena and its meshes in the blob's buffer. Prints the reason and returns -1 on
  * failure. */
+static uint8_t *loaded_blob;
+
+static void free_loaded_blob(void)
+{
+    free(loaded_blob);
+}
+
 static int load_scene(sr_scene_t *scene, const char *path, int demo)
 {
     uint8_t *blob;
@@ -150,12 +168,16 @@ static int load_scene(sr_scene_t *scene, const char *path, int demo)
         return -1;
     }
     err = sr_scene_load(scene, blob, len, arena, sizeof arena);
-    free(blob);
     if (err) {
+        free(blob);
         fprintf(stderr, "scanray-sim: %s: not a valid scene blob: %s (error %d)\n", path,
                 sr_scene_strerror(err), err);
         return -1;
     }
+    /* kept (reachable) until the program ends: a mesh's arrays are read
+     * in place from it while the scene is drawn */
+    loaded_blob = blob;
+    atexit(free_loaded_blob);
     return 0;
 }
 

@@ -49,6 +49,19 @@
 #define SR_MAX_CSG_LEAVES 8
 #endif
 
+/* Meshes in a scene ([[mesh]]: each has its faces, vertices and tree in
+ * the blob, read in place; this counts only their bookkeeping, 56 bytes on
+ * a 32-bit chip), and the traversal stack of one walk of a mesh's tree: 4
+ * bytes per entry (and one more) on the C stack; the loader refuses a tree
+ * with more inner nodes on a root-to-leaf path (the compiler caps its
+ * trees at 32, host/scanray/bvh.py; a 100k-face mesh's has 18). */
+#ifndef SR_MAX_MESHES
+#define SR_MAX_MESHES 4
+#endif
+#ifndef SR_MESH_STACK
+#define SR_MESH_STACK 32
+#endif
+
 /* Largest image width and height sr_render_begin() accepts. */
 #ifndef SR_MAX_SIZE
 #define SR_MAX_SIZE 4096
@@ -125,6 +138,12 @@
 #error "SR_MAX_CSG_LEAVES must be 2..32 (a tree's inside-state is a 32-bit mask)"
 #endif
 
+#if SR_MAX_MESHES < 0 || SR_MAX_MESHES > 255
+#error "SR_MAX_MESHES must be 0..255"
+#endif
+#if SR_MESH_STACK < 1 || SR_MESH_STACK > 64
+#error "SR_MESH_STACK must be 1..64"
+#endif
 #if SR_MAX_LIGHTS < 0 || SR_MAX_LIGHTS > 65535
 #error "SR_MAX_LIGHTS must be 0..65535"
 #endif
@@ -166,13 +185,16 @@ void sr_assert_fail(const char *file, int line);
 /* Compiler hints. SR_COLD: once-a-frame set-up, built for size (not the
  * once-a-line cull list: a hot caller of a cold function is slowed).
  * SR_NOINLINE: a function kept out of line so that its caller keeps its
- * registers or its frame stays off the render path's stack. */
+ * registers or its frame stays off the render path's stack. SR_INLINE: one
+ * inlined at each of its calls (a hot one with two callers). */
 #if defined(__GNUC__)
 #define SR_COLD __attribute__((cold))
 #define SR_NOINLINE __attribute__((noinline))
+#define SR_INLINE __attribute__((always_inline)) inline
 #else
 #define SR_COLD
 #define SR_NOINLINE
+#define SR_INLINE inline
 #endif
 
 #endif /* SR_CONFIG_H */

@@ -655,4 +655,62 @@ static inline sr_fx_t sr_geom_transmit_csg(const sr_scene_t *sc, const sr_csg_t 
     return vis;
 }
 
+/* ---- mesh (sr_mesh.c) ---------------------------------------------------- */
+
+/* A mesh has no normal function of the kind's set (its normal needs the
+ * face, which a hit keeps in sf: index bits 0-15, part bits 16-23). */
+#define SR_MESH_NEAREST 0 /* the nearest face: its t, or -1; the face in *face */
+#define SR_MESH_ANY 1     /* some face: its t, or -1 */
+#define SR_MESH_COUNT 2   /* the number of faces crossed (0 for none) */
+/* The faces of m the ray meets at 0 < t < tmax, as mode says. */
+sr_fx_t sr_mesh_walk(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                     uint32_t *face);
+/* sr_mesh_walk() in mode SR_MESH_ANY that visits leaf node `first` (a leaf
+ * of m) before the root, and returns the leaf of the face found in *leaf. */
+sr_fx_t sr_mesh_walk_from(const sr_mesh_t *m, const sr_ray_t *ray, sr_fx_t tmax, int mode,
+                          uint32_t *face, uint32_t first, uint32_t *leaf);
+/* The geometric unit normal of face (outward: counter-clockwise seen
+ * from the front). */
+void sr_mesh_normal_of(const sr_mesh_t *m, uint32_t face, sr_vec3_t *gn);
+/* The shading normal at p on face, whose geometric normal is gn: with
+ * smooth the vertex normals mixed by p's barycentric weights, else gn. */
+void sr_mesh_shading(const sr_mesh_t *m, uint32_t face, const sr_vec3_t *p, const sr_vec3_t *gn,
+                     sr_vec3_t *sn);
+
+/* The kind's functions, out of line in sr_mesh.c: one call per mesh per
+ * ray is nothing beside its walk, and each ray loop would otherwise carry
+ * a copy. */
+sr_fx_t sr_geom_hit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                         sr_fx_t tmax, sr_surf_t *sf);
+int sr_geom_occludes_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                          sr_fx_t dist);
+/* sr_geom_occludes_mesh() for a shadow ray to light l of render context
+ * rc (sr_render.h): with culling on and l < 8 it tries the leaf of
+ * rc->mesh_hint[l] first (when it is one of this mesh's) and keeps there
+ * the leaf where it finds a face. */
+struct sr_render_s;
+int sr_mesh_occludes_hinted(struct sr_render_s *rc, const sr_mesh_t *o, const sr_ray_t *ray,
+                            sr_fx_t dist, uint16_t l);
+/* A thin surface: kt for each face crossed. */
+sr_fx_t sr_geom_transmit_mesh(const sr_scene_t *sc, const sr_mesh_t *o, const sr_ray_t *ray,
+                              sr_fx_t dist);
+
+static inline int sr_geom_bound_mesh(const sr_mesh_t *o, sr_vec3_t *c, sr_fx_t *r)
+{
+    *c = o->bound_center;
+    *r = o->bound_radius;
+    return 1;
+}
+
+/* The geometric normal and the material of a mesh hit. */
+static inline uint16_t sr_geom_surface_mesh(const sr_scene_t *sc, const sr_mesh_t *o,
+                                            const sr_vec3_t *p, const sr_surf_t *sf,
+                                            sr_vec3_t *gn)
+{
+    (void)sc;
+    (void)p;
+    sr_mesh_normal_of(o, (uint32_t)sf->index | ((uint32_t)sf->part << 16), gn);
+    return o->material;
+}
+
 #endif /* SR_GEOM_H */

@@ -121,9 +121,12 @@ static inline sr_unit_t ndl_of(const sr_halves_t *a, const sr_vec3_t *n, const s
     return sr_dot_unit(n, l);
 }
 
-/* Local shading L at p with facing normal n, base colour c, mirror m. */
-static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
-                  const sr_vec3_t *p, const sr_vec3_t *n, const sr_vec3_t *m, int far, sr_vec3_t *L)
+/* Local shading L at p with facing geometric normal gn (the shadow rays'
+ * offset), facing shading normal n (n.l and the light's cut-off; gn but
+ * for a smooth mesh), base colour c, mirror m. */
+static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
+                  const sr_vec3_t *p, const sr_vec3_t *gn, const sr_vec3_t *n, const sr_vec3_t *m,
+                  int far, sr_vec3_t *L)
 {
     const sr_scene_t *s = rc->scene;
     ray_t sh;
@@ -135,9 +138,9 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
     L->y = sr_mul_frac(s->ambient, c->y);
     L->z = sr_mul_frac(s->ambient, c->z);
     if (shadows) {
-        sh.o.x = p->x + sr_mul_small(s->bias, n->x);
-        sh.o.y = p->y + sr_mul_small(s->bias, n->y);
-        sh.o.z = p->z + sr_mul_small(s->bias, n->z);
+        sh.o.x = p->x + sr_mul_small(s->bias, gn->x);
+        sh.o.y = p->y + sr_mul_small(s->bias, gn->y);
+        sh.o.z = p->z + sr_mul_small(s->bias, gn->z);
     }
     for (i = 0; i < s->n_lights; i++) {
         const sr_light_t *lt = &s->lights[i];
@@ -202,6 +205,38 @@ static void shade(sr_render_t *rc, const sr_material_t *mat, const sr_vec3_t *c,
 #endif
 }
 
+/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
+ * d = -n, though m itself is a unit vector. */
+static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
+{
+    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
+    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
+    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
+}
+
+/* shade() and the mirror direction m at a hit h on a smooth mesh at p
+ * (geometric normal gn, n facing the ray along d): the shading normal of
+ * the vertex normals flips with the geometric one and is used as it is,
+ * also where it faces away from the ray, for n.l, the light's cut-off and
+ * m; the shadow rays leave along n (the spec's reading R28,
+ * docs/render-spec.md). Out of line: the other hits do not pay for it. */
+SR_NOINLINE
+static void smooth_shade(sr_render_t *rc, const sr_material_t *mat, const hit_t *h,
+                         const sr_vec3_t *p, const sr_vec3_t *gn, const sr_vec3_t *n,
+                         const sr_vec3_t *d, sr_vec3_t *m, int far, sr_vec3_t *L)
+{
+    const sr_mesh_t *o = &rc->scene->meshes[h->index];
+    sr_vec3_t sn;
+    sr_mesh_shading(o, (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16), p, gn, &sn);
+    if (n->x != gn->x || n->y != gn->y || n->z != gn->z) {
+        sn.x = -sn.x;
+        sn.y = -sn.y;
+        sn.z = -sn.z;
+    }
+    mirror(m, d, &sn, sr_dot_unit(&sn, d));
+    shade(rc, mat, base_color(mat, p, gn), p, n, &sn, m, far, L);
+}
+
 /* colour += w bg(d) */
 static void add_background(const sr_scene_t *s, const sr_vec3_t *d, sr_fx_t w, sr_vec3_t *colour)
 {
@@ -245,15 +280,6 @@ static int refract(const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn, sr_fx_t
         return 0;
     }
     return 1;
-}
-
-/* m = d - 2 (d.n) n, in 64 bits: 2 (d.n) n alone reaches -2^31 when
- * d = -n, though m itself is a unit vector. */
-static void mirror(sr_vec3_t *m, const sr_vec3_t *d, const sr_vec3_t *n, sr_unit_t dn)
-{
-    m->x = (int32_t)(d->x - (sr_mul64(dn, n->x) >> 29));
-    m->y = (int32_t)(d->y - (sr_mul64(dn, n->y) >> 29));
-    m->z = (int32_t)(d->z - (sr_mul64(dn, n->z) >> 29));
 }
 
 /* One ray of the ray tree: where it starts, its weight and depth. */
@@ -320,11 +346,15 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             kr = mat->kr;
             kt = mat->kt;
         }
-        /* m (for highlights and the reflected ray) only when used */
-        if (mat->ks != 0 || kr > 0 || kt > 0) {
-            mirror(&m, &ray->d, &n, dn);
+        if (h.kind == SR_KIND_MESH && s->meshes[h.index].normals != NULL) {
+            smooth_shade(rc, mat, &h, &p, &gn, &n, &ray->d, &m, far, &L);
+        } else {
+            /* m (for highlights and the reflected ray) only when used */
+            if (mat->ks != 0 || kr > 0 || kt > 0) {
+                mirror(&m, &ray->d, &n, dn);
+            }
+            shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &n, &m, far, &L);
         }
-        shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &m, far, &L);
         wl = sr_mul_frac(cur->w, SR_FX_ONE - kr - kt);
         colour->x += sr_mul_frac(L.x, wl);
         colour->y += sr_mul_frac(L.y, wl);
