@@ -23,7 +23,8 @@ def _python_values() -> dict[str, int]:
         v[f"SR_PKT_{t.name}"] = t.value
     for c in link.Code:
         v[f"SR_LINK_ERR_{c.name}"] = c.value
-    for name in ("CAPTURE", "PANEL", "GLASS", "INSTRUCTIONS", "CAMERA", "RLE", "OPTIONS"):
+    for name in ("CAPTURE", "PANEL", "GLASS", "INSTRUCTIONS", "CAMERA", "RLE", "OPTIONS",
+                 "ADAPTIVE", "PROGRESSIVE"):
         v[f"SR_LINK_FEAT_{name}"] = getattr(link, f"FEAT_{name}")
     for k in link.StatsKind:
         v[f"SR_LINK_STATS_{k.name}"] = k.value
@@ -40,6 +41,10 @@ def _python_values() -> dict[str, int]:
         "SR_LINK_OPT_DITHER_SHIFT": link.OPT_DITHER_SHIFT,
         "SR_LINK_OPT_DITHER_OFF": link.OPT_DITHER_OFF,
         "SR_LINK_OPT_DITHER_ON": link.OPT_DITHER_ON,
+        "SR_LINK_OPT_ADAPTIVE_SHIFT": link.OPT_ADAPTIVE_SHIFT,
+        "SR_LINK_OPT_PROGRESSIVE_SHIFT": link.OPT_PROGRESSIVE_SHIFT,
+        "SR_LINK_OPT_OFF": link.OPT_OFF,
+        "SR_LINK_OPT_ON": link.OPT_ON,
         "SR_LINK_CAMERA_REQ_SIZE": link.CAMERA_REQ_SIZE,
         "SR_LINK_CAMERA_RESP_SIZE": link.CAMERA_RESP_SIZE,
         "SR_LINK_CAMERA_POSITION": link.CAMERA_POSITION,

@@ -80,6 +80,8 @@ enum sr_link_code {
 #define SR_LINK_FEAT_CAMERA 0x10u       /* CAMERA is supported */
 #define SR_LINK_FEAT_RLE 0x20u          /* CAPTURE flag 0x02 sends LINES_RLE rows */
 #define SR_LINK_FEAT_OPTIONS 0x40u      /* CAPTURE's last u16 holds render options */
+#define SR_LINK_FEAT_ADAPTIVE 0x80u     /* adaptive sampling (scene key, CAPTURE option) */
+#define SR_LINK_FEAT_PROGRESSIVE 0x100u /* interlaced progressive frames to the panel */
 
 /* CAPTURE render options (its last u16): samples in bits 0-4 (0: the
  * scene's, else 1, 4, 9 or 16), dither in bits 5-6 (0: the scene's, 1 off,
@@ -88,6 +90,12 @@ enum sr_link_code {
 #define SR_LINK_OPT_DITHER_SHIFT 5u
 #define SR_LINK_OPT_DITHER_OFF 1u
 #define SR_LINK_OPT_DITHER_ON 2u
+/* bits 7-8 adaptive sampling, bits 9-10 progressive display: 0 the
+ * scene's, 1 off, 2 on (only to a device with the feature bit) */
+#define SR_LINK_OPT_ADAPTIVE_SHIFT 7u
+#define SR_LINK_OPT_PROGRESSIVE_SHIFT 9u
+#define SR_LINK_OPT_OFF 1u
+#define SR_LINK_OPT_ON 2u
 
 /* Payload fields (LINK_PROTOCOL.md), named once here and once in
  * host/scanray/link.py; tests/test_link_constants.py holds the two equal. */

@@ -85,6 +85,11 @@ SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t w
     rc->n = scene->samples == 16 ? 4 : scene->samples == 9 ? 3 : scene->samples == 4 ? 2 : 1;
     rc->rays = 0;
     rc->tests = 0;
+    rc->adaptive = 0;
+    rc->corner = NULL;
+    rc->corner_cols = 0;
+    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu;
+    rc->sig = 0;
     setup_primary(rc);
     sr_accel_begin_frame(rc);
     return 0;
@@ -99,7 +104,28 @@ int sr_render_set_samples(sr_render_t *rc, uint8_t samples)
         return SR_ERENDER_SAMPLES;
     }
     rc->n = samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1;
+    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu; /* corners of other samples */
     setup_primary(rc);
+    return 0;
+}
+
+int sr_render_set_adaptive(sr_render_t *rc, int on, void *buf, uint32_t bytes)
+{
+    if (rc == NULL || rc->scene == NULL) {
+        return SR_ERENDER_NULL;
+    }
+    rc->adaptive = 0;
+    rc->corner = NULL;
+    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu;
+    if (!on) {
+        return 0;
+    }
+    if (buf == NULL || bytes < SR_ADAPTIVE_BYTES(rc->width)) {
+        return SR_ERENDER_ADAPTIVE;
+    }
+    rc->corner = (sr_corner_t *)buf;
+    rc->corner_cols = (uint16_t)SR_ADAPTIVE_COLUMNS(rc->width);
+    rc->adaptive = 1;
     return 0;
 }
 

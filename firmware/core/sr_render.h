@@ -23,8 +23,30 @@ enum sr_render_error {
     SR_ERENDER_LINE = -42,   /* y >= height */
     SR_ERENDER_CAMERA = -43, /* camera at its target, up parallel to view */
     SR_ERENDER_FOV = -44,    /* field of view x aspect out of range */
-    SR_ERENDER_SAMPLES = -45 /* samples not 1, 4, 9 or 16 */
+    SR_ERENDER_SAMPLES = -45, /* samples not 1, 4, 9 or 16 */
+    SR_ERENDER_ADAPTIVE = -46 /* adaptive sampling's corner buffer too small */
 };
+
+/* Adaptive sampling (docs/adaptive.md): corner samples every
+ * SR_ADAPTIVE_STEP pixels of every SR_ADAPTIVE_STEP-th row (2 or 4), kept
+ * for two corner rows in a caller's buffer of SR_ADAPTIVE_BYTES(width). */
+#ifndef SR_ADAPTIVE_STEP
+#define SR_ADAPTIVE_STEP 4
+#endif
+#if SR_ADAPTIVE_STEP != 2 && SR_ADAPTIVE_STEP != 4
+#error "SR_ADAPTIVE_STEP must be 2 or 4"
+#endif
+/* One corner sample: its 8-bit colour and the signature of what its rays
+ * met (objects, surface parts, checker squares, lights seen). */
+typedef struct {
+    uint32_t sig;
+    uint8_t rgb[3];
+    uint8_t spare;
+} sr_corner_t;
+/* Corner columns of a row w wide: 0, k, 2k, ... and the last pixel. */
+#define SR_ADAPTIVE_COLUMNS(w) \
+    (((uint32_t)(w) + (uint32_t)SR_ADAPTIVE_STEP - 2u) / (uint32_t)SR_ADAPTIVE_STEP + 1u)
+#define SR_ADAPTIVE_BYTES(w) (2u * SR_ADAPTIVE_COLUMNS(w) * (uint32_t)sizeof(sr_corner_t))
 
 /* Index into the per-line cull list (an index within one kind, or in the
  * triangles' run a cluster's code SR_CLUSTER_CODE + j followed by how many
@@ -78,6 +100,14 @@ typedef struct sr_render_s {
      * << 24 | the node), tried before the walk; ~0 for none. Speed only:
      * a ray is blocked or not whichever leaf is tried first. */
     uint32_t mesh_hint[8];
+    /* Adaptive sampling (sr_render_set_adaptive): the corner rows held
+     * (their row numbers, 0xFFFF: none) and the signature sr_trace()
+     * builds for the pixel being traced. */
+    sr_corner_t *corner;      /* 2 x corner_cols samples, NULL: off */
+    uint16_t corner_cols;
+    uint16_t corner_y[2];
+    uint8_t adaptive;         /* 1: on */
+    uint32_t sig;
 } sr_render_t;
 
 /* Start a frame of width x height (1..SR_MAX_SIZE) for scene. Culling is on
@@ -93,6 +123,14 @@ void sr_render_set_culling(sr_render_t *rc, int on);
  * clamped colours). Returns 0, SR_ERENDER_SAMPLES or SR_ERENDER_NULL (call
  * after sr_render_begin). */
 int sr_render_set_samples(sr_render_t *rc, uint8_t samples);
+
+/* Adaptive sampling (on != 0) for the lines rendered next, with buf
+ * (bytes long, 4-byte aligned, at least SR_ADAPTIVE_BYTES(width)) holding
+ * its corner rows for the rest of the frame; off by sr_render_begin. Rows
+ * may still come in any order; each gives the same pixels in any order.
+ * Returns 0, SR_ERENDER_NULL, or SR_ERENDER_ADAPTIVE when buf is too
+ * small (adaptive then stays off). */
+int sr_render_set_adaptive(sr_render_t *rc, int on, void *buf, uint32_t bytes);
 
 /* Ordered (4x4 Bayer) dither of the RGB565 lines rendered next (on != 0),
  * in place of the scene's `dither`. RGB888 lines are never dithered. */

@@ -229,6 +229,10 @@ typedef struct {
 
 #define SR_SCENE_SHADOWS 0x01u
 #define SR_SCENE_DITHER  0x02u /* ordered dither of RGB565 output */
+/* From the optional DISPLAY section (SCENE_BLOB.md; a loader without it
+ * draws every pixel, top to bottom): */
+#define SR_SCENE_ADAPTIVE    0x04u /* render.adaptive: interpolate smooth blocks */
+#define SR_SCENE_PROGRESSIVE 0x08u /* render.progressive: interlaced passes */
 #define SR_SCENE_GLASS   0x80u /* loader: some material has kt > 0 */
 typedef struct {
     uint16_t width, height;  /* default image size */

@@ -103,12 +103,20 @@ FEAT_INSTRUCTIONS = 0x08
 FEAT_CAMERA = 0x10
 FEAT_RLE = 0x20
 FEAT_OPTIONS = 0x40  # CAPTURE's last u16 holds render options
+FEAT_ADAPTIVE = 0x80  # adaptive sampling (scene key, CAPTURE option)
+FEAT_PROGRESSIVE = 0x100  # interlaced progressive frames to the panel
 #: CAPTURE render options: samples in bits 0-4 (0: the scene's), dither in
 #: bits 5-6 (0: the scene's, 1 off, 2 on).
 OPT_SAMPLES_MASK = 0x1F
 OPT_DITHER_SHIFT = 5
 OPT_DITHER_OFF = 1
 OPT_DITHER_ON = 2
+#: bits 7-8 adaptive sampling, bits 9-10 progressive display: 0 the scene's,
+#: 1 off, 2 on (only to a device with the feature bit).
+OPT_ADAPTIVE_SHIFT = 7
+OPT_PROGRESSIVE_SHIFT = 9
+OPT_OFF = 1
+OPT_ON = 2
 
 # Payload fields (LINK_PROTOCOL.md), named once here and once in
 # firmware/core/sr_link.h; tests/test_link_constants.py holds the two equal.
