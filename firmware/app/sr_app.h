@@ -119,6 +119,11 @@ typedef struct {
      * pixels), for boards whose panel is a virtual-panel decoder (QEMU);
      * CAPTURE then streams the glass instead of the render. */
     int (*glass_line)(void *ctx, uint16_t y, uint16_t *px, uint16_t w);
+    /* Optional (NULL: no progressive frames): like line(), but row y of
+     * the frame is drawn into rows y .. y+n-1 of the glass (the rows
+     * below it that a progressive frame has not rendered yet), in any
+     * row order within the frame begin() opened. */
+    int (*rows)(void *ctx, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w);
 } sr_panel_t;
 
 typedef struct {
@@ -163,6 +168,8 @@ typedef struct {
     uint8_t held_valid;
     sr_link_packet_t held;
     uint8_t boot_frame;            /* 1: sr_app_run() draws the boot scene first */
+    uint8_t progressive;           /* 1: the frame being drawn goes to the panel in
+                                      interlaced passes (scene or CAPTURE option) */
 
     /* The running scene lives in arena[active]; an upload is staged, then
      * loaded into arena[!active] and swapped in only if it is valid. */

@@ -149,7 +149,7 @@ static int checked_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
 }
 
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, checked_line,
-                            sr_mipi_seam_end, glass_line };
+                            sr_mipi_seam_end, glass_line, NULL };
 
 /* ---- board ---- */
 

@@ -712,7 +712,7 @@ static int two_core_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
 
 static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
-                            sr_mipi_seam_end, NULL };
+                            sr_mipi_seam_end, NULL, NULL };
 #if SR_BOARD_CORES == 2
 static const sr_board_info_t info = { "rp2040-pico/2 cores", counter_cycles, 2u, CYCLES_PER_TICK,
                                       (uint16_t)SR_BOARD_CLOCK_MHZ };
