@@ -56,6 +56,10 @@ static void usage(FILE *to)
             "  --format rgb888|rgb565 rgb565: what a 16-bit panel shows (default rgb888)\n"
             "  --samples N            rays per pixel, 1, 4, 9 or 16 (default: the scene's)\n"
             "  --dither, --no-dither  ordered dither of RGB565 output (default: the scene's)\n"
+            "  --adaptive, --no-adaptive\n"
+            "                         adaptive sampling: trace every 4th pixel of every 4th\n"
+            "                         row and blend the blocks whose corners agree (default:\n"
+            "                         the scene's render.adaptive; docs/adaptive.md)\n"
             "  --no-cull              no culling: every ray tests every object in full\n"
             "                         (the same image, slower)\n"
             "  --stats                print rays cast and ray-object tests to stderr\n"
@@ -221,6 +225,8 @@ int main(int argc, char **argv)
     const char *serve = NULL;
     long samples = 0;   /* 0: the scene's */
     int dither = -1;    /* -1: the scene's */
+    int adaptive = -1;  /* -1: the scene's */
+    void *corners = NULL;
     int boot_frame = 0;
 
     memset(&opt, 0, sizeof opt);
@@ -239,6 +245,8 @@ int main(int argc, char **argv)
             opt.no_cull = 1;
         } else if (!strcmp(a, "--dither") || !strcmp(a, "--no-dither")) {
             dither = !strcmp(a, "--dither");
+        } else if (!strcmp(a, "--adaptive") || !strcmp(a, "--no-adaptive")) {
+            adaptive = !strcmp(a, "--adaptive");
         } else if (!strcmp(a, "--samples")) {
             char *end;
             if (val == NULL) {
@@ -342,6 +350,10 @@ int main(int argc, char **argv)
     if (dither >= 0) {
         scene.flags = (uint8_t)(dither ? (scene.flags | SR_SCENE_DITHER) : (scene.flags & ~SR_SCENE_DITHER));
     }
+    if (adaptive >= 0) {
+        scene.flags = (uint8_t)(adaptive ? (scene.flags | SR_SCENE_ADAPTIVE)
+                                         : (scene.flags & ~SR_SCENE_ADAPTIVE));
+    }
     if (panel != NULL) {
         if (!sim_vpanel_known(panel)) {
             fprintf(stderr, "scanray-sim: --panel: '%s' is not a known panel; known panels:\n", panel);
@@ -359,6 +371,16 @@ int main(int argc, char **argv)
         return 2;
     }
     sr_render_set_culling(&ctx.rc, !opt.no_cull);
+    if (scene.flags & SR_SCENE_ADAPTIVE) {
+        /* room for every corner row of the frame (two would do, top to
+         * bottom; the pixels are the same) */
+        uint32_t bytes = SR_ADAPTIVE_ROW_BYTES(w) * SR_ADAPTIVE_COLUMNS(h);
+        corners = malloc(bytes);
+        if (corners == NULL || sr_render_set_adaptive(&ctx.rc, 1, corners, bytes) != 0) {
+            fprintf(stderr, "scanray-sim: out of memory\n");
+            return 1;
+        }
+    }
     ctx.rgb565 = opt.rgb565;
     ctx.line565 = malloc((size_t)w * sizeof(uint16_t));
     if (ctx.line565 == NULL) {
@@ -367,6 +389,7 @@ int main(int argc, char **argv)
     }
     err = sim_png_write(opt.output, w, h, direct_row, &ctx);
     free(ctx.line565);
+    free(corners);
     if (!err && opt.stats) {
         fprintf(stderr, "pixels: %lu\nrays: %lu\ntests: %lu\n", (unsigned long)w * h,
                 (unsigned long)ctx.rc.rays, (unsigned long)ctx.rc.tests);

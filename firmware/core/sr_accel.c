@@ -247,13 +247,20 @@ static uint16_t cull_triangles(sr_render_t *rc, uint16_t n, sr_fx_t s0, int64_t 
 SR_NOINLINE
 void sr_accel_begin_line(sr_render_t *rc, uint16_t y)
 {
+    sr_accel_begin_rows(rc, y, y);
+}
+
+SR_NOINLINE
+void sr_accel_begin_rows(sr_render_t *rc, uint16_t ya, uint16_t yb)
+{
     const sr_scene_t *s = rc->scene;
     uint16_t i, n = 0, start;
     sr_vec3_t c;
     sr_fx_t r;
-    /* sigma of the pixel row's first and last sub-row: one divide each */
-    sr_fx_t s0 = row_sigma(rc, (int32_t)y * rc->n);
-    sr_fx_t s1 = rc->n == 1 ? s0 : row_sigma(rc, (int32_t)y * rc->n + rc->n - 1);
+    /* sigma of the first row's first sub-row and of the last row's last
+     * sub-row: one divide each */
+    sr_fx_t s0 = row_sigma(rc, (int32_t)ya * rc->n);
+    sr_fx_t s1 = rc->n == 1 && ya == yb ? s0 : row_sigma(rc, (int32_t)yb * rc->n + rc->n - 1);
     int64_t q0 = SR_FX_ONE + (((int64_t)s0 * s0) >> 16) + 1;
     int64_t q1 = SR_FX_ONE + (((int64_t)s1 * s1) >> 16) + 1;
     /* Each kind's run; unbounded objects (planes) are always kept, csg

@@ -59,6 +59,11 @@ SR_COLD void sr_accel_begin_frame(sr_render_t *rc);
 /* The cull list of row y (0..height-1) for primary rays. */
 void sr_accel_begin_line(sr_render_t *rc, uint16_t y);
 
+/* The cull list for every row ya..yb (ya <= yb): what any primary ray of
+ * those rows can meet (adaptive sampling traces a band's corners and
+ * pixels with one list). */
+void sr_accel_begin_rows(sr_render_t *rc, uint16_t ya, uint16_t yb);
+
 /* 1 for kinds whose objects can have a shadow cone (all bounded kinds). */
 #define CONE_KIND(NAME) (SR_KIND_##NAME != SR_KIND_PLANE)
 

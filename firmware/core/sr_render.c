@@ -86,13 +86,25 @@ SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t w
     rc->rays = 0;
     rc->tests = 0;
     rc->adaptive = 0;
+    rc->sig_on = 0;
     rc->corner = NULL;
-    rc->corner_cols = 0;
-    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu;
+    rc->corner_y = NULL;
+    rc->corner_cols = rc->corner_slots = 0;
+    rc->band_done = 0xFFFFu;
     rc->sig = 0;
     setup_primary(rc);
     sr_accel_begin_frame(rc);
     return 0;
+}
+
+/* No corner row is held (a new frame, other samples). */
+static void forget_corners(sr_render_t *rc)
+{
+    uint16_t i;
+    for (i = 0; i < rc->corner_slots; i++) {
+        rc->corner_y[i] = 0xFFFFu;
+    }
+    rc->band_done = 0xFFFFu;
 }
 
 int sr_render_set_samples(sr_render_t *rc, uint8_t samples)
@@ -104,27 +116,36 @@ int sr_render_set_samples(sr_render_t *rc, uint8_t samples)
         return SR_ERENDER_SAMPLES;
     }
     rc->n = samples == 16 ? 4 : samples == 9 ? 3 : samples == 4 ? 2 : 1;
-    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu; /* corners of other samples */
+    forget_corners(rc); /* they were pixels of other samples */
     setup_primary(rc);
     return 0;
 }
 
 int sr_render_set_adaptive(sr_render_t *rc, int on, void *buf, uint32_t bytes)
 {
+    uint32_t slots, rows;
     if (rc == NULL || rc->scene == NULL) {
         return SR_ERENDER_NULL;
     }
     rc->adaptive = 0;
     rc->corner = NULL;
-    rc->corner_y[0] = rc->corner_y[1] = 0xFFFFu;
+    rc->corner_slots = 0;
     if (!on) {
         return 0;
     }
     if (buf == NULL || bytes < SR_ADAPTIVE_BYTES(rc->width)) {
         return SR_ERENDER_ADAPTIVE;
     }
-    rc->corner = (sr_corner_t *)buf;
+    /* as many corner rows as fit, up to the frame's (SR_ADAPTIVE_COLUMNS
+     * of the height); their row numbers follow the samples */
+    slots = bytes / SR_ADAPTIVE_ROW_BYTES(rc->width);
+    rows = SR_ADAPTIVE_COLUMNS(rc->height);
+    slots = slots < rows ? slots : rows < 2u ? 2u : rows;
     rc->corner_cols = (uint16_t)SR_ADAPTIVE_COLUMNS(rc->width);
+    rc->corner_slots = (uint16_t)slots;
+    rc->corner = (sr_corner_t *)buf;
+    rc->corner_y = (uint16_t *)(void *)(rc->corner + slots * rc->corner_cols);
+    forget_corners(rc);
     rc->adaptive = 1;
     return 0;
 }
@@ -203,6 +224,454 @@ static void pixel_aa(sr_render_t *rc, const int64_t *v, sr_vec3_t *col)
     col->z = mean_of(sum[2], rc->n);
 }
 
+/* ---- adaptive sampling (docs/adaptive.md) ---------------------------- */
+
+#define SIG_SEED 2166136261u /* FNV-1a's offset basis */
+
+/* The 8-bit colour of pixel (x, y), traced as render_row traces it (the
+ * same primary ray, computed from x instead of stepped to it, exactly:
+ * see setup_primary), and with sig_on its signature in rc->sig. The cull
+ * list must cover row y. */
+SR_NOINLINE
+static void trace_pixel(sr_render_t *rc, uint16_t x, uint16_t y, uint8_t *out)
+{
+    int64_t v[3];
+    sr_vec3_t col;
+    int64_t b = (int64_t)rc->height * rc->n - 2 * (int64_t)y * rc->n - 1;
+    int64_t a = 1 - (int64_t)rc->width * rc->n + 2 * (int64_t)rc->n * x;
+    int i;
+    for (i = 0; i < 3; i++) {
+        v[i] = rc->hf[i] + b * rc->tu[i] + a * rc->tr[i];
+    }
+    rc->sig = SIG_SEED;
+    if (rc->n == 1) {
+        sr_vec3_t dv;
+        dv.x = dir_word(v[0], rc->dir_shift);
+        dv.y = dir_word(v[1], rc->dir_shift);
+        dv.z = dir_word(v[2], rc->dir_shift);
+        sr_trace(rc, &dv, &col);
+    } else {
+        pixel_aa(rc, v, &col);
+    }
+    out[0] = sr_enc8(col.x);
+    out[1] = sr_enc8(col.y);
+    out[2] = sr_enc8(col.z);
+}
+
+/* One output row's view of the samples: the band's sample rows (top y0,
+ * middle y0 + 2 when the band is 4 rows tall, bottom y1) in the store,
+ * and the band whose cull list is in place. */
+typedef struct {
+    sr_render_t *rc;
+    sr_corner_t *top, *mid, *bot;
+    uint16_t y0, y1;
+    uint16_t listed; /* the row whose cull list is in place (0xFFFF: none) */
+} band_t;
+
+/* Make the cull list row y's. */
+static void use_list(band_t *bd, uint16_t y)
+{
+    if (bd->listed != y) {
+        sr_accel_begin_line(bd->rc, y);
+        bd->listed = y;
+    }
+}
+
+#define SAMPLE_TRACED 0x01u
+#define BLOCK_KNOWN 0x02u
+#define BLOCK_AGREES 0x04u
+#define EDGE_AGREES 0x08u
+
+/* The store's row for sample row y (an even row or the last one): its
+ * slot is its index modulo the slots, so the three rows of a band never
+ * share one. A row newly given a slot starts with no sample traced. */
+static sr_corner_t *sample_row(sr_render_t *rc, uint16_t y)
+{
+    uint16_t slot = (uint16_t)(((uint32_t)y + 1u) / 2u % rc->corner_slots), c;
+    sr_corner_t *row = rc->corner + (uint32_t)slot * rc->corner_cols;
+    if (rc->corner_y[slot] != y) {
+        for (c = 0; c < rc->corner_cols; c++) {
+            row[c].flags = 0;
+        }
+        rc->corner_y[slot] = y;
+        rc->band_done = 0xFFFFu;
+    }
+    return row;
+}
+
+/* Sample (x, y) of row `row` (x even or the last pixel), traced the first
+ * time it is asked for. */
+SR_NOINLINE
+static void trace_sample(band_t *bd, sr_corner_t *sp, uint16_t x, uint16_t y)
+{
+    sr_render_t *rc = bd->rc;
+    use_list(bd, y);
+    rc->sig_on = 1;
+    trace_pixel(rc, x, y, sp->rgb);
+    rc->sig_on = 0;
+    sp->sig = rc->sig;
+    sp->flags |= SAMPLE_TRACED;
+}
+
+static SR_INLINE const sr_corner_t *sample(band_t *bd, sr_corner_t *row, uint16_t x, uint16_t y)
+{
+    sr_corner_t *sp = &row[((uint32_t)x + 1u) / 2u];
+    if (!(sp->flags & SAMPLE_TRACED)) {
+        trace_sample(bd, sp, x, y);
+    }
+    return sp;
+}
+
+/* Pixel (x, y) of the band's output row, traced (not kept). */
+static void traced(band_t *bd, uint16_t x, uint16_t y, uint8_t *out)
+{
+    use_list(bd, y);
+    trace_pixel(bd->rc, x, y, out);
+}
+
+/* 1 when samples a and b may be blended: the same signature and no channel
+ * apart by more than SR_ADAPTIVE_CONTRAST. */
+static int agree(const sr_corner_t *a, const sr_corner_t *b)
+{
+    int i;
+    if (a->sig != b->sig) {
+        return 0;
+    }
+    for (i = 0; i < 3; i++) {
+        int d = (int)a->rgb[i] - (int)b->rgb[i];
+        if (d > SR_ADAPTIVE_CONTRAST || d < -SR_ADAPTIVE_CONTRAST) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* agree() for every pair of a, b, c, d: one signature, and each channel's
+ * largest and smallest value no further apart than SR_ADAPTIVE_CONTRAST. */
+static int agree4(const sr_corner_t *a, const sr_corner_t *b, const sr_corner_t *c,
+                  const sr_corner_t *d)
+{
+    int i;
+    if (a->sig != b->sig || a->sig != c->sig || a->sig != d->sig) {
+        return 0;
+    }
+    for (i = 0; i < 3; i++) {
+        int lo = a->rgb[i], hi = lo, v = b->rgb[i];
+        lo = v < lo ? v : lo;
+        hi = v > hi ? v : hi;
+        v = c->rgb[i];
+        lo = v < lo ? v : lo;
+        hi = v > hi ? v : hi;
+        v = d->rgb[i];
+        lo = v < lo ? v : lo;
+        hi = v > hi ? v : hi;
+        if (hi - lo > SR_ADAPTIVE_CONTRAST) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* ceil(2^16 / d) for d = 1..16: (num * inv[d]) >> 16 is floor(num / d)
+ * for every num <= 16 * 255 + 8 (the error stays below 1/d). */
+static const uint32_t inv_of[17] = { 0,     65536, 32768, 21846, 16384, 13108,
+                                     10923, 9363,  8192,  7282,  6554,  5958,
+                                     5462,  5042,  4682,  4370,  4096 };
+
+/* out = a + (b - a) t / d, rounded (0 < t < d <= 4) */
+static void blend2(const sr_corner_t *a, const sr_corner_t *b, uint32_t t, uint32_t d,
+                   uint8_t *out)
+{
+    int i;
+    for (i = 0; i < 3; i++) {
+        uint32_t num = (uint32_t)a->rgb[i] * (d - t) + (uint32_t)b->rgb[i] * t + d / 2u;
+        out[i] = (uint8_t)((num * inv_of[d]) >> 16);
+    }
+}
+
+/* out = the bilinear blend of corners a (top left), b (top right), c
+ * (bottom left), d at (tx, ty) in a dx x dy block, rounded. */
+static void blend4(const sr_corner_t *a, const sr_corner_t *b, const sr_corner_t *c,
+                   const sr_corner_t *d, uint32_t tx, uint32_t ty, uint32_t dx, uint32_t dy,
+                   uint8_t *out)
+{
+    uint32_t dd = dx * dy;
+    int i;
+    for (i = 0; i < 3; i++) {
+        uint32_t num = ((uint32_t)a->rgb[i] * (dx - tx) + (uint32_t)b->rgb[i] * tx) * (dy - ty) +
+                       ((uint32_t)c->rgb[i] * (dx - tx) + (uint32_t)d->rgb[i] * tx) * ty + dd / 2u;
+        out[i] = (uint8_t)((num * inv_of[dd]) >> 16);
+    }
+}
+
+/* Write pixel x of the row: 8-bit channels, RGB888 or RGB565. */
+static SR_INLINE void put_pixel(const sr_render_t *rc, uint8_t *rgb, uint16_t *px565, uint16_t x,
+                      uint16_t y, const uint8_t *c)
+{
+    if (rgb) {
+        rgb[3u * x] = c[0];
+        rgb[3u * x + 1u] = c[1];
+        rgb[3u * x + 2u] = c[2];
+    } else if (rc->dither) {
+        px565[x] = sr_rgb565_dither(c[0], c[1], c[2], x, y);
+    } else {
+        px565[x] = sr_enc565(c[0], c[1], c[2]);
+    }
+}
+
+/* Pixels x0+1 .. x1-1 of corner row y (band.top): between the corners x0
+ * and x1 of their segment, or (4 apart) around its middle sample. */
+static void edge_row(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t *rgb,
+                     uint16_t *px565)
+{
+    const sr_corner_t *a = sample(bd, bd->top, x0, y), *b = sample(bd, bd->top, x1, y), *m;
+    uint32_t dx = (uint32_t)(x1 - x0);
+    uint16_t x;
+    uint8_t px[3];
+    if (agree(a, b)) {
+        for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
+            blend2(a, b, (uint32_t)(x - x0), dx, px);
+            put_pixel(bd->rc, rgb, px565, x, y, px);
+        }
+        return;
+    }
+    if (dx != 4u) {
+        for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
+            traced(bd, x, y, px);
+            put_pixel(bd->rc, rgb, px565, x, y, px);
+        }
+        return;
+    }
+    m = sample(bd, bd->top, (uint16_t)(x0 + 2u), y);
+    if (agree(a, m)) {
+        blend2(a, m, 1u, 2u, px);
+    } else {
+        traced(bd, (uint16_t)(x0 + 1u), y, px);
+    }
+    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 1u), y, px);
+    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 2u), y, m->rgb);
+    if (agree(m, b)) {
+        blend2(m, b, 1u, 2u, px);
+    } else {
+        traced(bd, (uint16_t)(x0 + 3u), y, px);
+    }
+    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 3u), y, px);
+}
+
+/* What the corners of the block whose left column is x0 (and right x1)
+ * say: BLOCK_AGREES, EDGE_AGREES (its left edge: a and c). Kept in the
+ * middle row's sample at x0 when the band has one (its rows' samples
+ * never change while it is in the store: they are traced values). */
+static uint8_t block_of(band_t *bd, uint16_t x0, uint16_t x1)
+{
+    sr_corner_t *m = bd->mid != NULL ? &bd->mid[x0 / 2u] : NULL;
+    const sr_corner_t *a, *c;
+    uint8_t f;
+    if (m != NULL && (m->flags & BLOCK_KNOWN)) {
+        return m->flags;
+    }
+    a = sample(bd, bd->top, x0, bd->y0);
+    c = sample(bd, bd->bot, x0, bd->y1);
+    f = agree(a, c) ? EDGE_AGREES : 0u;
+    if (x1 != x0 && agree4(a, sample(bd, bd->top, x1, bd->y0), c, sample(bd, bd->bot, x1, bd->y1))) {
+        f |= BLOCK_AGREES;
+    }
+    if (m != NULL) {
+        m->flags = (uint8_t)(m->flags | f | BLOCK_KNOWN);
+    }
+    return f;
+}
+
+/* Trace the samples an interior row of the band can ask for, one sample
+ * row at a time (each with its own cull list): the bottom row's corners,
+ * then where corners disagree the middle row's and the edges' middle
+ * samples. Only speed: sample() traces whatever is still missing. Once per
+ * band while its rows stay in the store. */
+static void prefetch(band_t *bd, uint16_t last)
+{
+    sr_render_t *rc = bd->rc;
+    uint16_t x0, x1, pass, ym = (uint16_t)(bd->y0 + 2u);
+    for (x0 = 0;; x0 = (uint16_t)(x0 + 4u)) {
+        (void)sample(bd, bd->bot, x0 < last ? x0 : last, bd->y1);
+        (void)sample(bd, bd->top, x0 < last ? x0 : last, bd->y0);
+        if (x0 >= last) {
+            break;
+        }
+    }
+    if (bd->mid == NULL) {
+        rc->band_done = bd->y0;
+        return;
+    }
+    /* pass 0: the middle row; 1: the top edges' middles; 2: the bottom's */
+    for (pass = 0; pass < 3u; pass++) {
+        for (x0 = 0; x0 <= last; x0 = x1) {
+            uint8_t f;
+            x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
+            f = block_of(bd, x0, x1);
+            if (pass == 0u && !(f & EDGE_AGREES)) {
+                (void)sample(bd, bd->mid, x0, ym);
+            }
+            if (x1 - x0 != 4u) {
+                if (x1 == x0) {
+                    break;
+                }
+                continue;
+            }
+            if (f & BLOCK_AGREES) {
+                continue;
+            }
+            if (pass == 0u) {
+                (void)sample(bd, bd->mid, x0, ym);
+                (void)sample(bd, bd->mid, (uint16_t)(x0 + 2u), ym);
+                (void)sample(bd, bd->mid, x1, ym);
+            } else {
+                (void)sample(bd, pass == 1u ? bd->top : bd->bot, (uint16_t)(x0 + 2u),
+                             pass == 1u ? bd->y0 : bd->y1);
+            }
+        }
+    }
+    rc->band_done = bd->y0;
+}
+
+/* Row y with adaptive sampling (the rules: docs/adaptive.md). Every pixel
+ * is a function of the samples alone, so rows may come in any order; a
+ * sample is traced once while its row stays in the store. */
+static void render_row_adaptive(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
+{
+    band_t bd;
+    uint16_t last = (uint16_t)(rc->width - 1u), x, x0, x1, ty, dy;
+    uint8_t px[3];
+    bd.rc = rc;
+    bd.mid = bd.bot = NULL;
+    bd.listed = 0xFFFFu; /* (render_row's list may be another row's) */
+    if (y % 4u == 0u || y == rc->height - 1u) {
+        /* a corner row: segments between corners 4 apart */
+        bd.y0 = bd.y1 = y;
+        bd.top = sample_row(rc, y);
+        for (x0 = 0; x0 <= last; x0 = x1) {
+            x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
+            put_pixel(rc, rgb, px565, x0, y, sample(&bd, bd.top, x0, y)->rgb);
+            edge_row(&bd, x0, x1, y, rgb, px565);
+            if (x1 == x0) {
+                break;
+            }
+        }
+        return;
+    }
+    bd.y0 = (uint16_t)(y - y % 4u);
+    bd.y1 = (uint16_t)(bd.y0 + 4u < rc->height - 1u ? bd.y0 + 4u : rc->height - 1u);
+    dy = (uint16_t)(bd.y1 - bd.y0);
+    ty = (uint16_t)(y - bd.y0);
+    bd.top = sample_row(rc, bd.y0);
+    bd.bot = sample_row(rc, bd.y1);
+    if (dy == 4u) {
+        bd.mid = sample_row(rc, (uint16_t)(bd.y0 + 2u));
+    }
+    if (rc->band_done != bd.y0) {
+        prefetch(&bd, last);
+    }
+    for (x0 = 0; x0 <= last; x0 = x1) {
+        const sr_corner_t *a = sample(&bd, bd.top, x0, bd.y0), *c = sample(&bd, bd.bot, x0, bd.y1);
+        const sr_corner_t *l = NULL, *b, *d;
+        uint16_t dx;
+        uint8_t f;
+        x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
+        dx = (uint16_t)(x1 - x0);
+        f = block_of(&bd, x0, x1);
+        /* the pixel on the corner column: between a and c */
+        if (f & EDGE_AGREES) {
+            blend2(a, c, ty, dy, px);
+        } else if (bd.mid != NULL) {
+            l = sample(&bd, bd.mid, x0, (uint16_t)(bd.y0 + 2u));
+            if (ty == 2u) {
+                px[0] = l->rgb[0];
+                px[1] = l->rgb[1];
+                px[2] = l->rgb[2];
+            } else if (ty < 2u ? agree(a, l) : agree(l, c)) {
+                blend2(ty < 2u ? a : l, ty < 2u ? l : c, 1u, 2u, px);
+            } else {
+                traced(&bd, x0, y, px);
+            }
+        } else {
+            traced(&bd, x0, y, px);
+        }
+        put_pixel(rc, rgb, px565, x0, y, px);
+        if (dx == 0u) {
+            break;
+        }
+        b = sample(&bd, bd.top, x1, bd.y0);
+        d = sample(&bd, bd.bot, x1, bd.y1);
+        if (f & BLOCK_AGREES) {
+            /* the bilinear blend, stepped along the row: num = the left
+             * column's value times dx, plus (right - left) per pixel */
+            uint32_t num[3], inv = inv_of[(uint32_t)dx * dy];
+            int32_t step[3];
+            int i;
+            for (i = 0; i < 3; i++) {
+                uint32_t left = (uint32_t)a->rgb[i] * (dy - ty) + (uint32_t)c->rgb[i] * ty;
+                uint32_t right = (uint32_t)b->rgb[i] * (dy - ty) + (uint32_t)d->rgb[i] * ty;
+                step[i] = (int32_t)right - (int32_t)left;
+                num[i] = left * dx + (uint32_t)dx * dy / 2u;
+            }
+            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
+                for (i = 0; i < 3; i++) {
+                    num[i] = (uint32_t)((int32_t)num[i] + step[i]);
+                    px[i] = (uint8_t)((num[i] * inv) >> 16);
+                }
+                put_pixel(rc, rgb, px565, x, y, px);
+            }
+        } else if (dx == 4u && bd.mid != NULL) {
+            /* four 2 x 2 blocks: the corners of the half this row is in */
+            uint16_t ym = (uint16_t)(bd.y0 + 2u), xm = (uint16_t)(x0 + 2u);
+            const sr_corner_t *s[6]; /* left, middle, right of the top, then the bottom */
+            sr_corner_t *row_a = ty < 2u ? bd.top : bd.mid, *row_b = ty < 2u ? bd.mid : bd.bot;
+            uint16_t ya = ty < 2u ? bd.y0 : ym, yb = ty < 2u ? ym : bd.y1;
+            if (ty == 2u) {
+                row_a = row_b = bd.mid;
+                ya = yb = ym;
+            }
+            s[0] = sample(&bd, row_a, x0, ya);
+            s[1] = sample(&bd, row_a, xm, ya);
+            s[2] = sample(&bd, row_a, x1, ya);
+            s[3] = sample(&bd, row_b, x0, yb);
+            s[4] = sample(&bd, row_b, xm, yb);
+            s[5] = sample(&bd, row_b, x1, yb);
+            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
+                int h = x < xm ? 0 : 1; /* the left or right 2 x 2 block */
+                if (ty == 2u) {
+                    /* the middle row: samples at x0, xm, x1 */
+                    if (x == xm) {
+                        px[0] = s[1]->rgb[0];
+                        px[1] = s[1]->rgb[1];
+                        px[2] = s[1]->rgb[2];
+                    } else if (agree(s[h], s[h + 1])) {
+                        blend2(s[h], s[h + 1], 1u, 2u, px);
+                    } else {
+                        traced(&bd, x, y, px);
+                    }
+                } else if (x == xm) {
+                    /* the middle column: between the top and bottom samples */
+                    if (agree(s[1], s[4])) {
+                        blend2(s[1], s[4], 1u, 2u, px);
+                    } else {
+                        traced(&bd, x, y, px);
+                    }
+                } else if (agree4(s[h], s[h + 1], s[h + 3], s[h + 4])) {
+                    blend4(s[h], s[h + 1], s[h + 3], s[h + 4], 1u, 1u, 2u, 2u, px);
+                } else {
+                    traced(&bd, x, y, px);
+                }
+                put_pixel(rc, rgb, px565, x, y, px);
+            }
+        } else {
+            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
+                traced(&bd, x, y, px);
+                put_pixel(rc, rgb, px565, x, y, px);
+            }
+        }
+    }
+}
+
 /* Renders row y into rgb (3 bytes a pixel) or px565. */
 static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
@@ -215,6 +684,10 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
     }
     if (y >= rc->height) {
         return SR_ERENDER_LINE;
+    }
+    if (rc->adaptive) {
+        render_row_adaptive(rc, y, rgb, px565);
+        return 0;
     }
     sr_accel_begin_line(rc, y);
     /* the first ray (sample) of the row, ray-grid point (0, n y), and the

@@ -27,26 +27,32 @@ enum sr_render_error {
     SR_ERENDER_ADAPTIVE = -46 /* adaptive sampling's corner buffer too small */
 };
 
-/* Adaptive sampling (docs/adaptive.md): corner samples every
- * SR_ADAPTIVE_STEP pixels of every SR_ADAPTIVE_STEP-th row (2 or 4), kept
- * for two corner rows in a caller's buffer of SR_ADAPTIVE_BYTES(width). */
-#ifndef SR_ADAPTIVE_STEP
-#define SR_ADAPTIVE_STEP 4
-#endif
-#if SR_ADAPTIVE_STEP != 2 && SR_ADAPTIVE_STEP != 4
-#error "SR_ADAPTIVE_STEP must be 2 or 4"
-#endif
-/* One corner sample: its 8-bit colour and the signature of what its rays
- * met (objects, surface parts, checker squares, lights seen). */
+/* Adaptive sampling (docs/adaptive.md): samples every 4th pixel of every
+ * 4th row, refined to every 2nd where a block's corners disagree, kept in
+ * a caller's buffer of at least SR_ADAPTIVE_BYTES(width): three sample
+ * rows (every even pixel of an even row), the least that renders rows top
+ * to bottom tracing each sample once. A larger buffer holds more sample
+ * rows (each costs SR_ADAPTIVE_ROW_BYTES(width)), so that other row orders
+ * (progressive passes) trace fewer samples again. SR_ADAPTIVE_CONTRAST is
+ * the largest spread of a channel (8-bit steps) between samples that are
+ * blended. */
+/* One sample: its 8-bit colour and the signature of what its rays met
+ * (objects, surface parts, checker squares, lights seen). */
 typedef struct {
     uint32_t sig;
     uint8_t rgb[3];
-    uint8_t spare;
+    uint8_t flags;            /* bit 0: traced; on a band's middle row, about
+                                 the block whose left column this is: bit 1
+                                 known, bit 2 its corners agree, bit 3 its
+                                 left edge's do (sr_render.c) */
 } sr_corner_t;
-/* Corner columns of a row w wide: 0, k, 2k, ... and the last pixel. */
-#define SR_ADAPTIVE_COLUMNS(w) \
-    (((uint32_t)(w) + (uint32_t)SR_ADAPTIVE_STEP - 2u) / (uint32_t)SR_ADAPTIVE_STEP + 1u)
-#define SR_ADAPTIVE_BYTES(w) (2u * SR_ADAPTIVE_COLUMNS(w) * (uint32_t)sizeof(sr_corner_t))
+/* Samples of a row w wide: every even pixel and the last. */
+#define SR_ADAPTIVE_COLUMNS(w) ((uint32_t)(w) / 2u + 1u)
+#define SR_ADAPTIVE_ROW_BYTES(w) (SR_ADAPTIVE_COLUMNS(w) * (uint32_t)sizeof(sr_corner_t) + 2u)
+#define SR_ADAPTIVE_BYTES(w) (3u * SR_ADAPTIVE_ROW_BYTES(w))
+#ifndef SR_ADAPTIVE_CONTRAST
+#define SR_ADAPTIVE_CONTRAST 48
+#endif
 
 /* Index into the per-line cull list (an index within one kind, or in the
  * triangles' run a cluster's code SR_CLUSTER_CODE + j followed by how many
@@ -100,13 +106,17 @@ typedef struct sr_render_s {
      * << 24 | the node), tried before the walk; ~0 for none. Speed only:
      * a ray is blocked or not whichever leaf is tried first. */
     uint32_t mesh_hint[8];
-    /* Adaptive sampling (sr_render_set_adaptive): the corner rows held
-     * (their row numbers, 0xFFFF: none) and the signature sr_trace()
-     * builds for the pixel being traced. */
-    sr_corner_t *corner;      /* 2 x corner_cols samples, NULL: off */
-    uint16_t corner_cols;
-    uint16_t corner_y[2];
+    /* Adaptive sampling (sr_render_set_adaptive): corner_slots rows of
+     * corner_cols samples, the row each slot holds (corner_y[slot], 0xFFFF:
+     * none; in the caller's buffer after the samples), and the signature
+     * sr_trace() builds for the pixel being traced. */
+    sr_corner_t *corner;      /* NULL: off */
+    uint16_t *corner_y;
+    uint16_t corner_cols, corner_slots;
+    uint16_t band_done;       /* the band (its top row) whose samples are all
+                                 traced; 0xFFFF: none */
     uint8_t adaptive;         /* 1: on */
+    uint8_t sig_on;           /* 1: sr_trace() builds sig (a corner's rays) */
     uint32_t sig;
 } sr_render_t;
 

@@ -45,13 +45,56 @@ static const sr_material_t *surface(const sr_scene_t *s, const hit_t *h, const s
     return &s->materials[0];
 }
 
-/* ---- shading ---------------------------------------------------------- */
-
 /* Base colour of material m at p whose geometric normal is gn. The phase
  * (Q16.16 squares) puts back where the compiler moved the scene from
  * (docs/numerics.md, "Moving the scene"). */
-static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, const sr_vec3_t *gn)
+/* ---- adaptive sampling's signature ------------------------------------ */
+
+/* With adaptive sampling on, every fact about a pixel's rays that can make
+ * an edge in the image is folded into rc->sig (FNV-1a on 32-bit words):
+ * what each ray of the tree hit (kind, object, surface part, csg leaf,
+ * mesh face group), whether the hit was beyond the far limit, the checker
+ * square, which lights lit the point (and whether through glass), and
+ * total internal reflection. sr_render.c interpolates a block only when
+ * its corners' signatures agree (docs/adaptive.md). */
+#define SIG_PRIME 16777619u
+static inline void sig_mix(sr_render_t *rc, uint32_t v)
 {
+    rc->sig = (rc->sig ^ v) * SIG_PRIME;
+}
+
+/* A mesh's faces are stored in leaf order (host/scanray/bvh.py), so a face
+ * index >> SR_ADAPTIVE_FACE_SHIFT names a group of faces that lie together:
+ * the "face neighbourhood" a smooth mesh may be interpolated across. A
+ * flat mesh's faces each have their own normal: their index is mixed
+ * whole. */
+#ifndef SR_ADAPTIVE_FACE_SHIFT
+#define SR_ADAPTIVE_FACE_SHIFT 4
+#endif
+
+static void sig_hit(sr_render_t *rc, const hit_t *h, int far)
+{
+    uint32_t v = (uint32_t)h->kind | ((uint32_t)h->index << 8) | ((uint32_t)far << 7);
+    if (h->kind == SR_KIND_MESH) {
+        uint32_t face = (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16);
+        sig_mix(rc, v);
+        sig_mix(rc, rc->scene->meshes[h->index].normals != NULL
+                        ? face >> SR_ADAPTIVE_FACE_SHIFT | 0x80000000u
+                        : face);
+        return;
+    }
+    sig_mix(rc, v ^ ((uint32_t)h->sf.part << 24));
+    if (h->kind == SR_KIND_CSG) {
+        sig_mix(rc, (uint32_t)h->sf.kind | ((uint32_t)h->sf.index << 8));
+    }
+}
+
+/* ---- shading ---------------------------------------------------------- */
+
+static const sr_vec3_t *base_color(sr_render_t *rc, const sr_material_t *m, const sr_vec3_t *p,
+                                   const sr_vec3_t *gn)
+{
+    int64_t ci, cj;
     int32_t ax = gn->x < 0 ? -gn->x : gn->x;
     int32_t ay = gn->y < 0 ? -gn->y : gn->y;
     int32_t az = gn->z < 0 ? -gn->z : gn->z;
@@ -77,10 +120,13 @@ static const sr_vec3_t *base_color(const sr_material_t *m, const sr_vec3_t *p, c
         i = 0;
         j = 1;
     }
-    return ((sr_mul_floor32(pi, m->checker_inv, m->phase[i]) +
-             sr_mul_floor32(pj, m->checker_inv, m->phase[j])) & 1)
-               ? &m->color[1]
-               : &m->color[0];
+    ci = sr_mul_floor32(pi, m->checker_inv, m->phase[i]);
+    cj = sr_mul_floor32(pj, m->checker_inv, m->phase[j]);
+    if (rc->sig_on) {
+        sig_mix(rc, (uint32_t)ci ^ ((uint32_t)i << 30));
+        sig_mix(rc, (uint32_t)cj ^ ((uint32_t)j << 30));
+    }
+    return ((ci + cj) & 1) ? &m->color[1] : &m->color[0];
 }
 
 static void background(const sr_scene_t *s, const sr_vec3_t *d, sr_vec3_t *out)
@@ -133,6 +179,7 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
     sr_halves_t a; /* n's halves, for ndl_of */
+    uint32_t seen = 0; /* adaptive: 2 bits a light, lit and lit through glass */
     sr_halves_prepare(&a, n);
     L->x = sr_mul_frac(s->ambient, c->x);
     L->y = sr_mul_frac(s->ambient, c->y);
@@ -171,6 +218,7 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
                 continue;
             }
         }
+        seen |= (vis == SR_FX_ONE ? 1u : 3u) << (2u * (i & 15u));
         diff = sr_mul_small(mat->kd, ndl);
         spec = 0;
         if (mat->ks != 0) {
@@ -197,6 +245,9 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
         SHADE_ADD(L->x, term.x);
         SHADE_ADD(L->y, term.y);
         SHADE_ADD(L->z, term.z);
+    }
+    if (rc->sig_on) {
+        sig_mix(rc, seen);
     }
 #if SR_SHADE_SATURATE
     L->x = L->x > SR_L_MAX ? SR_L_MAX : L->x;
@@ -234,7 +285,7 @@ static void smooth_shade(sr_render_t *rc, const sr_material_t *mat, const hit_t 
         sn.z = -sn.z;
     }
     mirror(m, d, &sn, sr_dot_unit(&sn, d));
-    shade(rc, mat, base_color(mat, p, gn), p, n, &sn, m, far, L);
+    shade(rc, mat, base_color(rc, mat, p, gn), p, n, &sn, m, far, L);
 }
 
 /* colour += w bg(d) */
@@ -324,6 +375,9 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             nearest_all(rc, ray, &h);
         }
         if (h.kind == SR_KIND_NONE) {
+            if (rc->sig_on) {
+                sig_mix(rc, 0xB6u); /* the background */
+            }
             add_background(s, &ray->d, cur->w, colour);
             goto next;
         }
@@ -331,6 +385,9 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
         far = h.t >= SR_T_NEAR || p.x > SR_FAR || p.x < -SR_FAR || p.y > SR_FAR ||
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
         SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
+        if (rc->sig_on) {
+            sig_hit(rc, &h, far);
+        }
         mat = surface(s, &h, &p, &gn);
         n = gn;
         dn = sr_dot_unit(&n, &ray->d);
@@ -353,7 +410,7 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
             if (mat->ks != 0 || kr > 0 || kt > 0) {
                 mirror(&m, &ray->d, &n, dn);
             }
-            shade(rc, mat, base_color(mat, &p, &gn), &p, &n, &n, &m, far, &L);
+            shade(rc, mat, base_color(rc, mat, &p, &gn), &p, &n, &n, &m, far, &L);
         }
         wl = sr_mul_frac(cur->w, SR_FX_ONE - kr - kt);
         colour->x += sr_mul_frac(L.x, wl);
@@ -373,6 +430,9 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
                                 &c->ray.d)) {
                 kr += kt; /* total internal reflection */
                 go = 0;
+                if (rc->sig_on) {
+                    sig_mix(rc, 0x7127u);
+                }
             }
             if (go) {
                 c->ray.o.x = p.x - sr_mul_small(s->bias, n.x);
