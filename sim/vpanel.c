@@ -369,5 +369,6 @@ int sim_vpanel_open(const char *name, uint8_t rotation, sr_panel_t *out)
     out->line = sr_mipi_seam_line;
     out->end = sr_mipi_seam_end;
     out->glass_line = seam_glass_line;
+    out->rows = sr_mipi_seam_rows;
     return 0;
 }

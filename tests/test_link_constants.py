@@ -37,6 +37,7 @@ def _python_values() -> dict[str, int]:
         "SR_LINK_CAPTURE_REQ_SIZE": link.CAPTURE_REQ.size,
         "SR_LINK_CAPTURE_SHOW": link.CAPTURE_SHOW,
         "SR_LINK_CAPTURE_RLE": link.CAPTURE_RLE,
+        "SR_LINK_CAPTURE_GLASS_NOW": link.CAPTURE_GLASS_NOW,
         "SR_LINK_OPT_SAMPLES_MASK": link.OPT_SAMPLES_MASK,
         "SR_LINK_OPT_DITHER_SHIFT": link.OPT_DITHER_SHIFT,
         "SR_LINK_OPT_DITHER_OFF": link.OPT_DITHER_OFF,

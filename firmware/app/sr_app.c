@@ -269,6 +269,7 @@ static void do_stats(sr_app_t *app, const sr_link_packet_t *req)
     sr_link_put32(p + 32, app->packets);
     sr_link_put32(p + 36, app->st_frame_ticks);
     sr_link_put32(p + 40, app->cut_frames);
+    sr_link_put32(p + 44, app->st_pass1_ticks);
     send_ok(app, req, p, sizeof p);
 }
 
@@ -438,6 +439,7 @@ static void stats_begin(sr_app_t *app, uint8_t kind, uint16_t w, uint16_t h)
     app->fr_lines = 0;
     app->fr_ticks = 0;
     app->fr_frame_ticks = 0;
+    app->fr_pass1_ticks = 0;
 }
 
 /* The frame completed: it becomes the one STATS describes. */
@@ -449,6 +451,7 @@ static void stats_end(sr_app_t *app)
     app->st_lines = app->fr_lines;
     app->st_ticks = app->fr_ticks;
     app->st_frame_ticks = app->fr_frame_ticks;
+    app->st_pass1_ticks = app->fr_pass1_ticks;
     app->st_rays = app->rc.rays;
     app->st_tests = app->rc.tests;
     app->st_valid = 1;
@@ -677,42 +680,96 @@ static void frame_error(sr_app_t *app, const sr_link_packet_t *req, uint16_t cod
     }
 }
 
-/* PROGRESS after row y, every few rows: a long frame does not look like
- * silence to the host waiting for it. */
-static void progress(sr_app_t *app, const sr_link_packet_t *req, uint16_t y)
+/* PROGRESS after the k-th row rendered (0-based; the row itself in plain
+ * order), every few rows, and at the end of each pass of a progressive
+ * frame (last != 0): a long frame does not look like silence to the host
+ * waiting for it. */
+static void progress(sr_app_t *app, const sr_link_packet_t *req, uint16_t k, int last)
 {
-    if (req != NULL && (y % LINES_PER_PROGRESS) == LINES_PER_PROGRESS - 1u) {
+    if (req != NULL && (last || (k % LINES_PER_PROGRESS) == LINES_PER_PROGRESS - 1u)) {
         uint8_t p[2];
-        sr_link_put16(p, y);
+        sr_link_put16(p, k);
         send(app, SR_PKT_PROGRESS, req->seq, p, 2);
     }
 }
 
-/* Render rows 0..h-1 to the panel, line y+1 while line y is on the bus,
- * with PROGRESS for req (NULL: the boot frame) and the link served between
- * rows. Returns 0, or -1 (error sent, or cut short; the panel frame ended). */
+/* The passes of a progressive frame: pass p starts at row first[p], takes
+ * every step[p]-th row and draws each into span[p] rows of the glass. */
+static const uint8_t pass_first[4] = { 0u, 4u, 2u, 1u };
+static const uint8_t pass_step[4] = { 8u, 8u, 4u, 2u };
+static const uint8_t pass_span[4] = { 8u, 4u, 2u, 1u };
+
+static uint8_t pass_of(uint16_t y)
+{
+    return (y & 7u) == 0u ? 0u : (y & 7u) == 4u ? 1u : (y & 3u) == 2u ? 2u : 3u;
+}
+
+uint16_t sr_app_row_after(uint16_t y, uint16_t h, int progressive)
+{
+    uint32_t next;
+    uint8_t p;
+    if (!progressive) {
+        return (uint16_t)((uint32_t)y + 1u < h ? y + 1u : h);
+    }
+    p = pass_of(y);
+    next = (uint32_t)y + pass_step[p];
+    while (next >= h) {
+        if (++p == 4u) {
+            return h;
+        }
+        next = pass_first[p];
+    }
+    return (uint16_t)next;
+}
+
+/* Render the h rows to the panel, the next while one is on the bus, with
+ * PROGRESS for req (NULL: the boot frame) and the link served between
+ * rows. In plain order row y goes to line(); progressive (app->progressive,
+ * kept only when the panel has rows()) the rows come in the four passes of
+ * sr_app_row_after, each drawn by rows() over the rows below it that its
+ * pass leaves for later, so the glass shows the whole picture, coarse,
+ * after the first pass and every row is traced once. Returns 0, or -1
+ * (error sent, or cut short; the panel frame ended). */
 static int frame_to_panel(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h)
 {
     sr_panel_t *pn = app->panel;
-    uint16_t y;
+    uint16_t y, k;
+    int pass_end;
     uint32_t t0 = ticks_now(app);
+    if (pn->rows == NULL) {
+        app->progressive = 0;
+    }
     if (pn->begin(pn->ctx, w, h) != 0) {
         frame_error(app, req, SR_LINK_ERR_PANEL, "panel begin failed");
         return -1;
     }
-    for (y = 0; y < h; y++) {
-        uint16_t *buf = app->line[y & 1u];
-        if (render_line(app, y, buf) != 0 || pn->line(pn->ctx, y, buf, w) != 0) {
+    for (y = 0, k = 0; y < h; k++) {
+        uint16_t *buf = app->line[k & 1u];
+        uint16_t next = sr_app_row_after(y, h, app->progressive);
+        int err = render_line(app, y, buf);
+        if (!err && app->progressive) {
+            uint16_t n = pass_span[pass_of(y)];
+            err = pn->rows(pn->ctx, y, (uint16_t)(n < h - y ? n : h - y), buf, w);
+        } else if (!err) {
+            err = pn->line(pn->ctx, y, buf, w);
+        }
+        if (err != 0) {
             (void)pn->end(pn->ctx);
             frame_error(app, req, SR_LINK_ERR_PANEL, "rendering to the panel failed");
             return -1;
         }
-        progress(app, req, y);
-        if (y + 1u < h && between_rows(app)) {
+        /* a pass ends where the next row is above this one (or none is left) */
+        pass_end = app->progressive && (next < y || next >= h);
+        progress(app, req, k, pass_end);
+        if (pass_end && pass_of(y) == 0u) {
+            app->fr_pass1_ticks = ticks_now(app) - t0;
+        }
+        if (k + 1u < h && between_rows(app)) {
             (void)pn->end(pn->ctx);
-            frame_cut(app, req, (uint16_t)(y + 1u));
+            frame_cut(app, req, (uint16_t)(k + 1u));
             return -1;
         }
+        y = next < h ? next : h;
     }
     if (pn->end(pn->ctx) != 0) {
         frame_error(app, req, SR_LINK_ERR_PANEL, "panel end failed");
@@ -731,6 +788,7 @@ static void boot_frame(sr_app_t *app)
     if (sr_render_begin(&app->rc, &app->scene, w, h) != 0) {
         return;
     }
+    app->progressive = (uint8_t)((app->scene.flags & SR_SCENE_PROGRESSIVE) != 0u);
     stats_begin(app, SR_LINK_STATS_RENDER, w, h);
     if (frame_to_panel(app, NULL, w, h) == 0) {
         stats_end(app);
@@ -780,6 +838,7 @@ static void send_pixels(sr_app_t *app, const uint16_t *px, uint16_t w)
 
 #define CAPTURE_SHOW SR_LINK_CAPTURE_SHOW
 #define CAPTURE_RLE SR_LINK_CAPTURE_RLE
+#define CAPTURE_GLASS_NOW SR_LINK_CAPTURE_GLASS_NOW
 
 /* PackBits on 16-bit pixels: a control byte c < 0x80 is followed by c + 1
  * literal pixels, c >= 0x80 by one pixel repeated c - 0x80 + 2 times (runs
@@ -858,7 +917,7 @@ static int show_begin(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, ui
             send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "rendering to the panel failed");
             return -1;
         }
-        progress(app, req, y);
+        progress(app, req, y, 0);
         if (between_rows(app)) {
             (void)pn->end(pn->ctx);
             frame_cut(app, req, (uint16_t)(y + 1u));
@@ -866,6 +925,50 @@ static int show_begin(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, ui
         }
     }
     return 0;
+}
+
+/* GLASS_NOW: stream rows y0 .. y0+count-1 of the glass as it stands (a
+ * frame cut short shows its passes so far), no frame rendered, STATS
+ * untouched; the response's counts are 0. */
+static void glass_now(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h,
+                      uint16_t y0, uint16_t count, uint16_t lpp, uint8_t flags)
+{
+    uint8_t p[20];
+    uint16_t y;
+    (void)h;
+    for (y = y0; y < y0 + count; y++) {
+        uint16_t *buf = app->line[y & 1u];
+        uint16_t k = (uint16_t)(y - y0);
+        if (app->panel->glass_line(app->panel->ctx, y, buf, w) != 0) {
+            send_error(app, req->seq, SR_LINK_ERR_PANEL, 0, "reading the glass failed");
+            return;
+        }
+        if ((flags & CAPTURE_RLE) != 0u) {
+            send_row(app, req, y, buf, w);
+        } else {
+            if (k % lpp == 0u) {
+                uint16_t n = (uint16_t)(count - k < lpp ? count - k : lpp);
+                uint8_t yb[2];
+                sr_link_put16(yb, y);
+                (void)sr_link_tx_begin(&app->tx, SR_PKT_LINES, req->seq,
+                                       (uint16_t)(2u + (uint32_t)n * w * 2u));
+                (void)sr_link_tx_data(&app->tx, yb, 2);
+            }
+            send_pixels(app, buf, w);
+            if (k % lpp == lpp - 1u || y + 1u == y0 + count) {
+                (void)sr_link_tx_end(&app->tx);
+            }
+        }
+        if (app->closed) {
+            return;
+        }
+    }
+    memset(p, 0, sizeof p);
+    sr_link_put16(p, w);
+    sr_link_put16(p + 2, h);
+    sr_link_put16(p + 4, y0);
+    sr_link_put16(p + 6, count);
+    send_ok(app, req, p, sizeof p);
 }
 
 static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
@@ -910,6 +1013,15 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
                       y0, count);
         return;
     }
+    if ((flags & CAPTURE_GLASS_NOW) != 0u) {
+        if (!glass) {
+            send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, 0,
+                       "CAPTURE flag GLASS_NOW needs a device with the GLASS feature");
+            return;
+        }
+        glass_now(app, req, w, h, y0, count, lpp, flags);
+        return;
+    }
     if (begin_frame(app, req, w, h) != 0) {
         return;
     }
@@ -921,6 +1033,9 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     }
     stats_begin(app, SR_LINK_STATS_CAPTURE, w, h);
     t0 = ticks_now(app);
+    if (!glass) {
+        app->progressive = 0; /* rows stream (and SHOW draws them) in plain order */
+    }
     if (glass && frame_to_panel(app, req, w, h) != 0) {
         return;
     }

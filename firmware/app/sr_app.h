@@ -169,7 +169,10 @@ typedef struct {
     sr_link_packet_t held;
     uint8_t boot_frame;            /* 1: sr_app_run() draws the boot scene first */
     uint8_t progressive;           /* 1: the frame being drawn goes to the panel in
-                                      interlaced passes (scene or CAPTURE option) */
+                                      interlaced passes (scene or CAPTURE option);
+                                      cleared for a frame that cannot (no rows()
+                                      op, a CAPTURE that streams), so during a
+                                      frame it is the row order in use */
 
     /* The running scene lives in arena[active]; an upload is staged, then
      * loaded into arena[!active] and swapped in only if it is valid. */
@@ -200,7 +203,9 @@ typedef struct {
     uint32_t st_rays, st_tests;
     uint16_t st_width, st_height, st_lines;
     uint8_t st_valid, st_kind;
-    uint32_t fr_ticks, fr_frame_ticks;
+    uint32_t st_pass1_ticks;       /* frame ticks to the end of the first pass
+                                      (progressive), else 0 */
+    uint32_t fr_ticks, fr_frame_ticks, fr_pass1_ticks;
     uint16_t fr_width, fr_height, fr_lines;
     uint8_t fr_kind;
 
@@ -227,6 +232,15 @@ int sr_app_init(sr_app_t *app, const sr_transport_t *link, sr_panel_t *panel,
 void sr_app_set_line_renderer(sr_app_t *app,
                               int (*fn)(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf),
                               void *ctx);
+
+/* The row rendered after row y of an h-row frame (h when y is the last):
+ * y + 1, or with progressive != 0 the next in the four passes of a
+ * progressive frame - rows 0 mod 8, then 4 mod 8, 2 mod 4, then the odd
+ * rows, each pass top down - which draw each row into 8, 4, 2 and 1 rows
+ * of the glass (clipped to h). A frame starts at row 0 in either order.
+ * For the app's frame loop and for a board's line_fn that renders ahead
+ * (app->progressive says which order the frame being drawn uses). */
+uint16_t sr_app_row_after(uint16_t y, uint16_t h, int progressive);
 
 /* Forget any partial frame and abort an upload in progress (the running
  * scene stays); call when the transport is re-opened (a new connection). */

@@ -105,6 +105,8 @@ enum sr_link_code {
 #define SR_LINK_CAPTURE_REQ_SIZE 12u
 #define SR_LINK_CAPTURE_SHOW 0x01u     /* also draw the frame on the panel */
 #define SR_LINK_CAPTURE_RLE 0x02u      /* rows as LINES_RLE (RLE feature) */
+#define SR_LINK_CAPTURE_GLASS_NOW 0x04u /* GLASS devices: stream the glass as it
+                                           stands, render no frame */
 
 /* CAMERA request: u8 flags, 3 reserved, position[3], look_at[3], up[3],
  * tan(fov/2), each binary32; the response is 68 bytes. */
@@ -115,8 +117,9 @@ enum sr_link_code {
 #define SR_LINK_CAMERA_UP 0x04u
 #define SR_LINK_CAMERA_FOV 0x08u
 
-/* STATS response (40 bytes); byte 1 says what the last frame was. */
-#define SR_LINK_STATS_SIZE 44u
+/* STATS response (48 bytes; older firmware 40 or 44); byte 1 says what
+ * the last frame was. */
+#define SR_LINK_STATS_SIZE 48u
 #define SR_LINK_STATS_NONE 0u
 #define SR_LINK_STATS_RENDER 1u
 #define SR_LINK_STATS_CAPTURE 2u

@@ -15,6 +15,11 @@
  * same steps with its own command shapes: parameters with DC low, a
  * 0x15/0x75 window, and each line packed to grey nibbles in the driver's
  * buffer and sent blocking.
+ *
+ * rows() (progressive frames) moves the row window to the rows one line is
+ * drawn into and sends the line once per row: RASET (or 0x75) and RAMWR
+ * cost 6 bytes (3 on the SSD0323) a call, and the copies before the last
+ * wait for the bus, so only the last overlaps the caller's next line.
  */
 #include <stddef.h>
 #include "sr_panel.h"
@@ -296,6 +301,79 @@ int sr_mipi_line(sr_mipi_t *dev, uint16_t y, const uint16_t *px, uint16_t w)
     return 0;
 }
 
+/* The window of rows y .. y+n-1 of the frame (the frame's columns stay):
+ * RASET and RAMWR for a MIPI panel, the 0x75 row window for the SSD0323,
+ * whose column address is back at the window's first column after every
+ * whole line. */
+static int row_window(sr_mipi_t *dev, uint16_t y, uint16_t n)
+{
+    uint8_t p[4];
+    uint16_t y0 = (uint16_t)(dev->desc->y_off[dev->rotation] + y);
+    int err;
+    if (dev->desc->flags & SR_PANEL_SSD0323) {
+        p[0] = (uint8_t)y0;
+        p[1] = (uint8_t)(y0 + n - 1u);
+        return send(dev, 0x75u, p, 2);
+    }
+    be16(p, y0, (uint16_t)(y0 + n - 1u));
+    err = send(dev, DCS_RASET, p, 4);
+    return err ? err : send(dev, DCS_RAMWR, NULL, 0);
+}
+
+int sr_mipi_rows(sr_mipi_t *dev, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w)
+{
+    uint16_t i;
+    int err;
+    if (dev == NULL || px == NULL) {
+        return SR_EPANEL_ARG;
+    }
+    if (dev->state != SR_MIPI_FRAME) {
+        return SR_EPANEL_STATE;
+    }
+    if (n == 0 || y >= dev->win_h || n > dev->win_h - y || w != dev->win_w) {
+        return SR_EPANEL_LINE;
+    }
+    err = wait_idle(dev);
+    if (!err) {
+        err = row_window(dev, y, n);
+    }
+    if (err) {
+        return err;
+    }
+    dev->next_y = dev->win_h; /* the window moved: line() would land wrong */
+    if (dev->desc->flags & SR_PANEL_SSD0323) {
+        uint16_t x;
+        for (x = 0; x < w; x += 2u) {
+            dev->grey[x / 2u] = (uint8_t)((sr_mipi_grey4(px[x]) << 4) | sr_mipi_grey4(px[x + 1u]));
+        }
+        for (i = 0; i < n && !err; i++) {
+            err = dev->bus->write_data(dev->bus->ctx, dev->grey, (uint32_t)w / 2u);
+        }
+        if (err) {
+            return err;
+        }
+        dev->pixel_bytes += (uint32_t)n * ((uint32_t)w / 2u);
+        return 0;
+    }
+    for (i = 0; i < n; i++) {
+        if (dev->desc->flags & SR_PANEL_PIX_LE) {
+            err = send_swapped(dev, px, w);
+        } else {
+            /* every copy but the last waits: one transfer in flight */
+            err = wait_idle(dev);
+            if (!err) {
+                err = dev->bus->write_pixels(dev->bus->ctx, px, w);
+                dev->pending = (uint8_t)(err == 0);
+            }
+        }
+        if (err) {
+            return err;
+        }
+    }
+    dev->pixel_bytes += 2u * (uint32_t)w * n;
+    return 0;
+}
+
 int sr_mipi_end(sr_mipi_t *dev)
 {
     int err;
@@ -318,6 +396,11 @@ int sr_mipi_seam_begin(void *ctx, uint16_t w, uint16_t h)
 int sr_mipi_seam_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
 {
     return sr_mipi_line((sr_mipi_t *)ctx, y, px, w);
+}
+
+int sr_mipi_seam_rows(void *ctx, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w)
+{
+    return sr_mipi_rows((sr_mipi_t *)ctx, y, n, px, w);
 }
 
 int sr_mipi_seam_end(void *ctx)

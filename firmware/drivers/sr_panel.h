@@ -114,14 +114,31 @@ int sr_mipi_begin(sr_mipi_t *dev, uint16_t w, uint16_t h);
  * the next sr_mipi_line() or sr_mipi_end() returns. */
 int sr_mipi_line(sr_mipi_t *dev, uint16_t y, const uint16_t *px, uint16_t w);
 
+/* Draw line y of the frame (w == the frame width pixels, as for line())
+ * into rows y .. y+n-1 of its window (1 <= n <= frame height - y), in any
+ * row order: a new row window (RASET with the rotation's row offset, then
+ * RAMWR; the SSD0323's 0x75), the columns left as begin() set them, then
+ * the line n times. Every copy but the last waits for the bus; the last
+ * may still be on it when this returns, so px must stay unchanged until
+ * the next sr_mipi_rows() or sr_mipi_end() returns. After it, line() is
+ * refused until the next frame. Bus cost: 6 bytes of window a call (3 on
+ * the SSD0323) plus n lines of pixels. A progressive frame of the app's
+ * four passes (sr_app.h, sr_app_row_after) calls it once per row and sends
+ * S = sum over rows of min(span, h - y) lines, spans 8, 4, 2, 1 by pass:
+ * 2.5 h when h is a multiple of 8 (the sequential frame sends h), so
+ * 11 + 6 h + 2 w S bytes on a MIPI panel (sr_mipi_frame_bytes is
+ * 11 + 2 w h). Returns 0, SR_EPANEL_* or the bus's code. */
+int sr_mipi_rows(sr_mipi_t *dev, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w);
+
 /* Wait until the bus is idle and close the frame (any lines not sent stay
  * as they were on the glass). Returns 0 or an error. */
 int sr_mipi_end(sr_mipi_t *dev);
 
-/* The same four calls with a void *ctx (an sr_mipi_t *), shaped for the
+/* The same calls with a void *ctx (an sr_mipi_t *), shaped for the
  * app's panel seam (sr_panel_t in firmware/app/sr_app.h). */
 int sr_mipi_seam_begin(void *ctx, uint16_t w, uint16_t h);
 int sr_mipi_seam_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w);
+int sr_mipi_seam_rows(void *ctx, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w);
 int sr_mipi_seam_end(void *ctx);
 
 /* Bytes the driver puts on the bus for one w x h frame (window commands,

@@ -154,6 +154,7 @@ class Stats:
     counts_cycles: bool = False  # the counter counts core clock cycles (byte 2 == 2)
     cut_frames: int = 0  # frames cut short by a request since boot (0 on older firmware)
     clock_mhz: int = 0  # the core clock those cycles run at (0: the device does not say)
+    pass1_ticks: int = 0  # frame ticks to the end of a progressive frame's first pass (else 0)
 
     @staticmethod
     def parse(p: bytes) -> Stats:
@@ -166,11 +167,14 @@ class Stats:
         except ValueError:
             kind_name = "?"
         cut = (link.STATS_CUT.unpack_from(p, link.STATS.size)[0]
-               if len(p) >= link.STATS_SIZE else 0)
+               if len(p) >= link.STATS.size + link.STATS_CUT.size else 0)
+        pass1 = (link.STATS_PASS1.unpack_from(p, link.STATS.size + link.STATS_CUT.size)[0]
+                 if len(p) >= link.STATS_SIZE else 0)
         # byte 2: what the counter counts: 1 instructions (QEMU -icount), 2 cycles
         return Stats(bool(valid), kind_name, instr == 1, bool(has_counter), w, h,
                      lines, ticks, scale, rays, tests, bad, packets, frame,
-                     counts_cycles=instr == 2, cut_frames=cut, clock_mhz=mhz)
+                     counts_cycles=instr == 2, cut_frames=cut, clock_mhz=mhz,
+                     pass1_ticks=pass1)
 
 
 @dataclass(frozen=True)

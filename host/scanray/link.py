@@ -125,6 +125,7 @@ OPT_ON = 2
 CAPTURE_REQ = struct.Struct("<HHHHBBH")
 CAPTURE_SHOW = 0x01
 CAPTURE_RLE = 0x02
+CAPTURE_GLASS_NOW = 0x04  # GLASS devices: stream the glass as it stands, no new frame
 
 #: CAMERA request: flags, 3 reserved, then 10 binary32; the response is 68 bytes.
 CAMERA_REQ_SIZE = 44
@@ -152,7 +153,10 @@ STATS = struct.Struct("<BBBBHHHHIIIIIII")
 #: Then (44-byte answers; firmware before it answers 40): frames cut short by
 #: a request since boot.
 STATS_CUT = struct.Struct("<I")
-STATS_SIZE = STATS.size + STATS_CUT.size
+#: Then (48-byte answers; older firmware 40 or 44): frame ticks to the end of
+#: the first pass of a progressive frame, else 0.
+STATS_PASS1 = struct.Struct("<I")
+STATS_SIZE = STATS.size + STATS_CUT.size + STATS_PASS1.size
 
 #: HELLO response, fixed part (then u8 n + board name, u8 n + firmware version).
 HELLO = struct.Struct("<HHIIHHBBHHHIHbB")

@@ -256,6 +256,7 @@ int main(int argc, char **argv)
     panel.begin = sr_mipi_seam_begin;
     panel.line = sr_mipi_seam_line;
     panel.end = sr_mipi_seam_end;
+    panel.rows = sr_mipi_seam_rows;
     if (o.check) {
         static uint16_t line[2][320];
         sr_scene_t scene;

@@ -210,7 +210,7 @@ static const sr_bus_t bus = { NULL, bus_cmd, bus_data, bus_pixels, bus_wait, bus
 
 static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
-                            sr_mipi_seam_end, NULL, NULL };
+                            sr_mipi_seam_end, NULL, sr_mipi_seam_rows };
 static const sr_board_info_t info = { "lm3s6965evb", NULL, 0u, 0u, 0u };
 static sr_app_t app;
 

@@ -137,9 +137,8 @@ static int glass_line(void *ctx, uint16_t y, uint16_t *px, uint16_t w)
 }
 
 /* Decoder errors are driver bugs: say so on the host and stop. */
-static int checked_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
+static int checked(int err)
 {
-    int err = sr_mipi_seam_line(ctx, y, px, w);
     if (err == SR_EBUS_PROTOCOL) {
         sr_sh_puts("scanray: virtual panel: ");
         sr_sh_puts(sr_vpanel_strerror(sr_vpanel_error(&vp)));
@@ -148,8 +147,18 @@ static int checked_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
     return err;
 }
 
+static int checked_line(void *ctx, uint16_t y, const uint16_t *px, uint16_t w)
+{
+    return checked(sr_mipi_seam_line(ctx, y, px, w));
+}
+
+static int checked_rows(void *ctx, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w)
+{
+    return checked(sr_mipi_seam_rows(ctx, y, n, px, w));
+}
+
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, checked_line,
-                            sr_mipi_seam_end, glass_line, NULL };
+                            sr_mipi_seam_end, glass_line, checked_rows };
 
 /* ---- board ---- */
 

@@ -24,8 +24,10 @@
  * STATS: SysTick counts core clock cycles (CLKSOURCE = processor clock),
  * reported in units of 16.
  * Cores (SR_BOARD_CORES=2): core 1, launched through the SIO mailbox
- * FIFOs (datasheet 2.8.2), renders the odd line of each pair while core 0
- * renders the even one and drives the bus and the link. Each job is a copy
+ * FIFOs (datasheet 2.8.2), renders every other row of the frame's order
+ * (top down, or a progressive frame's passes) while core 0 renders the
+ * rows between and drives the bus and the link; an adaptive frame runs on
+ * core 0 alone. Each job is a copy
  * of the frame's render context; its rays and tests are added back, so the
  * image and the STATS counts are those of one core. SR_BOARD_CORE1_INLINE=1
  * runs core 1's jobs on core 0 at collection time instead, for an emulator
@@ -591,7 +593,7 @@ static void spi_init(uint32_t max_hz)
     SPI_CR1 = SPI_CR1_SSE; /* master */
 }
 
-/* ---- two cores: core 1 renders odd lines ---- */
+/* ---- two cores: core 1 renders every other row ---- */
 
 #if SR_BOARD_CORES == 2
 #define SIO_FIFO_ST SR_REG(0xD0000050u)
@@ -684,9 +686,16 @@ static int same_frame(const sr_render_t *rc)
            memcmp(rc1.hf, rc->hf, sizeof rc->hf) == 0;
 }
 
+/* Core 0 renders row y; unless core 1 already has it, core 1 starts on the
+ * row after y in the frame's order (sr_app_row_after: plain, or the passes
+ * of a progressive frame, as app->progressive says), so the two cores take
+ * turns down whichever sequence the app draws. An adaptive frame renders
+ * on core 0 alone: its corner rows live in the one buffer rc points to,
+ * which a second core writing other rows would corrupt. */
 static int two_core_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
 {
-    (void)ctx;
+    const sr_app_t *a = (const sr_app_t *)ctx;
+    uint16_t next;
     if (pending == (int32_t)y && same_frame(rc)) {
         int err = (int)core1_wait();
         rc->rays += rc1.rays;
@@ -695,11 +704,12 @@ static int two_core_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
         return err;
     }
     (void)core1_wait(); /* a stale job */
-    if ((y & 1u) == 0u && y + 1u < rc->height) {
+    next = sr_app_row_after(y, rc->height, a->progressive);
+    if (!rc->adaptive && next < rc->height) {
         rc1 = *rc;
         rc1.rays = 0;
         rc1.tests = 0;
-        pending = (int32_t)y + 1;
+        pending = (int32_t)next;
 #if !SR_BOARD_CORE1_INLINE
         fifo_push((uint32_t)pending);
 #endif
@@ -712,7 +722,7 @@ static int two_core_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
 
 static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
-                            sr_mipi_seam_end, NULL, NULL };
+                            sr_mipi_seam_end, NULL, sr_mipi_seam_rows };
 #if SR_BOARD_CORES == 2
 static const sr_board_info_t info = { "rp2040-pico/2 cores", counter_cycles, 2u, CYCLES_PER_TICK,
                                       (uint16_t)SR_BOARD_CLOCK_MHZ };
@@ -752,7 +762,7 @@ int main(void)
 #if !SR_BOARD_CORE1_INLINE
     core1_launch();
 #endif
-    sr_app_set_line_renderer(&app, two_core_line, NULL);
+    sr_app_set_line_renderer(&app, two_core_line, &app);
 #endif
     WATCHDOG_SCRATCH1 = READY_MARK;
     (void)sr_app_run(&app);

@@ -484,7 +484,7 @@ static void spi_init(uint32_t max_hz)
 
 static sr_mipi_t dev;
 static sr_panel_t panel = { &dev, 0, 0, sr_mipi_seam_begin, sr_mipi_seam_line,
-                            sr_mipi_seam_end, NULL, NULL };
+                            sr_mipi_seam_end, NULL, sr_mipi_seam_rows };
 static const sr_board_info_t info = { "stm32f411-blackpill", counter_us, 0u, 1u,
                                       (uint16_t)(CORE_HZ / 1000000u) };
 static sr_app_t app;
