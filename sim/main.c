@@ -62,12 +62,19 @@ static void usage(FILE *to)
             "                         the scene's render.adaptive; docs/adaptive.md)\n"
             "  --no-cull              no culling: every ray tests every object in full\n"
             "                         (the same image, slower)\n"
-            "  --stats                print rays cast and ray-object tests to stderr\n"
+            "  --stats                print rays cast and ray-object tests to stderr (with\n"
+            "                         --panel also the frame's bus bytes)\n"
             "  --panel NAME           draw through the panel driver into a virtual panel\n"
             "                         (st7789-240x240, st7789-135x240, st7789-240x320,\n"
             "                         ili9341-240x320, ssd0323-128x64) and write what its\n"
             "                         glass shows, upright as the viewer sees it\n"
             "  --rotation R           panel rotation 0..3, quarter turns clockwise\n"
+            "  --progressive          with --panel: draw in interlaced passes (rows 0 mod 8\n"
+            "                         each over the 8 rows below it, then 4 mod 8, 2 mod 4,\n"
+            "                         the odd rows): the same final glass, a whole coarse\n"
+            "                         picture after one eighth of the rows\n"
+            "  --first-pass FILE      with --progressive: also write the glass as it stands\n"
+            "                         after the first pass\n"
             "  --serve pty|tcp:PORT   be a device: run the firmware's command loop on a\n"
             "                         pseudo-terminal or on 127.0.0.1:PORT (no scene, no -o)\n"
             "  --panel WxH            with --serve: the panel size the device reports\n"
@@ -228,6 +235,9 @@ int main(int argc, char **argv)
     int adaptive = -1;  /* -1: the scene's */
     void *corners = NULL;
     int boot_frame = 0;
+    int progressive = 0;
+    const char *first_pass = NULL;
+    sim_vpanel_opts_t vopt;
 
     memset(&opt, 0, sizeof opt);
     for (i = 1; i < argc; i++) {
@@ -259,6 +269,15 @@ int main(int argc, char **argv)
                 fprintf(stderr, "scanray-sim: --samples: '%s' is not 1, 4, 9 or 16\n", val);
                 return 2;
             }
+        } else if (!strcmp(a, "--progressive")) {
+            progressive = 1;
+        } else if (!strcmp(a, "--first-pass")) {
+            if (val == NULL) {
+                fprintf(stderr, "scanray-sim: %s needs a value (see --help)\n", a);
+                return 2;
+            }
+            i++;
+            first_pass = val;
         } else if (!strcmp(a, "--boot-frame")) {
             boot_frame = 1;
         } else if (!strcmp(a, "--stats")) {
@@ -324,6 +343,11 @@ int main(int argc, char **argv)
         }
         return sim_serve_main(serve, panel, (uint8_t)rotation, boot_frame);
     }
+    if (first_pass != NULL && !progressive) {
+        fprintf(stderr, "scanray-sim: --first-pass needs --progressive (a plain frame has no "
+                        "passes)\n");
+        return 2;
+    }
     if (boot_frame) {
         fprintf(stderr, "scanray-sim: --boot-frame is for a device: give --serve pty|tcp:PORT\n");
         return 2;
@@ -360,8 +384,17 @@ int main(int argc, char **argv)
             sim_vpanel_list();
             return 2;
         }
+        vopt.no_cull = opt.no_cull;
+        vopt.progressive = progressive;
+        vopt.stats = opt.stats;
+        vopt.first_pass = first_pass;
         return sim_vpanel_render(&scene, panel, (uint8_t)rotation, opt.width, opt.height,
-                                 opt.no_cull, opt.output) ? 1 : 0;
+                                 &vopt, opt.output) ? 1 : 0;
+    }
+    if (progressive || first_pass != NULL) {
+        fprintf(stderr, "scanray-sim: %s is for a panel: give --panel NAME\n",
+                progressive ? "--progressive" : "--first-pass");
+        return 2;
     }
     w = opt.width ? opt.width : scene.width;
     h = opt.height ? opt.height : scene.height;

@@ -300,13 +300,24 @@ static int glass_row(void *vctx, uint16_t y, uint8_t *rgb)
     return 0;
 }
 
+/* Bytes on the bus since init: what the decoder took for a MIPI panel,
+ * what the driver sent for the SSD0323 (its decoder does not count). */
+static uint32_t bus_bytes(void)
+{
+    if (vp.model != NULL) {
+        return vp.offset;
+    }
+    return vp_dev.cmd_bytes + vp_dev.data_bytes + vp_dev.pixel_bytes;
+}
+
 int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotation,
-                      uint16_t w, uint16_t h, int no_cull, const char *png)
+                      uint16_t w, uint16_t h, const sim_vpanel_opts_t *o, const char *png)
 {
     static uint16_t buf[2][SR_MAX_SIZE];
     static glass_ctx_t gctx;
     sr_render_t rc;
-    uint16_t y;
+    uint16_t y, k;
+    uint32_t bytes0;
     int err;
     if (open_panel(name, rotation)) {
         return -1;
@@ -323,21 +334,41 @@ int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotatio
         fprintf(stderr, "scanray-sim: cannot render this scene at %ux%u (error %d)\n", w, h, err);
         return -1;
     }
-    sr_render_set_culling(&rc, !no_cull);
+    sr_render_set_culling(&rc, !o->no_cull);
+    gctx.width = vp_dev.width;
+    bytes0 = bus_bytes();
     err = sr_mipi_begin(&vp_dev, w, h);
     if (err) {
         return report(name, "window", err);
     }
-    for (y = 0; y < h; y++) {
-        err = sr_render_line_rgb565(&rc, y, buf[y & 1u]);
+    /* the app's row order (sr_app_row_after), each row drawn over the rows
+     * its pass leaves for later */
+    for (y = 0, k = 0; y < h; k++) {
+        uint16_t next = sr_app_row_after(y, h, o->progressive);
+        err = sr_render_line_rgb565(&rc, y, buf[k & 1u]);
         if (err) {
             fprintf(stderr, "scanray-sim: render failed at line %u (error %d)\n", y, err);
             return -1;
         }
-        err = sr_mipi_line(&vp_dev, y, buf[y & 1u], w);
+        if (o->progressive) {
+            err = sr_mipi_rows(&vp_dev, y, sr_app_row_span(y, h), buf[k & 1u], w);
+        } else {
+            err = sr_mipi_line(&vp_dev, y, buf[k & 1u], w);
+        }
         if (err) {
             return report(name, "line", err);
         }
+        if (o->first_pass != NULL && o->progressive && (y & 7u) == 0u && (next >= h || next < y)) {
+            /* the end of pass 1: the glass as it stands */
+            err = vp.model != NULL && sr_vpanel_sync(&vp) ? SR_EBUS_PROTOCOL : 0;
+            if (err) {
+                return report(name, "first pass", err);
+            }
+            if (sim_png_write(o->first_pass, vp_dev.width, vp_dev.height, glass_row, &gctx)) {
+                return -1;
+            }
+        }
+        y = next;
     }
     err = sr_mipi_end(&vp_dev);
     if (!err && vp.model != NULL) {
@@ -346,8 +377,12 @@ int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotatio
     if (err) {
         return report(name, "end of frame", err);
     }
+    if (o->stats) {
+        fprintf(stderr, "pixels: %lu\nrays: %lu\ntests: %lu\nbus bytes: %lu\n",
+                (unsigned long)w * h, (unsigned long)rc.rays, (unsigned long)rc.tests,
+                (unsigned long)(bus_bytes() - bytes0));
+    }
     /* the glass as the viewer sees it: the rotated panel's size */
-    gctx.width = vp_dev.width;
     return sim_png_write(png, vp_dev.width, vp_dev.height, glass_row, &gctx);
 }
 

@@ -704,6 +704,12 @@ static uint8_t pass_of(uint16_t y)
     return (y & 7u) == 0u ? 0u : (y & 7u) == 4u ? 1u : (y & 3u) == 2u ? 2u : 3u;
 }
 
+uint16_t sr_app_row_span(uint16_t y, uint16_t h)
+{
+    uint16_t n = pass_span[pass_of(y)];
+    return y >= h ? 0u : (uint16_t)(n < h - y ? n : h - y);
+}
+
 uint16_t sr_app_row_after(uint16_t y, uint16_t h, int progressive)
 {
     uint32_t next;
@@ -748,8 +754,7 @@ static int frame_to_panel(sr_app_t *app, const sr_link_packet_t *req, uint16_t w
         uint16_t next = sr_app_row_after(y, h, app->progressive);
         int err = render_line(app, y, buf);
         if (!err && app->progressive) {
-            uint16_t n = pass_span[pass_of(y)];
-            err = pn->rows(pn->ctx, y, (uint16_t)(n < h - y ? n : h - y), buf, w);
+            err = pn->rows(pn->ctx, y, sr_app_row_span(y, h), buf, w);
         } else if (!err) {
             err = pn->line(pn->ctx, y, buf, w);
         }

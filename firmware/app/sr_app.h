@@ -242,6 +242,10 @@ void sr_app_set_line_renderer(sr_app_t *app,
  * (app->progressive says which order the frame being drawn uses). */
 uint16_t sr_app_row_after(uint16_t y, uint16_t h, int progressive);
 
+/* The glass rows row y of an h-row progressive frame is drawn into
+ * (y .. y+n-1): 8, 4, 2 or 1 by its pass, clipped to h; 0 if y >= h. */
+uint16_t sr_app_row_span(uint16_t y, uint16_t h);
+
 /* Forget any partial frame and abort an upload in progress (the running
  * scene stays); call when the transport is re-opened (a new connection). */
 void sr_app_reset_link(sr_app_t *app);
