@@ -26,6 +26,13 @@
  * first, the second served in full and right), damaged bytes mid-frame are
  * NAKed while the frame goes on; the boot frame (sr_app_run) is drawn,
  * answers HELLO on the way and is cut short by an upload.
+ * Progressive frames: sr_app_row_after/sr_app_row_span visit every row
+ * once in pass order for many heights; a RENDER of a progressive scene on
+ * a panel with rows() calls it once per row in that order with those
+ * spans (a line_fn hook counts each row traced once), the same rays, the
+ * plain glass at the end, PROGRESS at every pass end, STATS pass-1 ticks;
+ * a streaming CAPTURE and a panel without rows() stay plain; GLASS_NOW
+ * streams the glass without drawing.
  */
 #include <math.h>
 #include <stdint.h>
@@ -1012,6 +1019,217 @@ static void test_boot_frame(void)
 #endif
 }
 
+/* ---- progressive frames ---- */
+
+static int pass_of_row(uint16_t y)
+{
+    return (y % 8u) == 0u ? 0 : (y % 8u) == 4u ? 1 : (y % 4u) == 2u ? 2 : 3;
+}
+
+static void test_row_order(void)
+{
+    static const uint16_t hs[] = {1, 2, 3, 5, 7, 8, 9, 13, 16, 17, 40, 64, 135, 240, 320};
+    static uint8_t seen[320];
+    uint32_t i;
+    for (i = 0; i < sizeof hs / sizeof hs[0]; i++) {
+        uint16_t h = hs[i], y = 0, k = 0, prev = 0;
+        int ok = 1, prev_pass = 0;
+        memset(seen, 0, sizeof seen);
+        while (y < h && k <= h) {
+            int p = pass_of_row(y);
+            ok &= !seen[y];
+            seen[y] = 1;
+            /* passes in order, each top down */
+            ok &= k == 0 || p > prev_pass || (p == prev_pass && y > prev);
+            ok &= sr_app_row_span(y, h) == (uint16_t)((8 >> p) < h - y ? (8 >> p) : h - y);
+            prev = y;
+            prev_pass = p;
+            y = sr_app_row_after(y, h, 1);
+            k++;
+        }
+        CHECK(ok && k == h && y == h, "h %u: every row once, in pass order (%u rows)", h, k);
+        CHECK(sr_app_row_after((uint16_t)(h - 1u), h, 0) == h && (h < 2 || sr_app_row_after(0, h, 0) == 1),
+              "h %u: plain order", h);
+    }
+    CHECK(sr_app_row_after(0, 240, 1) == 8 && sr_app_row_after(232, 240, 1) == 4 &&
+          sr_app_row_after(236, 240, 1) == 2 && sr_app_row_after(238, 240, 1) == 1 &&
+          sr_app_row_after(239, 240, 1) == 240 && sr_app_row_after(128, 135, 1) == 4 &&
+          sr_app_row_after(134, 135, 1) == 1, "pass boundaries");
+    CHECK(sr_app_row_span(128, 135) == 7 && sr_app_row_span(134, 135) == 1 &&
+          sr_app_row_span(135, 135) == 0, "spans clipped to h");
+}
+
+/* A panel with rows(): it records the calls and draws each into shown[]. */
+static struct {
+    uint16_t y[64], n[64];
+    int calls;
+} rq;
+
+static int fp_rows(void *ctx, uint16_t y, uint16_t n, const uint16_t *px, uint16_t w)
+{
+    fpanel_t *p = ctx;
+    uint16_t k;
+    if (!p->open || w != p->begun_w || n == 0 || y + n > p->begun_h) {
+        p->order_ok = 0;
+        p->refused++;
+        return -108;
+    }
+    if (px == p->last_px) {
+        p->alternate_ok = 0;
+    }
+    p->last_px = px;
+    for (k = 0; k < n; k++) {
+        memcpy(p->shown[y + k], px, (size_t)w * 2u);
+    }
+    if (rq.calls < 64) {
+        rq.y[rq.calls] = y;
+        rq.n[rq.calls] = n;
+    }
+    rq.calls++;
+    p->lines++;
+    return 0;
+}
+
+static uint8_t traced[64];
+static int hook_line(void *ctx, sr_render_t *rc, uint16_t y, uint16_t *buf)
+{
+    (void)ctx;
+    if (y < 64) {
+        traced[y]++;
+    }
+    return sr_render_line_rgb565(rc, y, buf);
+}
+
+static void test_progressive(void)
+{
+    static sr_panel_t panel;
+    uint8_t req[4];
+    uint16_t k, y, h = 21, w = 24;
+    uint32_t rays_plain;
+    int i, ok, nprog = 0;
+    uint16_t want_progress[8];
+    int nwant = 0;
+    panel.ctx = &fp;
+    panel.width = w;
+    panel.height = h;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = NULL;
+    panel.rows = fp_rows;
+    start(&panel);
+    sr_app_set_line_renderer(&app, hook_line, NULL);
+    sr_link_put16(req, 0);
+    sr_link_put16(req + 2, 0);
+    /* plain first: the rays of the frame, and STATS' pass-1 ticks stay 0 */
+    memset(traced, 0, sizeof traced);
+    call(SR_PKT_RENDER, 40, req, 4);
+    CHECK(n_got > 0 && got[n_got - 1].type == (SR_PKT_RENDER | SR_PKT_RESPONSE), "plain render");
+    CHECK(rq.calls == 0 && fp.lines == h && fp.order_ok, "plain: line() in order, no rows()");
+    rays_plain = sr_link_get32(got[n_got - 1].payload + 8);
+    call(SR_PKT_STATS, 41, NULL, 0);
+    CHECK(got[0].len == SR_LINK_STATS_SIZE && sr_link_get32(got[0].payload + 44) == 0u,
+          "plain frame: no pass-1 ticks");
+
+    app.scene.flags |= SR_SCENE_PROGRESSIVE; /* the scene key */
+    app.progressive = 1;                     /* (both ways the app may be told) */
+    memset(traced, 0, sizeof traced);
+    memset(&rq, 0, sizeof rq);
+    memset(fp.shown, 0, sizeof fp.shown);
+    call(SR_PKT_RENDER, 42, req, 4);
+    CHECK(n_got > 0 && got[n_got - 1].type == (SR_PKT_RENDER | SR_PKT_RESPONSE),
+          "progressive render answered");
+    CHECK(sr_link_get32(got[n_got - 1].payload + 8) == rays_plain, "the same rays (%lu, %lu)",
+          (unsigned long)sr_link_get32(got[n_got - 1].payload + 8), (unsigned long)rays_plain);
+    ok = rq.calls == h && fp.order_ok && fp.alternate_ok && fp.ended;
+    for (y = 0; y < h; y++) {
+        ok &= traced[y] == 1;
+    }
+    CHECK(ok, "every row traced once through rows() (%d calls)", rq.calls);
+    /* the calls come in the app's order with the app's spans */
+    for (k = 0, y = 0, ok = 1; k < rq.calls && k < 64; k++) {
+        ok &= rq.y[k] == y && rq.n[k] == sr_app_row_span(y, h);
+        y = sr_app_row_after(y, h, 1);
+    }
+    CHECK(ok && rq.y[0] == 0 && rq.n[0] == 8 && rq.y[1] == 8 && rq.y[3] == 4 && rq.n[3] == 4 &&
+          rq.n[2] == 5, "pass order and spans (row 16 takes the last 5 rows)");
+    render_direct(&app.scene, w, h);
+    for (y = 0, ok = 1; y < h; y++) {
+        ok &= memcmp(fp.shown[y], direct[y], 2u * w) == 0;
+    }
+    CHECK(ok, "the final glass is the plain render");
+    /* PROGRESS: rows rendered less one, every 16 and at each pass's end
+     * (the passes have 3, 3, 5 and 10 rows) */
+    want_progress[nwant++] = 2;
+    want_progress[nwant++] = 5;
+    want_progress[nwant++] = 10;
+    want_progress[nwant++] = 15;
+    want_progress[nwant++] = 20;
+    for (i = 0, ok = 1; i < n_got; i++) {
+        if (got[i].type == SR_PKT_PROGRESS) {
+            ok &= nprog < nwant && sr_link_get16(got[i].payload) == want_progress[nprog];
+            nprog++;
+        }
+    }
+    CHECK(ok && nprog == nwant, "PROGRESS at 2, 5, 10, 15, 20 (%d sent)", nprog);
+    call(SR_PKT_STATS, 43, NULL, 0);
+    CHECK(sr_link_get32(got[0].payload + 44) != 0u &&
+          sr_link_get32(got[0].payload + 44) < sr_link_get32(got[0].payload + 36),
+          "pass-1 ticks in STATS, before the frame's end");
+
+    /* a CAPTURE that streams keeps plain order, progressive or not */
+    memset(traced, 0, sizeof traced);
+    app.progressive = 1;
+    memset(rows, 0, sizeof rows);
+    CHECK(capture(w, h, 1, rows) == h && memcmp(rows, direct, sizeof rows) == 0,
+          "a streaming capture of a progressive scene");
+    CHECK(app.progressive == 0, "cleared for a streaming frame");
+
+    /* without rows() the panel gets plain frames */
+    panel.rows = NULL;
+    memset(&rq, 0, sizeof rq);
+    app.progressive = 1;
+    call(SR_PKT_RENDER, 44, req, 4);
+    CHECK(rq.calls == 0 && fp.lines == h && fp.order_ok, "no rows(): a plain frame");
+    app.scene.flags &= (uint8_t)~SR_SCENE_PROGRESSIVE;
+    sr_app_set_line_renderer(&app, NULL, NULL);
+}
+
+/* GLASS_NOW streams the glass as it stands: no frame drawn, STATS kept. */
+static void test_glass_now(void)
+{
+    static sr_panel_t panel;
+    uint16_t y, x;
+    int ok = 1;
+    panel.ctx = &fp;
+    panel.width = 16;
+    panel.height = 20;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = fp_glass;
+    panel.rows = NULL;
+    for (y = 0; y < 20; y++) {
+        for (x = 0; x < 16; x++) {
+            fp.glass[y][x] = (uint16_t)(y * 977u + x);
+        }
+    }
+    start(&panel);
+    fp.lines = 0;
+    memset(rows, 0, sizeof rows);
+    CHECK(capture_flags(0, 0, 3, SR_LINK_CAPTURE_GLASS_NOW, rows) == 7, "GLASS_NOW: 7 packets");
+    for (y = 0; y < 20; y++) {
+        ok &= memcmp(rows[y], fp.glass[y], 32) == 0;
+    }
+    CHECK(ok && fp.lines == 0, "the glass streamed, nothing drawn (%u rows)", fp.lines);
+    call(SR_PKT_STATS, 50, NULL, 0);
+    CHECK(got[0].payload[0] == 0, "STATS untouched by GLASS_NOW");
+    panel.glass_line = NULL;
+    start(&panel);
+    CHECK(capture_flags(0, 0, 1, SR_LINK_CAPTURE_GLASS_NOW, rows) == -1 &&
+          last_error() == SR_LINK_ERR_PAYLOAD, "GLASS_NOW on a device without glass");
+}
+
 int main(void)
 {
     fp.fail_line = -1;
@@ -1027,6 +1245,9 @@ int main(void)
     test_capture_show();
     test_link_during_frames();
     test_boot_frame();
+    test_row_order();
+    test_progressive();
+    test_glass_now();
     CHECK(bad_out == 0, "the app never wrote a damaged frame");
     return sr_test_done("test_link_app");
 }

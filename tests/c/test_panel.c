@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sr_panel.h"
+#include "sr_app.h" /* the progressive passes */
 #include "sr_vpanel.h"
 #include "sr_test.h"
 
@@ -521,6 +522,80 @@ static void test_ssd0323(void)
           sr_mipi_grey4(0x001F));
 }
 
+/* Draw image progressively (the app's passes, sr_mipi_rows), scribbling
+ * over each buffer as soon as the contract allows. Returns the first error;
+ * *lines gets the lines of pixels sent. */
+static int draw_progressive(sr_mipi_t *dev, uint16_t w, uint16_t h, uint32_t *lines)
+{
+    static uint16_t buf[2][320];
+    uint16_t y, k;
+    int err = sr_mipi_begin(dev, w, h);
+    *lines = 0;
+    for (y = 0, k = 0; !err && y < h; k++) {
+        uint16_t *b = buf[k & 1u], n = sr_app_row_span(y, h);
+        memcpy(b, &image[(uint32_t)y * w], 2u * w);
+        err = sr_mipi_rows(dev, y, n, b, w);
+        memset(buf[(k + 1u) & 1u], 0xA5, sizeof buf[0]);
+        *lines += n;
+        y = sr_app_row_after(y, h, 1);
+    }
+    return err ? err : sr_mipi_end(dev);
+}
+
+static void test_rows(void)
+{
+    size_t i;
+    uint8_t r;
+    uint16_t px[240];
+    for (i = 0; sr_panels[i] != NULL; i++) {
+        const sr_panel_desc_t *p = sr_panels[i];
+        if (p->flags & SR_PANEL_SSD0323) {
+            continue;
+        }
+        for (r = 0; r < 4; r++) {
+            dma_bus_t d;
+            sr_bus_t bus;
+            sr_mipi_t dev;
+            uint32_t lines, bytes0, bad;
+            int err;
+            dma_bus_init(&d, &bus, p->name);
+            CHECK(sr_mipi_init(&dev, p, &bus, r) == 0, "%s rot %u: init", p->name, r);
+            fill_image(dev.width, dev.height, (uint32_t)(i * 4u + r + 7u));
+            bytes0 = dev.cmd_bytes + dev.data_bytes + dev.pixel_bytes;
+            err = draw_progressive(&dev, dev.width, dev.height, &lines);
+            CHECK(err == 0 && sr_vpanel_sync(&d.vp) == 0, "%s rot %u: progressive %d panel %s",
+                  p->name, r, err, sr_vpanel_strerror(d.vp.err));
+            CHECK(d.overlaps == 0, "%s rot %u: %d overlapping transfers", p->name, r, d.overlaps);
+            bad = glass_diff(&d, dev.width, dev.height, r);
+            CHECK(bad == 0, "%s rot %u: progressive glass differs in %u pixels", p->name, r, bad);
+            CHECK(dev.cmd_bytes + dev.data_bytes + dev.pixel_bytes - bytes0 ==
+                      11u + 6u * dev.height + 2u * dev.width * lines &&
+                      (dev.height % 8u != 0u || 2u * lines == 5u * dev.height),
+                  "%s rot %u: bus bytes of a progressive frame", p->name, r);
+        }
+    }
+    {
+        dma_bus_t d;
+        sr_bus_t bus;
+        sr_mipi_t dev;
+        const sr_panel_desc_t *p = sr_panel_find("st7789-240x240");
+        memset(px, 0, sizeof px);
+        dma_bus_init(&d, &bus, p->name);
+        CHECK(sr_mipi_init(&dev, p, &bus, 0) == 0, "init");
+        CHECK(sr_mipi_rows(&dev, 0, 1, px, 240) == SR_EPANEL_STATE, "rows before begin");
+        CHECK(sr_mipi_begin(&dev, 240, 20) == 0, "begin");
+        CHECK(sr_mipi_rows(&dev, 0, 0, px, 240) == SR_EPANEL_LINE, "rows of 0 rows");
+        CHECK(sr_mipi_rows(&dev, 16, 5, px, 240) == SR_EPANEL_LINE, "rows past the frame");
+        CHECK(sr_mipi_rows(&dev, 20, 1, px, 240) == SR_EPANEL_LINE, "row past the frame");
+        CHECK(sr_mipi_rows(&dev, 0, 1, px, 239) == SR_EPANEL_LINE, "short row");
+        CHECK(sr_mipi_rows(&dev, 0, 1, NULL, 240) == SR_EPANEL_ARG, "NULL row");
+        CHECK(sr_mipi_rows(&dev, 16, 4, px, 240) == 0, "the last rows");
+        CHECK(sr_mipi_rows(&dev, 3, 1, px, 240) == 0, "any order");
+        CHECK(sr_mipi_line(&dev, 0, px, 240) == SR_EPANEL_LINE, "line() after rows()");
+        CHECK(sr_mipi_end(&dev) == 0 && sr_vpanel_sync(&d.vp) == 0, "end, stream clean");
+    }
+}
+
 int main(void)
 {
     test_every_panel_and_rotation();
@@ -528,5 +603,6 @@ int main(void)
     test_protocol_misuse();
     test_driver_misuse();
     test_ssd0323();
+    test_rows();
     return sr_test_done("test_panel");
 }
