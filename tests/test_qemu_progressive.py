@@ -14,7 +14,7 @@ from __future__ import annotations
 import struct
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +53,7 @@ def capture_req(flags: int = 0, opts: int = 0) -> bytes:
 
 
 def collect(c: Client, seqs: set[int], rows: dict[int, bytes],
-            on_packet=None) -> dict[int, link.Packet]:
+            on_packet: Callable[[link.Packet], None] | None = None) -> dict[int, link.Packet]:
     """Packets for seqs until each has its response or ERROR; LINES rows go
     into rows. on_packet(pkt) may send more requests (and add to seqs)."""
     done: dict[int, link.Packet] = {}
