@@ -21,6 +21,7 @@
  * lm3s6965evb OLED does.
  */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sr_panel.h"
@@ -335,6 +336,17 @@ int sim_vpanel_render(const sr_scene_t *scene, const char *name, uint8_t rotatio
         return -1;
     }
     sr_render_set_culling(&rc, !o->no_cull);
+    if (scene->flags & SR_SCENE_ADAPTIVE) {
+        /* every sample row of the frame, so progressive passes trace each
+         * once (one frame a process: kept until it exits) */
+        static void *store;
+        uint32_t bytes = SR_ADAPTIVE_ROW_BYTES(w) * SR_ADAPTIVE_COLUMNS(h);
+        store = store != NULL ? store : malloc(bytes);
+        if (store == NULL || sr_render_set_adaptive(&rc, 1, store, bytes) != 0) {
+            fprintf(stderr, "scanray-sim: out of memory\n");
+            return -1;
+        }
+    }
     gctx.width = vp_dev.width;
     bytes0 = bus_bytes();
     err = sr_mipi_begin(&vp_dev, w, h);

@@ -523,10 +523,55 @@ static int vbus_data(void *ctx, const uint8_t *data, uint32_t n)
     return sr_vpanel_data((sr_vpanel_t *)ctx, data, n) ? SR_EBUS_PROTOCOL : 0;
 }
 
+/* Pixel words straight into GRAM: what sr_vpanel_data() does with their
+ * bytes (MSB first) once RAMWR is open at an even byte, a run of a window
+ * row at a time, so that a virtual panel on an emulated chip costs it a
+ * few instructions a pixel rather than a call a byte (the frame times
+ * QEMU reports include the panel's own work). */
+static void ramwr_words(sr_vpanel_t *vp, const uint16_t *px, uint32_t n)
+{
+    uint16_t gw = vp->model->gram_w;
+    int32_t step = (vp->madctl & MV) ? ((vp->madctl & MY) ? -(int32_t)gw : (int32_t)gw)
+                                     : ((vp->madctl & MX) ? -1 : 1);
+    vp->offset += 2u * n;
+    vp->pixels += n;
+    while (n > 0u) {
+        uint16_t col, row;
+        uint32_t run = (uint32_t)(vp->xe - vp->x) + 1u, k;
+        uint16_t *g;
+        run = run < n ? run : n;
+        map(vp, vp->x, vp->y, &col, &row);
+        g = vp->gram + (uint32_t)row * gw + col;
+        if (vp->le) {
+            for (k = 0; k < run; k++, g += step) {
+                *g = (uint16_t)((uint16_t)(px[k] >> 8) | (uint16_t)(px[k] << 8));
+            }
+        } else {
+            for (k = 0; k < run; k++, g += step) {
+                *g = px[k];
+            }
+        }
+        px += run;
+        n -= run;
+        if (vp->x + run > vp->xe) {
+            vp->x = vp->xs;
+            vp->y = (vp->y == vp->ye) ? vp->ys : (uint16_t)(vp->y + 1u);
+        } else {
+            vp->x = (uint16_t)(vp->x + run);
+        }
+    }
+}
+
 static int vbus_pixels(void *ctx, const uint16_t *px, uint32_t n)
 {
     uint8_t buf[64];
     uint32_t i = 0;
+    sr_vpanel_t *vp = (sr_vpanel_t *)ctx;
+    if (n > 0u && !vp->err && !vp->in_reset && vp->have_cmd && vp->ramwr && !vp->half &&
+        (vp->colmod & 0x07u) == 0x05u && vp->colmod_set) {
+        ramwr_words(vp, px, n);
+        return 0;
+    }
     while (i < n) {
         uint32_t k = 0;
         for (; k < sizeof buf && i < n; i++) {
