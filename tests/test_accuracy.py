@@ -334,3 +334,63 @@ def test_builtin_scene_is_demo_toml(sim: Path, scanray: Path, blobs: Path,
     builtin = read_png(out)
     from_file = simulator_image(SCENES_DIR / "demo.toml", sim, scanray, blobs)
     assert np.array_equal(builtin, from_file), "--demo differs from scenes/demo.toml: rebuild?"
+
+
+# ---- adaptive sampling (issue 23) ----------------------------------------
+
+#: the scenes whose Cortex-M3 cost adaptive sampling must at least halve
+#: (make bench-boards measures that); here their ray counts, a proxy
+ADAPTIVE_FAST = ("classic", "demo", "lights", "sky", "mesh")
+
+
+def _sim_rays(scene: Path, sim: Path, scanray: Path, work: Path, *extra: str) -> int:
+    blob = work / f"{scene.stem}.srb"
+    if not blob.exists():
+        compile_scene(scene, blob, scanray)
+    r = subprocess.run([str(sim), str(blob), "-o", str(work / f"{scene.stem}_rays.png"),
+                        "--width", str(SIZE), "--height", str(SIZE), "--stats", *extra],
+                       capture_output=True, text=True, timeout=300, check=True)
+    return int(next(ln.split()[1] for ln in r.stderr.splitlines() if ln.startswith("rays:")))
+
+
+@pytest.mark.parametrize("scene", SCENE_FILES, ids=IDS)
+def test_adaptive_sampling_matches_reference(scene: Path, sim: Path, scanray: Path,
+                                             blobs: Path) -> None:
+    """With --adaptive (render.adaptive) every scene still meets the bar
+    against the reference, which traces every pixel; the samples on the
+    4-pixel grid are the full render's own pixels."""
+    got = simulator_image(scene, sim, scanray, blobs, "--adaptive")
+    full = simulator_image(scene, sim, scanray, blobs)
+    c = compare(got, reference_image(scene))
+    print(f"\nadaptive {scene.stem:10s} {c.line()}")
+    if not c.ok:
+        path = save_diff(f"{scene.stem}_adaptive", got, reference_image(scene))
+        pytest.fail(f"{scene.name} --adaptive: {c.line()}; sim | reference | diff: {path}")
+    assert np.array_equal(got[::4, ::4], full[::4, ::4]), \
+        f"{scene.name}: a sample on the 4-pixel grid differs from the full render"
+    assert not np.array_equal(got, full), f"{scene.name}: --adaptive changed nothing"
+
+
+@pytest.mark.parametrize("scene", SCENE_FILES, ids=IDS)
+def test_adaptive_sampling_casts_fewer_rays(scene: Path, sim: Path, scanray: Path,
+                                            blobs: Path) -> None:
+    full = _sim_rays(scene, sim, scanray, blobs, "--no-adaptive")
+    adaptive = _sim_rays(scene, sim, scanray, blobs, "--adaptive")
+    ratio = adaptive / full
+    print(f"\nadaptive {scene.stem:10s} rays {adaptive} of {full} = {ratio:.3f}")
+    assert ratio < 0.8, f"{scene.name}: adaptive cast {adaptive} rays of the full {full}"
+    if scene.stem in ADAPTIVE_FAST:
+        assert ratio <= 0.5, f"{scene.name}: adaptive cast {ratio:.3f} of the full render's rays"
+
+
+def test_adaptive_sampling_composes_with_samples(sim: Path, scanray: Path, blobs: Path) -> None:
+    """A traced pixel takes its n x n samples: --samples 4 --adaptive against
+    the reference's 4-sample picture."""
+    scene = SCENES_DIR / "classic.toml"
+    got = simulator_image(scene, sim, scanray, blobs, "--adaptive", "--samples", "4")
+    want = render(scene, SIZE, SIZE, samples=4)
+    c = compare(got, want)
+    print(f"\nadaptive classic samples 4 {c.line()}")
+    assert c.ok, f"classic --adaptive --samples 4: {c.line()}"
+    assert not np.array_equal(got, simulator_image(scene, sim, scanray, blobs, "--adaptive")), \
+        "--samples 4 changed nothing under --adaptive"
