@@ -11,7 +11,9 @@ libFuzzer's mutations start from meshes the loader accepts: one-sided and
 two-sided, flat and smooth (the normals array), a tree of one leaf and trees
 of several levels, a transparent and a mirror mesh (the count and any-hit
 walks of shadow rays, reflected rays), two meshes in one scene, and a mesh
-beside spheres, a plane and a triangle. Each is written as mesh_<name>.srb in the directory given
+beside spheres, a plane and a triangle; one of them (mixed) also asks
+for adaptive and progressive drawing, so it carries the optional DISPLAY
+section (blob 3.1). Each is written as mesh_<name>.srb in the directory given
 and must stay below FUZZ_SCENE_MAX_LEN bytes (tests/test_mesh_fuzz.py checks
 that and that each one loads and renders).
 """
@@ -89,6 +91,10 @@ SCENES = {
 }
 
 
+#: seeds whose [render] also takes these keys (the DISPLAY section)
+RENDER_EXTRA = {"mixed": "adaptive = true\nprogressive = true\n"}
+
+
 def write(out: Path) -> list[Path]:
     """Write the seeds into `out` (the models only into a temporary
     directory: libFuzzer reads a corpus directory recursively); their paths."""
@@ -98,7 +104,8 @@ def write(out: Path) -> list[Path]:
         for name, (v, f) in MODELS.items():
             (Path(tmp) / name).write_text(obj_text(v, f))
         for name, body in SCENES.items():
-            blob = compile_scene(load_text(HEAD + body, f"{name}.toml", base_dir=tmp)).blob
+            head = HEAD.replace("[camera]", RENDER_EXTRA.get(name, "") + "\n[camera]", 1)
+            blob = compile_scene(load_text(head + body, f"{name}.toml", base_dir=tmp)).blob
             path = out / f"mesh_{name}.srb"
             path.write_bytes(blob)
             seeds.append(path)

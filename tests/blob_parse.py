@@ -23,8 +23,10 @@ NAMES = {1: "render", 2: "camera", 3: "background", 4: "light", 5: "material", 6
          7: "plane", 8: "triangle", 9: "box", 10: "cylinder", 11: "csg", 12: "mesh"}
 MAJOR = 3
 MINOR = 0
+MINOR_DISPLAY = 1  # 3.1: a blob with the DISPLAY section
 OPTIONAL = 0x80  # tags 0x80..0xFF: optional sections a loader that does not know skips
 ORIGIN_TAG, CHECKER_TAG = 0x80, 0x81  # version 2.1's
+DISPLAY_TAG = 0x82  # version 3.1's: count 1, 4 bytes, flag bits 0 adaptive, 1 progressive
 #: MESHDATA: count 0, its body the bytes MESH records point into (no record size)
 MESHDATA_TAG = 13
 MESH_TAG = 12
@@ -67,6 +69,8 @@ class Blob:
     phases: list[tuple[int, int, int]] | None = None
     #: MESHDATA's body (None: no MESHDATA section)
     meshdata: bytes | None = None
+    #: DISPLAY's flags byte (None: no DISPLAY section)
+    display: int | None = None
 
 
 def _vec(b: bytes, off: int) -> tuple[int, int, int]:
@@ -136,6 +140,7 @@ def parse(blob: bytes) -> Blob:
     origin = (0, 0, 0)
     phases = None
     meshdata = None
+    display = None
     while off < length:
         assert length - off >= 8, "truncated section header"
         tag, res, count, size = struct.unpack_from("<BBHI", blob, off)
@@ -149,6 +154,13 @@ def parse(blob: bytes) -> Blob:
         if tag == CHECKER_TAG:
             assert size == 6 * count
             phases = [struct.unpack_from("<3H", blob, off + 8 + 6 * i) for i in range(count)]
+            off += 8 + size
+            continue
+        if tag == DISPLAY_TAG:
+            assert display is None, "duplicate DISPLAY"
+            assert count == 1 and size == 4, (count, size)
+            display = blob[off + 8]
+            assert display & ~3 == 0 and blob[off + 9:off + 12] == bytes(3), "reserved bits"
             off += 8 + size
             continue
         if tag == MESHDATA_TAG:
@@ -181,7 +193,11 @@ def parse(blob: bytes) -> Blob:
         assert len(phases) == len(sections.get("material", [])), "a phase per material"
     # MESHDATA is there exactly when there is a mesh
     assert (meshdata is not None) == bool(sections.get("mesh")), "MESHDATA without MESH or back"
-    return Blob(version, minor, length, crc, sections, order, skipped, origin, phases, meshdata)
+    # the minor version is 1 exactly when DISPLAY is there, and DISPLAY says something
+    assert minor == (MINOR_DISPLAY if display is not None else MINOR), (minor, display)
+    assert display != 0, "a DISPLAY section with no flag on"
+    return Blob(version, minor, length, crc, sections, order, skipped, origin, phases, meshdata,
+                display)
 
 
 @dataclass

@@ -467,6 +467,8 @@ def test_blob_fuzzer_starts_from_valid_meshes(tmp_path: Path, sim: Path) -> None
     assert nodes == {1, 3}, nodes  # a tree of one leaf, and trees of 3 nodes or more
     assert kinds >= {"sphere", "plane", "triangle", "mesh"}, kinds
     assert max(len(b.sections["mesh"]) for b in map(parse, (p.read_bytes() for p in seeds))) >= 2
+    # and the optional DISPLAY section with both flags, for the loader's check of it
+    assert 3 in {parse(p.read_bytes()).display for p in seeds}
     knot = compile_scene(load_scene(SCENES_DIR / "mesh.toml")).blob
     assert parse(knot).meshdata is not None
     assert len(knot) <= max_len, f"scenes/mesh.toml compiles to {len(knot)} bytes"

@@ -31,6 +31,8 @@ BUILTIN = """
 width = 64
 height = 48
 bias = 0.01
+adaptive = true
+progressive = false
 [camera]
 position = [0, 1, -5]
 look_at = [0, 1, 0]
@@ -112,8 +114,16 @@ def mutate(tree: dict[str, Any], rng: random.Random) -> None:
 
 def check_blob(blob: bytes) -> None:
     assert blob[:4] == b"SRAY"
-    version, flags, length, crc = struct.unpack_from("<HHII", blob, 4)
-    assert (version, flags, length) == (3, 0, len(blob))  # major 3, minor 0
+    version, minor, length, crc = struct.unpack_from("<HHII", blob, 4)
+    assert (version, length) == (3, len(blob))
+    # minor 1 exactly when the optional DISPLAY section (0x82) is there
+    tags, off = [], 16
+    while off < length:
+        tag, _, _, size = struct.unpack_from("<BBHI", blob, off)
+        tags.append(tag)
+        off += 8 + size
+    assert off == length
+    assert minor == (1 if 0x82 in tags else 0), (minor, tags)
     assert crc == zlib.crc32(blob[16:])
 
 

@@ -19,9 +19,10 @@
 #include "sr_cluster.h"
 
 /* Record size and largest count of each tag, from the table in sr_kinds.h. */
-/* Sections by slot: a tag's own number, and two slots past them for the
- * optional sections this loader knows (ORIGIN, CHECKER). */
-enum { SLOT_ORIGIN = SR_TAG_COUNT, SLOT_CHECKER, SLOT_MESHDATA, SLOT_COUNT };
+/* Sections by slot: a tag's own number, and slots past them for the
+ * optional sections this loader knows (ORIGIN, CHECKER, DISPLAY) and for
+ * MESHDATA. */
+enum { SLOT_ORIGIN = SR_TAG_COUNT, SLOT_CHECKER, SLOT_DISPLAY, SLOT_MESHDATA, SLOT_COUNT };
 static const uint8_t rec_size[SLOT_COUNT] = {
 #define SR_X_SIZE(NAME, tag, size, max) [tag] = size,
     SR_SECTIONS(SR_X_SIZE)
@@ -30,6 +31,7 @@ static const uint8_t rec_size[SLOT_COUNT] = {
     SR_OBJECT_KINDS(SR_X_SIZE)
 #undef SR_X_SIZE
     [SLOT_ORIGIN] = SR_ORIGIN_SIZE, [SLOT_CHECKER] = SR_CHECKER_SIZE,
+    [SLOT_DISPLAY] = SR_DISPLAY_SIZE,
     [SLOT_MESHDATA] = 4, /* (its size is checked on its own: count 0) */
 };
 static const uint16_t rec_max[SLOT_COUNT] = {
@@ -39,7 +41,8 @@ static const uint16_t rec_max[SLOT_COUNT] = {
 #define SR_X_MAX(NAME, name, plural, tag, size, max, ...) [tag] = max,
     SR_OBJECT_KINDS(SR_X_MAX)
 #undef SR_X_MAX
-    [SLOT_ORIGIN] = 1, [SLOT_CHECKER] = SR_MAX_MATERIALS, [SLOT_MESHDATA] = 0,
+    [SLOT_ORIGIN] = 1, [SLOT_CHECKER] = SR_MAX_MATERIALS, [SLOT_DISPLAY] = 1,
+    [SLOT_MESHDATA] = 0,
 };
 
 /* SR_SCENE_ARENA_MAX is summed in uint32_t term by term because size_t is
@@ -123,6 +126,7 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         }
         slot = tag == SR_TAG_ORIGIN ? (uint32_t)SLOT_ORIGIN
                : tag == SR_TAG_CHECKER ? (uint32_t)SLOT_CHECKER
+               : tag == SR_TAG_DISPLAY ? (uint32_t)SLOT_DISPLAY
                : tag == SR_TAG_MESHDATA ? (uint32_t)SLOT_MESHDATA
                : tag < SR_TAG_COUNT ? tag : (uint32_t)SLOT_COUNT;
         if (slot >= (uint32_t)SLOT_COUNT || rec_size[slot] == 0) {
@@ -146,7 +150,8 @@ static int walk_sections(sections_t *s, const uint8_t *blob, uint32_t len)
         if (size > len - off - 8u) {
             return SR_EBLOB_SECTION;
         }
-        if (count > rec_max[slot] || (slot <= SR_TAG_BACKGROUND && count != 1)) {
+        if (count > rec_max[slot] ||
+            ((slot <= SR_TAG_BACKGROUND || slot == (uint32_t)SLOT_DISPLAY) && count != 1)) {
             return SR_EBLOB_COUNT;
         }
         s->off[slot] = off + 8u;
@@ -894,6 +899,16 @@ int sr_scene_load(sr_scene_t *scene, const uint8_t *blob, uint32_t len, void *ar
     }
     if ((sc.flags & ~(SR_SCENE_SHADOWS | SR_SCENE_DITHER)) != 0) {
         return SR_EBLOB_RESERVED;
+    }
+    /* DISPLAY: the scene's adaptive and progressive keys */
+    if (s.off[SLOT_DISPLAY]) {
+        p = blob + s.off[SLOT_DISPLAY];
+        if ((p[0] & ~(SR_DISPLAY_ADAPTIVE | SR_DISPLAY_PROGRESSIVE)) != 0 || p[1] != 0 ||
+            p[2] != 0 || p[3] != 0) {
+            return SR_EBLOB_RESERVED;
+        }
+        sc.flags = (uint8_t)(sc.flags | ((p[0] & SR_DISPLAY_ADAPTIVE) ? SR_SCENE_ADAPTIVE : 0u) |
+                             ((p[0] & SR_DISPLAY_PROGRESSIVE) ? SR_SCENE_PROGRESSIVE : 0u));
     }
     if (sc.samples != 1 && sc.samples != 4 && sc.samples != 9 && sc.samples != 16) {
         return SR_EBLOB_RANGE;

@@ -22,6 +22,13 @@
  * moved the scene from, and each material's checker phase. */
 #define SR_TAG_ORIGIN 0x80u
 #define SR_TAG_CHECKER 0x81u
+/* Version 3.1's optional DISPLAY section: how the scene wants to be drawn
+ * (flag bit 0 adaptive, bit 1 progressive; SR_SCENE_ADAPTIVE and
+ * SR_SCENE_PROGRESSIVE once loaded). */
+#define SR_TAG_DISPLAY 0x82u
+#define SR_DISPLAY_SIZE 4u
+#define SR_DISPLAY_ADAPTIVE 0x01u
+#define SR_DISPLAY_PROGRESSIVE 0x02u
 /* MESHDATA (version 3): the arrays MESH records point into; count 0, any
  * body size that is a multiple of 4 (SCENE_BLOB.md). */
 #define SR_TAG_MESHDATA 13u

@@ -70,7 +70,8 @@ from .scene import (
 
 MAGIC = b"SRAY"
 VERSION = 3  # major; the u16 after it is the minor version
-MINOR = 0  # 3.0: meshes (MESH and MESHDATA); every scene is written as 3.0
+MINOR = 0  # 3.0: meshes (MESH and MESHDATA); every scene without DISPLAY is 3.0
+MINOR_DISPLAY = 1  # 3.1: the optional DISPLAY section, written only when it says something
 HEADER_SIZE = 16
 
 @dataclass(frozen=True)
@@ -101,6 +102,10 @@ SECTION = {s.name: s for s in SECTIONS}
 ORIGIN = Section("origin", 0x80, 24)
 ORIGIN_MAX = 2.0 ** 62  # the loader's bound on |ORIGIN| (raw)
 CHECKER = Section("checker", 0x81, 6)
+#: Version 3.1: how the scene asks to be drawn (render.adaptive, .progressive),
+#: written only when one is on, so every other scene stays a 3.0 blob; a
+#: loader without it skips it and draws every pixel, top to bottom.
+DISPLAY = Section("display", 0x82, 4)
 #: The bytes the MESH records point into: count 0, the body the data itself
 #: (a multiple of 4 bytes), so it has no record size (0 here); written once,
 #: after the object sections, only for a scene with a mesh. Not in SECTIONS:
@@ -127,6 +132,8 @@ BOUND_SLACK_RAW = 2
 
 RENDER_SHADOWS = 0x01
 RENDER_DITHER = 0x02
+DISPLAY_ADAPTIVE = 0x01  # DISPLAY's flags byte
+DISPLAY_PROGRESSIVE = 0x02
 MAT_CHECKER = 0x01
 TRI_DOUBLE_SIDED = 0x01
 OBJ_OPERAND = 0x01  # a csg operand: not drawn by itself
@@ -780,6 +787,12 @@ class _Writer:
             if any(p != bytes(6) for p in self.phases):
                 recs["checker"] = self.phases
                 sections.append(CHECKER)
+        r = sc.render
+        display = (DISPLAY_ADAPTIVE if r.adaptive else 0) | \
+            (DISPLAY_PROGRESSIVE if r.progressive else 0)
+        if display:
+            recs["display"] = [struct.pack("<B3x", display)]
+            sections.append(DISPLAY)
         body = bytearray()
         for sec in sections:
             if sec is MESHDATA:
@@ -795,7 +808,8 @@ class _Writer:
             for r in rs:
                 body += r
         length = HEADER_SIZE + len(body)
-        header = MAGIC + struct.pack("<HHII", VERSION, MINOR, length, zlib.crc32(body))
+        minor = MINOR_DISPLAY if display else MINOR
+        header = MAGIC + struct.pack("<HHII", VERSION, minor, length, zlib.crc32(body))
         return bytes(header + body)
 
 

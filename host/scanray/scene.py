@@ -111,6 +111,10 @@ class Render:
     bias: float | None = None
     samples: int = 1  # 1, 4, 9 or 16 rays per pixel
     dither: bool = False  # ordered (Bayer 4x4) dither of RGB565 output
+    #: interpolate smooth blocks from traced corners (changes the image a little)
+    adaptive: bool = False
+    #: draw on a panel in interlaced passes (the same final image)
+    progressive: bool = False
 
 
 @dataclass(frozen=True)
@@ -556,7 +560,7 @@ _OBJ = ("name", "material", *MATERIAL_KEYS)  # keys every object and csg node ta
 #: checks against (and the test of docs/scene-format.md reads).
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "render": ("width", "height", "max_bounces", "shadows", "ambient", "bias", "samples",
-               "dither"),
+               "dither", "adaptive", "progressive"),
     "camera": ("position", "look_at", "up", "fov"),
     "background": ("color", "horizon", "zenith"),
     "light": ("position", "color", "intensity"),
@@ -719,6 +723,10 @@ class _Validator:
             if "bias" in t else d.bias,
             samples=samples,
             dither=self.boolean(t["dither"], "render.dither") if "dither" in t else d.dither,
+            adaptive=self.boolean(t["adaptive"], "render.adaptive")
+            if "adaptive" in t else d.adaptive,
+            progressive=self.boolean(t["progressive"], "render.progressive")
+            if "progressive" in t else d.progressive,
         )
 
     def camera(self, raw: object) -> Camera:

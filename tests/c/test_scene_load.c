@@ -682,8 +682,8 @@ static void test_optional_tags(void)
     static blob_t w;
     spec_t sp = REF;
     int err;
-    sp.optional_tag = 0x82;
-    expect_spec(&sp, 0, "optional tag 0x82 skipped");
+    sp.optional_tag = 0x83;
+    expect_spec(&sp, 0, "optional tag 0x83 skipped");
     sp.optional_tag = 0xFF;
     expect_spec(&sp, 0, "optional tag 0xFF skipped");
     sp.optional_tag = 0x7F;
@@ -773,6 +773,63 @@ static void test_origin_and_checker(void)
     }
     finish(&w);
     CHECK(load(&w) == SR_EBLOB_DUPLICATE, "two ORIGIN sections: %d", load(&w));
+}
+
+/* Version 3.1's optional DISPLAY section (appended to the reference blob):
+ * count 1, four bytes, flag bits 0-1 only, at most once. */
+static void display_blob(blob_t *w, uint16_t count, uint32_t size, const uint8_t *body,
+                         uint32_t n)
+{
+    uint32_t i;
+    build(w);
+    put8(w, SR_TAG_DISPLAY); put8(w, 0); put16(w, count); put32(w, size);
+    for (i = 0; i < n; i++) {
+        put8(w, body[i]);
+    }
+    finish(w);
+}
+
+static void test_display(void)
+{
+    static blob_t w;
+    static const uint8_t flags[4][4] = {{0, 0, 0, 0}, {1, 0, 0, 0}, {2, 0, 0, 0}, {3, 0, 0, 0}};
+    static const uint8_t bad[5][4] = {{4, 0, 0, 0}, {0x80, 0, 0, 0}, {1, 1, 0, 0}, {0, 0, 1, 0},
+                                      {0, 0, 0, 0x40}};
+    static const uint8_t two[8] = {1, 0, 0, 0, 1, 0, 0, 0};
+    sr_scene_t s;
+    uint32_t i;
+    int err;
+    build(&w);
+    err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+    CHECK(err == 0 && (s.flags & (SR_SCENE_ADAPTIVE | SR_SCENE_PROGRESSIVE)) == 0,
+          "without DISPLAY: neither flag (%d, flags 0x%x)", err, s.flags);
+    for (i = 0; i < 4u; i++) {
+        display_blob(&w, 1, SR_DISPLAY_SIZE, flags[i], 4);
+        err = sr_scene_load(&s, w.b, w.n, arena, sizeof arena);
+        CHECK(err == 0, "DISPLAY flags %u load: %d", (unsigned)i, err);
+        CHECK(!(s.flags & SR_SCENE_ADAPTIVE) == !(i & 1u) &&
+              !(s.flags & SR_SCENE_PROGRESSIVE) == !(i & 2u) && (s.flags & SR_SCENE_SHADOWS),
+              "DISPLAY flags %u give scene flags 0x%x", (unsigned)i, s.flags);
+    }
+    for (i = 0; i < 5u; i++) {
+        display_blob(&w, 1, SR_DISPLAY_SIZE, bad[i], 4);
+        err = load(&w);
+        CHECK(err == SR_EBLOB_RESERVED, "DISPLAY %02x %02x %02x %02x: %d", bad[i][0], bad[i][1],
+              bad[i][2], bad[i][3], err);
+    }
+    display_blob(&w, 0, 0, NULL, 0);
+    CHECK(load(&w) == SR_EBLOB_COUNT, "DISPLAY of count 0: %d", load(&w));
+    display_blob(&w, 2, 8, two, 8);
+    CHECK(load(&w) == SR_EBLOB_COUNT, "DISPLAY of count 2: %d", load(&w));
+    display_blob(&w, 1, 8, two, 8);
+    CHECK(load(&w) == SR_EBLOB_SIZE, "DISPLAY of 8 bytes: %d", load(&w));
+    display_blob(&w, 1, 3, two, 3);
+    CHECK(load(&w) == SR_EBLOB_SIZE, "DISPLAY of 3 bytes: %d", load(&w));
+    display_blob(&w, 1, SR_DISPLAY_SIZE, flags[1], 4);
+    put8(&w, SR_TAG_DISPLAY); put8(&w, 0); put16(&w, 1); put32(&w, SR_DISPLAY_SIZE);
+    put32(&w, 0);
+    finish(&w);
+    CHECK(load(&w) == SR_EBLOB_DUPLICATE, "two DISPLAY sections: %d", load(&w));
 }
 
 /* ------------------------------------------------------------ version 3 */
@@ -1131,6 +1188,7 @@ int main(void)
     test_cylinder_fields();
     test_optional_tags();
     test_origin_and_checker();
+    test_display();
     test_bias_floor();
     test_meshes();
     test_clusters();

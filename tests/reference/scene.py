@@ -35,6 +35,11 @@ RENDER_DEFAULTS = {
     "bias": None,  # the extent E / 1000 (docs/render-spec.md, "Bias")
     "samples": 1,
     "dither": False,
+    # How a device draws the picture, not what it is: the reference traces
+    # every pixel (adaptive sampling approximates that) and has no panel to
+    # draw passes on, so it checks their type and ignores them.
+    "adaptive": False,
+    "progressive": False,
 }
 CAMERA_DEFAULTS = {"up": [0.0, 1.0, 0.0], "fov": 60.0}
 LIGHT_DEFAULTS = {"color": "#ffffff", "intensity": 1.0}
@@ -556,6 +561,8 @@ def load_scene(source: str | Path | dict, base_dir: str | Path | None = None) ->
         horizon = decode_color(b["horizon"], "background.horizon") if "horizon" in b else black
         zenith = decode_color(b["zenith"], "background.zenith") if "zenith" in b else black
 
+    _bool(rv["adaptive"], "render.adaptive")
+    _bool(rv["progressive"], "render.progressive")
     samples = _int(rv["samples"], "render.samples")
     if samples not in (1, 4, 9, 16):
         raise SceneError("render.samples: must be 1, 4, 9 or 16")
