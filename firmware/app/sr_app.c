@@ -193,9 +193,31 @@ void sr_app_reset_link(sr_app_t *app)
 
 /* ---- HELLO, PING, STATS ---- */
 
+/* Adaptive sampling keeps its corner rows in the spare scene arena,
+ * arena[!active]: nothing else touches it while a frame runs. The loader
+ * writes it only at UPLOAD_COMMIT, and a COMMIT (like any request but
+ * HELLO, PING and STATS) that comes during a frame cuts the frame first
+ * (between_rows() holds it; it is handled once the frame has ended), and
+ * every frame begins with sr_render_begin(), which drops the pointer the
+ * frame before kept (after a COMMIT that is into the new scene's arena).
+ * A board whose arena cannot hold a row of corners at its widest frame
+ * has no adaptive sampling. */
+#define APP_ADAPTIVE (SR_APP_ARENA_SIZE >= SR_ADAPTIVE_BYTES(SR_APP_MAX_WIDTH))
+
+static int can_progressive(const sr_app_t *app)
+{
+    return app->panel != NULL && app->panel->rows != NULL;
+}
+
 static uint32_t features(const sr_app_t *app)
 {
     uint32_t f = SR_LINK_FEAT_CAPTURE | SR_LINK_FEAT_CAMERA | SR_LINK_FEAT_RLE | SR_LINK_FEAT_OPTIONS;
+    if (APP_ADAPTIVE) {
+        f |= SR_LINK_FEAT_ADAPTIVE;
+    }
+    if (can_progressive(app)) {
+        f |= SR_LINK_FEAT_PROGRESSIVE;
+    }
     if (app->panel != NULL) {
         f |= SR_LINK_FEAT_PANEL;
         if (app->panel->glass_line != NULL) {
@@ -659,16 +681,33 @@ static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, u
     return 0;
 }
 
+/* Adaptive sampling on or off for the frame rc was begun for (on only
+ * where the board has it: APP_ADAPTIVE). */
+static void set_adaptive(sr_app_t *app, int on)
+{
+    (void)sr_render_set_adaptive(&app->rc, on && APP_ADAPTIVE, app->arena[app->active ^ 1u].bytes,
+                                 SR_APP_ARENA_SIZE);
+}
+
+/* Begin a frame of the running scene as the scene asks for it (adaptive,
+ * progressive where the board can); req NULL: the boot frame, no error
+ * sent. */
 static int begin_frame(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, uint16_t h)
 {
     int err = sr_render_begin(&app->rc, &app->scene, w, h);
     if (err) {
-        send_error(app, req->seq,
-                   (err == SR_ERENDER_CAMERA || err == SR_ERENDER_FOV) ? SR_LINK_ERR_CAMERA
-                                                                      : SR_LINK_ERR_RENDER,
-                   (int16_t)err, "the renderer refused the frame");
+        if (req != NULL) {
+            send_error(app, req->seq,
+                       (err == SR_ERENDER_CAMERA || err == SR_ERENDER_FOV) ? SR_LINK_ERR_CAMERA
+                                                                          : SR_LINK_ERR_RENDER,
+                       (int16_t)err, "the renderer refused the frame");
+        }
+        return err;
     }
-    return err;
+    set_adaptive(app, (app->scene.flags & SR_SCENE_ADAPTIVE) != 0u);
+    app->progressive = (uint8_t)((app->scene.flags & SR_SCENE_PROGRESSIVE) != 0u &&
+                                 can_progressive(app));
+    return 0;
 }
 
 /* An error about req's frame (none for the boot frame, req NULL). */
@@ -790,7 +829,7 @@ static void boot_frame(sr_app_t *app)
     uint16_t w, h;
     frame_limit(app, 1, &w, &h);
     app->serving = 0;
-    if (sr_render_begin(&app->rc, &app->scene, w, h) != 0) {
+    if (begin_frame(app, NULL, w, h) != 0) {
         return;
     }
     app->progressive = (uint8_t)((app->scene.flags & SR_SCENE_PROGRESSIVE) != 0u);
@@ -979,7 +1018,7 @@ static void glass_now(sr_app_t *app, const sr_link_packet_t *req, uint16_t w, ui
 static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
 {
     uint8_t p[20];
-    uint16_t w, h, y0, count, lpp, y, opts, samples, dither;
+    uint16_t w, h, y0, count, lpp, y, opts, samples, dither, adaptive, progressive;
     uint8_t flags;
     int glass, show;
     uint32_t t0;
@@ -990,11 +1029,23 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     opts = sr_link_get16(req->payload + 10);
     samples = (uint16_t)(opts & SR_LINK_OPT_SAMPLES_MASK);
     dither = (uint16_t)((opts >> SR_LINK_OPT_DITHER_SHIFT) & 3u);
-    if ((opts & ~(SR_LINK_OPT_SAMPLES_MASK | (3u << SR_LINK_OPT_DITHER_SHIFT))) != 0u ||
-        dither == 3u || (samples != 0u && samples != 1u && samples != 4u && samples != 9u &&
-                         samples != 16u)) {
+    adaptive = (uint16_t)((opts >> SR_LINK_OPT_ADAPTIVE_SHIFT) & 3u);
+    progressive = (uint16_t)((opts >> SR_LINK_OPT_PROGRESSIVE_SHIFT) & 3u);
+    if ((opts & ~(SR_LINK_OPT_SAMPLES_MASK | (3u << SR_LINK_OPT_DITHER_SHIFT) |
+                  (3u << SR_LINK_OPT_ADAPTIVE_SHIFT) | (3u << SR_LINK_OPT_PROGRESSIVE_SHIFT))) != 0u ||
+        dither == 3u || adaptive == 3u || progressive == 3u ||
+        (samples != 0u && samples != 1u && samples != 4u && samples != 9u && samples != 16u)) {
         send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, (int16_t)opts,
-                   "CAPTURE options: samples 1, 4, 9 or 16; dither 0..2");
+                   "CAPTURE options: samples 1, 4, 9 or 16; dither, adaptive, progressive 0..2");
+        return;
+    }
+    /* on only where HELLO says the device can (the host checks first) */
+    if ((adaptive == SR_LINK_OPT_ON && !APP_ADAPTIVE) ||
+        (progressive == SR_LINK_OPT_ON && !can_progressive(app))) {
+        send_error(app, req->seq, SR_LINK_ERR_PAYLOAD, (int16_t)opts,
+                   adaptive == SR_LINK_OPT_ON && !APP_ADAPTIVE
+                       ? "CAPTURE options: this firmware has no adaptive sampling"
+                       : "CAPTURE options: this device has no progressive display");
         return;
     }
     w = sr_link_get16(req->payload);
@@ -1035,6 +1086,14 @@ static void do_capture(sr_app_t *app, const sr_link_packet_t *req)
     }
     if (dither != 0u) {
         sr_render_set_dither(&app->rc, dither == SR_LINK_OPT_DITHER_ON);
+    }
+    /* after samples: set_samples forgets the corners, set_adaptive starts
+     * them afresh (either order gives the same frame) */
+    if (adaptive != 0u) {
+        set_adaptive(app, adaptive == SR_LINK_OPT_ON);
+    }
+    if (progressive != 0u) {
+        app->progressive = (uint8_t)(progressive == SR_LINK_OPT_ON);
     }
     stats_begin(app, SR_LINK_STATS_CAPTURE, w, h);
     t0 = ticks_now(app);

@@ -33,6 +33,10 @@
  * plain glass at the end, PROGRESS at every pass end, STATS pass-1 ticks;
  * a streaming CAPTURE and a panel without rows() stay plain; GLASS_NOW
  * streams the glass without drawing.
+ * Adaptive sampling and progressive display: HELLO's feature bits, the
+ * scene's DISPLAY flags on RENDER and CAPTURE, CAPTURE's option bits 7-8
+ * and 9-10 over them (3 and unknown bits refused, ON refused where the
+ * device lacks it), and the corner buffer in the spare scene arena.
  */
 #include <math.h>
 #include <stdint.h>
@@ -1230,6 +1234,141 @@ static void test_glass_now(void)
           last_error() == SR_LINK_ERR_PAYLOAD, "GLASS_NOW on a device without glass");
 }
 
+/* ---- adaptive sampling and progressive display ---- */
+
+
+static uint32_t hello_features(void)
+{
+    uint8_t v[2] = {1, 0};
+    call(SR_PKT_HELLO, 90, v, 2);
+    return n_got == 1 ? sr_link_get32(got[0].payload + 8) : 0u;
+}
+
+/* CAPTURE of the whole w x h frame with render options opts: 0 when it
+ * was answered OK, else the error code (its detail and text in got[]). */
+static int capture_opts(uint16_t w, uint16_t h, uint16_t opts)
+{
+    uint8_t req[12];
+    memset(req, 0, sizeof req);
+    sr_link_put16(req, w);
+    sr_link_put16(req + 2, h);
+    req[8] = 1;
+    sr_link_put16(req + 10, opts);
+    call(SR_PKT_CAPTURE, 91, req, 12);
+    if (n_got > 0 && got[n_got - 1].type == (SR_PKT_CAPTURE | SR_PKT_RESPONSE)) {
+        return 0;
+    }
+    return last_error() != 0 ? last_error() : -1;
+}
+
+static int last_text_is(const char *want)
+{
+    size_t n = strlen(want);
+    return n_got > 0 && got[n_got - 1].len == 4u + n &&
+           memcmp(got[n_got - 1].payload + 4, want, n) == 0;
+}
+
+/* The demo blob with a DISPLAY section of `flags` appended, uploaded. */
+static void upload_display(uint8_t flags)
+{
+    static uint8_t b[SR_APP_SCENE_CAPACITY];
+    uint32_t len = sr_demo_blob_len;
+    memcpy(b, sr_demo_blob, len);
+    b[len] = SR_TAG_DISPLAY;
+    b[len + 1] = 0;
+    sr_link_put16(b + len + 2, 1);
+    sr_link_put32(b + len + 4, SR_DISPLAY_SIZE);
+    b[len + 8] = flags;
+    b[len + 9] = b[len + 10] = b[len + 11] = 0;
+    len += 12;
+    sr_link_put32(b + 8, len);
+    sr_link_put32(b + 12, sr_crc32(0, b + 16, len - 16));
+    upload_blob(b, len, 92);
+}
+
+#define OPT_A(v) ((uint16_t)((v) << SR_LINK_OPT_ADAPTIVE_SHIFT))
+#define OPT_P(v) ((uint16_t)((v) << SR_LINK_OPT_PROGRESSIVE_SHIFT))
+
+static void test_adaptive_progressive(void)
+{
+    static sr_panel_t panel;
+    static const char *opts_text =
+        "CAPTURE options: samples 1, 4, 9 or 16; dither, adaptive, progressive 0..2";
+    const uint8_t *spare;
+    uint32_t f;
+    int err;
+
+    /* no panel: adaptive (the arena holds the corners), no progressive */
+    start(NULL);
+    f = hello_features();
+    CHECK((f & SR_LINK_FEAT_ADAPTIVE) != 0 && (f & SR_LINK_FEAT_PROGRESSIVE) == 0,
+          "features without a panel: 0x%lx", (unsigned long)f);
+    CHECK(SR_APP_ARENA_SIZE >= SR_ADAPTIVE_BYTES(SR_APP_MAX_WIDTH), "the arena holds the corners");
+    CHECK(capture_opts(12, 9, 0) == 0 && !app.rc.adaptive && !app.progressive,
+          "the demo scene: neither");
+    CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_ON)) == 0 && app.rc.adaptive == 1,
+          "CAPTURE adaptive on reaches the renderer");
+    spare = app.arena[app.active ^ 1u].bytes;
+    CHECK((const uint8_t *)app.rc.corner == spare, "its corners in the spare arena");
+    CHECK(capture_opts(12, 9, (uint16_t)(OPT_A(SR_LINK_OPT_ON) | 4u)) == 0 && app.rc.adaptive == 1 &&
+          app.rc.n == 2, "with samples 4 too");
+    CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_OFF)) == 0 && !app.rc.adaptive, "adaptive off");
+    CHECK(capture_opts(12, 9, OPT_P(SR_LINK_OPT_OFF)) == 0 && !app.progressive, "progressive off");
+    err = capture_opts(12, 9, OPT_P(SR_LINK_OPT_ON));
+    CHECK(err == SR_LINK_ERR_PAYLOAD &&
+          last_text_is("CAPTURE options: this device has no progressive display"),
+          "progressive on without a panel's rows() refused: %d", err);
+    err = capture_opts(12, 9, OPT_A(3u));
+    CHECK(err == SR_LINK_ERR_PAYLOAD && last_text_is(opts_text) &&
+          sr_link_get16(got[n_got - 1].payload + 2) == OPT_A(3u), "adaptive 3 refused: %d", err);
+    err = capture_opts(12, 9, OPT_P(3u));
+    CHECK(err == SR_LINK_ERR_PAYLOAD && last_text_is(opts_text), "progressive 3 refused: %d", err);
+    err = capture_opts(12, 9, (uint16_t)(1u << 11));
+    CHECK(err == SR_LINK_ERR_PAYLOAD && last_text_is(opts_text), "bit 11 refused: %d", err);
+
+    /* the scene's DISPLAY flags, and the options over them */
+    upload_display(SR_DISPLAY_ADAPTIVE | SR_DISPLAY_PROGRESSIVE);
+    CHECK(n_got > 0 && got[n_got - 1].type == (SR_PKT_UPLOAD_COMMIT | SR_PKT_RESPONSE),
+          "a blob with DISPLAY loads");
+    CHECK((app.scene.flags & (SR_SCENE_ADAPTIVE | SR_SCENE_PROGRESSIVE)) ==
+          (SR_SCENE_ADAPTIVE | SR_SCENE_PROGRESSIVE), "both scene flags");
+    CHECK(capture_opts(12, 9, 0) == 0 && app.rc.adaptive == 1 && !app.progressive,
+          "the scene's adaptive; no progressive without rows()");
+    CHECK((const uint8_t *)app.rc.corner == app.arena[app.active ^ 1u].bytes &&
+          app.arena[app.active ^ 1u].bytes != app.arena[app.active].bytes,
+          "after the upload, the other arena");
+    CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_OFF)) == 0 && !app.rc.adaptive,
+          "CAPTURE adaptive off over the scene's on");
+
+    /* a panel with rows(): progressive, from the scene (RENDER) and CAPTURE */
+    panel.ctx = &fp;
+    panel.width = 24;
+    panel.height = 20;
+    panel.begin = fp_begin;
+    panel.line = fp_line;
+    panel.end = fp_end;
+    panel.glass_line = NULL;
+    panel.rows = fp_rows;
+    start(&panel);
+    f = hello_features();
+    CHECK((f & (SR_LINK_FEAT_ADAPTIVE | SR_LINK_FEAT_PROGRESSIVE)) ==
+          (SR_LINK_FEAT_ADAPTIVE | SR_LINK_FEAT_PROGRESSIVE), "features with rows(): 0x%lx",
+          (unsigned long)f);
+    CHECK(capture_opts(12, 9, OPT_P(SR_LINK_OPT_ON)) == 0 && app.progressive == 0,
+          "CAPTURE progressive on is taken, and a streaming CAPTURE stays in plain order");
+    CHECK(capture_opts(12, 9, 0) == 0 && !app.progressive, "the demo scene's: off");
+    upload_display(SR_DISPLAY_PROGRESSIVE);
+    {
+        uint8_t req[4] = {0, 0, 0, 0};
+        call(SR_PKT_RENDER, 93, req, 4);
+        CHECK(n_got > 0 && got[n_got - 1].type == (SR_PKT_RENDER | SR_PKT_RESPONSE) &&
+              app.progressive == 1 && !app.rc.adaptive, "RENDER takes the scene's progressive");
+    }
+    CHECK(capture_opts(12, 9, OPT_P(SR_LINK_OPT_OFF)) == 0 && !app.progressive,
+          "CAPTURE progressive off over the scene's on");
+    panel.rows = NULL;
+}
+
 int main(void)
 {
     fp.fail_line = -1;
@@ -1248,6 +1387,7 @@ int main(void)
     test_row_order();
     test_progressive();
     test_glass_now();
+    test_adaptive_progressive();
     CHECK(bad_out == 0, "the app never wrote a damaged frame");
     return sr_test_done("test_link_app");
 }
