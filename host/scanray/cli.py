@@ -88,6 +88,8 @@ def summary(source: str, c: Compiled, scene: Scene | None = None) -> str:
     if scene is not None:
         r = scene.render
         image += f", samples {r.samples}, dither {'on' if r.dither else 'off'}"
+        image += ", adaptive on" if r.adaptive else ""  # (only when on: the line stays as it was)
+        image += ", progressive on" if r.progressive else ""
     return "\n".join([
         f"{source}: ok",
         f"  image      {image}",
@@ -234,6 +236,27 @@ def _dither_arg(p: argparse.ArgumentParser) -> None:
                    help="plain rounding to RGB565, whatever the scene says")
 
 
+def _adaptive_arg(p: argparse.ArgumentParser, where: str) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--adaptive", dest="adaptive", action="store_const", const=True,
+                   default=None,
+                   help="adaptive sampling: trace every 4th pixel of every 4th row and fill "
+                        "a block from its corners where they see the same thing (object, "
+                        "checker square, lights, reflections), tracing the other blocks in "
+                        "full: much faster on smooth scenes, a close approximation of the "
+                        f"full picture (default: the scene's render.adaptive){where}")
+    g.add_argument("--no-adaptive", dest="adaptive", action="store_const", const=False,
+                   help="trace every pixel, whatever the scene says")
+
+
+def _progressive_arg(p: argparse.ArgumentParser, help_on: str) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--progressive", dest="progressive", action="store_const", const=True,
+                   default=None, help=help_on)
+    g.add_argument("--no-progressive", dest="progressive", action="store_const", const=False,
+                   help="draw the panel top to bottom, whatever the scene says")
+
+
 # ------------------------------------------------------------ scene subcommands
 
 
@@ -295,10 +318,19 @@ def _add_compile(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_compile)
 
 
+#: `render --progressive`: what it does to a PNG (nothing), in one line.
+RENDER_PROGRESSIVE_NOTE = ("a PNG render has no panel to draw passes on, so the picture is "
+                           "the same either way (a board draws them: scanray capture --show "
+                           "--progressive)")
+
+
 def _run_render(args: argparse.Namespace) -> int:
+    if args.progressive is not None:
+        flag = "--progressive" if args.progressive else "--no-progressive"
+        print(f"{PROG}: note: {flag}: {RENDER_PROGRESSIVE_NOTE}", file=sys.stderr)
     res = commands.render(args.scene, args.output, args.width, args.height, args.format,
                           not args.no_cull, samples=args.samples, dither=args.dither,
-                          progress=not args.no_progress)
+                          progress=not args.no_progress, adaptive=args.adaptive)
     print(f"{args.scene} -> {'standard output' if str(res.output) == '-' else res.output}: "
           f"{res.width} x {res.height} {res.fmt}",
           file=sys.stderr if str(res.output) == "-" else sys.stdout)
@@ -315,7 +347,8 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
                "  scanray render scenes/classic.toml -o classic.png\n"
                "  scanray render scenes/classic.toml -o panel.png --width 320 --height 240 "
                "--format rgb565 --dither\n"
-               "  scanray render scenes/classic.toml -o - --samples 4 > classic.png",
+               "  scanray render scenes/classic.toml -o - --samples 4 > classic.png\n"
+               "  scanray render scenes/classic.toml -o fast.png --adaptive",
         formatter_class=_RAW)
     p.add_argument("scene", type=Path, metavar="FILE",
                    help="scene file (.toml or .json), or a blob compiled by `scanray compile`")
@@ -327,6 +360,9 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=commands.FORMATS, default="rgb888",
                    help="rgb888 (default), or rgb565: the picture as a 16-bit panel shows it")
     _dither_arg(p)
+    _adaptive_arg(p, "")
+    _progressive_arg(p, "a panel's interlaced passes (render.progressive) change nothing in a "
+                        "PNG: accepted, with a note saying so")
     p.add_argument("--no-cull", action="store_true",
                    help="test every object for every primary ray (same image, slower)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -408,6 +444,8 @@ def _run_upload(args: argparse.Namespace) -> int:
     from .device_commands import upload
 
     r = upload(_lk(args), args.scene, not args.no_progress, args.show)
+    for w in r.warnings:
+        print(f"{PROG}: warning: {args.scene}: {w}", file=sys.stderr)
     print(f"{args.scene} -> {r.port} ({r.board}): {r.size} of {r.capacity} bytes, "
           f"committed; scene {r.width} x {r.height}, crc32 {r.crc:08x}")
     return 0
@@ -418,7 +456,8 @@ def _run_capture(args: argparse.Namespace) -> int:
 
     r = capture(_lk(args), args.output, args.width or 0, args.height or 0,
                 not args.no_progress, args.show, False if args.raw else None,
-                samples=args.samples, dither=args.dither)
+                samples=args.samples, dither=args.dither, adaptive=args.adaptive,
+                progressive=args.progressive)
     extra = f", {r.retries} resent range(s)" if r.retries else ""
     print(f"{r.port} -> {r.output}: {r.width} x {r.height} RGB565{extra}")
     return 0
@@ -448,7 +487,7 @@ def _run_orbit(args: argparse.Namespace) -> int:
     r = orbit(_lk(args), args.frames, args.output, args.width or 0, args.height or 0,
               tuple(args.center) if args.center else None, args.frame_ms,
               not args.no_progress, samples=args.samples, dither=args.dither,
-              scene=args.scene)
+              scene=args.scene, adaptive=args.adaptive)
     print(f"{r.port} -> {r.output}: {r.frames} frames of {r.width} x {r.height} around "
           f"{' '.join(f'{x:.6g}' for x in r.center)} ({r.source})")
     return 0
@@ -480,7 +519,10 @@ def _add_devices(sub: argparse._SubParsersAction) -> None:
         "upload", help="compile a scene, upload it to the device and commit it",
         description="Compile the scene (or take a blob compiled by `scanray compile`), send "
                     "it in chunks and commit it. The device checks it and swaps it in only "
-                    "if it is valid, so a failed upload leaves the old scene running.",
+                    "if it is valid, so a failed upload leaves the old scene running. A "
+                    "scene with render.adaptive or render.progressive goes to any device; "
+                    "one without the feature draws it in full, top to bottom, and a warning "
+                    "says so.",
         epilog="example:\n  scanray upload scenes/classic.toml --port /dev/ttyACM0",
         formatter_class=_RAW)
     p.add_argument("scene", type=Path, metavar="FILE",
@@ -498,13 +540,22 @@ def _add_devices(sub: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
                "  scanray capture --port /dev/ttyACM0 -o frame.png\n"
                "  scanray capture --port socket://127.0.0.1:4444 -o f.png "
-               "--width 240 --height 240 --samples 4",
+               "--width 240 --height 240 --samples 4\n"
+               "  scanray capture --port /dev/ttyACM0 -o f.png --show --adaptive "
+               "--progressive",
         formatter_class=_RAW)
     p.add_argument("-o", "--output", type=_out, required=True, metavar="OUT.png")
     p.add_argument("--width", type=_size, metavar="W", help="default: the scene's (or the "
                    "panel's on boards that stream their glass)")
     p.add_argument("--height", type=_size, metavar="H")
     _dither_arg(p)
+    _adaptive_arg(p, "; only on a device that has it: `scanray info` lists 'adaptive'")
+    _progressive_arg(p, "draw the frame on the panel in interlaced passes, every 8th row "
+                        "first, each stretched over the rows below it, so the whole picture "
+                        "shows after an eighth of the time (with --show, or on a board that "
+                        "streams its glass; the rows streamed are the same; default: the "
+                        "scene's render.progressive; only on a device that has it: `scanray "
+                        "info` lists 'progressive')")
     p.add_argument("--show", action="store_true", help="also draw the frame on the panel")
     p.add_argument("--raw", action="store_true",
                    help="no run-length coding of rows (used by default when the device "
@@ -569,6 +620,7 @@ def _add_devices(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frame-ms", type=_int_range(1, 65535), default=80, metavar="MS",
                    help="milliseconds per frame, 1..65535 (default 80)")
     _dither_arg(p)
+    _adaptive_arg(p, "; only on a device that has it")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _link_args(p)
     p.set_defaults(func=_run_orbit)

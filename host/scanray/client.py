@@ -599,15 +599,27 @@ class Client:
                 show: bool = False,
                 progress: Callable[[int], None] | None = None,
                 line_timeout: float | None = None, rle: bool | None = None,
-                samples: int | None = None, dither: bool | None = None) -> Frame:
+                samples: int | None = None, dither: bool | None = None,
+                adaptive: bool | None = None, progressive: bool | None = None) -> Frame:
         """Render on the device and stream the frame back; rows lost on the way
-        are asked for again. width/height 0: the device's default.
+        are asked for again. width/height 0: the device's default. samples,
+        dither, adaptive and progressive (None: the scene's) override the
+        scene's render keys; adaptive or progressive on is refused, in one
+        sentence, for a device whose HELLO lacks the feature.
         line_timeout: the longest silence between packets (default: the
         client's timeout, at least 2 s, since a slow board may take that
         long for a row, or for a whole frame before streaming its glass).
         rle: run-length coded rows (default: when the device offers them)."""
         assert self.info is not None
-        options = render_options(samples, dither)
+        for name, want, feat in (("--adaptive", adaptive, link.FEAT_ADAPTIVE),
+                                 ("--progressive", progressive, link.FEAT_PROGRESSIVE)):
+            if want and not self.info.has(feat):
+                raise ScanrayError(f"capture: {name}: {lacks_feature(self.info.board, feat)}",
+                                   EXIT_FAILURE)
+        # off is all a device without the feature does: no need to say so
+        options = render_options(samples, dither,
+                                 adaptive if self.info.has(link.FEAT_ADAPTIVE) else None,
+                                 progressive if self.info.has(link.FEAT_PROGRESSIVE) else None)
         if options and not self.info.has(FEAT_OPTIONS):
             which = " and ".join(n for n, v in (("--samples", samples),
                                                  ("--dither/--no-dither", dither))
@@ -713,9 +725,15 @@ class Client:
 OPT_SAMPLES_MASK = 0x1F  # bits 0-4: 0 = the scene's, else 1, 4, 9 or 16
 
 
-def render_options(samples: int | None = None, dither: bool | None = None) -> int:
-    """The CAPTURE request's render options: 0 keeps everything as the scene says."""
+def render_options(samples: int | None = None, dither: bool | None = None,
+                   adaptive: bool | None = None, progressive: bool | None = None) -> int:
+    """The CAPTURE request's render options: 0 keeps everything as the scene says
+    (None for each); adaptive and progressive go only to a device with the feature."""
     v = 0
+    for on, shift in ((adaptive, link.OPT_ADAPTIVE_SHIFT),
+                      (progressive, link.OPT_PROGRESSIVE_SHIFT)):
+        if on is not None:
+            v |= (link.OPT_ON if on else link.OPT_OFF) << shift
     if samples is not None:
         if samples not in (1, 4, 9, 16):
             raise ScanrayError(f"--samples must be 1, 4, 9 or 16, got {samples}")
@@ -723,6 +741,47 @@ def render_options(samples: int | None = None, dither: bool | None = None) -> in
     if dither is not None:
         v |= (link.OPT_DITHER_ON if dither else link.OPT_DITHER_OFF) << link.OPT_DITHER_SHIFT
     return v
+
+
+def _rebuild(board: str) -> str:
+    """What to do for firmware older than this scanray: rebuild (and flash) it."""
+    if board == SIM_BOARD:
+        return "rebuild it: make sim"
+    name = board if _BOARD_NAME.fullmatch(board) else "..."
+    return f"rebuild and flash it: make firmware BOARD={name} && make flash BOARD={name}"
+
+
+def lacks_feature(board: str, feature: int) -> str:
+    """The sentence for a device (HELLO's board name) that lacks adaptive
+    sampling (FEAT_ADAPTIVE) or progressive display (FEAT_PROGRESSIVE)."""
+    what = "this simulator (scanray-sim)" if board == SIM_BOARD else "this board's firmware"
+    if feature == link.FEAT_ADAPTIVE:
+        return f"{what} renders every pixel: it has no adaptive sampling ({_rebuild(board)})"
+    assert feature == link.FEAT_PROGRESSIVE
+    return (f"{what} draws its panel top to bottom: it has no progressive display "
+            f"({_rebuild(board)})")
+
+
+def display_warnings(blob: bytes, info: Info) -> list[str]:
+    """One sentence for each drawing option the scene `blob` asks for
+    (its DISPLAY section) and the device (`info`) cannot give."""
+    from .blob import DISPLAY, DISPLAY_ADAPTIVE, DISPLAY_PROGRESSIVE
+
+    flags, off = 0, 16
+    while off + 8 <= len(blob):
+        tag, _, count, size = struct.unpack_from("<BBHI", blob, off)
+        if tag == DISPLAY.tag and count == 1 and size >= 1 and off + 9 <= len(blob):
+            flags = blob[off + 8]
+        off += 8 + size
+    what = "this simulator" if info.board == SIM_BOARD else f"this board ({info.board})"
+    out = []
+    if flags & DISPLAY_ADAPTIVE and not info.has(link.FEAT_ADAPTIVE):
+        out.append(f"the scene asks for render.adaptive, which {what} does not have: it draws "
+                   f"every pixel, the full picture, only slower ({_rebuild(info.board)})")
+    if flags & DISPLAY_PROGRESSIVE and not info.has(link.FEAT_PROGRESSIVE):
+        out.append(f"the scene asks for render.progressive, which {what} does not have: it "
+                   f"draws its panel top to bottom ({_rebuild(info.board)})")
+    return out
 
 
 #: Packets a device sends, with a request's seq, while it works on it.

@@ -357,10 +357,12 @@ def _run_simulator(cmd: list[str], sim: Path, height: int, progress: bool) -> tu
 
 def render(scene: Path, output: Path, width: int | None = None, height: int | None = None,
            fmt: str = "rgb888", cull: bool = True, samples: int | None = None,
-           dither: bool | None = None, progress: bool = False) -> RenderResult:
+           dither: bool | None = None, progress: bool = False,
+           adaptive: bool | None = None) -> RenderResult:
     """Compile `scene` (or take it as a compiled blob) and render it to PNG `output`
-    ('-': standard output) with the native simulator. `samples` and `dither`
-    override the scene's render.samples and render.dither when given."""
+    ('-': standard output) with the native simulator. `samples`, `dither` and
+    `adaptive` override the scene's render.samples, .dither and .adaptive
+    when given."""
     if fmt not in FORMATS:
         raise ScanrayError(f"--format: must be one of {', '.join(FORMATS)}, got '{fmt}'")
     for name, v in (("--width", width), ("--height", height)):
@@ -403,6 +405,8 @@ def render(scene: Path, output: Path, width: int | None = None, height: int | No
                 cmd += ["--samples", str(samples)]
             if dither is not None:
                 cmd.append("--dither" if dither else "--no-dither")
+            if adaptive is not None:
+                cmd.append("--adaptive" if adaptive else "--no-adaptive")
             status, detail = _run_simulator(cmd, sim, h or 0, progress)
             if status != 0 or not png.is_file() or png.stat().st_size == 0:
                 detail = detail.strip() or f"exit status {status}"

@@ -36,6 +36,7 @@ from .client import (
     Client,
     Info,
     LinkError,
+    display_warnings,
 )
 from .errors import ScanrayError
 
@@ -145,7 +146,9 @@ def info_lines(port: str, i: Info) -> list[tuple[str, str]]:
                               (link.FEAT_GLASS, "glass"), (link.FEAT_CAMERA, "camera"),
                               (link.FEAT_RLE, "rle"),
                               (link.FEAT_INSTRUCTIONS, "instruction-count"),
-                              (FEAT_OPTIONS, "render-options"))
+                              (FEAT_OPTIONS, "render-options"),
+                              (link.FEAT_ADAPTIVE, "adaptive"),
+                              (link.FEAT_PROGRESSIVE, "progressive"))
              if i.features & bit]
     panel = f"{i.panel_width} x {i.panel_height} RGB565" if i.has(link.FEAT_PANEL) else "none"
     return [
@@ -223,6 +226,8 @@ class UploadResult:
     width: int
     height: int
     crc: int
+    #: what the scene asks for that the device cannot do (one sentence each)
+    warnings: tuple[str, ...] = ()
 
 
 def upload(lk: Link, scene: Path, progress: bool = True, show: bool = False) -> UploadResult:
@@ -249,7 +254,7 @@ def upload_blob(lk: Link, blob: bytes, progress: bool = True, show: bool = False
             c.render()
         i = c.info
         return UploadResult(c.port_name, i.board, len(blob), i.capacity, i.scene_width,
-                            i.scene_height, i.scene_crc)
+                            i.scene_height, i.scene_crc, tuple(display_warnings(blob, i)))
 
 
 # ------------------------------------------------------------ capture
@@ -293,9 +298,10 @@ class CaptureResult:
 
 def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: bool = True,
             show: bool = False, rle: bool | None = None, samples: int | None = None,
-            dither: bool | None = None) -> CaptureResult:
-    """Render on the device, stream the frame back, write it as PNG. `samples`
-    and `dither` override the scene's render.samples / render.dither."""
+            dither: bool | None = None, adaptive: bool | None = None,
+            progressive: bool | None = None) -> CaptureResult:
+    """Render on the device, stream the frame back, write it as PNG. `samples`,
+    `dither`, `adaptive` and `progressive` override the scene's render keys."""
     from PIL import Image
     from tqdm import tqdm
 
@@ -310,7 +316,8 @@ def capture(lk: Link, output: Path, width: int = 0, height: int = 0, progress: b
                    leave=False, file=sys.stderr)
         try:
             f = c.capture(width, height, show=show, progress=bar.update, rle=rle,
-                          samples=samples, dither=dither)
+                          samples=samples, dither=dither, adaptive=adaptive,
+                          progressive=progressive)
         finally:
             bar.close()
     write_atomic(output, _png_bytes(Image.fromarray(rgb565_to_rgb888(f.rows, f.width), "RGB")))
@@ -435,7 +442,8 @@ def _on_view_line(cam: Camera, point: Vec3) -> Vec3:
 def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
           center: Vec3 | None = None, frame_ms: int = 80,
           progress: bool = True, samples: int | None = None,
-          dither: bool | None = None, scene: Path | None = None) -> OrbitResult:
+          dither: bool | None = None, scene: Path | None = None,
+          adaptive: bool | None = None) -> OrbitResult:
     """Move the camera around a vertical axis through `center` (default: see
     orbit_center; `scene` is the file of the scene the device runs, for its
     look_at) and capture each frame into an animated GIF or APNG. The camera
@@ -474,7 +482,8 @@ def orbit(lk: Link, frames: int, output: Path, width: int = 0, height: int = 0,
                 pos = (ctr[0] + radius * math.cos(a), cam.position[1],
                        ctr[2] + radius * math.sin(a))
                 c.camera(pos, ctr, (0.0, 1.0, 0.0))
-                f = c.capture(width, height, samples=samples, dither=dither)
+                f = c.capture(width, height, samples=samples, dither=dither,
+                              adaptive=adaptive)
                 images.append(Image.fromarray(rgb565_to_rgb888(f.rows, f.width), "RGB"))
                 bar.update(1)
         finally:
