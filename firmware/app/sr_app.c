@@ -832,7 +832,6 @@ static void boot_frame(sr_app_t *app)
     if (begin_frame(app, NULL, w, h) != 0) {
         return;
     }
-    app->progressive = (uint8_t)((app->scene.flags & SR_SCENE_PROGRESSIVE) != 0u);
     stats_begin(app, SR_LINK_STATS_RENDER, w, h);
     if (frame_to_panel(app, NULL, w, h) == 0) {
         stats_end(app);
