@@ -138,9 +138,11 @@ def serving(cmd: list[str], what: str, startup: float = 20) -> Iterator[None]:
             proc.wait()
 
 
-def qemu_stats(elf: Path, scenes: list[Path], size: int) -> dict[str, tuple[float, float]]:
+def qemu_stats(elf: Path, scenes: list[Path], size: int,
+               *capture: str) -> dict[str, tuple[float, float]]:
     """Instructions and rays per pixel of each scene from the STATS of the
-    firmware `elf` under QEMU, after a capture at size x size."""
+    firmware `elf` under QEMU, after a capture at size x size (with the
+    capture options given, e.g. --adaptive)."""
     port = free_port()
     url = f"socket://127.0.0.1:{port}"
     out = {}
@@ -151,7 +153,7 @@ def qemu_stats(elf: Path, scenes: list[Path], size: int) -> dict[str, tuple[floa
             # machine's load, and the counts do not depend on it.
             cli("upload", str(scene), "--port", url, "--no-progress", "--timeout", "10")
             cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
-                "--height", str(size), "--no-progress", "--timeout", "60")
+                "--height", str(size), "--no-progress", "--timeout", "60", *capture)
             st = cli("stats", "--port", url, "--timeout", "10")
             ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
             rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
