@@ -244,6 +244,7 @@ static void trace_pixel(sr_render_t *rc, uint16_t x, uint16_t y, uint8_t *out)
         v[i] = rc->hf[i] + b * rc->tu[i] + a * rc->tr[i];
     }
     rc->sig = SIG_SEED;
+    rc->sig_depth = -1;
     if (rc->n == 1) {
         sr_vec3_t dv;
         dv.x = dir_word(v[0], rc->dir_shift);
@@ -311,6 +312,10 @@ static void trace_sample(band_t *bd, sr_corner_t *sp, uint16_t x, uint16_t y)
     rc->sig_on = 0;
     sp->sig = rc->sig;
     sp->flags |= SAMPLE_TRACED;
+    if (rc->sig_depth >= 0) {
+        sp->flags |= SR_SAMPLE_DEPTH;
+        sp->depth = (uint16_t)(rc->sig_depth >> 8 < 0xFFFF ? rc->sig_depth >> 8 : 0xFFFF);
+    }
 }
 
 static SR_INLINE const sr_corner_t *sample(band_t *bd, sr_corner_t *row, uint16_t x, uint16_t y)
@@ -331,10 +336,20 @@ static void traced(band_t *bd, uint16_t x, uint16_t y, uint8_t *out)
 
 /* 1 when samples a and b may be blended: the same signature and no channel
  * apart by more than SR_ADAPTIVE_CONTRAST. */
+/* 1 when depths lo <= hi are near enough (SR_ADAPTIVE_DEPTH). */
+static int near_depths(uint32_t lo, uint32_t hi)
+{
+    return (hi - lo) * (uint32_t)SR_ADAPTIVE_DEPTH <= lo;
+}
+
 static int agree(const sr_corner_t *a, const sr_corner_t *b)
 {
     int i;
-    if (a->sig != b->sig) {
+    if (a->sig != b->sig || ((a->flags ^ b->flags) & SR_SAMPLE_DEPTH)) {
+        return 0;
+    }
+    if ((a->flags & SR_SAMPLE_DEPTH) &&
+        !(a->depth < b->depth ? near_depths(a->depth, b->depth) : near_depths(b->depth, a->depth))) {
         return 0;
     }
     for (i = 0; i < 3; i++) {
@@ -354,6 +369,23 @@ static int agree4(const sr_corner_t *a, const sr_corner_t *b, const sr_corner_t 
     int i;
     if (a->sig != b->sig || a->sig != c->sig || a->sig != d->sig) {
         return 0;
+    }
+    if ((a->flags | b->flags | c->flags | d->flags) & SR_SAMPLE_DEPTH) {
+        uint32_t lo = a->depth, hi = a->depth;
+        const sr_corner_t *e[3];
+        e[0] = b;
+        e[1] = c;
+        e[2] = d;
+        for (i = 0; i < 3; i++) {
+            if (!(e[i]->flags & a->flags & SR_SAMPLE_DEPTH)) {
+                return 0;
+            }
+            lo = e[i]->depth < lo ? e[i]->depth : lo;
+            hi = e[i]->depth > hi ? e[i]->depth : hi;
+        }
+        if (!near_depths(lo, hi)) {
+            return 0;
+        }
     }
     for (i = 0; i < 3; i++) {
         int lo = a->rgb[i], hi = lo, v = b->rgb[i];
@@ -571,13 +603,42 @@ static void render_row_adaptive(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint1
         prefetch(&bd, last);
     }
     for (x0 = 0; x0 <= last; x0 = x1) {
-        const sr_corner_t *a = sample(&bd, bd.top, x0, bd.y0), *c = sample(&bd, bd.bot, x0, bd.y1);
-        const sr_corner_t *l = NULL, *b, *d;
+        const sr_corner_t *a, *c, *l = NULL, *b, *d;
         uint16_t dx;
         uint8_t f;
         x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
         dx = (uint16_t)(x1 - x0);
-        f = block_of(&bd, x0, x1);
+        f = bd.mid != NULL ? bd.mid[x0 / 2u].flags : 0u;
+        f = (f & BLOCK_KNOWN) ? f : block_of(&bd, x0, x1);
+        a = &bd.top[x0 / 2u];
+        c = &bd.bot[x0 / 2u];
+        b = &bd.top[(x1 + 1u) / 2u];
+        d = &bd.bot[(x1 + 1u) / 2u];
+        if ((f & BLOCK_AGREES) && (a->flags & b->flags & c->flags & d->flags & SAMPLE_TRACED)) {
+            /* the common case: the bilinear blend of the block's corners
+             * for its pixels x0 .. x1-1 of this row (its left column's is
+             * then the blend of a and c), stepped along the row: num = the
+             * left column's value times dx, plus (right - left) a pixel */
+            uint32_t num[3], inv = inv_of[(uint32_t)dx * dy];
+            int32_t step[3];
+            int i;
+            for (i = 0; i < 3; i++) {
+                uint32_t left = (uint32_t)a->rgb[i] * (dy - ty) + (uint32_t)c->rgb[i] * ty;
+                uint32_t right = (uint32_t)b->rgb[i] * (dy - ty) + (uint32_t)d->rgb[i] * ty;
+                step[i] = (int32_t)right - (int32_t)left;
+                num[i] = left * dx + (uint32_t)dx * dy / 2u;
+            }
+            for (x = x0; x < x1; x++) {
+                for (i = 0; i < 3; i++) {
+                    px[i] = (uint8_t)((num[i] * inv) >> 16);
+                    num[i] = (uint32_t)((int32_t)num[i] + step[i]);
+                }
+                put_pixel(rc, rgb, px565, x, y, px);
+            }
+            continue;
+        }
+        a = sample(&bd, bd.top, x0, bd.y0);
+        c = sample(&bd, bd.bot, x0, bd.y1);
         /* the pixel on the corner column: between a and c */
         if (f & EDGE_AGREES) {
             blend2(a, c, ty, dy, px);

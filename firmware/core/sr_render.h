@@ -40,16 +40,26 @@ enum sr_render_error {
  * (objects, surface parts, checker squares, lights seen). */
 typedef struct {
     uint32_t sig;
+    uint16_t depth;           /* with SR_SAMPLE_DEPTH: the primary hit's t >> 8 */
     uint8_t rgb[3];
     uint8_t flags;            /* bit 0: traced; on a band's middle row, about
                                  the block whose left column this is: bit 1
                                  known, bit 2 its corners agree, bit 3 its
-                                 left edge's do (sr_render.c) */
+                                 left edge's do (sr_render.c); bit 4
+                                 (SR_SAMPLE_DEPTH): the primary ray met a
+                                 smooth mesh, depth holds where */
 } sr_corner_t;
 /* Samples of a row w wide: every even pixel and the last. */
 #define SR_ADAPTIVE_COLUMNS(w) ((uint32_t)(w) / 2u + 1u)
 #define SR_ADAPTIVE_ROW_BYTES(w) (SR_ADAPTIVE_COLUMNS(w) * (uint32_t)sizeof(sr_corner_t) + 2u)
 #define SR_ADAPTIVE_BYTES(w) (3u * SR_ADAPTIVE_ROW_BYTES(w))
+#define SR_SAMPLE_DEPTH 0x10u
+/* Samples on one smooth mesh agree only when their depths differ by at
+ * most 1/SR_ADAPTIVE_DEPTH of the nearer (a strand of the mesh in front
+ * of another is an edge; its faces are not). */
+#ifndef SR_ADAPTIVE_DEPTH
+#define SR_ADAPTIVE_DEPTH 32
+#endif
 #ifndef SR_ADAPTIVE_CONTRAST
 #define SR_ADAPTIVE_CONTRAST 48
 #endif
@@ -118,6 +128,8 @@ typedef struct sr_render_s {
     uint8_t adaptive;         /* 1: on */
     uint8_t sig_on;           /* 1: sr_trace() builds sig (a corner's rays) */
     uint32_t sig;
+    sr_fx_t sig_depth;        /* t of the first primary hit on a smooth mesh
+                                 (-1: none), for SR_SAMPLE_DEPTH */
 } sr_render_t;
 
 /* Start a frame of width x height (1..SR_MAX_SIZE) for scene. Culling is on

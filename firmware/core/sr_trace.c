@@ -72,15 +72,23 @@ static inline void sig_mix(sr_render_t *rc, uint32_t v)
 #define SR_ADAPTIVE_FACE_SHIFT 4
 #endif
 
-static void sig_hit(sr_render_t *rc, const hit_t *h, int far)
+static void sig_hit(sr_render_t *rc, const hit_t *h, int far, uint8_t depth)
 {
     uint32_t v = (uint32_t)h->kind | ((uint32_t)h->index << 8) | ((uint32_t)far << 7);
     if (h->kind == SR_KIND_MESH) {
         uint32_t face = (uint32_t)h->sf.index | ((uint32_t)h->sf.part << 16);
         sig_mix(rc, v);
-        sig_mix(rc, rc->scene->meshes[h->index].normals != NULL
-                        ? face >> SR_ADAPTIVE_FACE_SHIFT | 0x80000000u
-                        : face);
+        if (rc->scene->meshes[h->index].normals == NULL) {
+            sig_mix(rc, face);
+        } else if (depth == 0u) {
+            /* a primary ray on a smooth mesh: its depth, not its face,
+             * tells a strand in front of another (sr_render.c) */
+            if (rc->sig_depth < 0) {
+                rc->sig_depth = h->t;
+            }
+        } else {
+            sig_mix(rc, face >> SR_ADAPTIVE_FACE_SHIFT | 0x80000000u);
+        }
         return;
     }
     sig_mix(rc, v ^ ((uint32_t)h->sf.part << 24));
@@ -179,7 +187,10 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
     sr_halves_t a; /* n's halves, for ndl_of */
-    uint32_t seen = 0; /* adaptive: 2 bits a light, lit and lit through glass */
+    /* adaptive: 2 bits a light: 1 lit or facing away (its term goes to 0
+     * at the terminator either way: no edge there), 0 in shadow, 3 lit
+     * through glass */
+    uint32_t seen = 0;
     sr_halves_prepare(&a, n);
     L->x = sr_mul_frac(s->ambient, c->x);
     L->y = sr_mul_frac(s->ambient, c->y);
@@ -198,11 +209,13 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
         lv.y = lt->position.y - p->y;
         lv.z = lt->position.z - p->z;
         if (sr_dot_fx64_cheaply_below(n, &lv, BEHIND)) {
+            seen |= 1u << (2u * (i & 15u)); /* (facing away: as lit, see below) */
             continue; /* ndl <= 0 below, without the normalisation */
         }
         dist = sr_unit_normalize(&sh.d, &lv);
         ndl = ndl_of(&a, n, &sh.d);
         if (ndl <= 0) {
+            seen |= 1u << (2u * (i & 15u));
             continue;
         }
         if (shadows) {
@@ -386,7 +399,7 @@ void sr_trace(sr_render_t *rc, const sr_vec3_t *dv, sr_vec3_t *colour)
               p.y < -SR_FAR || p.z > SR_FAR || p.z < -SR_FAR;
         SR_ASSERT(!far || h.kind == SR_KIND_PLANE || h.kind == SR_KIND_CSG);
         if (rc->sig_on) {
-            sig_hit(rc, &h, far);
+            sig_hit(rc, &h, far, cur->depth);
         }
         mat = surface(s, &h, &p, &gn);
         n = gn;
