@@ -88,8 +88,7 @@ SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t w
     rc->adaptive = 0;
     rc->sig_on = 0;
     rc->corner = NULL;
-    rc->corner_y = NULL;
-    rc->corner_cols = rc->corner_slots = 0;
+    rc->corner_slots = 0;
     rc->band_done = 0xFFFFu;
     rc->sig = 0;
     setup_primary(rc);
@@ -97,12 +96,24 @@ SR_COLD int sr_render_begin(sr_render_t *rc, const sr_scene_t *scene, uint16_t w
     return 0;
 }
 
+/* The store's row numbers, after its samples: the row slot i holds
+ * (0xFFFF: none). */
+static uint16_t *slot_rows(const sr_render_t *rc)
+{
+    return (uint16_t *)(void *)(rc->corner +
+                                (uint32_t)rc->corner_slots * SR_ADAPTIVE_COLUMNS(rc->width));
+}
+
 /* No corner row is held (a new frame, other samples). */
 static void forget_corners(sr_render_t *rc)
 {
-    uint16_t i;
+    uint16_t i, *rows;
+    if (rc->corner == NULL) {
+        return;
+    }
+    rows = slot_rows(rc);
     for (i = 0; i < rc->corner_slots; i++) {
-        rc->corner_y[i] = 0xFFFFu;
+        rows[i] = 0xFFFFu;
     }
     rc->band_done = 0xFFFFu;
 }
@@ -141,10 +152,8 @@ int sr_render_set_adaptive(sr_render_t *rc, int on, void *buf, uint32_t bytes)
     slots = bytes / SR_ADAPTIVE_ROW_BYTES(rc->width);
     rows = SR_ADAPTIVE_COLUMNS(rc->height);
     slots = slots < rows ? slots : rows < 2u ? 2u : rows;
-    rc->corner_cols = (uint16_t)SR_ADAPTIVE_COLUMNS(rc->width);
     rc->corner_slots = (uint16_t)slots;
     rc->corner = (sr_corner_t *)buf;
-    rc->corner_y = (uint16_t *)(void *)(rc->corner + slots * rc->corner_cols);
     forget_corners(rc);
     rc->adaptive = 1;
     return 0;
@@ -289,12 +298,13 @@ static void use_list(band_t *bd, uint16_t y)
 static sr_corner_t *sample_row(sr_render_t *rc, uint16_t y)
 {
     uint16_t slot = (uint16_t)(((uint32_t)y + 1u) / 2u % rc->corner_slots), c;
-    sr_corner_t *row = rc->corner + (uint32_t)slot * rc->corner_cols;
-    if (rc->corner_y[slot] != y) {
-        for (c = 0; c < rc->corner_cols; c++) {
+    uint16_t cols = (uint16_t)SR_ADAPTIVE_COLUMNS(rc->width), *rows = slot_rows(rc);
+    sr_corner_t *row = rc->corner + (uint32_t)slot * cols;
+    if (rows[slot] != y) {
+        for (c = 0; c < cols; c++) {
             row[c].flags = 0;
         }
-        rc->corner_y[slot] = y;
+        rows[slot] = y;
         rc->band_done = 0xFFFFu;
     }
     return row;
@@ -436,58 +446,71 @@ static void blend4(const sr_corner_t *a, const sr_corner_t *b, const sr_corner_t
     }
 }
 
-/* Write pixel x of the row: 8-bit channels, RGB888 or RGB565. */
-static SR_INLINE void put_pixel(const sr_render_t *rc, uint8_t *rgb, uint16_t *px565, uint16_t x,
-                      uint16_t y, const uint8_t *c)
+/* Write pixels x .. x+n-1 of row y from n 8-bit triples: RGB888 or
+ * RGB565 (dithered where asked). */
+static void put_run(const sr_render_t *rc, uint8_t *rgb, uint16_t *px565, uint16_t x,
+                    uint16_t y, const uint8_t *c, uint16_t n)
 {
+    uint16_t e = (uint16_t)(x + n);
     if (rgb) {
-        rgb[3u * x] = c[0];
-        rgb[3u * x + 1u] = c[1];
-        rgb[3u * x + 2u] = c[2];
+        for (rgb += 3u * x; x < e; x++, c += 3, rgb += 3) {
+            rgb[0] = c[0];
+            rgb[1] = c[1];
+            rgb[2] = c[2];
+        }
     } else if (rc->dither) {
-        px565[x] = sr_rgb565_dither(c[0], c[1], c[2], x, y);
+        for (; x < e; x++, c += 3) {
+            px565[x] = sr_rgb565_dither(c[0], c[1], c[2], x, y);
+        }
     } else {
-        px565[x] = sr_enc565(c[0], c[1], c[2]);
+        for (; x < e; x++, c += 3) {
+            px565[x] = sr_enc565(c[0], c[1], c[2]);
+        }
     }
 }
 
-/* Pixels x0+1 .. x1-1 of corner row y (band.top): between the corners x0
- * and x1 of their segment, or (4 apart) around its middle sample. */
-static void edge_row(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t *rgb,
-                     uint16_t *px565)
+static void copy3(uint8_t *out, const sr_corner_t *s)
+{
+    out[0] = s->rgb[0];
+    out[1] = s->rgb[1];
+    out[2] = s->rgb[2];
+}
+
+/* The pixel `t` of 2 between samples a and b 2 apart (t = 1: between
+ * them) when they agree, else traced at (x, y). */
+static void half_step(band_t *bd, const sr_corner_t *a, const sr_corner_t *b, uint16_t x,
+                      uint16_t y, uint8_t *out)
+{
+    if (agree(a, b)) {
+        blend2(a, b, 1u, 2u, out);
+    } else {
+        traced(bd, x, y, out);
+    }
+}
+
+/* Pixels x0+1 .. x1-1 of corner row y (band.top) into out: between the
+ * corners x0 and x1 of their segment, or (4 apart) around its middle
+ * sample. */
+SR_NOINLINE
+static void edge_row(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t *out)
 {
     const sr_corner_t *a = sample(bd, bd->top, x0, y), *b = sample(bd, bd->top, x1, y), *m;
     uint32_t dx = (uint32_t)(x1 - x0);
     uint16_t x;
-    uint8_t px[3];
     if (agree(a, b)) {
-        for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
-            blend2(a, b, (uint32_t)(x - x0), dx, px);
-            put_pixel(bd->rc, rgb, px565, x, y, px);
+        for (x = (uint16_t)(x0 + 1u); x < x1; x++, out += 3) {
+            blend2(a, b, (uint32_t)(x - x0), dx, out);
         }
-        return;
-    }
-    if (dx != 4u) {
-        for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
-            traced(bd, x, y, px);
-            put_pixel(bd->rc, rgb, px565, x, y, px);
+    } else if (dx != 4u) {
+        for (x = (uint16_t)(x0 + 1u); x < x1; x++, out += 3) {
+            traced(bd, x, y, out);
         }
-        return;
-    }
-    m = sample(bd, bd->top, (uint16_t)(x0 + 2u), y);
-    if (agree(a, m)) {
-        blend2(a, m, 1u, 2u, px);
     } else {
-        traced(bd, (uint16_t)(x0 + 1u), y, px);
+        m = sample(bd, bd->top, (uint16_t)(x0 + 2u), y);
+        half_step(bd, a, m, (uint16_t)(x0 + 1u), y, out);
+        copy3(out + 3, m);
+        half_step(bd, m, b, (uint16_t)(x0 + 3u), y, out + 6);
     }
-    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 1u), y, px);
-    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 2u), y, m->rgb);
-    if (agree(m, b)) {
-        blend2(m, b, 1u, 2u, px);
-    } else {
-        traced(bd, (uint16_t)(x0 + 3u), y, px);
-    }
-    put_pixel(bd->rc, rgb, px565, (uint16_t)(x0 + 3u), y, px);
 }
 
 /* What the corners of the block whose left column is x0 (and right x1)
@@ -519,6 +542,7 @@ static uint8_t block_of(band_t *bd, uint16_t x0, uint16_t x1)
  * then where corners disagree the middle row's and the edges' middle
  * samples. Only speed: sample() traces whatever is still missing. Once per
  * band while its rows stay in the store. */
+SR_COLD SR_NOINLINE
 static void prefetch(band_t *bd, uint16_t last)
 {
     sr_render_t *rc = bd->rc;
@@ -565,191 +589,164 @@ static void prefetch(band_t *bd, uint16_t last)
     rc->band_done = bd->y0;
 }
 
-/* Row y with adaptive sampling (the rules: docs/adaptive.md). Every pixel
- * is a function of the samples alone, so rows may come in any order; a
- * sample is traced once while its row stays in the store. */
-static void render_row_adaptive(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
+/* The pixels x0 .. x1-1 (x0 on a corner column) of interior row y into
+ * out (the rules: docs/adaptive.md). */
+static void block_split(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t f,
+                        uint8_t *out);
+
+static SR_INLINE void block_row(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t *out)
 {
-    band_t bd;
-    uint16_t last = (uint16_t)(rc->width - 1u), x, x0, x1, ty, dy;
-    uint8_t px[3];
-    bd.rc = rc;
-    bd.mid = bd.bot = NULL;
-    bd.listed = 0xFFFFu; /* (render_row's list may be another row's) */
-    if (y % 4u == 0u || y == rc->height - 1u) {
-        /* a corner row: segments between corners 4 apart */
-        bd.y0 = bd.y1 = y;
-        bd.top = sample_row(rc, y);
-        for (x0 = 0; x0 <= last; x0 = x1) {
-            x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
-            put_pixel(rc, rgb, px565, x0, y, sample(&bd, bd.top, x0, y)->rgb);
-            edge_row(&bd, x0, x1, y, rgb, px565);
-            if (x1 == x0) {
-                break;
+    uint16_t ty = (uint16_t)(y - bd->y0), dy = (uint16_t)(bd->y1 - bd->y0);
+    uint16_t dx = (uint16_t)(x1 - x0), x;
+    const sr_corner_t *a, *b, *c, *d;
+    uint8_t f = bd->mid != NULL ? bd->mid[x0 / 2u].flags : 0u;
+    f = (f & BLOCK_KNOWN) ? f : block_of(bd, x0, x1);
+    if (f & BLOCK_AGREES) {
+        /* the common case: the bilinear blend of the corners (the left
+         * column's then the blend of a and c), stepped along the row:
+         * num = the left column's value times dx, plus (right - left) */
+        uint32_t num[3], inv = inv_of[(uint32_t)dx * dy];
+        int32_t step[3];
+        int i;
+        a = sample(bd, bd->top, x0, bd->y0);
+        c = sample(bd, bd->bot, x0, bd->y1);
+        b = sample(bd, bd->top, x1, bd->y0);
+        d = sample(bd, bd->bot, x1, bd->y1);
+        for (i = 0; i < 3; i++) {
+            uint32_t left = (uint32_t)a->rgb[i] * (dy - ty) + (uint32_t)c->rgb[i] * ty;
+            uint32_t right = (uint32_t)b->rgb[i] * (dy - ty) + (uint32_t)d->rgb[i] * ty;
+            step[i] = (int32_t)right - (int32_t)left;
+            num[i] = left * dx + (uint32_t)dx * dy / 2u;
+        }
+        for (x = x0; x < x1; x++, out += 3) {
+            for (i = 0; i < 3; i++) {
+                out[i] = (uint8_t)((num[i] * inv) >> 16);
+                num[i] = (uint32_t)((int32_t)num[i] + step[i]);
             }
         }
         return;
     }
-    bd.y0 = (uint16_t)(y - y % 4u);
-    bd.y1 = (uint16_t)(bd.y0 + 4u < rc->height - 1u ? bd.y0 + 4u : rc->height - 1u);
-    dy = (uint16_t)(bd.y1 - bd.y0);
-    ty = (uint16_t)(y - bd.y0);
-    bd.top = sample_row(rc, bd.y0);
-    bd.bot = sample_row(rc, bd.y1);
-    if (dy == 4u) {
-        bd.mid = sample_row(rc, (uint16_t)(bd.y0 + 2u));
-    }
-    if (rc->band_done != bd.y0) {
-        prefetch(&bd, last);
-    }
-    for (x0 = 0; x0 <= last; x0 = x1) {
-        const sr_corner_t *a, *c, *l = NULL, *b, *d;
-        uint16_t dx;
-        uint8_t f;
-        x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
-        dx = (uint16_t)(x1 - x0);
-        f = bd.mid != NULL ? bd.mid[x0 / 2u].flags : 0u;
-        f = (f & BLOCK_KNOWN) ? f : block_of(&bd, x0, x1);
-        a = &bd.top[x0 / 2u];
-        c = &bd.bot[x0 / 2u];
-        b = &bd.top[(x1 + 1u) / 2u];
-        d = &bd.bot[(x1 + 1u) / 2u];
-        if ((f & BLOCK_AGREES) && (a->flags & b->flags & c->flags & d->flags & SAMPLE_TRACED)) {
-            /* the common case: the bilinear blend of the block's corners
-             * for its pixels x0 .. x1-1 of this row (its left column's is
-             * then the blend of a and c), stepped along the row: num = the
-             * left column's value times dx, plus (right - left) a pixel */
-            uint32_t num[3], inv = inv_of[(uint32_t)dx * dy];
-            int32_t step[3];
-            int i;
-            for (i = 0; i < 3; i++) {
-                uint32_t left = (uint32_t)a->rgb[i] * (dy - ty) + (uint32_t)c->rgb[i] * ty;
-                uint32_t right = (uint32_t)b->rgb[i] * (dy - ty) + (uint32_t)d->rgb[i] * ty;
-                step[i] = (int32_t)right - (int32_t)left;
-                num[i] = left * dx + (uint32_t)dx * dy / 2u;
-            }
-            for (x = x0; x < x1; x++) {
-                for (i = 0; i < 3; i++) {
-                    px[i] = (uint8_t)((num[i] * inv) >> 16);
-                    num[i] = (uint32_t)((int32_t)num[i] + step[i]);
-                }
-                put_pixel(rc, rgb, px565, x, y, px);
-            }
-            continue;
-        }
-        a = sample(&bd, bd.top, x0, bd.y0);
-        c = sample(&bd, bd.bot, x0, bd.y1);
-        /* the pixel on the corner column: between a and c */
-        if (f & EDGE_AGREES) {
-            blend2(a, c, ty, dy, px);
-        } else if (bd.mid != NULL) {
-            l = sample(&bd, bd.mid, x0, (uint16_t)(bd.y0 + 2u));
-            if (ty == 2u) {
-                px[0] = l->rgb[0];
-                px[1] = l->rgb[1];
-                px[2] = l->rgb[2];
-            } else if (ty < 2u ? agree(a, l) : agree(l, c)) {
-                blend2(ty < 2u ? a : l, ty < 2u ? l : c, 1u, 2u, px);
-            } else {
-                traced(&bd, x0, y, px);
-            }
+    block_split(bd, x0, x1, y, f, out);
+}
+
+/* block_row() where the block's corners disagree: its left column's
+ * pixel from a and c (or the middle sample between), then four 2 x 2
+ * blocks, or at the right or bottom edge every pixel traced. */
+SR_NOINLINE
+static void block_split(band_t *bd, uint16_t x0, uint16_t x1, uint16_t y, uint8_t f,
+                        uint8_t *out)
+{
+    uint16_t ty = (uint16_t)(y - bd->y0), dy = (uint16_t)(bd->y1 - bd->y0);
+    uint16_t dx = (uint16_t)(x1 - x0), ym = (uint16_t)(bd->y0 + 2u), x;
+    const sr_corner_t *a = sample(bd, bd->top, x0, bd->y0), *c = sample(bd, bd->bot, x0, bd->y1);
+    /* the pixel on the corner column: between a and c, or around the
+     * middle sample l */
+    if (f & EDGE_AGREES) {
+        blend2(a, c, ty, dy, out);
+    } else if (bd->mid == NULL) {
+        traced(bd, x0, y, out);
+    } else {
+        const sr_corner_t *l = sample(bd, bd->mid, x0, ym);
+        if (ty == 2u) {
+            copy3(out, l);
         } else {
-            traced(&bd, x0, y, px);
+            half_step(bd, ty < 2u ? a : l, ty < 2u ? l : c, x0, y, out);
         }
-        put_pixel(rc, rgb, px565, x0, y, px);
-        if (dx == 0u) {
-            break;
-        }
-        b = sample(&bd, bd.top, x1, bd.y0);
-        d = sample(&bd, bd.bot, x1, bd.y1);
-        if (f & BLOCK_AGREES) {
-            /* the bilinear blend, stepped along the row: num = the left
-             * column's value times dx, plus (right - left) per pixel */
-            uint32_t num[3], inv = inv_of[(uint32_t)dx * dy];
-            int32_t step[3];
-            int i;
-            for (i = 0; i < 3; i++) {
-                uint32_t left = (uint32_t)a->rgb[i] * (dy - ty) + (uint32_t)c->rgb[i] * ty;
-                uint32_t right = (uint32_t)b->rgb[i] * (dy - ty) + (uint32_t)d->rgb[i] * ty;
-                step[i] = (int32_t)right - (int32_t)left;
-                num[i] = left * dx + (uint32_t)dx * dy / 2u;
-            }
-            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
-                for (i = 0; i < 3; i++) {
-                    num[i] = (uint32_t)((int32_t)num[i] + step[i]);
-                    px[i] = (uint8_t)((num[i] * inv) >> 16);
-                }
-                put_pixel(rc, rgb, px565, x, y, px);
-            }
-        } else if (dx == 4u && bd.mid != NULL) {
-            /* four 2 x 2 blocks: the corners of the half this row is in */
-            uint16_t ym = (uint16_t)(bd.y0 + 2u), xm = (uint16_t)(x0 + 2u);
-            const sr_corner_t *s[6]; /* left, middle, right of the top, then the bottom */
-            sr_corner_t *row_a = ty < 2u ? bd.top : bd.mid, *row_b = ty < 2u ? bd.mid : bd.bot;
-            uint16_t ya = ty < 2u ? bd.y0 : ym, yb = ty < 2u ? ym : bd.y1;
+    }
+    out += 3;
+    if (dx == 4u && bd->mid != NULL) {
+        /* four 2 x 2 blocks: the corners of the half this row is in */
+        const sr_corner_t *s[6]; /* left, middle, right of its top, then its bottom */
+        sr_corner_t *ra = ty <= 2u ? (ty < 2u ? bd->top : bd->mid) : bd->mid;
+        sr_corner_t *rb = ty >= 2u ? (ty > 2u ? bd->bot : bd->mid) : bd->mid;
+        uint16_t ya = ty < 2u ? bd->y0 : ym, yb = ty > 2u ? bd->y1 : ym, xm = (uint16_t)(x0 + 2u);
+        s[0] = sample(bd, ra, x0, ya);
+        s[1] = sample(bd, ra, xm, ya);
+        s[2] = sample(bd, ra, x1, ya);
+        s[3] = sample(bd, rb, x0, yb);
+        s[4] = sample(bd, rb, xm, yb);
+        s[5] = sample(bd, rb, x1, yb);
+        for (x = (uint16_t)(x0 + 1u); x < x1; x++, out += 3) {
+            int h = x < xm ? 0 : 1; /* the left or right 2 x 2 block */
             if (ty == 2u) {
-                row_a = row_b = bd.mid;
-                ya = yb = ym;
-            }
-            s[0] = sample(&bd, row_a, x0, ya);
-            s[1] = sample(&bd, row_a, xm, ya);
-            s[2] = sample(&bd, row_a, x1, ya);
-            s[3] = sample(&bd, row_b, x0, yb);
-            s[4] = sample(&bd, row_b, xm, yb);
-            s[5] = sample(&bd, row_b, x1, yb);
-            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
-                int h = x < xm ? 0 : 1; /* the left or right 2 x 2 block */
-                if (ty == 2u) {
-                    /* the middle row: samples at x0, xm, x1 */
-                    if (x == xm) {
-                        px[0] = s[1]->rgb[0];
-                        px[1] = s[1]->rgb[1];
-                        px[2] = s[1]->rgb[2];
-                    } else if (agree(s[h], s[h + 1])) {
-                        blend2(s[h], s[h + 1], 1u, 2u, px);
-                    } else {
-                        traced(&bd, x, y, px);
-                    }
-                } else if (x == xm) {
-                    /* the middle column: between the top and bottom samples */
-                    if (agree(s[1], s[4])) {
-                        blend2(s[1], s[4], 1u, 2u, px);
-                    } else {
-                        traced(&bd, x, y, px);
-                    }
-                } else if (agree4(s[h], s[h + 1], s[h + 3], s[h + 4])) {
-                    blend4(s[h], s[h + 1], s[h + 3], s[h + 4], 1u, 1u, 2u, 2u, px);
+                /* the middle row: samples at x0, xm, x1 */
+                if (x == xm) {
+                    copy3(out, s[1]);
                 } else {
-                    traced(&bd, x, y, px);
+                    half_step(bd, s[h], s[h + 1], x, y, out);
                 }
-                put_pixel(rc, rgb, px565, x, y, px);
+            } else if (x == xm) {
+                half_step(bd, s[1], s[4], x, y, out); /* the middle column */
+            } else if (agree4(s[h], s[h + 1], s[h + 3], s[h + 4])) {
+                blend4(s[h], s[h + 1], s[h + 3], s[h + 4], 1u, 1u, 2u, 2u, out);
+            } else {
+                traced(bd, x, y, out);
+            }
+        }
+        return;
+    }
+    for (x = (uint16_t)(x0 + 1u); x < x1; x++, out += 3) {
+        traced(bd, x, y, out); /* a block at the right or bottom edge */
+    }
+}
+
+/* Row y with adaptive sampling (the rules: docs/adaptive.md). Every pixel
+ * is a function of the samples alone, so rows may come in any order; a
+ * sample is traced once while its row stays in the store. Blocks are 4
+ * pixels wide but at the right edge; each goes out in one put_run(). */
+SR_NOINLINE
+static void render_row_adaptive(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
+{
+    band_t bd;
+    uint16_t last = (uint16_t)(rc->width - 1u), x0, x1;
+    uint8_t px[4 * 3];
+    int corner_row = y % 4u == 0u || y == rc->height - 1u;
+    bd.rc = rc;
+    bd.mid = bd.bot = NULL;
+    bd.listed = 0xFFFFu; /* (render_row's list may be another row's) */
+    if (corner_row) {
+        bd.y0 = bd.y1 = y;
+        bd.top = sample_row(rc, y);
+    } else {
+        bd.y0 = (uint16_t)(y - y % 4u);
+        bd.y1 = (uint16_t)(bd.y0 + 4u < rc->height - 1u ? bd.y0 + 4u : rc->height - 1u);
+        bd.top = sample_row(rc, bd.y0);
+        bd.bot = sample_row(rc, bd.y1);
+        if (bd.y1 - bd.y0 == 4u) {
+            bd.mid = sample_row(rc, (uint16_t)(bd.y0 + 2u));
+        }
+        if (rc->band_done != bd.y0) {
+            prefetch(&bd, last);
+        }
+    }
+    for (x0 = 0;; x0 = x1) {
+        x1 = (uint16_t)(x0 + 4u < last ? x0 + 4u : last);
+        if (x1 == x0) {
+            x1 = (uint16_t)(x0 + 1u); /* the last column alone */
+        }
+        if (corner_row) {
+            copy3(px, sample(&bd, bd.top, x0, y));
+            if (x1 > x0 + 1u) {
+                edge_row(&bd, x0, x1, y, px + 3);
             }
         } else {
-            for (x = (uint16_t)(x0 + 1u); x < x1; x++) {
-                traced(&bd, x, y, px);
-                put_pixel(rc, rgb, px565, x, y, px);
-            }
+            block_row(&bd, x0, x0 == last ? x0 : x1, y, px);
+        }
+        put_run(rc, rgb, px565, x0, y, px, (uint16_t)(x1 - x0));
+        if (x1 > last) {
+            break;
         }
     }
 }
 
-/* Renders row y into rgb (3 bytes a pixel) or px565. */
+/* Renders row y (checked by line()) into rgb (3 bytes a pixel) or px565. */
+SR_NOINLINE
 static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
     int64_t v[3], step[3];
     uint16_t x;
     int i;
     int64_t b, a0;
-    if (rc == NULL || rc->scene == NULL || (rgb == NULL && px565 == NULL)) {
-        return SR_ERENDER_NULL;
-    }
-    if (y >= rc->height) {
-        return SR_ERENDER_LINE;
-    }
-    if (rc->adaptive) {
-        render_row_adaptive(rc, y, rgb, px565);
-        return 0;
-    }
     sr_accel_begin_line(rc, y);
     /* the first ray (sample) of the row, ray-grid point (0, n y), and the
      * step to the next pixel's, 2 n tr (see setup_primary) */
@@ -791,18 +788,30 @@ static int render_row(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565
     return 0;
 }
 
-int sr_render_line_rgb888(sr_render_t *rc, uint16_t y, uint8_t *out)
+/* Row y by render_row, or with adaptive sampling on by
+ * render_row_adaptive (called from here, so that render_row's frame is
+ * not on the stack under it). */
+static int line(sr_render_t *rc, uint16_t y, uint8_t *rgb, uint16_t *px565)
 {
-    if (out == NULL) {
+    if (rc == NULL || rc->scene == NULL || (rgb == NULL && px565 == NULL)) {
         return SR_ERENDER_NULL;
     }
-    return render_row(rc, y, out, NULL);
+    if (y >= rc->height) {
+        return SR_ERENDER_LINE;
+    }
+    if (rc->adaptive) {
+        render_row_adaptive(rc, y, rgb, px565);
+        return 0;
+    }
+    return render_row(rc, y, rgb, px565);
+}
+
+int sr_render_line_rgb888(sr_render_t *rc, uint16_t y, uint8_t *out)
+{
+    return line(rc, y, out, NULL);
 }
 
 int sr_render_line_rgb565(sr_render_t *rc, uint16_t y, uint16_t *out)
 {
-    if (out == NULL) {
-        return SR_ERENDER_NULL;
-    }
-    return render_row(rc, y, NULL, out);
+    return line(rc, y, NULL, out);
 }

@@ -117,12 +117,11 @@ typedef struct sr_render_s {
      * a ray is blocked or not whichever leaf is tried first. */
     uint32_t mesh_hint[8];
     /* Adaptive sampling (sr_render_set_adaptive): corner_slots rows of
-     * corner_cols samples, the row each slot holds (corner_y[slot], 0xFFFF:
-     * none; in the caller's buffer after the samples), and the signature
-     * sr_trace() builds for the pixel being traced. */
+     * SR_ADAPTIVE_COLUMNS(width) samples in the caller's buffer (then the
+     * row each slot holds), and the signature sr_trace() builds for the
+     * pixel being traced. */
     sr_corner_t *corner;      /* NULL: off */
-    uint16_t *corner_y;
-    uint16_t corner_cols, corner_slots;
+    uint16_t corner_slots;
     uint16_t band_done;       /* the band (its top row) whose samples are all
                                  traced; 0xFFFF: none */
     uint8_t adaptive;         /* 1: on */
