@@ -240,7 +240,6 @@ def test_a_scene_with_the_keys_runs_on_the_simulator(tmp_path: Path) -> None:
         assert p.returncode == 0, p.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="adaptive sampling lands in sr_render.c")
 def test_adaptive_casts_fewer_rays_on_the_device() -> None:
     """The option reaches the renderer: CAPTURE's ray count drops with it."""
     require_file(SIM, "run `make` first")
