@@ -118,11 +118,14 @@ def test_progressive_glass_under_qemu(board: str, sim: Path, tmp_path: Path) -> 
               f"{s_prog.frame_ticks * s_prog.scale} (ratio {ratio:.4f}); first full picture "
               f"after {s_prog.pass1_ticks * s_prog.scale} "
               f"({s_prog.pass1_ticks / s_prog.frame_ticks:.3f} of the frame)")
-        # the rendering work is the same; the whole frame also pays the
-        # virtual panel decoding 2.5 x the pixels on this CPU (a real panel
-        # decodes in its own silicon), which is bounded by the bytes sent
+        # the rendering work is the same, and the whole frame (which here
+        # includes the virtual panel decoding 2.5 x the pixels on the same
+        # CPU) within 3 % of the plain one: the issue's goal; the first full
+        # picture comes after about an eighth of the frame (pass 1's rows
+        # plus their copies on the bus)
         assert abs(render - 1.0) <= 0.03, f"progressive render work {render:.4f} x the plain one"
-        assert 1.0 <= ratio < 1.0 + 1.5 * (s_plain.frame_ticks - s_plain.ticks) / s_plain.ticks
+        assert 1.0 <= ratio <= 1.03, f"a progressive frame takes {ratio:.4f} x the plain one"
+        assert s_prog.pass1_ticks / s_prog.frame_ticks < 0.16
 
         # the glass after pass 1: first show another scene, then cut a
         # progressive frame of classic short at its end-of-pass-1 PROGRESS
