@@ -4,7 +4,9 @@
  * analysis meets arbitrary valid scenes under UBSan too). Each input is
  * tried twice: as it is, and with its header's length and CRC rewritten to
  * match, so that mutations reach the section and field checks behind the
- * CRC instead of dying at it.
+ * CRC instead of dying at it. A scene that asks for adaptive sampling
+ * (its DISPLAY section) is drawn with it at 13x9, in the progressive
+ * passes' row order, with the smallest sample store.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -43,6 +45,19 @@ static void try_blob(const uint8_t *data, uint32_t size)
     }
     for (y = 0; y < 6; y++) {
         sr_render_line_rgb888(&rc, y, line);
+    }
+    if ((scene.flags & SR_SCENE_ADAPTIVE) && sr_render_begin(&rc, &scene, 13, 9) == 0) {
+        static uint32_t store[SR_ADAPTIVE_BYTES(13) / 4u + 1u];
+        static const uint8_t first[4] = {0, 4, 2, 1}, step[4] = {8, 8, 4, 2};
+        uint8_t wide[13 * 3];
+        int p;
+        if (sr_render_set_adaptive(&rc, 1, store, SR_ADAPTIVE_BYTES(13)) == 0) {
+            for (p = 0; p < 4; p++) {
+                for (y = first[p]; y < 9; y = (uint16_t)(y + step[p])) {
+                    sr_render_line_rgb888(&rc, y, wide);
+                }
+            }
+        }
     }
 }
 
