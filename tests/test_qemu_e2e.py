@@ -70,3 +70,32 @@ def test_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path], sim:
     m = re.search(r"^instructions per pixel: ([0-9.]+)$", stats, re.MULTILINE)
     assert m and float(m.group(1)) > 50, stats
     assert f"frame: {SIZE} x {SIZE}" in stats
+
+
+@pytest.mark.parametrize("name", ["classic", "glass", "mesh", "aa"])
+@pytest.mark.parametrize("progressive", [False, True], ids=["plain", "progressive"])
+def test_adaptive_capture_is_bit_identical_to_the_simulator(
+        board: tuple[str, Path], sim: Path, tmp_path: Path, name: str, progressive: bool) -> None:
+    """Adaptive sampling on the Cortex-M3 gives the simulator's adaptive
+    image, bit for bit, also when the frame goes to the panel in the
+    progressive passes' row order (its samples in the spare scene arena,
+    16 rows of them: some are traced twice, the pixels are the same)."""
+    url, _ = board
+    scene = next(s for s in SCENES if s.stem == name)
+    blob = tmp_path / "scene.srb"
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    run_cli("upload", str(scene), "--port", url, "--no-progress", check=True)
+    frame = tmp_path / "device.png"
+    run_cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height", str(SIZE),
+            "--no-progress", "--adaptive", *(["--progressive"] if progressive else []),
+            check=True)
+    ref, full = tmp_path / "sim.png", tmp_path / "full.png"
+    for out, extra in ((ref, "--adaptive"), (full, "--no-adaptive")):
+        subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE),
+                        "--height", str(SIZE), extra, "-o", str(out)], check=True)
+    d, s = read_png(frame), read_png(ref)
+    assert not (s == read_png(full)).all(), "adaptive changed nothing in the simulator"
+    bad = int((d != s).any(axis=2).sum())
+    assert bad == 0, f"{name}: {bad} of {SIZE * SIZE} pixels differ between QEMU and sim --adaptive"
+    stats = run_cli("stats", "--port", url, check=True).stdout
+    assert ("first full picture" in stats) == progressive, stats

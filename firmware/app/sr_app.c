@@ -685,8 +685,18 @@ static int frame_size(sr_app_t *app, const sr_link_packet_t *req, uint16_t *w, u
  * where the board has it: APP_ADAPTIVE). */
 static void set_adaptive(sr_app_t *app, int on)
 {
-    (void)sr_render_set_adaptive(&app->rc, on && APP_ADAPTIVE, app->arena[app->active ^ 1u].bytes,
-                                 SR_APP_ARENA_SIZE);
+    uint8_t *store = app->arena[app->active ^ 1u].bytes;
+    uint32_t bytes = SR_APP_ARENA_SIZE;
+    /* With no upload open the spare blob buffer, staging[!active], is free
+     * as well (an UPLOAD_BEGIN or CHUNK during a frame cuts it first), and
+     * where it is the larger it holds more sample rows: progressive passes
+     * then trace fewer samples twice. */
+    if (!app->up_open && SR_APP_SCENE_CAPACITY > SR_APP_ARENA_SIZE &&
+        ((uintptr_t)app->staging[app->active ^ 1u] & 3u) == 0u) {
+        store = app->staging[app->active ^ 1u];
+        bytes = SR_APP_SCENE_CAPACITY;
+    }
+    (void)sr_render_set_adaptive(&app->rc, on && APP_ADAPTIVE, store, bytes);
 }
 
 /* Begin a frame of the running scene as the scene asks for it (adaptive,

@@ -1289,6 +1289,17 @@ static void upload_display(uint8_t flags)
 #define OPT_A(v) ((uint16_t)((v) << SR_LINK_OPT_ADAPTIVE_SHIFT))
 #define OPT_P(v) ((uint16_t)((v) << SR_LINK_OPT_PROGRESSIVE_SHIFT))
 
+/* Where the app keeps adaptive sampling's store (sr_app.c, set_adaptive):
+ * the spare blob buffer with no upload open where it is the larger, else
+ * the spare arena. */
+static const uint8_t *expected_store(void)
+{
+    if (!app.up_open && SR_APP_SCENE_CAPACITY > SR_APP_ARENA_SIZE) {
+        return app.staging[app.active ^ 1u];
+    }
+    return app.arena[app.active ^ 1u].bytes;
+}
+
 static void test_adaptive_progressive(void)
 {
     static sr_panel_t panel;
@@ -1308,8 +1319,20 @@ static void test_adaptive_progressive(void)
           "the demo scene: neither");
     CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_ON)) == 0 && app.rc.adaptive == 1,
           "CAPTURE adaptive on reaches the renderer");
-    spare = app.arena[app.active ^ 1u].bytes;
-    CHECK((const uint8_t *)app.rc.corner == spare, "its corners in the spare arena");
+    spare = expected_store();
+    CHECK((const uint8_t *)app.rc.corner == spare, "its samples in the spare memory");
+    {
+        /* an upload open: its blob buffer is in use, the arena is not */
+        uint8_t hdr[8];
+        sr_link_put32(hdr, 64u);
+        sr_link_put32(hdr + 4, 0u);
+        call(SR_PKT_UPLOAD_BEGIN, 95, hdr, 8);
+        CHECK(app.up_open && capture_opts(12, 9, OPT_A(SR_LINK_OPT_ON)) == 0 &&
+              (const uint8_t *)app.rc.corner == app.arena[app.active ^ 1u].bytes,
+              "with an upload open, the samples in the spare arena");
+        call(SR_PKT_UPLOAD_ABORT, 96, NULL, 0);
+        CHECK(!app.up_open, "upload aborted");
+    }
     CHECK(capture_opts(12, 9, (uint16_t)(OPT_A(SR_LINK_OPT_ON) | 4u)) == 0 && app.rc.adaptive == 1 &&
           app.rc.n == 2, "with samples 4 too");
     CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_OFF)) == 0 && !app.rc.adaptive, "adaptive off");
@@ -1334,9 +1357,10 @@ static void test_adaptive_progressive(void)
           (SR_SCENE_ADAPTIVE | SR_SCENE_PROGRESSIVE), "both scene flags");
     CHECK(capture_opts(12, 9, 0) == 0 && app.rc.adaptive == 1 && !app.progressive,
           "the scene's adaptive; no progressive without rows()");
-    CHECK((const uint8_t *)app.rc.corner == app.arena[app.active ^ 1u].bytes &&
-          app.arena[app.active ^ 1u].bytes != app.arena[app.active].bytes,
-          "after the upload, the other arena");
+    CHECK((const uint8_t *)app.rc.corner == expected_store() &&
+          (const uint8_t *)app.rc.corner != app.arena[app.active].bytes &&
+          (const uint8_t *)app.rc.corner != app.staging[app.active],
+          "after the upload, the other arena or blob buffer");
     CHECK(capture_opts(12, 9, OPT_A(SR_LINK_OPT_OFF)) == 0 && !app.rc.adaptive,
           "CAPTURE adaptive off over the scene's on");
 
