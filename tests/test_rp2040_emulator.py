@@ -166,3 +166,30 @@ def test_usb_flow_control_holds_the_host_off_and_loses_nothing(tmp_path: Path) -
         [(T.PING | T.RESPONSE, 100 + i, p) for i, p in enumerate(pings)]
     m = re.search(r"host held off (\d+) times", log.read_text())
     assert m and int(m.group(1)) > 0, log.read_text()
+
+
+@pytest.mark.parametrize("name", ["classic", "mesh"])
+def test_adaptive_capture_is_bit_identical_to_the_simulator(board: tuple[str, Path, Path],
+                                                            sim: Path, tmp_path: Path,
+                                                            name: str) -> None:
+    """Adaptive sampling on the Cortex-M0+ gives the simulator's adaptive
+    image, bit for bit, with fewer rays than the full capture."""
+    url, _, _ = board
+    scene = next(s for s in SCENES if s.stem == name)
+    blob = tmp_path / "scene.srb"
+    run_cli("compile", str(scene), "-o", str(blob), check=True)
+    cli("upload", str(scene), "--port", url, "--no-progress")
+    rays = {}
+    for flag in ("--no-adaptive", "--adaptive"):
+        frame = tmp_path / f"device{flag}.png"
+        cli("capture", "--port", url, "-o", str(frame), "--width", str(SIZE), "--height",
+            str(SIZE), "--no-progress", flag)
+        ref = tmp_path / f"sim{flag}.png"
+        subprocess.run([str(sim), str(blob), "--format", "rgb565", "--width", str(SIZE),
+                        "--height", str(SIZE), flag, "-o", str(ref)], check=True)
+        bad = int((read_png(frame) != read_png(ref)).any(axis=2).sum())
+        assert bad == 0, f"{name} {flag}: {bad} of {SIZE * SIZE} pixels differ from the sim"
+        m = re.search(r"^rays: (\d+)$", cli("stats", "--port", url).stdout, re.MULTILINE)
+        assert m, "no rays in STATS"
+        rays[flag] = int(m.group(1))
+    assert rays["--adaptive"] < 0.75 * rays["--no-adaptive"], rays
