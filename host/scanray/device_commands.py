@@ -36,6 +36,7 @@ from .client import (
     Client,
     Info,
     LinkError,
+    Stats,
     display_warnings,
 )
 from .errors import ScanrayError
@@ -175,6 +176,24 @@ def frame_time(cycles: int, px: int, mhz: int) -> str:
     return f"{num} ms at {mhz} MHz{fps} ({cycles:,} cycles{per_px})"
 
 
+def first_picture(s: Stats) -> str:
+    """How long a progressive frame took to put its first full-screen
+    picture (the end of pass 1) on the panel, in the board's counter, e.g.
+    "23,000,000 cycles = 184 ms at 125 MHz (0.125 of the frame)"."""
+    scale = max(1, s.scale)
+    n = s.pass1_ticks * scale
+    part = f" ({s.pass1_ticks / s.frame_ticks:.3f} of the frame)" if s.frame_ticks else ""
+    if s.counts_instructions:
+        return f"{n:,} instructions{part}"
+    if s.counts_cycles:
+        if not s.clock_mhz:
+            return f"{n:,} cycles{part}"
+        ms = n / (s.clock_mhz * 1000.0)
+        return f"{n:,} cycles = {ms:,.0f} ms at {s.clock_mhz} MHz{part}" if ms >= 100 else \
+            f"{n:,} cycles = {ms:.3g} ms at {s.clock_mhz} MHz{part}"
+    return f"{n / 1000:.3f} ms{part}"
+
+
 def stats(lk: Link) -> list[tuple[str, str]]:
     """The device's figures for the last frame, as (name, value) lines."""
     with connect(lk) as c:
@@ -204,12 +223,17 @@ def stats(lk: Link) -> list[tuple[str, str]]:
         elif s.counts_instructions:
             out += [("instructions", str(total)),
                     ("instructions per pixel", f"{total / px:.1f}" if px else "-")]
+            if s.frame_ticks:
+                out.append(("frame instructions", f"{s.frame_ticks * max(1, s.scale)} "
+                                                  f"(render + panel/link)"))
         else:
             out += [("render time", f"{total / 1000:.3f} ms"),
                     ("time per pixel", f"{total / px:.3f} us" if px else "-")]
             if s.frame_ticks:
                 out.append(("frame time", f"{s.frame_ticks * max(1, s.scale) / 1000:.3f} ms "
                                           f"(render + panel/link)"))
+        if s.has_counter and s.pass1_ticks:
+            out.append(("first full picture", first_picture(s)))
     out += [("damaged frames received", str(s.bad_frames)), ("packets handled", str(s.packets))]
     return out
 
