@@ -191,6 +191,43 @@ def test_stats_gives_frame_time_at_the_clock(fake: Callable[..., FakeDevice], mh
         assert " ms" not in lines["frame time"]
 
 
+@pytest.mark.parametrize("counter", ["instructions", "cycles", "none"])
+def test_stats_gives_the_first_full_picture(fake: Callable[..., FakeDevice],
+                                            counter: str) -> None:
+    """A progressive frame's pass-1 ticks (STATS offset 44) become the time
+    to the first full-screen picture, in the board's counter (ms at the
+    clock on a cycle-counting board) and as a part of the whole frame; a
+    plain frame (0 there) gets no such line."""
+    kind = {"instructions": 1, "cycles": 2, "none": 1}[counter]
+    pass1 = 0 if counter == "none" else 1_500_000
+    frame_ticks = 12_000_000
+    stats = struct.pack("<BBBBHHHHIIIIIIIII", 1, 2, kind, 1, 240, 240, 240, 125,
+                        11_000_000, 16, 70_000, 90_000, 0, 42, frame_ticks, 0, pass1)
+
+    def h(t: int, s: int, p: bytes) -> list[tuple[int, bytes]]:
+        if t == T.HELLO:
+            return [(t | 0x80, hello_payload())]
+        if t == T.STATS:
+            return [(t | 0x80, stats)]
+        return []
+
+    d = fake(h)
+    p = run_cli("stats", "--port", d.url, "--timeout", "0.3")
+    assert p.returncode == 0, p.stderr
+    lines = dict(line.split(": ", 1) for line in p.stdout.splitlines())
+    if counter == "none":
+        assert "first full picture" not in lines
+        assert lines["frame instructions"] == f"{frame_ticks * 16} (render + panel/link)"
+        return
+    first = lines["first full picture"]
+    assert first.endswith(" (0.125 of the frame)"), first
+    if counter == "instructions":
+        assert first.startswith(f"{pass1 * 16:,} instructions"), first
+    else:
+        ms = pass1 * 16 / 125_000
+        assert first.startswith(f"{pass1 * 16:,} cycles = {ms:,.0f} ms at 125 MHz"), first
+
+
 def test_garbage_only_device(fake: Callable[..., FakeDevice]) -> None:
     """A port where something else talks (wrong baud rate): a clear error, soon."""
     d = fake(lambda t, s, p: [(t, b"")])  # echoes requests: never a response type
