@@ -56,6 +56,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -138,27 +139,64 @@ def serving(cmd: list[str], what: str, startup: float = 20) -> Iterator[None]:
             proc.wait()
 
 
-def qemu_stats(elf: Path, scenes: list[Path], size: int,
-               *capture: str) -> dict[str, tuple[float, float]]:
-    """Instructions and rays per pixel of each scene from the STATS of the
-    firmware `elf` under QEMU, after a capture at size x size (with the
-    capture options given, e.g. --adaptive)."""
+def _num(pattern: str, text: str) -> float | None:
+    """The first group of `pattern` (a multiline regex) in text as a
+    number (thousands commas allowed), or None."""
+    m = re.search(pattern, text, re.M)
+    return float(m.group(1).replace(",", "")) if m else None
+
+
+def qemu_runs(elf: Path, scenes: list[Path], size: int,
+              variants: dict[str, tuple[str, ...]]) -> dict[str, dict[str, dict[str, float]]]:
+    """Per variant (a name and its capture options, e.g. ("--adaptive",)),
+    per scene, the STATS of the firmware `elf` under QEMU after a capture
+    at size x size: instructions per pixel ("ipp"), rays per pixel
+    ("rpp"), the render's and the whole frame's instructions ("render",
+    "frame": 0 where STATS has none) and the progressive frame's first
+    pass ("pass1": 0 when not progressive). One QEMU, one upload a scene."""
     port = free_port()
     url = f"socket://127.0.0.1:{port}"
-    out = {}
-    with serving([sys.executable, str(RUNNER), "--port", str(port), "--timeout", "1200",
+    out: dict[str, dict[str, dict[str, float]]] = {v: {} for v in variants}
+    with serving([sys.executable, str(RUNNER), "--port", str(port), "--timeout", "3600",
                   str(elf)], "QEMU"), tempfile.TemporaryDirectory() as tmp:
         for scene in scenes:
             # Waits are generous: QEMU's wall-clock speed varies with the
             # machine's load, and the counts do not depend on it.
             cli("upload", str(scene), "--port", url, "--no-progress", "--timeout", "10")
-            cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width", str(size),
-                "--height", str(size), "--no-progress", "--timeout", "60", *capture)
-            st = cli("stats", "--port", url, "--timeout", "10")
-            ipp = float(re.search(r"^instructions per pixel: ([0-9.]+)", st, re.M).group(1))
-            rpp = float(re.search(r"^rays per pixel: ([0-9.]+)", st, re.M).group(1))
-            out[scene.stem] = (ipp, rpp)
+            for name, capture in variants.items():
+                cli("capture", "--port", url, "-o", str(Path(tmp) / "f.png"), "--width",
+                    str(size), "--height", str(size), "--no-progress", "--timeout", "60",
+                    *capture)
+                st = cli("stats", "--port", url, "--timeout", "10")
+                ipp = _num(r"^instructions per pixel: ([0-9.]+)", st)
+                rpp = _num(r"^rays per pixel: ([0-9.]+)", st)
+                if ipp is None or rpp is None:
+                    raise SystemExit(f"bench: {scene.stem} ({name}): no instruction count in "
+                                     f"STATS:\n{st}")
+                out[name][scene.stem] = {
+                    "ipp": ipp, "rpp": rpp, "render": _num(r"^instructions: (\d+)", st) or 0.0,
+                    "frame": _num(r"^frame instructions: (\d+)", st) or 0.0,
+                    "pass1": _num(r"^first full picture: ([\d,]+) instructions", st) or 0.0}
     return out
+
+
+def qemu_stats(elf: Path, scenes: list[Path], size: int,
+               *capture: str) -> dict[str, tuple[float, float]]:
+    """Instructions and rays per pixel of each scene from the STATS of the
+    firmware `elf` under QEMU, after a capture at size x size (with the
+    capture options given, e.g. --adaptive)."""
+    rows = qemu_runs(elf, scenes, size, {"": capture})[""]
+    return {n: (r["ipp"], r["rpp"]) for n, r in rows.items()}
+
+
+#: the M3 runs of the adaptive and progressive tables: their capture options
+M3_VARIANTS = {"full": ("--no-adaptive", "--no-progressive"),
+               "adaptive": ("--adaptive", "--no-progressive"),
+               "progressive": ("--no-adaptive", "--progressive")}
+ADAPTIVE_TARGET = 0.5  # adaptive / full M3 instructions (issue 23) on these scenes:
+ADAPTIVE_SCENES = ("classic", "demo", "lights", "sky", "mesh")
+PROGRESSIVE_TARGET = 0.03  # progressive vs plain render instructions (issue 23)
+M3_MHZ = 100  # the M3's ms: at 100 MHz, one instruction a cycle (a lower bound)
 
 
 RP_CLOCKS = (125, 133, 150, 200)
@@ -254,7 +292,43 @@ def _stats_row(st: str, name: str, size: int) -> dict[str, float] | None:
     if not (m and f and c and re.search(rf"^frame: {size} x {size} \(render\)", st, re.M)):
         print(f"bench: {name}: no {size}x{size} render in STATS:\n{st}", file=sys.stderr)
         return None
-    return {"render": float(m.group(1)), "frame": float(f.group(1)), "mhz": float(c.group(1))}
+    return {"render": float(m.group(1)), "frame": float(f.group(1)), "mhz": float(c.group(1)),
+            "pass1": _num(r"^first full picture: ([\d,]+) cycles", st) or 0.0}
+
+
+def scene_variant(scene: Path, key: str, tmp: Path) -> Path:
+    """A copy of `scene` (TOML) in tmp/key/ under the same name, with
+    `key = true` in its [render] table (RENDER takes the scene's keys),
+    and its relative model paths made absolute (they are relative to the
+    scene's own directory)."""
+    def absolute(m: re.Match[str]) -> str:
+        return m.group(1) + str((scene.parent / m.group(2)).resolve()) + m.group(3)
+    text = re.sub(r'^(\s*file\s*=\s*")([^"]+)(")', absolute, scene.read_text(), flags=re.M)
+    lines = text.splitlines()
+    head = next((i for i, ln in enumerate(lines) if re.match(r"\s*\[render\]\s*(#.*)?$", ln)),
+                None)
+    if head is None:
+        lines += ["", "[render]", f"{key} = true"]
+    else:
+        end = next((i for i in range(head + 1, len(lines)) if re.match(r"\s*\[", lines[i])),
+                   len(lines))
+        at = next((i for i in range(head + 1, end) if re.match(rf"\s*{key}\s*=", lines[i])),
+                  None)
+        if at is None:
+            lines.insert(head + 1, f"{key} = true")
+        else:
+            lines[at] = f"{key} = true"
+    text = "\n".join(lines) + "\n"
+    try:
+        ok = tomllib.loads(text).get("render", {}).get(key) is True
+    except tomllib.TOMLDecodeError as e:
+        raise SystemExit(f"bench: {scene}: its copy with render.{key} is no TOML: {e}") from e
+    if not ok:
+        raise SystemExit(f"bench: {scene}: could not set render.{key} in a copy")
+    out = tmp / key / scene.name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    return out
 
 
 def split_scene(tmp: Path) -> Path:
@@ -307,21 +381,43 @@ XIP_MISS_CYCLES = (8 + 24 + 64) * 4  # the runner's charge per miss: a line by 0
 RP_SUBSET = ("classic", "sky")  # the scenes measured at the clocks between the first and last
 
 
+RP_VARIANTS = ("adaptive", "progressive")  # the scene keys of the RP2040's extra frames
+
+
 def rp2040_phase(scenes: list[Path], size: int, clocks: list[int], xip: bool,
-                 xip_all: bool = False) -> tuple[dict[tuple[int, int], Rows | None], Rows]:
+                 xip_all: bool = False, variants: bool = True, only_variants: bool = False
+                 ) -> tuple[dict[tuple[int, int], Rows | None], Rows, dict[str, Rows]]:
     """Every scene at the first and the last clock, RP_SUBSET at those
     between, one and two cores (None: the runner has no --core1), and the
-    XIP-cache run (the first clock, one core; RP_SUBSET unless xip_all)."""
+    XIP-cache run (the first clock, one core; RP_SUBSET unless xip_all).
+    With variants, the same emulator session at the first clock, one core,
+    also draws each scene's copies with render.adaptive and with
+    render.progressive (RP_VARIANTS; not mesh4, a boot scene); with
+    only_variants that session is all there is."""
     plain = [s for s in scenes if s.stem != "mesh4"]
     out: dict[tuple[int, int], Rows | None] = {}
-    for mhz in clocks:
-        some = plain if mhz in (clocks[0], clocks[-1]) else [s for s in plain
-                                                               if s.stem in RP_SUBSET]
-        for cores in (1, 2):
-            image = rp2040_image(mhz, cores)
-            with rp2040_serving(image, *(["--core1"] if cores == 2 else [])) as served:
-                out[(mhz, cores)] = None if served is None else rp2040_frames(served[0], some,
-                                                                              size)
+    vrows: dict[str, Rows] = {}
+    tmp = Path(tempfile.mkdtemp(prefix="bench-variants-"))
+    try:
+        for mhz in clocks[:1] if only_variants else clocks:
+            some = plain if mhz in (clocks[0], clocks[-1]) else [s for s in plain
+                                                                   if s.stem in RP_SUBSET]
+            for cores in (1,) if only_variants else (1, 2):
+                image = rp2040_image(mhz, cores)
+                with rp2040_serving(image, *(["--core1"] if cores == 2 else [])) as served:
+                    if served is None:
+                        out[(mhz, cores)] = None
+                        continue
+                    out[(mhz, cores)] = rp2040_frames(served[0], some, size)
+                    if variants and (mhz, cores) == (clocks[0], 1):
+                        # one session for all: each frame is minutes of emulation
+                        for key in RP_VARIANTS:
+                            vrows[key] = rp2040_frames(
+                                served[0], [scene_variant(s, key, tmp) for s in plain], size)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    if only_variants:
+        return out, {}, vrows
     if (125, 1) in out and out[(125, 1)] is not None:
         for s in scenes:
             if s.stem == "mesh4":
@@ -336,7 +432,7 @@ def rp2040_phase(scenes: list[Path], size: int, clocks: list[int], xip: bool,
             if served is not None:
                 xrows = rp2040_frames(served[0], plain if xip_all else
                                       [s for s in plain if s.stem in RP_SUBSET], size)
-    return out, xrows
+    return out, xrows, vrows
 
 
 def _ms(row: dict[str, float] | None, mhz: int) -> str:
@@ -408,6 +504,90 @@ def print_rp2040(res: dict[tuple[int, int], Rows | None], xrows: Rows, names: li
                 print(f"    {n:<10} {'failed':>10}")
 
 
+def _ratio(a: float, b: float) -> str:
+    return f"{a / b:.3f}" if b else "-"
+
+
+def print_m3_fast(runs: dict[str, dict[str, dict[str, float]]], names: list[str],
+                  size: int) -> None:
+    """The M3's adaptive and progressive tables (issue 23) from qemu_runs
+    with M3_VARIANTS."""
+    full, ad, pr = runs["full"], runs["adaptive"], runs["progressive"]
+    print(f"\nCortex-M3 (mps2-an385, QEMU) at {size}x{size}, full vs adaptive sampling "
+          "(capture --no-adaptive / --adaptive), instructions per pixel from STATS:")
+    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'rays/px':>16}  "
+          f"target (adaptive/full)")
+    for n in names:
+        f, a = full[n], ad[n]
+        r = a["ipp"] / f["ipp"]
+        verdict = (f"<= {ADAPTIVE_TARGET}: {'met' if r <= ADAPTIVE_TARGET else 'MISSED'}"
+                   if n in ADAPTIVE_SCENES else "")
+        print(f"  {n:<12} {f['ipp']:8.0f} {a['ipp']:9.0f} {r:6.3f} "
+              f"{f['rpp']:7.3f} -> {a['rpp']:<5.3f}  {verdict}")
+    print(f"\nCortex-M3 progressive display at {size}x{size} (capture --progressive on the "
+          "virtual panel, --no-adaptive), first full-screen picture = the end of pass 1 "
+          f"(every 8th row), ms at {M3_MHZ} MHz and one instruction a cycle (a lower bound):")
+    print(f"  {'scene':<12} {'first picture: instr':>21} {'ms':>7} {'of frame':>9} "
+          f"{'render prog/plain':>18} {'frame prog/plain':>17}  target (render)")
+    for n in names:
+        f, p = full[n], pr[n]
+        rr = p["render"] / f["render"] if f["render"] else 0.0
+        verdict = (f"within {PROGRESSIVE_TARGET:.0%}: "
+                   f"{'met' if abs(rr - 1) <= PROGRESSIVE_TARGET else 'MISSED'}")
+        if not p["pass1"]:
+            print(f"  {n:<12} {'no pass 1 in STATS':>21}")
+            continue
+        print(f"  {n:<12} {p['pass1']:21,.0f} {p['pass1'] / (M3_MHZ * 1e3):7.1f} "
+              f"{_ratio(p['pass1'], p['frame']):>9} {rr:18.4f} "
+              f"{_ratio(p['frame'], f['frame']):>17}  {verdict}")
+    print("  (render: the tracer's instructions, every row traced once either way; frame: the "
+          "whole frame, which here includes the virtual panel decoding every pixel sent to it, "
+          "2.5x a plain frame's when progressive (each row of a pass also fills the rows below "
+          "it): a real panel's controller does that in hardware, though its SPI bus carries "
+          "the 2.5x, which the RP2040's frame times below include)")
+
+
+def print_rp2040_fast(plain: Rows, vrows: dict[str, Rows], names: list[str],
+                      size: int) -> None:
+    """The RP2040's adaptive and progressive tables (issue 23): the first
+    clock, one core, the scene keys drawn on the panel."""
+    px = size * size
+    ad, pr = vrows.get("adaptive", {}), vrows.get("progressive", {})
+    mesh4 = "mesh4" in names
+    names = [n for n in names if n != "mesh4"]
+    mhz = next((r["mhz"] for r in plain.values() if r), 0.0)
+    print(f"\nRP2040 (rp2040-pico under rp2040js, {mhz:.0f} MHz, one core) at {size}x{size}, "
+          "full vs render.adaptive (upload --show: RENDER to the panel), render cycles per "
+          "pixel and whole-frame ms (render + SPI bus + link):")
+    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'full ms':>9} "
+          f"{'adaptive ms':>12}")
+    for n in names:
+        f, a = plain.get(n), ad.get(n)
+        if not f or not a:
+            print(f"  {n:<12} {'failed':>8}" + ("" if f else " (full)") + ("" if a else
+                                                                            " (adaptive)"))
+            continue
+        print(f"  {n:<12} {f['render'] / px:8.0f} {a['render'] / px:9.0f} "
+              f"{a['render'] / f['render']:6.3f} {f['frame'] / (f['mhz'] * 1e3):9,.0f} "
+              f"{a['frame'] / (a['mhz'] * 1e3):12,.0f}")
+    print(f"\nRP2040 progressive display ({mhz:.0f} MHz, one core, render.progressive, "
+          f"upload --show) at {size}x{size}: the first full-screen picture (end of pass 1) "
+          "next to the whole frame:")
+    print(f"  {'scene':<12} {'first picture: cycles':>22} {'ms':>7} {'of frame':>9} "
+          f"{'frame ms':>9} {'plain ms':>9} {'render prog/plain':>18} {'frame prog/plain':>17}")
+    for n in names:
+        f, p = plain.get(n), pr.get(n)
+        if not f or not p or not p["pass1"]:
+            print(f"  {n:<12} {'failed' if not (f and p) else 'no pass 1 in STATS':>22}")
+            continue
+        print(f"  {n:<12} {p['pass1']:22,.0f} {p['pass1'] / (p['mhz'] * 1e3):7,.0f} "
+              f"{p['pass1'] / p['frame']:9.3f} {p['frame'] / (p['mhz'] * 1e3):9,.0f} "
+              f"{f['frame'] / (f['mhz'] * 1e3):9,.0f} {p['render'] / f['render']:18.4f} "
+              f"{p['frame'] / f['frame']:17.4f}")
+    if mesh4:
+        print("  (mesh4, built in as the boot scene, is not measured adaptive or progressive)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", type=int, default=240)
@@ -422,6 +602,13 @@ def main() -> int:
                     help="the XIP cache estimate for every scene (else classic and sky)")
     ap.add_argument("--elf-m0", type=Path, default=None,
                     help="the mps2-an385 firmware built with CPU=cortex-m0, measured the same way")
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--adaptive-only", action="store_true",
+                   help="only the full / adaptive / progressive tables: the M3, and the RP2040 "
+                        "at the first clock, one core (no host, M0, other clocks, two cores, "
+                        "XIP or bus figures)")
+    g.add_argument("--no-adaptive", action="store_true",
+                   help="skip the adaptive and progressive runs and their tables")
     args = ap.parse_args()
     size = args.size
     rows = []
@@ -432,10 +619,14 @@ def main() -> int:
     args.scenes = scenes
     clocks = [int(c) for c in args.rp2040_clocks.split(",") if c]
     t0 = time.monotonic()
-    m3 = {} if args.rp2040_only else qemu_stats(ELF, args.scenes, size)
-    m0 = qemu_stats(args.elf_m0, args.scenes, size) if args.elf_m0 else {}
+    fast = not args.no_adaptive
+    runs = {} if args.rp2040_only else qemu_runs(ELF, args.scenes, size,
+                                                  M3_VARIANTS if fast else {"full": ()})
+    m3 = {n: (r["ipp"], r["rpp"]) for n, r in runs.get("full", {}).items()}
+    m0 = qemu_stats(args.elf_m0, args.scenes, size) if args.elf_m0 and not args.adaptive_only \
+        else {}
     with tempfile.TemporaryDirectory() as tmp:
-        for scene in [] if args.rp2040_only else args.scenes:
+        for scene in [] if args.rp2040_only or args.adaptive_only else args.scenes:
             blob = Path(tmp) / (scene.stem + ".srb")
             cli("compile", str(scene), "-o", str(blob))
             hipp = host_instr_per_pixel(blob, size, Path(tmp) / "h.png")
@@ -444,14 +635,28 @@ def main() -> int:
             rows.append((scene.stem, ipp, rpp, hipp if hipp is not None else ns))
     rp: dict[tuple[int, int], Rows | None] = {}
     xrows: Rows = {}
+    vrows: dict[str, Rows] = {}
     rp_skip = "--no-rp2040" if args.no_rp2040 else rp2040_skip_reason()
     t1 = time.monotonic()
     if rp_skip is None:
-        rp, xrows = rp2040_phase(args.scenes, size, clocks, not args.no_xip, args.xip_all)
+        rp, xrows, vrows = rp2040_phase(args.scenes, size, clocks, not args.no_xip,
+                                        args.xip_all, fast, args.adaptive_only)
     t2 = time.monotonic()
+    names = [s.stem for s in args.scenes]
+    if args.adaptive_only:
+        if runs:
+            print_m3_fast(runs, names, size)
+        if rp_skip is None:
+            print_rp2040_fast(rp.get((clocks[0], 1)) or {}, vrows, names, size)
+        elif not args.no_rp2040:
+            print(f"\nRP2040: SKIP: {rp_skip}")
+        print(f"(QEMU phase {t1 - t0:.0f} s, the RP2040 phase {t2 - t1:.0f} s)")
+        return 0
     if args.rp2040_only:
         if rp_skip is None:
-            print_rp2040(rp, xrows, [s.stem for s in args.scenes], clocks, size)
+            print_rp2040(rp, xrows, names, clocks, size)
+            if fast:
+                print_rp2040_fast(rp.get((clocks[0], 1)) or {}, vrows, names, size)
         else:
             print(f"RP2040: SKIP: {rp_skip}")
         print(f"(the RP2040 phase took {t2 - t1:.0f} s)")
@@ -488,6 +693,10 @@ def main() -> int:
         print_rp2040(rp, xrows, [r[0] for r in rows], clocks, size)
     else:
         print(f"\nRP2040: SKIP: {rp_skip}")
+    if fast:
+        print_m3_fast(runs, names, size)
+        if rp_skip is None:
+            print_rp2040_fast(rp.get((clocks[0], 1)) or {}, vrows, names, size)
     print(f"(QEMU and host phases {t1 - t0:.0f} s, the RP2040 phase {t2 - t1:.0f} s)")
 
     line_bytes = 2 * size
