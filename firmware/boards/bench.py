@@ -42,8 +42,29 @@ The Cortex-M0 column (with --elf-m0): the same mps2-an385 firmware built
 with CPU=cortex-m0 (ARMv6-M: no long multiply, divide or CLZ), run by the
 same QEMU and counted the same way, and its ratio to the M3.
 
+Adaptive sampling and progressive display (issue 23), per scene: on the
+M3 the same QEMU captures each scene three times, --no-adaptive (full,
+the figure the tables above use), --adaptive, and --progressive (drawn on
+the virtual panel in interlaced passes, the glass read back); it prints
+full and adaptive instructions per pixel and their ratio (the goal,
+adaptive <= 0.5 x full on classic, demo, lights, sky and mesh, met or
+MISSED), and the progressive frame's first full-screen picture (the end
+of pass 1, from STATS) in instructions, ms at 100 MHz and one instruction
+a cycle, and as a part of its frame, with its render and whole-frame
+instructions against the plain frame's (render within 3 % is the goal;
+the whole frame includes the virtual panel's decoding of the 2.5x pixels
+a progressive frame sends, which a real panel's controller does in
+hardware). On the RP2040 the session at the first clock, one core, also
+draws copies of each scene with render.adaptive = true and with
+render.progressive = true (upload --show: RENDER takes the scene's keys),
+for render cycles per pixel full and adaptive, and the first full-screen
+picture in cycles and ms at the clock next to the whole frame's ms (mesh4,
+a boot scene, is left out). --adaptive-only runs just these (the RP2040
+at the first clock, one core); --no-adaptive leaves them out.
+
     bench.py [--size 240] [--scenes scenes/*.toml] [--elf-m0 ELF] [--no-rp2040]
              [--rp2040-only] [--rp2040-clocks 125,133,150,200] [--no-xip] [--xip-all]
+             [--adaptive-only | --no-adaptive]
 """
 from __future__ import annotations
 
@@ -515,15 +536,15 @@ def print_m3_fast(runs: dict[str, dict[str, dict[str, float]]], names: list[str]
     full, ad, pr = runs["full"], runs["adaptive"], runs["progressive"]
     print(f"\nCortex-M3 (mps2-an385, QEMU) at {size}x{size}, full vs adaptive sampling "
           "(capture --no-adaptive / --adaptive), instructions per pixel from STATS:")
-    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'rays/px':>16}  "
+    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'rays/px full -> ad':>18}"
           f"target (adaptive/full)")
     for n in names:
         f, a = full[n], ad[n]
         r = a["ipp"] / f["ipp"]
         verdict = (f"<= {ADAPTIVE_TARGET}: {'met' if r <= ADAPTIVE_TARGET else 'MISSED'}"
                    if n in ADAPTIVE_SCENES else "")
-        print(f"  {n:<12} {f['ipp']:8.0f} {a['ipp']:9.0f} {r:6.3f} "
-              f"{f['rpp']:7.3f} -> {a['rpp']:<5.3f}  {verdict}")
+        print(f"  {n:<12} {f['ipp']:8.0f} {a['ipp']:9.0f} {r:6.3f}   "
+              f"{f['rpp']:7.3f} -> {a['rpp']:<5.3f}  {verdict}".rstrip())
     print(f"\nCortex-M3 progressive display at {size}x{size} (capture --progressive on the "
           "virtual panel, --no-adaptive), first full-screen picture = the end of pass 1 "
           f"(every 8th row), ms at {M3_MHZ} MHz and one instruction a cycle (a lower bound):")
