@@ -536,7 +536,7 @@ def print_m3_fast(runs: dict[str, dict[str, dict[str, float]]], names: list[str]
     full, ad, pr = runs["full"], runs["adaptive"], runs["progressive"]
     print(f"\nCortex-M3 (mps2-an385, QEMU) at {size}x{size}, full vs adaptive sampling "
           "(capture --no-adaptive / --adaptive), instructions per pixel from STATS:")
-    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'rays/px full -> ad':>18}"
+    print(f"  {'scene':<12} {'full':>8} {'adaptive':>9} {'ratio':>6} {'rays/px full -> ad':>18}  "
           f"target (adaptive/full)")
     for n in names:
         f, a = full[n], ad[n]
