@@ -389,6 +389,7 @@ def rp2040_skip_reason() -> str | None:
     if shutil.which("node") is None:
         return "node not found"
     for p, hint in ((RP_MODULES / "rp2040js", "make rp2040-emulator"),
+                    (RP_OUT / "bootrom.bin", "make rp2040-emulator"),
                     (RP_OUT / "firmware.bin", "make firmware BOARD=rp2040-pico")):
         if not p.exists():
             return f"{p} missing ({hint})"
