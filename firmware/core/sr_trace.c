@@ -187,9 +187,9 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
     uint16_t i;
     int shadows = (s->flags & SR_SCENE_SHADOWS) && !far;
     sr_halves_t a; /* n's halves, for ndl_of */
-    /* adaptive: 2 bits a light: 1 lit or facing away (its term goes to 0
-     * at the terminator either way: no edge there), 0 in shadow, 3 lit
-     * through glass */
+    /* adaptive: 2 bits a light: 1 in shadow, 2 lit through glass, 0 lit
+     * or facing away (its term goes to 0 at the terminator either way: no
+     * edge there); set on those paths only, so a lit light costs nothing */
     uint32_t seen = 0;
     sr_halves_prepare(&a, n);
     L->x = sr_mul_frac(s->ambient, c->x);
@@ -209,13 +209,11 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
         lv.y = lt->position.y - p->y;
         lv.z = lt->position.z - p->z;
         if (sr_dot_fx64_cheaply_below(n, &lv, BEHIND)) {
-            seen |= 1u << (2u * (i & 15u)); /* (facing away: as lit, see below) */
             continue; /* ndl <= 0 below, without the normalisation */
         }
         dist = sr_unit_normalize(&sh.d, &lv);
         ndl = ndl_of(&a, n, &sh.d);
         if (ndl <= 0) {
-            seen |= 1u << (2u * (i & 15u));
             continue;
         }
         if (shadows) {
@@ -225,13 +223,17 @@ static SR_INLINE void shade(sr_render_t *rc, const sr_material_t *mat, const sr_
             if (s->flags & SR_SCENE_GLASS) {
                 vis = visibility(rc, &sh, dist, cone, i);
                 if (vis == 0) {
+                    seen |= 1u << (2u * (i & 15u));
                     continue;
                 }
+                if (vis != SR_FX_ONE) {
+                    seen |= 2u << (2u * (i & 15u));
+                }
             } else if (occluded(rc, &sh, dist, cone, i)) {
+                seen |= 1u << (2u * (i & 15u));
                 continue;
             }
         }
-        seen |= (vis == SR_FX_ONE ? 1u : 3u) << (2u * (i & 15u));
         diff = sr_mul_small(mat->kd, ndl);
         spec = 0;
         if (mat->ks != 0) {
