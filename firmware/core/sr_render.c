@@ -381,7 +381,7 @@ static int agree4(const sr_corner_t *a, const sr_corner_t *b, const sr_corner_t 
         return 0;
     }
     if ((a->flags | b->flags | c->flags | d->flags) & SR_SAMPLE_DEPTH) {
-        uint32_t lo = a->depth, hi = a->depth;
+        uint32_t lo = a->depth, hi = lo;
         const sr_corner_t *e[3];
         e[0] = b;
         e[1] = c;
