@@ -48,7 +48,7 @@ flash: fw-$(BOARD) ## flash BOARD=NAME with its firmware as last built (the opti
 
 # (`sim`, the simulator's target, not $(SIM): sim/module.mk is read after
 # the boards, so $(SIM) is still empty here.)
-bench-boards: fw-mps2-an385 sim venv ## Cortex-M3 and Cortex-M0 instructions per pixel per scene next to the host, the RP2040's (emulated M0+) frame times and fps at each CLOCK_MHZ, bus vs render time per line
+bench-boards: fw-mps2-an385 sim venv ## Cortex-M3 and Cortex-M0 instructions per pixel per scene next to the host, the RP2040's (emulated M0+) frame times and fps at each CLOCK_MHZ, full vs adaptive sampling and the progressive first picture (M3, Pico), bus vs render time per line
 	@$(if $(strip $(BENCH_BOARD_PREREQS)),$(MAKE) --no-print-directory $(BENCH_BOARD_PREREQS))
 	@if [ -z "$(HAVE_ARM_CC)" ] || ! command -v $(QEMU_ARM) >/dev/null; then \
 	  echo "bench-boards: SKIP: needs $(ARM_CC) and $(QEMU_ARM)"; \
