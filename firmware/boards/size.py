@@ -107,6 +107,10 @@ def callgraph(obj_dir: Path, present: set[str]) -> tuple[dict, dict, dict, list[
     return frame, name, {k: v for k, v in calls.items() if k in live}, notes
 
 
+#: on the search's stack, where a path went through an indirect call
+VIA = "(via a pointer)"
+
+
 def worst_stack(obj_dir: Path, elf: Path) -> tuple[int, str, list[str]]:
     present = linked(elf)
     frame, name, calls, notes = callgraph(obj_dir, present)
@@ -124,7 +128,9 @@ def worst_stack(obj_dir: Path, elf: Path) -> tuple[int, str, list[str]]:
             best = (0, [])
             for c in indirect:
                 if c not in stack:
-                    d = depth(c, stack)
+                    # the hop is marked on the stack: a cycle through it
+                    # is the approximation's, not recursion (below)
+                    d = depth(c, stack + (VIA,))
                     best = max(best, d, key=lambda x: x[0])
             return best
         if t not in frame:
@@ -133,7 +139,7 @@ def worst_stack(obj_dir: Path, elf: Path) -> tuple[int, str, list[str]]:
         best = (0, [])
         for c in sorted(calls.get(t, ())):
             if c in stack:
-                if c != "__indirect_call":
+                if c != "__indirect_call" and VIA not in stack[stack.index(c):]:
                     notes.append(f"recursion: {name.get(t, t)} -> {name.get(c, c)}")
                 continue
             d = depth(c, stack + (t,))
